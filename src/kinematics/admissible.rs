@@ -1,0 +1,439 @@
+//! Admissible arm-angle intervals from the joint limits (Sec. 3.5, eqs. 49–59,
+//! Appendices C and D).
+//!
+//! Joint 4 bounds r_ref (eqs. 51–53). For the other six, each joint is, along
+//! the self-motion of a fixed pose and branch, one of two closed forms in
+//! u = (cos λ, sin λ) (Appendix B):
+//! - q2, q6: `|q| = acos(a + b_c·cλ + b_s·sλ)` (eqs. A10, A14);
+//! - q1, q3, q5, q7: `q = off + atan2(y(u), x(u))` with x, y affine in u
+//!   (eqs. A2, A4, A6, A8; `off` holds γ_ref or ψ_EE and the π's of eq. 29).
+//!
+//! Setting q = ±q^max turns either form into one equation
+//! `a·sin λ + b·cos λ = d`, solved in closed form for its (at most) two
+//! roots, which are the candidates λ_i^lim of eq. 56 (≤ 4 per atan joint,
+//! 2 per acos joint, 20 in all). Appendix D's printed expressions are partly
+//! unreadable; these are re-derived from Appendix B and tested against
+//! dense brute-force sampling. Instead of the derivative-sign test of
+//! eq. 57, each arc between consecutive candidates is classified by
+//! evaluating the joints at its midpoint (a few multiplications and one
+//! square root per joint, no inverse trigonometry); that is exact, since no
+//! joint crosses a limit inside an arc, and it stays right at the shoulder
+//! and wrist singularities (q2 = 0, q6 = 0), where eq. 57's derivatives do not
+//! exist. Admissible arcs are merged into maximal intervals (eq. 59), each end
+//! labelled with the joint limit that bounds it.
+
+use super::error::KinError;
+use super::ik::{elbow_triangle, Branch, ElbowTriangle};
+use super::robot::RobotModel;
+use super::tsp::TaskParams;
+use core::f64::consts::PI;
+
+/// Most intervals an admissible set can hold (20 candidates bound ≤ 10 arcs).
+pub const MAX_INTERVALS: usize = 10;
+const MAX_EVENTS: usize = 20;
+
+/// Which limit of a joint bounds an interval end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum LimitSide {
+    /// q = −q^max.
+    Lower,
+    /// q = +q^max.
+    Upper,
+}
+
+/// The joint limit at an interval end: joint number 1..=7 and side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct JointBound {
+    /// Joint number, 1-based as in the paper (1, 2, 3, 5, 6 or 7).
+    pub joint: u8,
+    /// Which of ±q^max.
+    pub side: LimitSide,
+}
+
+/// One admissible arc `[lo_rad, hi_rad]` of the arm angle, with
+/// −π ≤ lo < π and lo < hi ≤ lo + 2π (an arc across ±π has hi > π).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmAngleInterval {
+    /// Start [rad], in [−π, π).
+    pub lo_rad: f64,
+    /// End [rad], in (lo, lo + 2π].
+    pub hi_rad: f64,
+    /// Limit at `lo_rad`; `None` for the whole circle.
+    pub lo_bound: Option<JointBound>,
+    /// Limit at `hi_rad`; `None` for the whole circle.
+    pub hi_bound: Option<JointBound>,
+}
+
+impl ArmAngleInterval {
+    const EMPTY: ArmAngleInterval = ArmAngleInterval { lo_rad: 0.0, hi_rad: 0.0, lo_bound: None, hi_bound: None };
+
+    /// Width [rad].
+    #[inline]
+    pub fn width_rad(&self) -> f64 {
+        self.hi_rad - self.lo_rad
+    }
+
+    /// True for the unbounded whole circle.
+    #[inline]
+    pub fn is_full_circle(&self) -> bool {
+        self.lo_bound.is_none() && self.hi_bound.is_none()
+    }
+
+    /// If λ (any representative) lies in the arc, its representative in
+    /// `[lo_rad, hi_rad]`.
+    #[inline]
+    pub fn unwrap_into(&self, lambda_rad: f64) -> Option<f64> {
+        let mut l = lambda_rad;
+        while l < self.lo_rad {
+            l += 2.0 * PI;
+        }
+        while l > self.lo_rad + 2.0 * PI {
+            l -= 2.0 * PI;
+        }
+        (l <= self.hi_rad).then_some(l)
+    }
+
+    /// Signed distance [rad] from λ to the arc (0 inside), and the nearest
+    /// point of the arc.
+    pub fn nearest(&self, lambda_rad: f64) -> (f64, f64) {
+        if let Some(l) = self.unwrap_into(lambda_rad) {
+            return (0.0, l);
+        }
+        let d_lo = angle_dist(lambda_rad, self.lo_rad);
+        let d_hi = angle_dist(lambda_rad, self.hi_rad);
+        if d_lo <= d_hi {
+            (d_lo, self.lo_rad)
+        } else {
+            (d_hi, self.hi_rad)
+        }
+    }
+}
+
+fn angle_dist(a: f64, b: f64) -> f64 {
+    super::rotation::wrap_angle(a - b).abs()
+}
+
+/// The admissible arm angles of one pose on one branch: sorted, disjoint
+/// intervals in fixed capacity ([`MAX_INTERVALS`]). May be empty.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdmissibleSet {
+    intervals: [ArmAngleInterval; MAX_INTERVALS],
+    len: u8,
+}
+
+impl Default for AdmissibleSet {
+    fn default() -> Self {
+        AdmissibleSet { intervals: [ArmAngleInterval::EMPTY; MAX_INTERVALS], len: 0 }
+    }
+}
+
+impl AdmissibleSet {
+    /// The intervals, sorted by `lo_rad`.
+    #[inline]
+    pub fn intervals(&self) -> &[ArmAngleInterval] {
+        &self.intervals[..self.len as usize]
+    }
+
+    /// True if no arm angle is admissible.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The whole circle, unbounded.
+    pub fn full_circle() -> Self {
+        let mut s = Self::default();
+        s.intervals[0] = ArmAngleInterval { lo_rad: -PI, hi_rad: PI, lo_bound: None, hi_bound: None };
+        s.len = 1;
+        s
+    }
+
+    /// Index of the interval that contains λ, if any.
+    pub fn containing(&self, lambda_rad: f64) -> Option<usize> {
+        self.intervals().iter().position(|iv| iv.unwrap_into(lambda_rad).is_some())
+    }
+
+    /// The interval nearest to λ and the nearest admissible arm angle in it.
+    pub fn nearest(&self, lambda_rad: f64) -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64, f64)> = None;
+        for (i, iv) in self.intervals().iter().enumerate() {
+            let (d, l) = iv.nearest(lambda_rad);
+            if best.is_none_or(|b| d < b.1) {
+                best = Some((i, d, l));
+            }
+        }
+        best.map(|(i, _, l)| (i, l))
+    }
+
+    /// Total admissible measure [rad].
+    pub fn total_width_rad(&self) -> f64 {
+        self.intervals().iter().map(|i| i.width_rad()).sum()
+    }
+
+    fn push(&mut self, iv: ArmAngleInterval) {
+        if (self.len as usize) < MAX_INTERVALS {
+            self.intervals[self.len as usize] = iv;
+            self.len += 1;
+        }
+    }
+}
+
+/// `q = off + atan2(ay·s + by·c + cy, ax·s + bx·c + cx)`, |q| ≤ lim.
+#[derive(Clone, Copy, Debug)]
+struct AtanJoint {
+    y: [f64; 3],
+    x: [f64; 3],
+    off: f64,
+    cos_off: f64,
+    sin_off: f64,
+    lim: f64,
+    cos_lim: f64,
+    joint: u8,
+}
+
+/// `|q| = acos(a + bc·c + bs·s)`, |q| ≤ lim; `side` is the limit hit.
+#[derive(Clone, Copy, Debug)]
+struct AcosJoint {
+    a: f64,
+    bc: f64,
+    bs: f64,
+    cos_lim: f64,
+    joint: u8,
+    side: LimitSide,
+}
+
+/// The six λ-dependent joints of one pose and branch, in closed form.
+#[derive(Clone, Copy, Debug)]
+pub struct JointFunctions {
+    atan: [AtanJoint; 4],
+    acos: [AcosJoint; 2],
+    unlimited: [bool; 7],
+}
+
+impl JointFunctions {
+    /// Builds the closed forms (App. B) of q1, q2, q3, q5, q6, q7 as functions
+    /// of λ for pose p on `branch`, with limits q^max − `margin_rad`. No alloc.
+    pub fn new(robot: &RobotModel, p: &TaskParams, tri: &ElbowTriangle, branch: Branch, margin_rad: f64) -> Self {
+        let [cs, ss, cw, sw] = tri.cs_sn;
+        let (sb, cb) = p.beta_ref_rad.sin_cos();
+        let (sbe, cbe) = p.beta_ee_rad.sin_cos();
+        let (sg, cg) = p.gamma_ee_rad.sin_cos();
+        let off = branch.offsets_rad();
+        let lim = |j: usize| robot.limits.position_rad[j] - margin_rad;
+        let unlimited: [bool; 7] = core::array::from_fn(|j| robot.limits.position_rad[j] >= PI);
+        let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64| {
+            let l = lim(joint as usize - 1);
+            let (so, co) = off.sin_cos();
+            AtanJoint { y, x, off, cos_off: co, sin_off: so, lim: l, cos_lim: l.cos(), joint }
+        };
+        // Coefficients [a_s, b_c, c] of sλ, cλ, 1. Wrist terms use
+        // cos(γ_EE − λ) = cγ cλ + sγ sλ and sin(γ_EE − λ) = sγ cλ − cγ sλ.
+        let atan = [
+            at(1, [-ss, 0.0, 0.0], [0.0, -cb * ss, sb * cs], p.gamma_ref_rad + off[0]), // A2
+            at(3, [sb, 0.0, 0.0], [0.0, sb * cs, -cb * ss], off[1]),                   // A4
+            at(5, [-sbe * cg, sbe * sg, 0.0], [sbe * cw * sg, sbe * cw * cg, -cbe * sw], off[2]), // A6
+            at(7, [sw * cg, -sw * sg, 0.0], [-cbe * sw * sg, -cbe * sw * cg, sbe * cw], p.psi_ee_rad + off[3]), // A8
+        ];
+        let side = |flipped: bool| if flipped { LimitSide::Lower } else { LimitSide::Upper };
+        let acos = [
+            AcosJoint { a: cb * cs, bc: sb * ss, bs: 0.0, cos_lim: lim(1).cos(), joint: 2, side: side(branch.shoulder_flipped()) }, // A10
+            AcosJoint {
+                a: cbe * cw,
+                bc: sbe * sw * cg,
+                bs: sbe * sw * sg,
+                cos_lim: lim(5).cos(),
+                joint: 6,
+                side: side(branch.wrist_flipped()),
+            }, // A14
+        ];
+        JointFunctions { atan, acos, unlimited }
+    }
+
+    /// True if every joint is within its limit at the arm angle with cosine
+    /// `c` and sine `s`. No alloc, no inverse trigonometry.
+    #[inline]
+    pub fn admissible_at(&self, c: f64, s: f64) -> bool {
+        for j in &self.atan {
+            if self.unlimited[j.joint as usize - 1] {
+                continue;
+            }
+            let y = j.y[0] * s + j.y[1] * c + j.y[2];
+            let x = j.x[0] * s + j.x[1] * c + j.x[2];
+            // rotate (x, y) by off: the angle becomes off + atan2(y, x)
+            let xr = x * j.cos_off - y * j.sin_off;
+            let yr = x * j.sin_off + y * j.cos_off;
+            let rho = xr.hypot(yr);
+            let inside = if rho > 0.0 { xr >= rho * j.cos_lim } else { super::rotation::wrap_angle(j.off).abs() <= j.lim };
+            if !inside {
+                return false;
+            }
+        }
+        for j in &self.acos {
+            if self.unlimited[j.joint as usize - 1] {
+                continue;
+            }
+            if j.a + j.bc * c + j.bs * s < j.cos_lim {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn events(&self, out: &mut [(f64, JointBound); MAX_EVENTS]) -> usize {
+        let mut n = 0;
+        let mut push = |l: f64, b: JointBound| {
+            if n < MAX_EVENTS {
+                out[n] = (l, b);
+                n += 1;
+            }
+        };
+        for j in &self.atan {
+            if self.unlimited[j.joint as usize - 1] {
+                continue;
+            }
+            for (target, side) in [(j.lim, LimitSide::Upper), (-j.lim, LimitSide::Lower)] {
+                // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
+                let (sc, cc) = (target - j.off).sin_cos();
+                let a = j.y[0] * cc - j.x[0] * sc;
+                let b = j.y[1] * cc - j.x[1] * sc;
+                let d = j.x[2] * sc - j.y[2] * cc;
+                for (cl, sl) in solve_linear_trig(a, b, d).into_iter().flatten() {
+                    let y = j.y[0] * sl + j.y[1] * cl + j.y[2];
+                    let x = j.x[0] * sl + j.x[1] * cl + j.x[2];
+                    if x * cc + y * sc > 0.0 {
+                        push(sl.atan2(cl), JointBound { joint: j.joint, side });
+                    }
+                }
+            }
+        }
+        for j in &self.acos {
+            if self.unlimited[j.joint as usize - 1] {
+                continue;
+            }
+            for (cl, sl) in solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a).into_iter().flatten() {
+                push(sl.atan2(cl), JointBound { joint: j.joint, side: j.side });
+            }
+        }
+        n
+    }
+}
+
+/// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d`: none, or two (equal at tangency).
+#[inline]
+fn solve_linear_trig(a: f64, b: f64, d: f64) -> [Option<(f64, f64)>; 2] {
+    let r2 = a * a + b * b;
+    if r2 < 1e-24 {
+        return [None, None];
+    }
+    let disc = r2 - d * d;
+    if disc < 0.0 {
+        return [None, None];
+    }
+    let k = disc.sqrt();
+    [Some(((b * d + a * k) / r2, (a * d - b * k) / r2)), Some(((b * d - a * k) / r2, (a * d + b * k) / r2))]
+}
+
+/// The admissible set 𝒜 of eq. 50 for pose p on `branch`, with every limit
+/// tightened by `margin_rad` ≥ 0.
+///
+/// Errors: [`KinError::OutOfReach`] / [`KinError::TooClose`] if r_ref has no
+/// elbow triangle, [`KinError::ElbowLimit`] if |q4| exceeds its limit
+/// (eqs. 52–53), [`KinError::NonFinite`]. An empty set is `Ok` and
+/// [`AdmissibleSet::is_empty`]. No alloc.
+pub fn admissible_set(robot: &RobotModel, p: &TaskParams, branch: Branch, margin_rad: f64) -> Result<AdmissibleSet, KinError> {
+    if !(p.is_finite() && margin_rad.is_finite()) {
+        return Err(KinError::NonFinite);
+    }
+    let tri = elbow_triangle(robot, p.r_ref_m)?;
+    Ok(admissible_set_with(robot, p, &tri, branch, margin_rad)?.0)
+}
+
+/// As [`admissible_set`] with a precomputed triangle; also returns the joint
+/// functions for reuse.
+pub fn admissible_set_with(
+    robot: &RobotModel,
+    p: &TaskParams,
+    tri: &ElbowTriangle,
+    branch: Branch,
+    margin_rad: f64,
+) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    if robot.limits.position_rad[3] < PI && tri.q4_abs_rad > robot.limits.position_rad[3] - margin_rad {
+        return Err(KinError::ElbowLimit);
+    }
+    let jf = JointFunctions::new(robot, p, tri, branch, margin_rad);
+    let mut ev = [(0.0, JointBound { joint: 0, side: LimitSide::Lower }); MAX_EVENTS];
+    let n = jf.events(&mut ev);
+    let ev = &mut ev[..n];
+    // insertion sort: n ≤ 20
+    for i in 1..ev.len() {
+        let mut k = i;
+        while k > 0 && ev[k - 1].0 > ev[k].0 {
+            ev.swap(k - 1, k);
+            k -= 1;
+        }
+    }
+    let mut set = AdmissibleSet::default();
+    if ev.is_empty() {
+        if jf.admissible_at(1.0, 0.0) {
+            set = AdmissibleSet::full_circle();
+        }
+        return Ok((set, jf));
+    }
+    // Arcs between consecutive candidates (cyclic); arc i runs ev[i] → ev[i+1].
+    let mut adm = [false; MAX_EVENTS];
+    let mut width = [0.0; MAX_EVENTS];
+    for i in 0..n {
+        let lo = ev[i].0;
+        let hi = if i + 1 < n { ev[i + 1].0 } else { ev[0].0 + 2.0 * PI };
+        width[i] = hi - lo;
+        let (s, c) = (0.5 * (lo + hi)).sin_cos();
+        adm[i] = jf.admissible_at(c, s);
+    }
+    // Zero-width arcs (coincident candidates) neither split nor extend an interval.
+    const ZERO_WIDTH: f64 = 1e-14;
+    let real = |i: usize| width[i] > ZERO_WIDTH;
+    let Some(start) = (0..n).find(|&i| real(i) && !adm[i]) else {
+        return Ok((AdmissibleSet::full_circle(), jf));
+    };
+    // Walk once around from the first inadmissible arc; the walk ends on that
+    // arc again, which closes the last open run.
+    let mut run_lo: Option<(f64, JointBound)> = None;
+    for step in 1..=n {
+        let idx = start + step;
+        let i = idx % n;
+        if !real(i) {
+            continue;
+        }
+        let lam = ev[i].0 + if idx >= n { 2.0 * PI } else { 0.0 };
+        if adm[i] {
+            if run_lo.is_none() {
+                run_lo = Some((lam, ev[i].1));
+            }
+        } else if let Some((lo, lo_b)) = run_lo.take() {
+            set.push(make_interval(lo, lo_b, lam, ev[i].1));
+        }
+    }
+    let k = set.len as usize;
+    let iv = &mut set.intervals[..k];
+    for i in 1..k {
+        let mut j = i;
+        while j > 0 && iv[j - 1].lo_rad > iv[j].lo_rad {
+            iv.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    Ok((set, jf))
+}
+
+fn make_interval(lo: f64, lo_b: JointBound, hi: f64, hi_b: JointBound) -> ArmAngleInterval {
+    // normalize lo into [−π, π), keep the width
+    let w = hi - lo;
+    let mut l = lo;
+    while l >= PI {
+        l -= 2.0 * PI;
+    }
+    while l < -PI {
+        l += 2.0 * PI;
+    }
+    ArmAngleInterval { lo_rad: l, hi_rad: l + w, lo_bound: Some(lo_b), hi_bound: Some(hi_b) }
+}

@@ -1,0 +1,158 @@
+//! Closed-form manipulability (Sec. 3.1, eq. 11, Appendix A).
+//!
+//! μ² = det(J Jᵀ) as the trigonometric polynomial A1 of q2..q6, exact as
+//! printed in the KUKA convention of this crate. Two forms:
+//! [`mu_from_joints`] evaluates A1 on a joint vector, and [`NullSpaceCoeffs`]
+//! evaluates it along the self-motion of a fixed pose with no trigonometry per
+//! λ, by substituting Appendix B's expressions for the cosines.
+
+use super::error::KinError;
+use super::ik::{elbow_triangle, ElbowTriangle};
+use super::robot::RobotModel;
+use super::tsp::TaskParams;
+use super::Joints;
+
+/// μ² by Appendix A, eq. A1, from q2..q6 (q1 and q7 do not matter, Sec.
+/// 3.1.1–3.1.2) and r_SE, r_EW. No alloc.
+#[inline]
+pub fn mu_squared_from_joints(robot: &RobotModel, q: &Joints) -> f64 {
+    let (rse, rew) = (robot.d_se_m, robot.d_ew_m);
+    let (s2, c2) = q[1].sin_cos();
+    let c3 = q[2].cos();
+    let (s4, c4) = q[3].sin_cos();
+    let c5 = q[4].cos();
+    let (s6, c6) = q[5].sin_cos();
+    let (c2s, c3s, c4s, c5s, c6s) = (c2 * c2, c3 * c3, c4 * c4, c5 * c5, c6 * c6);
+    let sum = rse * rse * c5s * c6s * (c2s + c4s - c2s * c4s - 1.0)
+        + rew * rew * c2s * c3s * (c4s + c6s - c4s * c6s - 1.0)
+        + (rse * rse + 2.0 * rse * rew * c4) * (c2s + c6s - c2s * c6s - 1.0)
+        + (rse * rse * s4 * s6 * c4 * c5 * c6 + rse * rew * s4 * s6 * c5 * c6) * (1.0 - c2s)
+        + ((rse * rew + rew * rew * c4) * s2 * s4 * c2 * c3 + rew * rew * c2s - rew * rew) * (1.0 - c6s);
+    2.0 * rse * rse * rew * rew * (c4s - 1.0) * sum
+}
+
+/// μ = sqrt(max(0, μ²)) by Appendix A. No alloc.
+#[inline]
+pub fn mu_from_joints(robot: &RobotModel, q: &Joints) -> f64 {
+    mu_squared_from_joints(robot, q).max(0.0).sqrt()
+}
+
+/// Per-pose coefficients that turn A1 into a function of (cos λ, sin λ) only.
+///
+/// With Appendix B on the standard branch (μ is the same on all 8):
+/// `c2 = a2 + b2·cλ`, `s2·c3 = p3·cλ + q3`, `c6 = a6 + b6·cg`,
+/// `s6·c5 = p5·cg + q5`, where `cg = cos(γ_EE − λ)`, and q4 is constant.
+/// Precomputing these makes the λ loop pure arithmetic (no trigonometry),
+/// which is what lets a whole 1° sweep run in well under a microsecond.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NullSpaceCoeffs {
+    /// c2 = a2 + b2 cλ (eq. A3): a2 = cβ_ref cθ_S, b2 = sβ_ref sθ_S.
+    pub a2: f64,
+    /// See `a2`.
+    pub b2: f64,
+    /// s2 c3 = p3 cλ + q3 (eq. A4's cosine argument): p3 = sβ_ref cθ_S.
+    pub p3: f64,
+    /// q3 = −cβ_ref sθ_S.
+    pub q3: f64,
+    /// c6 = a6 + b6 cg (eq. A7): a6 = cβ_EE cθ_W, b6 = sβ_EE sθ_W.
+    pub a6: f64,
+    /// See `a6`.
+    pub b6: f64,
+    /// s6 c5 = p5 cg + q5 (eq. A6): p5 = sβ_EE cθ_W.
+    pub p5: f64,
+    /// q5 = −cβ_EE sθ_W.
+    pub q5: f64,
+    /// cos γ_EE, sin γ_EE: cg = cγ cλ + sγ sλ.
+    pub cos_gamma_ee: f64,
+    /// See `cos_gamma_ee`.
+    pub sin_gamma_ee: f64,
+    /// Constants of A1 that depend on q4 and the link lengths only.
+    k: [f64; 6],
+    /// The elbow triangle of this pose.
+    pub triangle: ElbowTriangle,
+}
+
+impl NullSpaceCoeffs {
+    /// Coefficients for pose p. Errors: those of [`elbow_triangle`]. No alloc.
+    pub fn new(robot: &RobotModel, p: &TaskParams) -> Result<Self, KinError> {
+        let tri = elbow_triangle(robot, p.r_ref_m)?;
+        Ok(Self::with_triangle(robot, p, tri))
+    }
+
+    /// As [`NullSpaceCoeffs::new`] with a precomputed triangle.
+    pub fn with_triangle(robot: &RobotModel, p: &TaskParams, tri: ElbowTriangle) -> Self {
+        let [cs, ss, cw, sw] = tri.cs_sn;
+        let (sb, cb) = p.beta_ref_rad.sin_cos();
+        let (sbe, cbe) = p.beta_ee_rad.sin_cos();
+        let (sge, cge) = p.gamma_ee_rad.sin_cos();
+        // q4 = −(θ_S + θ_W) on the standard branch (KUKA sign).
+        let c4 = cs * cw - ss * sw;
+        let s4 = -(ss * cw + cs * sw);
+        let (rse, rew) = (robot.d_se_m, robot.d_ew_m);
+        let pre = 2.0 * rse * rse * rew * rew * (c4 * c4 - 1.0);
+        let s4s = s4 * s4;
+        let k = [
+            pre * rse * rse * (-s4s),             // × c5² c6² s2²        (term 1, (c2²+c4²−c2²c4²−1) = −s2² s4²)
+            pre * rew * rew * (-s4s),             // × c2² c3² s6²        (term 2)
+            pre * -(rse * rse + 2.0 * rse * rew * c4), // × s2² s6²       (term 3)
+            pre * (rse * rse * c4 + rse * rew) * s4,   // × s6c5 c6 s2²   (term 4)
+            pre * (rse * rew + rew * rew * c4) * s4,   // × c2 s2c3 s6²   (term 5a)
+            pre * -(rew * rew),                   // × s2² s6²           (term 5b)
+        ];
+        NullSpaceCoeffs {
+            a2: cb * cs,
+            b2: sb * ss,
+            p3: sb * cs,
+            q3: -cb * ss,
+            a6: cbe * cw,
+            b6: sbe * sw,
+            p5: sbe * cw,
+            q5: -cbe * sw,
+            cos_gamma_ee: cge,
+            sin_gamma_ee: sge,
+            k,
+            triangle: tri,
+        }
+    }
+
+    /// μ² at the arm angle with cosine `cl` and sine `sl` (A1 with A3–A7
+    /// substituted). Branch-free; c3² = (s2c3)²/s2² is taken as 0 where
+    /// s2 = 0 (its limit along the self-motion), likewise c5². No alloc.
+    #[inline(always)]
+    pub fn mu_squared(&self, cl: f64, sl: f64) -> f64 {
+        let c2 = self.a2 + self.b2 * cl;
+        let s2c3 = self.p3 * cl + self.q3;
+        let cg = self.cos_gamma_ee * cl + self.sin_gamma_ee * sl;
+        let c6 = self.a6 + self.b6 * cg;
+        let s6c5 = self.p5 * cg + self.q5;
+        let s2s = (1.0 - c2 * c2).max(0.0);
+        let s6s = (1.0 - c6 * c6).max(0.0);
+        // c3² and c5² are ratios of two quantities that vanish together at the
+        // shoulder/wrist singularity; the floor keeps them finite and ≤ 1.
+        let c3s = (s2c3 * s2c3 / s2s.max(TINY)).min(1.0);
+        let c5s = (s6c5 * s6c5 / s6s.max(TINY)).min(1.0);
+        let k = &self.k;
+        k[0] * c5s * c6 * c6 * s2s
+            + k[1] * c2 * c2 * c3s * s6s
+            + (k[2] + k[5]) * s2s * s6s
+            + k[3] * s6c5 * c6 * s2s
+            + k[4] * c2 * s2c3 * s6s
+    }
+
+    /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
+    #[inline]
+    pub fn mu_at(&self, lambda_rad: f64) -> f64 {
+        let (s, c) = lambda_rad.sin_cos();
+        self.mu_squared(c, s).max(0.0).sqrt()
+    }
+
+    /// Fills `out[i] = μ²(cos_tab[i], sin_tab[i])`; the loop vectorizes. No alloc.
+    #[inline]
+    pub fn mu_squared_slice(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
+            *o = self.mu_squared(c, s);
+        }
+    }
+}
+
+const TINY: f64 = 1e-300;

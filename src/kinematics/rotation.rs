@@ -1,0 +1,77 @@
+//! Elementary rotations and the ZYZ Euler extraction (eqs. 23–24).
+//!
+//! The paper writes passive matrices A_XY (coordinates of Y expressed in X);
+//! here every matrix is *active*: `R_b_x` maps coordinates in frame x to frame
+//! b, so `R_b_x = A_xb^T`. The paper's `A_z(a)` is our `rot_z(a)^T`.
+
+use nalgebra::{Matrix3, Rotation3};
+
+/// Active rotation about z by `a` [rad].
+#[inline]
+pub fn rot_z(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// Active rotation about y by `a` [rad].
+#[inline]
+pub fn rot_y(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+}
+
+/// Wrap an angle to (−π, π].
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    use core::f64::consts::PI;
+    let mut w = a % (2.0 * PI);
+    if w > PI {
+        w -= 2.0 * PI;
+    } else if w <= -PI {
+        w += 2.0 * PI;
+    }
+    w
+}
+
+/// Euler angles (a, b, c) with `R = rot_z(a) · rot_y(b) · rot_z(c)`, b ∈ [0, π]
+/// (eq. 24, active form). When sin b < `SINGULAR_SIN` only a + c is defined:
+/// then `a = a_hint` and c takes the rest, so the result still reproduces R.
+#[inline]
+pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
+    let sb = (r[(0, 2)] * r[(0, 2)] + r[(1, 2)] * r[(1, 2)]).sqrt();
+    let b = sb.atan2(r[(2, 2)]);
+    if sb > SINGULAR_SIN {
+        let a = r[(1, 2)].atan2(r[(0, 2)]);
+        let c = r[(2, 1)].atan2(-r[(2, 0)]);
+        (a, b, c)
+    } else if r[(2, 2)] > 0.0 {
+        // R ≈ rot_z(a + c)
+        let sum = r[(1, 0)].atan2(r[(0, 0)]);
+        (a_hint, b, wrap_angle(sum - a_hint))
+    } else {
+        // R ≈ rot_z(a) rot_y(π) rot_z(c) = [[-cos(a-c), ., .], [-sin(a-c)...]]
+        let diff = (-r[(1, 0)]).atan2(-r[(0, 0)]);
+        (a_hint, b, wrap_angle(a_hint - diff))
+    }
+}
+
+/// Below this sin(b), ZYZ angles a and c are not separable (gimbal lock).
+pub const SINGULAR_SIN: f64 = 1e-12;
+
+/// `rot_z(a) · rot_y(b) · rot_z(c)` (eq. 23, active form).
+#[inline]
+pub fn zyz_matrix(a: f64, b: f64, c: f64) -> Matrix3<f64> {
+    rot_z(a) * rot_y(b) * rot_z(c)
+}
+
+/// Checks that `r` is a rotation to within `tol` (orthonormal, det +1).
+pub fn is_rotation(r: &Matrix3<f64>, tol: f64) -> bool {
+    let e = r.transpose() * r - Matrix3::identity();
+    e.iter().all(|v| v.abs() < tol) && (r.determinant() - 1.0).abs() < tol
+}
+
+/// Converts a nalgebra rotation into its matrix (helper for callers).
+#[inline]
+pub fn matrix_of(r: &Rotation3<f64>) -> Matrix3<f64> {
+    *r.matrix()
+}

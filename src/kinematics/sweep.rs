@@ -1,0 +1,356 @@
+//! The arm-angle sweep: μ on a λ grid inside the admissible intervals, all
+//! local maxima, the global one, refined below the grid step (Sec. 5.2.1,
+//! eq. 69).
+//!
+//! The grid's sines and cosines are tabulated once ([`SweepGrid`]), so with
+//! [`NullSpaceCoeffs`] the inner loop is trigonometry-free arithmetic that the
+//! compiler vectorizes. Interval endpoints are always samples, so gaps and
+//! intervals narrower than the step are represented exactly.
+
+use super::admissible::{AdmissibleSet, ArmAngleInterval};
+use super::manipulability::NullSpaceCoeffs;
+use core::f64::consts::PI;
+
+/// Most grid points: a step of at least 0.25°.
+pub const MAX_GRID_POINTS: usize = 1440;
+/// Most peaks a [`SweepResult`] holds; further ones (rare) are dropped, the
+/// lowest first, and [`SweepResult::truncated`] is set.
+pub const MAX_PEAKS: usize = 32;
+
+/// The λ grid λ_k = −π + k·step, k = 0..n, with tabulated cos and sin.
+/// Build once; immutable afterwards.
+#[derive(Clone, Debug)]
+pub struct SweepGrid {
+    n: usize,
+    step_rad: f64,
+    cos: [f64; MAX_GRID_POINTS],
+    sin: [f64; MAX_GRID_POINTS],
+}
+
+/// A grid step that does not divide the circle into 4..=[`MAX_GRID_POINTS`] parts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BadGridStep(pub f64);
+
+impl SweepGrid {
+    /// A grid with n = round(2π / step) points (the step is adjusted to 2π/n).
+    /// 1° gives 360 points. Errors if n is outside 4..=[`MAX_GRID_POINTS`].
+    pub fn new(step_rad: f64) -> Result<Self, BadGridStep> {
+        if !(step_rad.is_finite() && step_rad > 0.0) {
+            return Err(BadGridStep(step_rad));
+        }
+        let n = (2.0 * PI / step_rad).round();
+        if !(4.0..=MAX_GRID_POINTS as f64).contains(&n) {
+            return Err(BadGridStep(step_rad));
+        }
+        let n = n as usize;
+        let step = 2.0 * PI / n as f64;
+        let mut g = SweepGrid { n, step_rad: step, cos: [0.0; MAX_GRID_POINTS], sin: [0.0; MAX_GRID_POINTS] };
+        for k in 0..n {
+            let (s, c) = g.lambda(k).sin_cos();
+            g.cos[k] = c;
+            g.sin[k] = s;
+        }
+        Ok(g)
+    }
+
+    /// The default 1° grid.
+    pub fn one_degree() -> Self {
+        match Self::new(1f64.to_radians()) {
+            Ok(g) => g,
+            Err(_) => unreachable!("1° is a valid step"),
+        }
+    }
+
+    /// Number of grid points n.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Always false (n ≥ 4).
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Step [rad].
+    #[inline]
+    pub fn step_rad(&self) -> f64 {
+        self.step_rad
+    }
+
+    /// λ_k [rad].
+    #[inline]
+    pub fn lambda(&self, k: usize) -> f64 {
+        -PI + k as f64 * self.step_rad
+    }
+}
+
+/// Where a peak lies in its interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeakKind {
+    /// A local maximum inside the interval (refined below the grid step).
+    Interior,
+    /// At the interval's lower end (μ rises toward the limit).
+    AtLowerEnd,
+    /// At the interval's upper end.
+    AtUpperEnd,
+}
+
+/// One local maximum of μ(λ).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// Arm angle [rad] (within its interval's `[lo, hi]` representation).
+    pub lambda_rad: f64,
+    /// μ at the peak.
+    pub mu: f64,
+    /// Index of the interval in the [`AdmissibleSet`].
+    pub interval: u8,
+    /// Interior or at a limit.
+    pub kind: PeakKind,
+}
+
+impl Peak {
+    const NONE: Peak = Peak { lambda_rad: 0.0, mu: 0.0, interval: 0, kind: PeakKind::Interior };
+}
+
+/// Everything one sweep found. Fixed capacity; fill with [`sweep`].
+#[derive(Clone, Debug)]
+pub struct SweepResult {
+    /// μ at grid point k, NaN where λ_k is inadmissible (length [`SweepGrid::len`]).
+    pub profile: [f64; MAX_GRID_POINTS],
+    /// Number of valid entries in `profile`.
+    pub n_grid: usize,
+    peaks: [Peak; MAX_PEAKS],
+    n_peaks: u8,
+    /// Index into `peaks()` of the global maximum.
+    pub global: Option<u8>,
+    /// Number of μ evaluations made (grid, endpoints, refinement).
+    pub evaluations: u32,
+    /// True if more than [`MAX_PEAKS`] peaks were found and some were dropped.
+    pub truncated: bool,
+}
+
+impl Default for SweepResult {
+    fn default() -> Self {
+        SweepResult {
+            profile: [f64::NAN; MAX_GRID_POINTS],
+            n_grid: 0,
+            peaks: [Peak::NONE; MAX_PEAKS],
+            n_peaks: 0,
+            global: None,
+            evaluations: 0,
+            truncated: false,
+        }
+    }
+}
+
+impl SweepResult {
+    /// The local maxima, in interval order and increasing λ within each.
+    #[inline]
+    pub fn peaks(&self) -> &[Peak] {
+        &self.peaks[..self.n_peaks as usize]
+    }
+
+    /// The global maximum, if any λ is admissible.
+    #[inline]
+    pub fn global_peak(&self) -> Option<Peak> {
+        self.global.map(|g| self.peaks[g as usize])
+    }
+
+    /// The best peak inside interval `interval`.
+    pub fn best_in_interval(&self, interval: usize) -> Option<Peak> {
+        self.peaks().iter().filter(|p| p.interval as usize == interval).copied().max_by(|a, b| a.mu.total_cmp(&b.mu))
+    }
+
+    fn push_peak(&mut self, p: Peak) {
+        if (self.n_peaks as usize) < MAX_PEAKS {
+            self.peaks[self.n_peaks as usize] = p;
+            self.n_peaks += 1;
+            return;
+        }
+        self.truncated = true;
+        // replace the lowest if this one is better
+        if let Some((i, low)) = self.peaks().iter().enumerate().min_by(|a, b| a.1.mu.total_cmp(&b.1.mu)) {
+            if p.mu > low.mu {
+                self.peaks[i] = p;
+            }
+        }
+    }
+}
+
+/// One sample of μ along an interval.
+#[derive(Clone, Copy)]
+struct Sample {
+    lambda: f64,
+    mu: f64,
+}
+
+/// Sweeps μ over the admissible set on `grid`, writes the profile, finds every
+/// local maximum (interior ones refined by two steps of successive parabolic
+/// interpolation, so the chosen λ* moves continuously with the pose) and the
+/// global maximum. Nothing outside the intervals is evaluated. No alloc.
+pub fn sweep(coeffs: &NullSpaceCoeffs, set: &AdmissibleSet, grid: &SweepGrid, out: &mut SweepResult) {
+    let n = grid.n;
+    out.n_grid = n;
+    out.profile[..n].fill(f64::NAN);
+    out.n_peaks = 0;
+    out.global = None;
+    out.truncated = false;
+    out.evaluations = 0;
+    for (ii, iv) in set.intervals().iter().enumerate() {
+        sweep_interval(coeffs, iv, ii as u8, grid, out);
+    }
+    let mut best: Option<(usize, f64)> = None;
+    for (i, p) in out.peaks().iter().enumerate() {
+        if best.is_none_or(|b| p.mu > b.1) {
+            best = Some((i, p.mu));
+        }
+    }
+    out.global = best.map(|b| b.0 as u8);
+}
+
+/// Grid indices strictly inside (lo, hi), as an unwrapped range k0..k1
+/// (k may exceed n for an arc across +π; use k mod n).
+fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
+    let n = grid.n as f64;
+    let eps = 1e-12;
+    let a = (iv.lo_rad + PI) / grid.step_rad;
+    let b = (iv.hi_rad + PI) / grid.step_rad;
+    let mut k0 = (a + eps).ceil();
+    if (k0 - a) * grid.step_rad < eps {
+        k0 += 1.0;
+    }
+    let mut k1 = (b - eps).floor() + 1.0;
+    if (b - (k1 - 1.0)) * grid.step_rad < eps {
+        k1 -= 1.0;
+    }
+    let k0 = k0.max(0.0);
+    let k1 = k1.min(k0 + n).max(k0);
+    (k0 as usize, k1 as usize)
+}
+
+fn sweep_interval(coeffs: &NullSpaceCoeffs, iv: &ArmAngleInterval, index: u8, grid: &SweepGrid, out: &mut SweepResult) {
+    let n = grid.n;
+    let full = iv.is_full_circle();
+    let (k0, k1) = if full { (0, n) } else { grid_range(iv, grid) };
+    // Evaluate μ² on the (at most two) contiguous table slices, then μ.
+    let mut k = k0;
+    while k < k1 {
+        let start = k % n;
+        let len = (k1 - k).min(n - start);
+        let dst = &mut out.profile[start..start + len];
+        coeffs.mu_squared_slice(&grid.cos[start..start + len], &grid.sin[start..start + len], dst);
+        for v in dst.iter_mut() {
+            *v = v.max(0.0).sqrt();
+        }
+        k += len;
+    }
+    out.evaluations += (k1 - k0) as u32;
+    let n_inner = k1 - k0;
+    // Sample sequence: [lo end] grid points [hi end]; a midpoint if the arc
+    // holds no grid point.
+    let lo = Sample { lambda: iv.lo_rad, mu: if full { 0.0 } else { coeffs.mu_at(iv.lo_rad) } };
+    let hi = Sample { lambda: iv.hi_rad, mu: if full { 0.0 } else { coeffs.mu_at(iv.hi_rad) } };
+    let mid = 0.5 * (iv.lo_rad + iv.hi_rad);
+    let mid_s = Sample { lambda: mid, mu: coeffs.mu_at(mid) };
+    if !full {
+        out.evaluations += 2;
+    }
+    let grid_sample = |k: usize, out: &SweepResult| {
+        let lam = grid.lambda(k % n) + if k >= n { 2.0 * PI } else { 0.0 };
+        Sample { lambda: lam, mu: out.profile[k % n] }
+    };
+    let m = if full { n } else if n_inner == 0 { 3 } else { n_inner + 2 };
+    let at = |i: usize, out: &SweepResult| -> Sample {
+        if full {
+            grid_sample(i % n, out)
+        } else if n_inner == 0 {
+            [lo, mid_s, hi][i]
+        } else if i == 0 {
+            lo
+        } else if i == m - 1 {
+            hi
+        } else {
+            grid_sample(k0 + i - 1, out)
+        }
+    };
+    for i in 0..m {
+        let cur = at(i, out);
+        let prev = if i > 0 { Some(at(i - 1, out)) } else if full { Some(at(m - 1, out)) } else { None };
+        let next = if i + 1 < m { Some(at(i + 1, out)) } else if full { Some(at(0, out)) } else { None };
+        match (prev, next) {
+            (None, Some(nx)) if cur.mu >= nx.mu => {
+                out.push_peak(Peak { lambda_rad: cur.lambda, mu: cur.mu, interval: index, kind: PeakKind::AtLowerEnd })
+            }
+            (Some(pv), None) if cur.mu > pv.mu => {
+                out.push_peak(Peak { lambda_rad: cur.lambda, mu: cur.mu, interval: index, kind: PeakKind::AtUpperEnd })
+            }
+            (Some(pv), Some(nx)) if cur.mu > pv.mu && cur.mu >= nx.mu => {
+                let mut pv = pv;
+                let mut nx = nx;
+                if full {
+                    // keep the triple ordered across the wrap
+                    if pv.lambda > cur.lambda {
+                        pv.lambda -= 2.0 * PI;
+                    }
+                    if nx.lambda < cur.lambda {
+                        nx.lambda += 2.0 * PI;
+                    }
+                }
+                let (lam, mu, evals) = refine(coeffs, pv, cur, nx);
+                out.evaluations += evals;
+                let lam = if full { super::rotation::wrap_angle(lam) } else { lam };
+                out.push_peak(Peak { lambda_rad: lam, mu, interval: index, kind: PeakKind::Interior });
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Vertex of the parabola through three points (λ ascending), clamped to
+/// the outer two.
+#[inline]
+fn parabola_vertex(a: Sample, b: Sample, c: Sample) -> f64 {
+    let (x1, x2, x3) = (a.lambda, b.lambda, c.lambda);
+    let (f1, f2, f3) = (a.mu, b.mu, c.mu);
+    let num = (x2 - x1).powi(2) * (f2 - f3) - (x2 - x3).powi(2) * (f2 - f1);
+    let den = (x2 - x1) * (f2 - f3) - (x2 - x3) * (f2 - f1);
+    if den.abs() < 1e-300 || !num.is_finite() {
+        return x2;
+    }
+    (x2 - 0.5 * num / den).clamp(x1, x3)
+}
+
+/// Two steps of successive parabolic interpolation on a bracketing triple
+/// (a < b < c, μ(b) ≥ μ(a), μ(c)); returns the best point seen. Bounded: 2
+/// evaluations.
+fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f64, u32) {
+    let (mut a, mut b, mut c) = (a, b, c);
+    let mut best = b;
+    for _ in 0..2 {
+        let v = parabola_vertex(a, b, c);
+        if (v - b.lambda).abs() < 1e-13 {
+            break;
+        }
+        let s = Sample { lambda: v, mu: coeffs.mu_at(v) };
+        if s.mu > best.mu {
+            best = s;
+        }
+        // shrink the bracket around the better of b and s
+        if v < b.lambda {
+            if s.mu >= b.mu {
+                c = b;
+                b = s;
+            } else {
+                a = s;
+            }
+        } else if s.mu >= b.mu {
+            a = b;
+            b = s;
+        } else {
+            c = s;
+        }
+    }
+    (best.lambda, best.mu, 2)
+}

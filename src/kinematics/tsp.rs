@@ -1,0 +1,125 @@
+//! Task Space Projection and Surjection (Sec. 3.2, eqs. 15–28).
+//!
+//! p = [r_ref, γ_ref, β_ref, γ_EE, β_EE, ψ_EE] (eq. 20): the shoulder→wrist
+//! vector in spherical coordinates about the base z axis, and the flange
+//! orientation relative to the reference frame R as ZYZ Euler angles.
+//! Frames (active): `R_b_r = rot_z(γ_ref) · rot_y(β_ref)` (eq. 17) and
+//! `R_r_7 = rot_z(γ_EE) · rot_y(β_EE) · rot_z(ψ_EE)` (eq. 18).
+
+use super::error::KinError;
+use super::robot::RobotModel;
+use super::rotation::{rot_y, rot_z, zyz_from_matrix, zyz_matrix, SINGULAR_SIN};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+
+/// The task-space parameter vector p (eq. 20). Angles [rad], r_ref [m].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct TaskParams {
+    /// Shoulder–wrist distance r_ref [m] (eq. 25b).
+    pub r_ref_m: f64,
+    /// Azimuth of the wrist about the base z axis, γ_ref ∈ (−π, π] (eq. 25d).
+    pub gamma_ref_rad: f64,
+    /// Polar angle of the wrist from the base z axis, β_ref ∈ [0, π] (eq. 25c).
+    pub beta_ref_rad: f64,
+    /// First ZYZ angle of the flange in frame R, γ_EE (eq. 25e).
+    pub gamma_ee_rad: f64,
+    /// Second ZYZ angle, β_EE ∈ [0, π] (eq. 25e).
+    pub beta_ee_rad: f64,
+    /// Third ZYZ angle, ψ_EE (eq. 25e).
+    pub psi_ee_rad: f64,
+}
+
+impl TaskParams {
+    /// True if every component is finite.
+    pub fn is_finite(&self) -> bool {
+        [self.r_ref_m, self.gamma_ref_rad, self.beta_ref_rad, self.gamma_ee_rad, self.beta_ee_rad, self.psi_ee_rad]
+            .iter()
+            .all(|v| v.is_finite())
+    }
+
+    /// The reduced vector p_red = [r_ref, β_ref, γ_EE, β_EE] (eq. 22) that μ depends on.
+    pub fn reduced(&self) -> [f64; 4] {
+        [self.r_ref_m, self.beta_ref_rad, self.gamma_ee_rad, self.beta_ee_rad]
+    }
+
+    /// Builds p from p_red with γ_ref = ψ_EE = 0 (the paper's Figure 10 style).
+    pub fn from_reduced(p_red: [f64; 4]) -> Self {
+        TaskParams {
+            r_ref_m: p_red[0],
+            gamma_ref_rad: 0.0,
+            beta_ref_rad: p_red[1],
+            gamma_ee_rad: p_red[2],
+            beta_ee_rad: p_red[3],
+            psi_ee_rad: 0.0,
+        }
+    }
+
+    /// Reference frame R in the base frame, `R_b_r` (eq. 17, active).
+    #[inline]
+    pub fn r_base_ref(&self) -> Matrix3<f64> {
+        rot_z(self.gamma_ref_rad) * rot_y(self.beta_ref_rad)
+    }
+}
+
+/// Below this horizontal distance [m] the wrist is taken to be on the base z
+/// axis, where γ_ref (and with it the frame of λ) is undefined.
+pub const BASE_AXIS_EPS_M: f64 = 1e-9;
+
+/// Task Space Projection TSP: pose → p (eqs. 25–27).
+///
+/// `t_base_tcp` is the TCP pose in the base frame. `gamma_ref_hint_rad` is
+/// used as γ_ref when the wrist lies on the base axis (β_ref ∈ {0, π}), where
+/// eq. 25d is undefined; pass the previous cycle's γ_ref to keep λ
+/// continuous. Likewise when β_EE ∈ {0, π}, γ_EE takes the whole rotation
+/// about z and ψ_EE = 0. Note eq. 25c is a polar angle,
+/// `atan2(‖(x, y)‖, z)`; the printed arctan is an OCR error. No alloc.
+pub fn project(robot: &RobotModel, t_base_tcp: &Isometry3<f64>, gamma_ref_hint_rad: f64) -> Result<TaskParams, KinError> {
+    let r_base_tcp = t_base_tcp.rotation.to_rotation_matrix().into_inner();
+    project_parts(robot, &t_base_tcp.translation.vector, &r_base_tcp, gamma_ref_hint_rad)
+}
+
+/// [`project`] from a TCP position [m] and rotation matrix, both in the base frame.
+pub fn project_parts(
+    robot: &RobotModel,
+    p_base_tcp_m: &Vector3<f64>,
+    r_base_tcp: &Matrix3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<TaskParams, KinError> {
+    if !(p_base_tcp_m.iter().all(|v| v.is_finite()) && r_base_tcp.iter().all(|v| v.is_finite()) && gamma_ref_hint_rad.is_finite()) {
+        return Err(KinError::NonFinite);
+    }
+    // Flange orientation, then the wrist (eq. 16): the TCP sits l_T along the
+    // flange z axis, the flange d_wf beyond the wrist.
+    let r_base_flange = r_base_tcp * robot.tool.r_flange_tcp.transpose();
+    let z_flange = r_base_flange.column(2).into_owned();
+    let r_sw_base = p_base_tcp_m - z_flange * robot.d_wt_m() - robot.shoulder_base_m(); // eq. 26
+    let r_ref_m = r_sw_base.norm(); // eq. 25b
+    let horiz = r_sw_base.x.hypot(r_sw_base.y);
+    let beta_ref_rad = horiz.atan2(r_sw_base.z); // eq. 25c (polar angle)
+    let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M { r_sw_base.y.atan2(r_sw_base.x) } else { gamma_ref_hint_rad }; // eq. 25d
+    let r_base_ref = rot_z(gamma_ref_rad) * rot_y(beta_ref_rad);
+    let r_ref_flange = r_base_ref.transpose() * r_base_flange; // eq. 27 (A_7R^T)
+    let (gamma_ee_rad, beta_ee_rad, psi_ee_rad) = zyz_from_matrix(&r_ref_flange, 0.0);
+    // In the gimbal case zyz_from_matrix returned (0, b, γ+ψ); give the
+    // rotation to γ_EE instead, so ψ_EE = 0 (documented above).
+    let (gamma_ee_rad, psi_ee_rad) = if r_ref_flange[(0, 2)].hypot(r_ref_flange[(1, 2)]) > SINGULAR_SIN {
+        (gamma_ee_rad, psi_ee_rad)
+    } else if r_ref_flange[(2, 2)] > 0.0 {
+        (psi_ee_rad, 0.0)
+    } else {
+        (-psi_ee_rad, 0.0)
+    };
+    Ok(TaskParams { r_ref_m, gamma_ref_rad, beta_ref_rad, gamma_ee_rad, beta_ee_rad, psi_ee_rad })
+}
+
+/// Task Space Surjection TSS: p → TCP pose in the base frame (eq. 28). No alloc.
+pub fn surject(robot: &RobotModel, p: &TaskParams) -> Isometry3<f64> {
+    let r_base_ref = p.r_base_ref();
+    let r_base_flange = r_base_ref * zyz_matrix(p.gamma_ee_rad, p.beta_ee_rad, p.psi_ee_rad); // eq. 28c
+    let p_wrist = robot.shoulder_base_m() + r_base_ref.column(2) * p.r_ref_m;
+    let p_tcp = p_wrist + r_base_flange.column(2) * robot.d_wt_m(); // eq. 28b
+    let r_base_tcp = r_base_flange * robot.tool.r_flange_tcp;
+    Isometry3::from_parts(
+        Translation3::from(p_tcp),
+        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r_base_tcp)),
+    )
+}
