@@ -1,0 +1,175 @@
+//! The pure control core: one 1 kHz cycle of redundancy resolution.
+//!
+//! `step()` takes the latest target and joint state, runs the closed-form
+//! kinematics (projection → admissible intervals → sweep), chooses the arm
+//! angle with hysteresis, moves λ under rate/acceleration limits, solves IK on
+//! the locked branch and passes the result through a jerk-limited 7-DOF
+//! ruckig filter. No allocation, no locks, no I/O, no clocks: time comes in
+//! as `now_ns`. [`rt_thread`] runs it on a dedicated real-time thread with
+//! wait-free hand-offs ([`handoff`]).
+//!
+//! INTERFACE CONTRACT (shared with the ROS adapter, `src/ros/` and
+//! `src/bin/armangle_node.rs`): the types in this file are the boundary.
+//! Change them only together with their users.
+
+pub mod handoff;
+pub mod rt_thread;
+pub mod selection;
+pub mod step;
+pub mod trajectory;
+
+use crate::kinematics::{AdmissibleSet, Branch, Joints, KinError};
+use nalgebra::Isometry3;
+
+/// A validated target pose (finite, unit quaternion, right frame — the ROS
+/// side checks these before handing it over), TCP in the base frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetSample {
+    /// The TCP pose in the robot's base frame.
+    pub t_base_tcp: Isometry3<f64>,
+    /// Monotonic receive time [ns] (same clock as [`CycleInput::now_ns`]).
+    pub received_ns: i64,
+    /// Incremented by the ROS side for every accepted target.
+    pub seq: u64,
+}
+
+/// A joint state already matched by name into A1..A7 order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointSample {
+    /// Measured positions [rad].
+    pub q_rad: Joints,
+    /// Monotonic receive time [ns].
+    pub received_ns: i64,
+    /// Incremented for every accepted joint state.
+    pub seq: u64,
+}
+
+/// Everything one cycle reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CycleInput {
+    /// Monotonic time of this cycle [ns].
+    pub now_ns: i64,
+    /// Latest accepted target, if one ever arrived.
+    pub target: Option<TargetSample>,
+    /// Latest accepted joint state, if one ever arrived.
+    pub joints: Option<JointSample>,
+}
+
+/// Tuning parameters, settable at run time within validated ranges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TuningParams {
+    /// h: switch peaks only if μ_new ≥ (1 + h)·μ_tracked. Default 0.05, range [0, 1].
+    pub hysteresis_ratio: f64,
+    /// How long that condition must hold [s]. Default 0.05, range [0, 10].
+    pub dwell_time_s: f64,
+    /// Max |dλ/dt| [rad/s]. Default 45°/s.
+    pub lambda_rate_max_rad_s: f64,
+    /// Max |d²λ/dt²| [rad/s²]. Default 90°/s².
+    pub lambda_accel_max_rad_s2: f64,
+    /// A target older than this is stale → hold [s]. Default 0.5.
+    pub target_timeout_s: f64,
+    /// A joint state older than this is stale → hold [s]. Default 0.1.
+    pub joint_state_timeout_s: f64,
+}
+
+impl Default for TuningParams {
+    fn default() -> Self {
+        TuningParams {
+            hysteresis_ratio: 0.05,
+            dwell_time_s: 0.05,
+            lambda_rate_max_rad_s: 45f64.to_radians(),
+            lambda_accel_max_rad_s2: 90f64.to_radians(),
+            target_timeout_s: 0.5,
+            joint_state_timeout_s: 0.1,
+        }
+    }
+}
+
+/// Safety parameters: fixed at start-up, read-only at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyParams {
+    /// Every joint limit is tightened by this [rad] (≥ 0). Default 2°.
+    pub limit_margin_rad: f64,
+    /// Cycle period [s]. Default 0.001.
+    pub cycle_period_s: f64,
+}
+
+impl Default for SafetyParams {
+    fn default() -> Self {
+        SafetyParams { limit_margin_rad: 2f64.to_radians(), cycle_period_s: 0.001 }
+    }
+}
+
+/// Why the controller is holding its last command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum HoldReason {
+    /// No target received yet (holding the start-up configuration).
+    NoTarget,
+    /// The target is older than the timeout.
+    StaleTarget,
+    /// Joint states are missing or older than the timeout.
+    StaleJointState,
+    /// The target pose cannot be reached (kinematic error).
+    Unreachable(KinError),
+    /// The target's admissible arm-angle set is empty on the locked branch.
+    NoAdmissibleArmAngle,
+}
+
+/// The controller's state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ControlState {
+    /// No joint state yet: nothing is commanded.
+    Waiting,
+    /// Following the target.
+    Tracking,
+    /// Holding the last valid command, and why.
+    Holding(HoldReason),
+}
+
+impl ControlState {
+    /// Short text for diagnostics, e.g. `holding: stale target`.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            ControlState::Waiting => "waiting for joint states",
+            ControlState::Tracking => "tracking",
+            ControlState::Holding(HoldReason::NoTarget) => "holding: no target yet",
+            ControlState::Holding(HoldReason::StaleTarget) => "holding: stale target",
+            ControlState::Holding(HoldReason::StaleJointState) => "holding: joint states missing or stale",
+            ControlState::Holding(HoldReason::Unreachable(_)) => "holding: target unreachable",
+            ControlState::Holding(HoldReason::NoAdmissibleArmAngle) => "holding: no admissible arm angle",
+        }
+    }
+}
+
+/// What one cycle produced; `Copy`, fixed size (the profile is sent
+/// separately at a lower rate, see [`rt_thread`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CycleOutput {
+    /// Joint position command [rad], within limits less margin; `None` only
+    /// while [`ControlState::Waiting`].
+    pub command_rad: Option<Joints>,
+    /// Velocity of the command [rad/s] (from the ruckig filter).
+    pub command_velocity_rad_s: Joints,
+    /// Controller state.
+    pub state: ControlState,
+    /// Current arm angle λ of the command [rad], w.r.t. the target's frame R.
+    pub lambda_rad: f64,
+    /// λ the controller is moving toward [rad].
+    pub lambda_goal_rad: f64,
+    /// μ of the commanded configuration.
+    pub mu: f64,
+    /// Best μ in the admissible interval that holds the current λ.
+    pub mu_best_reachable: f64,
+    /// Best μ over all admissible intervals.
+    pub mu_best_global: f64,
+    /// λ of the global best [rad].
+    pub lambda_best_global_rad: f64,
+    /// The locked branch.
+    pub branch: Branch,
+    /// The admissible intervals of the current target on the locked branch.
+    pub intervals: AdmissibleSet,
+    /// Number of peak switches so far.
+    pub switches: u64,
+    /// `seq` of the target used.
+    pub target_seq: u64,
+}
