@@ -11,4 +11,5 @@
 //! The core builds without the default `ros` feature.
 
 pub mod config;
+pub mod analysis;
 pub mod kinematics;
