@@ -1,1 +1,299 @@
-fn main(){}
+//! `armangle`: the command-line tool for the closed-form null-space analysis.
+//!
+//! ```text
+//! armangle profile --robot kuka_lwr4plus --p-red 0.6,0.7,1.4,0.7
+//! armangle profile --pose 0.5,0.1,0.6,0,1,0,0 --json
+//! ```
+
+use armangle::config::load_robot_preset;
+use armangle::kinematics::admissible::admissible_set;
+use armangle::kinematics::reference::chain;
+use armangle::kinematics::sweep::{sweep, PeakKind};
+use armangle::kinematics::tsp::project_parts;
+use armangle::kinematics::{Branch, Joints, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams};
+use clap::{Args, Parser, Subcommand};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::Serialize;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "armangle", version, about = "Closed-form arm-angle (null-space) analysis for 7-DOF S-R-S arms")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// μ(λ) of one pose: admissible intervals with their bounding joints, local maxima, global maximum.
+    ///
+    /// Example: armangle profile --robot kuka_lwr4plus --p-red 0.6,0.7,1.4,0.7
+    Profile(ProfileArgs),
+    /// Publish the built-in demo target sequence on /target_pose (ROS 2).
+    #[cfg(feature = "ros")]
+    DemoTargets(DemoArgs),
+}
+
+#[cfg(feature = "ros")]
+#[derive(Args)]
+struct DemoArgs {
+    /// Arguments passed through to the demo publisher (e.g. --ros-args ...).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    rest: Vec<String>,
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    /// Robot preset name or path to a robot YAML file.
+    #[arg(long, default_value = "kuka_iiwa14_r820")]
+    robot: String,
+    /// TCP pose in the base frame: x,y,z [m], qx,qy,qz,qw.
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["p", "p_red", "joints"])]
+    pose: Option<String>,
+    /// Full parameter vector p (eq. 20): r_ref [m], γ_ref, β_ref, γ_EE, β_EE, ψ_EE [rad].
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["p_red", "joints"])]
+    p: Option<String>,
+    /// Reduced vector p_red (eq. 22): r_ref [m], β_ref, γ_EE, β_EE [rad]; γ_ref = ψ_EE = 0.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "joints")]
+    p_red: Option<String>,
+    /// Joint vector A1..A7 [deg]: profile the pose it reaches, on its branch.
+    #[arg(long, allow_hyphen_values = true)]
+    joints: Option<String>,
+    /// Branch as the signs of q2, q4, q6, e.g. "+-+" (the standard one).
+    #[arg(long, default_value = "+-+")]
+    branch: String,
+    /// Grid step [deg].
+    #[arg(long, default_value_t = 1.0)]
+    step_deg: f64,
+    /// Safety margin subtracted from every joint limit [deg].
+    #[arg(long, default_value_t = 0.0)]
+    margin_deg: f64,
+    /// Ignore joint position limits (the paper's Table 1 / Figure 10 setting).
+    #[arg(long)]
+    no_limits: bool,
+    /// Print μ every this many degrees in the table (all samples go to --csv/--json).
+    #[arg(long, default_value_t = 10.0)]
+    table_every_deg: f64,
+    /// Machine-readable JSON.
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// CSV of the profile: lambda_deg,mu,admissible.
+    #[arg(long)]
+    csv: bool,
+}
+
+fn parse_list<const N: usize>(what: &str, s: &str) -> Result<[f64; N], String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|t| t.trim().parse::<f64>()).collect();
+    let v = v.map_err(|e| format!("--{what}: {e} in '{s}'"))?;
+    if v.len() != N || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("--{what} needs {N} finite comma-separated numbers, got '{s}'"));
+    }
+    let mut a = [0.0; N];
+    a.copy_from_slice(&v);
+    Ok(a)
+}
+
+fn parse_branch(s: &str) -> Result<Branch, String> {
+    Branch::ALL.into_iter().find(|b| b.label() == s).ok_or_else(|| format!("--branch must be three signs of q2,q4,q6 like +-+, got '{s}'"))
+}
+
+#[derive(Serialize)]
+struct JsonBound {
+    joint: u8,
+    side: &'static str,
+}
+
+#[derive(Serialize)]
+struct JsonInterval {
+    lo_deg: f64,
+    hi_deg: f64,
+    lo_bound: Option<JsonBound>,
+    hi_bound: Option<JsonBound>,
+}
+
+#[derive(Serialize)]
+struct JsonPeak {
+    lambda_deg: f64,
+    mu: f64,
+    interval: u8,
+    kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct JsonProfile {
+    robot: String,
+    branch: &'static str,
+    p: [f64; 6],
+    q4_deg: f64,
+    intervals: Vec<JsonInterval>,
+    peaks: Vec<JsonPeak>,
+    global: Option<JsonPeak>,
+    lambda_deg: Vec<f64>,
+    mu: Vec<Option<f64>>,
+}
+
+fn bound(b: Option<armangle::kinematics::JointBound>) -> Option<JsonBound> {
+    b.map(|b| JsonBound { joint: b.joint, side: if b.side == armangle::kinematics::LimitSide::Upper { "+" } else { "-" } })
+}
+
+fn kind(k: PeakKind) -> &'static str {
+    match k {
+        PeakKind::Interior => "interior",
+        PeakKind::AtLowerEnd => "at lower limit",
+        PeakKind::AtUpperEnd => "at upper limit",
+    }
+}
+
+fn bound_text(b: Option<armangle::kinematics::JointBound>) -> String {
+    match b {
+        None => "-".into(),
+        Some(b) => format!("A{}{}", b.joint, if b.side == armangle::kinematics::LimitSide::Upper { "+" } else { "-" }),
+    }
+}
+
+fn profile(a: ProfileArgs) -> Result<(), String> {
+    let mut robot: RobotModel = load_robot_preset(&a.robot).map_err(|e| e.to_string())?;
+    if a.no_limits {
+        robot = robot.without_position_limits();
+    }
+    let mut branch = parse_branch(&a.branch)?;
+    let p = if let Some(s) = &a.pose {
+        let v = parse_list::<7>("pose", s)?;
+        let q = Quaternion::new(v[6], v[3], v[4], v[5]);
+        if (q.norm() - 1.0).abs() > 1e-3 {
+            return Err(format!("--pose quaternion norm {:.6} is not 1", q.norm()));
+        }
+        let r = UnitQuaternion::from_quaternion(q).to_rotation_matrix().into_inner();
+        project_parts(&robot, &Vector3::new(v[0], v[1], v[2]), &r, 0.0).map_err(|e| e.to_string())?
+    } else if let Some(s) = &a.p {
+        let v = parse_list::<6>("p", s)?;
+        TaskParams { r_ref_m: v[0], gamma_ref_rad: v[1], beta_ref_rad: v[2], gamma_ee_rad: v[3], beta_ee_rad: v[4], psi_ee_rad: v[5] }
+    } else if let Some(s) = &a.p_red {
+        TaskParams::from_reduced(parse_list::<4>("p-red", s)?)
+    } else if let Some(s) = &a.joints {
+        let q = Joints::from(parse_list::<7>("joints", s)?.map(f64::to_radians));
+        branch = Branch::of_joints(&q);
+        let t = chain(&robot, &q).t_base_tcp;
+        armangle::kinematics::project(&robot, &t, 0.0).map_err(|e| e.to_string())?
+    } else {
+        return Err("give a pose: --pose, --p, --p-red or --joints (see --help)".into());
+    };
+    let grid = SweepGrid::new(a.step_deg.to_radians()).map_err(|_| format!("--step-deg {} must divide 360° into 4..1440 steps", a.step_deg))?;
+    let margin = a.margin_deg.to_radians();
+    let coeffs = NullSpaceCoeffs::new(&robot, &p).map_err(|e: KinError| e.to_string())?;
+    let set = admissible_set(&robot, &p, branch, margin).map_err(|e| e.to_string())?;
+    let mut res = SweepResult::default();
+    sweep(&coeffs, &set, &grid, &mut res);
+    let n = grid.len();
+    let lam_deg: Vec<f64> = (0..n).map(|k| grid.lambda(k).to_degrees()).collect();
+    let mu_all: Vec<f64> = (0..n).map(|k| coeffs.mu_at(grid.lambda(k))).collect();
+    let admissible: Vec<bool> = res.profile[..n].iter().map(|v| v.is_finite()).collect();
+    let pv = [p.r_ref_m, p.gamma_ref_rad, p.beta_ref_rad, p.gamma_ee_rad, p.beta_ee_rad, p.psi_ee_rad];
+    if a.csv {
+        println!("lambda_deg,mu,admissible");
+        for k in 0..n {
+            println!("{:.6},{:.9},{}", lam_deg[k], mu_all[k], admissible[k] as u8);
+        }
+        return Ok(());
+    }
+    let jpeak = |pk: &armangle::kinematics::Peak| JsonPeak { lambda_deg: pk.lambda_rad.to_degrees(), mu: pk.mu, interval: pk.interval, kind: kind(pk.kind) };
+    if a.json {
+        let j = JsonProfile {
+            robot: robot.name.clone(),
+            branch: branch.label(),
+            p: pv,
+            q4_deg: -coeffs.triangle.q4_abs_rad.to_degrees() * if branch.elbow_flipped() { -1.0 } else { 1.0 },
+            intervals: set
+                .intervals()
+                .iter()
+                .map(|iv| JsonInterval { lo_deg: iv.lo_rad.to_degrees(), hi_deg: iv.hi_rad.to_degrees(), lo_bound: bound(iv.lo_bound), hi_bound: bound(iv.hi_bound) })
+                .collect(),
+            peaks: res.peaks().iter().map(jpeak).collect(),
+            global: res.global_peak().as_ref().map(jpeak),
+            lambda_deg: lam_deg,
+            mu: res.profile[..n].iter().map(|v| v.is_finite().then_some(*v)).collect(),
+        };
+        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!("robot   {}   branch {} (signs of q2, q4, q6)", robot.name, branch.label());
+    println!(
+        "p       r_ref {:.4} m  γ_ref {:.2}°  β_ref {:.2}°  γ_EE {:.2}°  β_EE {:.2}°  ψ_EE {:.2}°",
+        p.r_ref_m,
+        p.gamma_ref_rad.to_degrees(),
+        p.beta_ref_rad.to_degrees(),
+        p.gamma_ee_rad.to_degrees(),
+        p.beta_ee_rad.to_degrees(),
+        p.psi_ee_rad.to_degrees()
+    );
+    println!("|q4|    {:.2}°", coeffs.triangle.q4_abs_rad.to_degrees());
+    println!();
+    if set.is_empty() {
+        println!("admissible λ: none (every arm angle violates a joint limit on this branch)");
+    } else {
+        println!("admissible λ intervals ({:.2}° in all):", set.total_width_rad().to_degrees());
+        println!("  {:>9} {:>9} {:>8}  bounded by", "from °", "to °", "width °");
+        for iv in set.intervals() {
+            println!(
+                "  {:>9.3} {:>9.3} {:>8.3}  {} / {}",
+                iv.lo_rad.to_degrees(),
+                iv.hi_rad.to_degrees(),
+                iv.width_rad().to_degrees(),
+                bound_text(iv.lo_bound),
+                bound_text(iv.hi_bound)
+            );
+        }
+    }
+    println!();
+    println!("local maxima of μ:");
+    println!("  {:>9} {:>9} {:>8}  where", "λ °", "μ", "interval");
+    let g = res.global;
+    for (i, pk) in res.peaks().iter().enumerate() {
+        let star = if Some(i as u8) == g { "  <- global" } else { "" };
+        println!("  {:>9.3} {:>9.6} {:>8}  {}{}", pk.lambda_rad.to_degrees(), pk.mu, pk.interval, kind(pk.kind), star);
+    }
+    println!();
+    println!("μ(λ) every {}° ('x' = inadmissible):", a.table_every_deg);
+    let every = ((a.table_every_deg / grid.step_rad().to_degrees()).round() as usize).max(1);
+    let mx = mu_all.iter().cloned().fold(1e-12, f64::max);
+    for k in (0..n).step_by(every) {
+        let bar = "#".repeat((40.0 * mu_all[k] / mx).round() as usize);
+        println!("  {:>8.1}  {:.6} {} {}", lam_deg[k], mu_all[k], if admissible[k] { ' ' } else { 'x' }, bar);
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // one line: clap's first line, without the usage block
+            let text = e.render().to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            return ExitCode::from(2);
+        }
+    };
+    let r = match cli.cmd {
+        Cmd::Profile(a) => profile(a),
+        #[cfg(feature = "ros")]
+        Cmd::DemoTargets(d) => demo_targets(d.rest),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(feature = "ros")]
+fn demo_targets(rest: Vec<String>) -> Result<(), String> {
+    let _ = rest;
+    Err("demo-targets is not wired yet".into())
+}
