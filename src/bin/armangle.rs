@@ -187,7 +187,7 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     let n = grid.len();
     let lam_deg: Vec<f64> = (0..n).map(|k| grid.lambda(k).to_degrees()).collect();
     let mu_all: Vec<f64> = (0..n).map(|k| coeffs.mu_at(grid.lambda(k))).collect();
-    let admissible: Vec<bool> = res.profile[..n].iter().map(|v| v.is_finite()).collect();
+    let admissible: Vec<bool> = (0..n).map(|k| res.mu_at_grid(k).is_finite()).collect();
     let pv = [p.r_ref_m, p.gamma_ref_rad, p.beta_ref_rad, p.gamma_ee_rad, p.beta_ee_rad, p.psi_ee_rad];
     if a.csv {
         println!("lambda_deg,mu,admissible");
@@ -211,7 +211,7 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
             peaks: res.peaks().iter().map(jpeak).collect(),
             global: res.global_peak().as_ref().map(jpeak),
             lambda_deg: lam_deg,
-            mu: res.profile[..n].iter().map(|v| v.is_finite().then_some(*v)).collect(),
+            mu: (0..n).map(|k| Some(res.mu_at_grid(k)).filter(|v| v.is_finite())).collect(),
         };
         println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
         return Ok(());

@@ -188,6 +188,7 @@ struct AtanJoint {
     sin_off: f64,
     lim: f64,
     cos_lim: f64,
+    sin_lim: f64,
     joint: u8,
 }
 
@@ -224,7 +225,8 @@ impl JointFunctions {
         let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64| {
             let l = lim(joint as usize - 1);
             let (so, co) = off.sin_cos();
-            AtanJoint { y, x, off, cos_off: co, sin_off: so, lim: l, cos_lim: l.cos(), joint }
+            let (sl, cl) = l.sin_cos();
+            AtanJoint { y, x, off, cos_off: co, sin_off: so, lim: l, cos_lim: cl, sin_lim: sl, joint }
         };
         // Coefficients [a_s, b_c, c] of sλ, cλ, 1. Wrist terms use
         // cos(γ_EE − λ) = cγ cλ + sγ sλ and sin(γ_EE − λ) = sγ cλ − cγ sλ.
@@ -262,7 +264,7 @@ impl JointFunctions {
             // rotate (x, y) by off: the angle becomes off + atan2(y, x)
             let xr = x * j.cos_off - y * j.sin_off;
             let yr = x * j.sin_off + y * j.cos_off;
-            let rho = xr.hypot(yr);
+            let rho = (xr * xr + yr * yr).sqrt();
             let inside = if rho > 0.0 { xr >= rho * j.cos_lim } else { super::rotation::wrap_angle(j.off).abs() <= j.lim };
             if !inside {
                 return false;
@@ -279,11 +281,11 @@ impl JointFunctions {
         true
     }
 
-    fn events(&self, out: &mut [(f64, JointBound); MAX_EVENTS]) -> usize {
+    fn events(&self, out: &mut [Event; MAX_EVENTS]) -> usize {
         let mut n = 0;
-        let mut push = |l: f64, b: JointBound| {
+        let mut push = |c: f64, s: f64, bound: JointBound| {
             if n < MAX_EVENTS {
-                out[n] = (l, b);
+                out[n] = Event { lam: s.atan2(c), c, s, bound };
                 n += 1;
             }
         };
@@ -291,9 +293,11 @@ impl JointFunctions {
             if self.unlimited[j.joint as usize - 1] {
                 continue;
             }
-            for (target, side) in [(j.lim, LimitSide::Upper), (-j.lim, LimitSide::Lower)] {
+            // sin and cos of c0 = ±lim − off, by the angle-difference identities
+            let (sl, cl, so, co) = (j.sin_lim, j.cos_lim, j.sin_off, j.cos_off);
+            let targets = [(sl * co - cl * so, cl * co + sl * so, LimitSide::Upper), (-sl * co - cl * so, cl * co - sl * so, LimitSide::Lower)];
+            for (sc, cc, side) in targets {
                 // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
-                let (sc, cc) = (target - j.off).sin_cos();
                 let a = j.y[0] * cc - j.x[0] * sc;
                 let b = j.y[1] * cc - j.x[1] * sc;
                 let d = j.x[2] * sc - j.y[2] * cc;
@@ -301,7 +305,7 @@ impl JointFunctions {
                     let y = j.y[0] * sl + j.y[1] * cl + j.y[2];
                     let x = j.x[0] * sl + j.x[1] * cl + j.x[2];
                     if x * cc + y * sc > 0.0 {
-                        push(sl.atan2(cl), JointBound { joint: j.joint, side });
+                        push(cl, sl, JointBound { joint: j.joint, side });
                     }
                 }
             }
@@ -311,11 +315,20 @@ impl JointFunctions {
                 continue;
             }
             for (cl, sl) in solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a).into_iter().flatten() {
-                push(sl.atan2(cl), JointBound { joint: j.joint, side: j.side });
+                push(cl, sl, JointBound { joint: j.joint, side: j.side });
             }
         }
         n
     }
+}
+
+/// A candidate λ where one joint reaches one of its limits.
+#[derive(Clone, Copy, Debug)]
+struct Event {
+    lam: f64,
+    c: f64,
+    s: f64,
+    bound: JointBound,
 }
 
 /// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d`: none, or two (equal at tangency).
@@ -361,13 +374,13 @@ pub fn admissible_set_with(
         return Err(KinError::ElbowLimit);
     }
     let jf = JointFunctions::new(robot, p, tri, branch, margin_rad);
-    let mut ev = [(0.0, JointBound { joint: 0, side: LimitSide::Lower }); MAX_EVENTS];
+    let mut ev = [Event { lam: 0.0, c: 1.0, s: 0.0, bound: JointBound { joint: 0, side: LimitSide::Lower } }; MAX_EVENTS];
     let n = jf.events(&mut ev);
     let ev = &mut ev[..n];
     // insertion sort: n ≤ 20
     for i in 1..ev.len() {
         let mut k = i;
-        while k > 0 && ev[k - 1].0 > ev[k].0 {
+        while k > 0 && ev[k - 1].lam > ev[k].lam {
             ev.swap(k - 1, k);
             k -= 1;
         }
@@ -383,10 +396,21 @@ pub fn admissible_set_with(
     let mut adm = [false; MAX_EVENTS];
     let mut width = [0.0; MAX_EVENTS];
     for i in 0..n {
-        let lo = ev[i].0;
-        let hi = if i + 1 < n { ev[i + 1].0 } else { ev[0].0 + 2.0 * PI };
-        width[i] = hi - lo;
-        let (s, c) = (0.5 * (lo + hi)).sin_cos();
+        let a = ev[i];
+        let b = if i + 1 < n { ev[i + 1] } else { ev[0] };
+        let w = if i + 1 < n { b.lam - a.lam } else { b.lam + 2.0 * PI - a.lam };
+        width[i] = w;
+        // The arc's midpoint direction is the normalized sum of its end
+        // directions (negated for arcs wider than π): no trigonometry.
+        let (sc, ss) = (a.c + b.c, a.s + b.s);
+        let norm = (sc * sc + ss * ss).sqrt();
+        let (c, s) = if (w - PI).abs() > 1e-3 && norm > 1e-6 {
+            let k = if w < PI { 1.0 / norm } else { -1.0 / norm };
+            (sc * k, ss * k)
+        } else {
+            let (s, c) = (a.lam + 0.5 * w).sin_cos();
+            (c, s)
+        };
         adm[i] = jf.admissible_at(c, s);
     }
     // Zero-width arcs (coincident candidates) neither split nor extend an interval.
@@ -404,13 +428,13 @@ pub fn admissible_set_with(
         if !real(i) {
             continue;
         }
-        let lam = ev[i].0 + if idx >= n { 2.0 * PI } else { 0.0 };
+        let lam = ev[i].lam + if idx >= n { 2.0 * PI } else { 0.0 };
         if adm[i] {
             if run_lo.is_none() {
-                run_lo = Some((lam, ev[i].1));
+                run_lo = Some((lam, ev[i].bound));
             }
         } else if let Some((lo, lo_b)) = run_lo.take() {
-            set.push(make_interval(lo, lo_b, lam, ev[i].1));
+            set.push(make_interval(lo, lo_b, lam, ev[i].bound));
         }
     }
     let k = set.len as usize;

@@ -116,8 +116,11 @@ impl NullSpaceCoeffs {
     }
 
     /// μ² at the arm angle with cosine `cl` and sine `sl` (A1 with A3–A7
-    /// substituted). Branch-free; c3² = (s2c3)²/s2² is taken as 0 where
-    /// s2 = 0 (its limit along the self-motion), likewise c5². No alloc.
+    /// substituted). Branch-free, one division. Terms 1 and 2 of A1 carry
+    /// c5² = (s6c5)²/s6² and c3² = (s2c3)²/s2², ratios of quantities that
+    /// vanish together at the wrist/shoulder singularity; they are put over
+    /// the common denominator s2²·s6², floored at 1e-300, so the value stays
+    /// finite (→ the other terms' limit) where s2 or s6 is 0. No alloc.
     #[inline(always)]
     pub fn mu_squared(&self, cl: f64, sl: f64) -> f64 {
         let c2 = self.a2 + self.b2 * cl;
@@ -127,16 +130,11 @@ impl NullSpaceCoeffs {
         let s6c5 = self.p5 * cg + self.q5;
         let s2s = (1.0 - c2 * c2).max(0.0);
         let s6s = (1.0 - c6 * c6).max(0.0);
-        // c3² and c5² are ratios of two quantities that vanish together at the
-        // shoulder/wrist singularity; the floor keeps them finite and ≤ 1.
-        let c3s = (s2c3 * s2c3 / s2s.max(TINY)).min(1.0);
-        let c5s = (s6c5 * s6c5 / s6s.max(TINY)).min(1.0);
         let k = &self.k;
-        k[0] * c5s * c6 * c6 * s2s
-            + k[1] * c2 * c2 * c3s * s6s
-            + (k[2] + k[5]) * s2s * s6s
-            + k[3] * s6c5 * c6 * s2s
-            + k[4] * c2 * s2c3 * s6s
+        let a = s6c5 * c6 * s2s;
+        let b = c2 * s2c3 * s6s;
+        let ratio = (k[0] * a * a + k[1] * b * b) / (s2s * s6s).max(TINY);
+        ratio + (k[2] + k[5]) * s2s * s6s + k[3] * a + k[4] * b
     }
 
     /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
@@ -146,12 +144,44 @@ impl NullSpaceCoeffs {
         self.mu_squared(c, s).max(0.0).sqrt()
     }
 
-    /// Fills `out[i] = μ²(cos_tab[i], sin_tab[i])`; the loop vectorizes. No alloc.
+    /// Fills `out[i] = μ²(cos_tab[i], sin_tab[i])` (μ², not μ: the sweep
+    /// compares μ², which orders like μ and saves a square root) over the
+    /// shortest of the three slices. Uses AVX-512 or AVX2+FMA when the CPU
+    /// has them (detected at run time), else portable code; results agree
+    /// to rounding. No alloc.
     #[inline]
-    pub fn mu_squared_slice(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
-            *o = self.mu_squared(c, s);
+    pub fn mu_slice(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the feature was detected at run time.
+                return unsafe { self.mu_slice_avx512(cos_tab, sin_tab, out) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: the features were detected at run time.
+                return unsafe { self.mu_slice_avx2(cos_tab, sin_tab, out) };
+            }
         }
+        self.mu_slice_portable(cos_tab, sin_tab, out)
+    }
+
+    #[inline(always)]
+    fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
+            *o = self.mu_squared(c, s).max(0.0);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn mu_slice_avx512(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        self.mu_slice_portable(cos_tab, sin_tab, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn mu_slice_avx2(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        self.mu_slice_portable(cos_tab, sin_tab, out)
     }
 }
 

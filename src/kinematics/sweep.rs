@@ -117,9 +117,10 @@ impl Peak {
 /// Everything one sweep found. Fixed capacity; fill with [`sweep`].
 #[derive(Clone, Debug)]
 pub struct SweepResult {
-    /// μ at grid point k, NaN where λ_k is inadmissible (length [`SweepGrid::len`]).
-    pub profile: [f64; MAX_GRID_POINTS],
-    /// Number of valid entries in `profile`.
+    /// μ² at grid point k, NaN where λ_k is inadmissible (first
+    /// [`SweepResult::n_grid`] entries); see [`SweepResult::mu_at_grid`].
+    pub profile_mu_sq: [f64; MAX_GRID_POINTS],
+    /// Number of valid entries in `profile_mu_sq`.
     pub n_grid: usize,
     peaks: [Peak; MAX_PEAKS],
     n_peaks: u8,
@@ -129,23 +130,37 @@ pub struct SweepResult {
     pub evaluations: u32,
     /// True if more than [`MAX_PEAKS`] peaks were found and some were dropped.
     pub truncated: bool,
+    /// Scratch space for one interval's samples (kept here so the sweep
+    /// neither allocates nor clears a large stack array per interval).
+    scratch: [f64; MAX_GRID_POINTS + 3],
 }
 
 impl Default for SweepResult {
     fn default() -> Self {
         SweepResult {
-            profile: [f64::NAN; MAX_GRID_POINTS],
+            profile_mu_sq: [f64::NAN; MAX_GRID_POINTS],
             n_grid: 0,
             peaks: [Peak::NONE; MAX_PEAKS],
             n_peaks: 0,
             global: None,
             evaluations: 0,
             truncated: false,
+            scratch: [0.0; MAX_GRID_POINTS + 3],
         }
     }
 }
 
 impl SweepResult {
+    /// μ at grid point k (NaN if inadmissible or out of range).
+    #[inline]
+    pub fn mu_at_grid(&self, k: usize) -> f64 {
+        if k < self.n_grid {
+            self.profile_mu_sq[k].sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+
     /// The local maxima, in interval order and increasing λ within each.
     #[inline]
     pub fn peaks(&self) -> &[Peak] {
@@ -179,7 +194,13 @@ impl SweepResult {
     }
 }
 
-/// One sample of μ along an interval.
+#[inline]
+fn mu2_at(c: &NullSpaceCoeffs, lambda_rad: f64) -> f64 {
+    let (s, co) = lambda_rad.sin_cos();
+    c.mu_squared(co, s).max(0.0)
+}
+
+/// One sample of μ² along an interval.
 #[derive(Clone, Copy)]
 struct Sample {
     lambda: f64,
@@ -193,7 +214,7 @@ struct Sample {
 pub fn sweep(coeffs: &NullSpaceCoeffs, set: &AdmissibleSet, grid: &SweepGrid, out: &mut SweepResult) {
     let n = grid.n;
     out.n_grid = n;
-    out.profile[..n].fill(f64::NAN);
+    out.profile_mu_sq[..n].fill(f64::NAN);
     out.n_peaks = 0;
     out.global = None;
     out.truncated = false;
@@ -234,77 +255,108 @@ fn sweep_interval(coeffs: &NullSpaceCoeffs, iv: &ArmAngleInterval, index: u8, gr
     let n = grid.n;
     let full = iv.is_full_circle();
     let (k0, k1) = if full { (0, n) } else { grid_range(iv, grid) };
-    // Evaluate μ² on the (at most two) contiguous table slices, then μ.
+    // μ on the (at most two) contiguous table slices of this interval.
     let mut k = k0;
     while k < k1 {
         let start = k % n;
         let len = (k1 - k).min(n - start);
-        let dst = &mut out.profile[start..start + len];
-        coeffs.mu_squared_slice(&grid.cos[start..start + len], &grid.sin[start..start + len], dst);
-        for v in dst.iter_mut() {
-            *v = v.max(0.0).sqrt();
-        }
+        let (c, s) = (&grid.cos[start..start + len], &grid.sin[start..start + len]);
+        coeffs.mu_slice(c, s, &mut out.profile_mu_sq[start..start + len]);
         k += len;
     }
     out.evaluations += (k1 - k0) as u32;
-    let n_inner = k1 - k0;
-    // Sample sequence: [lo end] grid points [hi end]; a midpoint if the arc
-    // holds no grid point.
-    let lo = Sample { lambda: iv.lo_rad, mu: if full { 0.0 } else { coeffs.mu_at(iv.lo_rad) } };
-    let hi = Sample { lambda: iv.hi_rad, mu: if full { 0.0 } else { coeffs.mu_at(iv.hi_rad) } };
-    let mid = 0.5 * (iv.lo_rad + iv.hi_rad);
-    let mid_s = Sample { lambda: mid, mu: coeffs.mu_at(mid) };
-    if !full {
-        out.evaluations += 2;
+    let step = grid.step_rad;
+    if full {
+        // cyclic comparisons on the profile itself
+        let p = &out.profile_mu_sq[..n];
+        let mut found = [0usize; MAX_PEAKS];
+        let mut nf = 0;
+        for i in 0..n {
+            let prev = p[if i == 0 { n - 1 } else { i - 1 }];
+            let next = p[if i + 1 == n { 0 } else { i + 1 }];
+            if p[i] > prev && p[i] >= next && nf < MAX_PEAKS {
+                found[nf] = i;
+                nf += 1;
+            }
+        }
+        for &i in &found[..nf] {
+            let lam = grid.lambda(i);
+            let pv = Sample { lambda: lam - step, mu: out.profile_mu_sq[if i == 0 { n - 1 } else { i - 1 }] };
+            let cur = Sample { lambda: lam, mu: out.profile_mu_sq[i] };
+            let nx = Sample { lambda: lam + step, mu: out.profile_mu_sq[if i + 1 == n { 0 } else { i + 1 }] };
+            let (l, mu, ev) = refine(coeffs, pv, cur, nx);
+            out.evaluations += ev;
+            out.push_peak(Peak { lambda_rad: super::rotation::wrap_angle(l), mu: mu.sqrt(), interval: index, kind: PeakKind::Interior });
+        }
+        return;
     }
-    let grid_sample = |k: usize, out: &SweepResult| {
-        let lam = grid.lambda(k % n) + if k >= n { 2.0 * PI } else { 0.0 };
-        Sample { lambda: lam, mu: out.profile[k % n] }
-    };
-    let m = if full { n } else if n_inner == 0 { 3 } else { n_inner + 2 };
-    let at = |i: usize, out: &SweepResult| -> Sample {
-        if full {
-            grid_sample(i % n, out)
-        } else if n_inner == 0 {
-            [lo, mid_s, hi][i]
-        } else if i == 0 {
-            lo
+    // Bounded arc: samples [lo end, grid points, hi end] in one contiguous
+    // buffer (plus the midpoint when no grid point falls inside).
+    let inner = k1 - k0;
+    let m = if inner == 0 { 3 } else { inner + 2 };
+    let lam_at = |i: usize| -> f64 {
+        if i == 0 {
+            iv.lo_rad
         } else if i == m - 1 {
-            hi
+            iv.hi_rad
+        } else if inner == 0 {
+            0.5 * (iv.lo_rad + iv.hi_rad)
         } else {
-            grid_sample(k0 + i - 1, out)
+            let kk = k0 + i - 1;
+            grid.lambda(kk % n) + if kk >= n { 2.0 * PI } else { 0.0 }
         }
     };
-    for i in 0..m {
-        let cur = at(i, out);
-        let prev = if i > 0 { Some(at(i - 1, out)) } else if full { Some(at(m - 1, out)) } else { None };
-        let next = if i + 1 < m { Some(at(i + 1, out)) } else if full { Some(at(0, out)) } else { None };
-        match (prev, next) {
-            (None, Some(nx)) if cur.mu >= nx.mu => {
-                out.push_peak(Peak { lambda_rad: cur.lambda, mu: cur.mu, interval: index, kind: PeakKind::AtLowerEnd })
+    // Peaks found: (sample index, kind) plus their bracketing samples.
+    let mut found = [(0usize, PeakKind::Interior, [Sample { lambda: 0.0, mu: 0.0 }; 3]); MAX_PEAKS];
+    let mut nf = 0;
+    {
+        let vals = &mut out.scratch;
+        vals[0] = mu2_at(coeffs, iv.lo_rad);
+        if inner == 0 {
+            vals[1] = mu2_at(coeffs, 0.5 * (iv.lo_rad + iv.hi_rad));
+        } else {
+            let mut k = k0;
+            let mut w = 1;
+            while k < k1 {
+                let start = k % n;
+                let len = (k1 - k).min(n - start);
+                vals[w..w + len].copy_from_slice(&out.profile_mu_sq[start..start + len]);
+                w += len;
+                k += len;
             }
-            (Some(pv), None) if cur.mu > pv.mu => {
-                out.push_peak(Peak { lambda_rad: cur.lambda, mu: cur.mu, interval: index, kind: PeakKind::AtUpperEnd })
-            }
-            (Some(pv), Some(nx)) if cur.mu > pv.mu && cur.mu >= nx.mu => {
-                let mut pv = pv;
-                let mut nx = nx;
-                if full {
-                    // keep the triple ordered across the wrap
-                    if pv.lambda > cur.lambda {
-                        pv.lambda -= 2.0 * PI;
-                    }
-                    if nx.lambda < cur.lambda {
-                        nx.lambda += 2.0 * PI;
-                    }
-                }
-                let (lam, mu, evals) = refine(coeffs, pv, cur, nx);
-                out.evaluations += evals;
-                let lam = if full { super::rotation::wrap_angle(lam) } else { lam };
-                out.push_peak(Peak { lambda_rad: lam, mu, interval: index, kind: PeakKind::Interior });
-            }
-            _ => {}
         }
+        vals[m - 1] = mu2_at(coeffs, iv.hi_rad);
+        let v = &vals[..m];
+        let mut note = |i: usize, kind: PeakKind| {
+            if nf < MAX_PEAKS {
+                let smp = |j: usize| Sample { lambda: lam_at(j), mu: v[j] };
+                let tri = if kind == PeakKind::Interior { [smp(i - 1), smp(i), smp(i + 1)] } else { [smp(i); 3] };
+                found[nf] = (i, kind, tri);
+                nf += 1;
+            }
+        };
+        if v[0] >= v[1] {
+            note(0, PeakKind::AtLowerEnd);
+        }
+        for i in 1..m - 1 {
+            if v[i] > v[i - 1] && v[i] >= v[i + 1] {
+                note(i, PeakKind::Interior);
+            }
+        }
+        if v[m - 1] > v[m - 2] {
+            note(m - 1, PeakKind::AtUpperEnd);
+        }
+    }
+    out.evaluations += if inner == 0 { 3 } else { 2 };
+    for &(_, kind, [a, b, c]) in &found[..nf] {
+        let (l, mu2) = if kind == PeakKind::Interior {
+            let (l, mu2, ev) = refine(coeffs, a, b, c);
+            out.evaluations += ev;
+            (l, mu2)
+        } else {
+            (b.lambda, b.mu)
+        };
+        out.push_peak(Peak { lambda_rad: l, mu: mu2.sqrt(), interval: index, kind });
     }
 }
 
@@ -322,8 +374,8 @@ fn parabola_vertex(a: Sample, b: Sample, c: Sample) -> f64 {
     (x2 - 0.5 * num / den).clamp(x1, x3)
 }
 
-/// Two steps of successive parabolic interpolation on a bracketing triple
-/// (a < b < c, μ(b) ≥ μ(a), μ(c)); returns the best point seen. Bounded: 2
+/// Two steps of successive parabolic interpolation on μ² over a bracketing
+/// triple (a < b < c, μ²(b) ≥ μ²(a), μ²(c)); returns the best point seen. Bounded: 2
 /// evaluations.
 fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f64, u32) {
     let (mut a, mut b, mut c) = (a, b, c);
@@ -333,7 +385,7 @@ fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f6
         if (v - b.lambda).abs() < 1e-13 {
             break;
         }
-        let s = Sample { lambda: v, mu: coeffs.mu_at(v) };
+        let s = Sample { lambda: v, mu: mu2_at(coeffs, v) };
         if s.mu > best.mu {
             best = s;
         }
