@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# THE test command: builds, runs every Rust test (with and without the ROS
+# feature), keeps the benches compiling, installs the Python test
+# environment if needed and runs the rclpy black-box tests of the real
+# binaries inside a private network namespace (DDS never leaves the host).
+#
+#   launch_scripts/test.sh                 # everything
+#   launch_scripts/test.sh -- -k tracking  # extra args go to pytest
+#
+# Environment: ROS_DOMAIN_ID (default 42 inside the private namespace),
+# ARMANGLE_SKIP_RUST=1 to go straight to the Python tests (local use only;
+# ignored when CI=true), PYTEST_TIMEOUT_S (default 1500).
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+cd "$ARMANGLE_ROOT"
+
+PYTEST_ARGS=()
+if [[ "${1:-}" == "--" ]]; then
+    shift
+    PYTEST_ARGS=("$@")
+fi
+
+T0=$SECONDS
+declare -a SUMMARY=()
+step() {
+    local name="$1"
+    shift
+    local t=$SECONDS
+    log "=== $name"
+    "$@"
+    SUMMARY+=("$(printf '%-45s %4ds' "$name" $((SECONDS - t)))")
+}
+
+if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
+    # One profile (release) for everything: the binaries, the tests and the
+    # benches then share one set of compiled dependencies.
+    step "cargo build --release --bins" cargo build --release --bins
+    step "cargo test --release" cargo test --release
+    step "cargo test --release --no-default-features --lib --tests" \
+        cargo test --release --no-default-features --lib --tests
+    step "cargo bench --no-run" cargo bench --no-run
+else
+    log "ARMANGLE_SKIP_RUST=1: skipping the Rust steps (binaries must be built)"
+fi
+
+for b in armangle_node srs_sim armangle; do
+    [[ -x "$ARMANGLE_BIN/$b" ]] || die "missing $ARMANGLE_BIN/$b (cargo build --release --bins)"
+done
+
+step "python venv (.venv)" ensure_venv
+
+mkdir -p "$ARMANGLE_ROOT/out/test-logs"
+run_pytest() {
+    # Inside the private namespace: loopback only, so DDS stays on the host.
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+    export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+    export PYTHONDONTWRITEBYTECODE=1
+    # Our own timeout so that a hung DDS test can never hang CI.
+    timeout --signal=INT --kill-after=30 "${PYTEST_TIMEOUT_S:-1500}" \
+        "$ARMANGLE_PY" -m pytest tests/python -ra --durations=15 \
+        -p no:cacheprovider --junitxml=out/test-logs/pytest.xml "$@"
+}
+export -f run_pytest log die
+export ARMANGLE_PY ARMANGLE_ROOT
+if in_private_netns; then
+    step "pytest (rclpy black-box)" run_pytest ${PYTEST_ARGS[@]+"${PYTEST_ARGS[@]}"}
+else
+    step "pytest (rclpy black-box, private netns)" \
+        run_in_private_netns bash -c 'set -euo pipefail; cd "$ARMANGLE_ROOT"; run_pytest "$@"' run-pytest \
+        ${PYTEST_ARGS[@]+"${PYTEST_ARGS[@]}"}
+fi
+
+log "=== all tests passed in $((SECONDS - T0))s"
+for s in "${SUMMARY[@]}"; do log "    $s"; done
