@@ -134,18 +134,6 @@ install_cleanup_trap() {
     trap 'exit 143' TERM
 }
 
-# Exit status of the first tracked process that has died, or nothing.
-first_dead_tracked() {
-    local i
-    for ((i = 0; i < ${#ARMANGLE_PIDS[@]}; i++)); do
-        if ! pid_alive "${ARMANGLE_PIDS[$i]}"; then
-            echo "${ARMANGLE_PID_NAMES[$i]}"
-            return 0
-        fi
-    done
-    return 1
-}
-
 # ------------------------------------------------------ network namespace
 # Inside a fresh network namespace: bring up loopback and route multicast
 # over it (RustDDS discovers by multicast); there is no other interface, so

@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Live one-line status of a running armangle_node, for demo.sh.
+
+Listens to /diagnostics (status "armangle_node", 1 Hz) and to
+/forward_position_controller/commands (rate measured here), and prints
+
+  12.0s  1000 Hz  λ  -31.2° → -30.0°  μ 0.1412 / best 0.1431 (98.7%)  tracking  sw 3  p99 21us
+
+refreshed in place on a terminal (one line per report otherwise).
+Run with the project's venv: .venv/bin/python launch_scripts/status.py
+Options: --duration S (exit after S seconds), --plain (never redraw).
+"""
+
+import argparse
+import math
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+
+def fnum(values, key):
+    try:
+        return float(values[key])
+    except (KeyError, ValueError):
+        return math.nan
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=0.0, help="exit after this many seconds (0 = run until Ctrl-C)")
+    ap.add_argument("--plain", action="store_true", help="print one line per report instead of redrawing")
+    ap.add_argument("--status-name", default="armangle_node")
+    args = ap.parse_args(argv)
+    redraw = sys.stdout.isatty() and not args.plain
+
+    rclpy.init()
+    node = rclpy.create_node("armangle_status")
+    state = {"cmds": 0, "last_cmds": 0, "last_t": time.monotonic(), "rate": 0.0, "diag": None, "sim": None}
+
+    def on_cmd(_msg):
+        state["cmds"] += 1
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name == args.status_name:
+                state["diag"] = {kv.key: kv.value for kv in st.values}
+                state["diag"]["__message"] = st.message
+            elif st.name == "srs_sim":
+                state["sim"] = {kv.key: kv.value for kv in st.values}
+
+    node.create_subscription(Float64MultiArray, "/forward_position_controller/commands", on_cmd,
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE))
+
+    t_start = time.monotonic()
+    next_print = t_start + 1.0
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.05)
+            now = time.monotonic()
+            if now < next_print:
+                continue
+            next_print += 1.0
+            dt = now - state["last_t"]
+            state["rate"] = (state["cmds"] - state["last_cmds"]) / dt if dt > 0 else 0.0
+            state["last_cmds"], state["last_t"] = state["cmds"], now
+            print_line(now - t_start, state, redraw)
+            if args.duration and now - t_start >= args.duration:
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if redraw:
+            sys.stdout.write("\n")
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def print_line(t, state, redraw):
+    d = state["diag"]
+    if d is None:
+        line = f"{t:6.1f}s  {state['rate']:5.0f} Hz  (no diagnostics from armangle_node yet)"
+    else:
+        mu, best = fnum(d, "mu"), fnum(d, "mu_best_global")
+        pct = 100.0 * mu / best if best > 0 else math.nan
+        sim = state["sim"] or {}
+        viol = sim.get("limit_violations", "?")
+        line = (f"{t:6.1f}s  {state['rate']:5.0f} Hz  λ {fnum(d, 'lambda_deg'):7.1f}° → {fnum(d, 'lambda_goal_deg'):7.1f}°  "
+                f"μ {mu:.4f} / best {best:.4f} ({pct:5.1f}%)  {d.get('state', d.get('__message', '?'))}  "
+                f"sw {d.get('switches', '?')}  p99 {d.get('cycle_compute_us_p99', '?')}us  sim violations {viol}")
+    if redraw:
+        sys.stdout.write("\r\x1b[2K" + line)
+    else:
+        sys.stdout.write(line + "\n")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,257 @@
+"""Bad input, each followed by recovery. In every case: no non-finite and
+no limit-violating command (checked on every command by the probe, and by
+srs_sim's counters), the node's diagnostics say why, and valid input
+brings it back to tracking.
+
+Order matters only in that each test starts from, and ends in, tracking a
+valid target near home."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+import kin
+import poses
+
+# Short timeouts (set by parameters below) keep the module fast; the
+# behaviour under test does not depend on the values.
+NODE_ARGS = ["-p", "target_timeout_s:=0.5", "-p", "joint_state_timeout_s:=0.1"]
+NEARLY_UNIT_DEVIATION = 1e-5
+
+
+@pytest.fixture(scope="module")
+def base(stack, probe):
+    """A valid target (FK of a configuration near home), tracked."""
+    q = poses.rad(poses.TOUR_DEG[0])
+    probe.stream_q(probe.current_q())
+    probe.wait_state("tracking", timeout=5)
+    stack.go_to(q)
+    return q
+
+
+def _valid(probe, q):
+    p, qv = kin.pose_msg_fields(q)
+    return p, qv
+
+
+def _commands_held(probe, t0, t1, tol=1e-9):
+    cmds = np.array([c for _, c in probe.commands.since(t0, t1)])
+    assert len(cmds) > 0.9 * 1000 * (t1 - t0), f"only {len(cmds)} commands while holding ({t1-t0:.1f}s)"
+    ptp = np.ptp(cmds, axis=0).max()
+    assert ptp <= tol, f"commands moved by {math.degrees(ptp):.4f} deg while holding"
+    return cmds
+
+
+def _recover(probe, stack, q):
+    t = time.monotonic()
+    probe.stream_q(q)
+    probe.wait_state("tracking", timeout=5, after=t)
+    q_now = stack.wait_settled_on(*kin.fk(q), timeout=10)
+    return q_now
+
+
+def _counter(probe, key, after):
+    d = probe.wait_diag(lambda d: True, 3, after=after)
+    return d.f(key), d
+
+
+def _bad_stream(probe, q, mutate, period=0.01):
+    p, qv = _valid(probe, q)
+    p2, qv2, frame = mutate(np.array(p), np.array(qv))
+    probe.stream_target(lambda t: (p2, qv2, frame), period)
+
+
+@pytest.mark.parametrize("case,key", [
+    ("nan_position", "rejected_nonfinite"),
+    ("inf_position", "rejected_nonfinite"),
+    ("nan_quaternion", "rejected_nonfinite"),
+    ("non_unit_quaternion", "rejected_quaternion"),
+    ("zero_quaternion", "rejected_quaternion"),
+    ("wrong_frame", "rejected_frame"),
+])
+def test_rejected_target_then_recovery(probe, stack, base, case, key):
+    mutations = {
+        "nan_position": lambda p, qv: (np.array([math.nan, p[1], p[2]]), qv, "world"),
+        "inf_position": lambda p, qv: (np.array([p[0], math.inf, p[2]]), qv, "world"),
+        "nan_quaternion": lambda p, qv: (p, np.array([qv[0], math.nan, qv[2], qv[3]]), "world"),
+        "non_unit_quaternion": lambda p, qv: (p, qv * 1.5, "world"),
+        "zero_quaternion": lambda p, qv: (p, np.zeros(4), "world"),
+        "wrong_frame": lambda p, qv: (p, qv, "base_link"),
+    }
+    t0 = time.monotonic()
+    before, _ = _counter(probe, key, t0)
+    cmd_before = probe.commands.last()[1]
+    _bad_stream(probe, base, mutations[case])
+    # Only bad targets now: each is rejected and counted, and after the
+    # timeout the node holds because its last valid target went stale.
+    d = probe.wait_state("holding: stale target", timeout=3, after=t0)
+    assert d.f(key) > before, f"{key} did not grow: {before} -> {d.f(key)}"
+    assert d.values.get("hold_reason"), f"no hold_reason while holding: {d.values}"
+    t1 = time.monotonic()
+    time.sleep(0.5)
+    held = _commands_held(probe, t1, time.monotonic())
+    # It held where it was: no jump toward anything.
+    assert np.abs(held[0] - cmd_before).max() < math.radians(0.5)
+    stack.assert_sim_clean()
+    _recover(probe, stack, base)
+
+
+def test_nearly_unit_quaternion_accepted(probe, stack, base):
+    t0 = time.monotonic()
+    d0 = probe.wait_diag(lambda d: True, 3, after=t0)
+    rej0, rec0 = d0.f("rejected_quaternion"), d0.f("targets_received")
+    _bad_stream(probe, base, lambda p, qv: (p, qv * (1 + NEARLY_UNIT_DEVIATION), "world"))
+    time.sleep(1.5)
+    d = probe.wait_diag(lambda d: True, 3)
+    assert d.values["state"] == "tracking", d.values
+    assert d.f("rejected_quaternion") == rej0, "a quaternion of norm 1 + 1e-5 was rejected"
+    assert d.f("targets_received") > rec0 + 50
+    _recover(probe, stack, base)
+
+
+def test_unreachable_target_holds_then_recovers(probe, stack, base):
+    t0 = time.monotonic()
+    cmd_before = probe.commands.last()[1]
+    p, qv = _valid(probe, base)
+    far = np.array([1.5, 0.8, 0.9])  # 1.9 m from the shoulder; the arm reaches < 1 m
+    probe.stream_static(far, qv)
+    d = probe.wait_state("holding: target unreachable", timeout=3, after=t0)
+    assert d.values.get("hold_reason"), d.values
+    t1 = time.monotonic()
+    time.sleep(0.5)
+    held = _commands_held(probe, t1, time.monotonic())
+    assert np.abs(held[0] - cmd_before).max() < math.radians(0.5)
+    stack.assert_sim_clean()
+    _recover(probe, stack, base)
+
+
+def test_empty_admissible_set_holds_then_recovers(probe, stack, base):
+    # Wrist straight below the shoulder at 0.6 m: the upper arm would have to
+    # point at least 138° away from vertical (elbow triangle 0.42/0.40/0.60),
+    # beyond |q2| <= 120° - 2° for every arm angle and every branch, while
+    # the shoulder-wrist distance itself is fine (q4 = 96°).
+    r_sw = 0.6
+    alpha = math.acos((kin.D_SE**2 + r_sw**2 - kin.D_EW**2) / (2 * kin.D_SE * r_sw))
+    assert math.pi - alpha > kin.POS_LIMIT[1] - kin.LIMIT_MARGIN + math.radians(15)
+    q4 = math.pi - math.acos((kin.D_SE**2 + kin.D_EW**2 - r_sw**2) / (2 * kin.D_SE * kin.D_EW))
+    assert q4 < kin.POS_LIMIT[3] - kin.LIMIT_MARGIN
+    r_down = kin.rot_y(math.pi)  # flange z pointing down, continuing the arm
+    w = np.array([0.0, 0.0, kin.D_BS - r_sw])
+    p = w + r_down @ np.array([0.0, 0.0, kin.D_WF])
+    t0 = time.monotonic()
+    cmd_before = probe.commands.last()[1]
+    probe.stream_static(p, kin.quat_from_matrix(r_down))
+    d = probe.wait_state("holding: no admissible arm angle", timeout=3, after=t0)
+    assert d.values.get("hold_reason"), d.values
+    t1 = time.monotonic()
+    time.sleep(0.5)
+    held = _commands_held(probe, t1, time.monotonic())
+    assert np.abs(held[0] - cmd_before).max() < math.radians(0.5)
+    stack.assert_sim_clean()
+    _recover(probe, stack, base)
+
+
+def test_stale_target_holds_then_recovers(probe, stack, base):
+    probe.stop_stream()
+    t0 = time.monotonic()
+    d = probe.wait_state("holding: stale target", timeout=3, after=t0)
+    assert d.values.get("hold_reason"), d.values
+    t1 = time.monotonic()
+    time.sleep(0.5)
+    _commands_held(probe, t1, time.monotonic())
+    stack.assert_sim_clean()
+    _recover(probe, stack, base)
+
+
+def test_joint_states_missing_holds_then_recovers(probe, stack, base):
+    probe.stream_q(base)
+    t0 = time.monotonic()
+    stack.sim.pause()
+    try:
+        d = probe.wait_state("holding: joint states missing or stale", timeout=3, after=t0)
+        assert d.values.get("hold_reason"), d.values
+        t1 = time.monotonic()
+        time.sleep(0.5)
+        # Whatever it publishes meanwhile is the held command.
+        cmds = np.array([c for _, c in probe.commands.since(t1)])
+        if len(cmds):
+            assert np.ptp(cmds, axis=0).max() <= 1e-9, "commands moved without joint states"
+    finally:
+        stack.sim.resume()
+    t2 = time.monotonic()
+    probe.wait_state("tracking", timeout=5, after=t2)
+    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.assert_sim_clean()
+
+
+def test_joint_name_mismatch_rejected_then_recovers(probe, stack, base):
+    probe.stream_q(base)
+    q = probe.current_q()
+    t0 = time.monotonic()
+    d0 = probe.wait_diag(lambda d: True, 3, after=t0)
+    rej0 = d0.f("rejected_joint_state")
+    stack.sim.pause()
+    try:
+        wrong = [f"iiwa_joint_{i}" for i in range(1, 8)]
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end:
+            probe.publish_joint_state(wrong, q)
+            time.sleep(0.005)
+        d = probe.wait_diag(lambda d: True, 3)
+        assert d.f("rejected_joint_state") > rej0, f"rejected_joint_state did not grow: {rej0} -> {d.f('rejected_joint_state')}"
+        assert d.values["state"] == "holding: joint states missing or stale", d.values
+    finally:
+        stack.sim.resume()
+    t2 = time.monotonic()
+    probe.wait_state("tracking", timeout=5, after=t2)
+    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.assert_sim_clean()
+
+
+def test_joint_states_matched_by_name_not_order(probe, stack, base):
+    """Correct names in another order (and one extra joint) are accepted."""
+    probe.stream_q(base)
+    q = probe.current_q()
+    t0 = time.monotonic()
+    d0 = probe.wait_diag(lambda d: True, 3, after=t0)
+    rej0 = d0.f("rejected_joint_state")
+    order = [6, 2, 0, 4, 1, 5, 3]
+    names = [kin.JOINT_NAMES[i] for i in order] + ["gripper_finger"]
+    pos = [q[i] for i in order] + [0.01]
+    stack.sim.pause()
+    try:
+        t_end = time.monotonic() + 2.5
+        while time.monotonic() < t_end:
+            probe.publish_joint_state(names, pos)
+            time.sleep(0.004)
+        d = probe.wait_diag(lambda d: True, 3)
+        assert d.values["state"] == "tracking", f"permuted joint states were not accepted: {d.values}"
+        assert d.f("rejected_joint_state") == rej0
+        cmd = probe.commands.last()[1]
+        assert np.abs(cmd - q).max() < math.radians(0.1), np.degrees(cmd - q)
+    finally:
+        stack.sim.resume()
+    probe.wait_state("tracking", timeout=5)
+    stack.wait_settled_on(*kin.fk(base), timeout=10)
+
+
+def test_waiting_without_joint_states(probe, stack, base):
+    """A node with no joint state at all waits and commands nothing."""
+    from rosprobe import node_proc
+    stack.node.stop()
+    stack.sim.stop()
+    t0 = time.monotonic()
+    lonely = node_proc(log_name="bad_input-node-without-sim").start()
+    try:
+        d = probe.wait_state("waiting for joint states", timeout=15, after=t0)
+        assert d.values.get("state") == "waiting for joint states"
+        time.sleep(1.0)
+        assert probe.commands.count_since(t0) == 0, "commands published before any joint state"
+    finally:
+        lonely.stop()
+    # Bring the module's stack back for any later test.
+    stack.start()
+    probe.stream_q(probe.current_q())
+    probe.wait_state("tracking", timeout=5)

@@ -1,0 +1,119 @@
+"""Restarts: srs_sim restarted under a running node, and the node
+restarted (gracefully and by SIGKILL) under a running simulator, with the
+target still streaming. No jump in the commands: the first command after a
+restart equals the current joint state, the following ones respect the
+velocity limits, srs_sim counts no violation, and tracking resumes."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+import kin
+import poses
+from trajectories import PoseTrajectory
+
+FIRST_CMD_TOL_RAD = math.radians(0.5)
+# Consecutive commands 1 ms apart; allow one lost sample between two.
+STEP_TOL = kin.VEL_LIMIT * 0.002 * 1.05 + 1e-9
+
+
+@pytest.fixture(scope="module")
+def tracking(stack, probe):
+    probe.stream_q(probe.current_q())
+    probe.wait_state("tracking", timeout=5)
+    return True
+
+
+def _assert_smooth(cmds, what):
+    if len(cmds) < 2:
+        return
+    steps = np.abs(np.diff(cmds, axis=0))
+    worst = np.max(steps / STEP_TOL, axis=1)
+    k = int(np.argmax(worst))
+    assert worst[k] <= 1.0, (f"{what}: command jump of {np.degrees(steps[k]).round(3).tolist()} deg "
+                             f"between consecutive commands #{k} and #{k+1}")
+
+
+def _first_command_after(probe, t):
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        cmds = probe.commands.since(t)
+        if cmds:
+            return cmds[0]
+        time.sleep(0.01)
+    raise AssertionError("no command after the restart")
+
+
+def test_restart_sim_under_running_node(probe, stack, tracking):
+    q_away = poses.rad(poses.TOUR_DEG[2])
+    stack.go_to(q_away)
+    t_stop = time.monotonic()
+    stack.sim.stop()
+    probe.wait_state("holding: joint states missing or stale", timeout=3, after=t_stop)
+    time.sleep(0.5)
+    t_start = time.monotonic()
+    stack.start_sim()
+    # The first joint state of the new simulator instance (at home).
+    js = probe.joint_states.since(t_start)
+    assert js, "no joint state after the restart"
+    t_js, q_js = js[0]
+    assert np.abs(q_js - kin.HOME).max() < 1e-6, "the restarted srs_sim did not start at home"
+    # The first command after the node saw it (2 ms for it to arrive there).
+    t_cmd, cmd = _first_command_after(probe, t_js + 0.002)
+    q_then = js[min(len(js) - 1, max(0, int((t_cmd - t_js) * 1000)))][1]
+    err = np.abs(cmd - q_then).max()
+    assert err < FIRST_CMD_TOL_RAD, (f"first command after the srs_sim restart is {math.degrees(err):.2f} deg from the "
+                                     f"joint state: {np.degrees(cmd).round(2).tolist()} vs {np.degrees(q_then).round(2).tolist()}")
+    probe.wait_state("tracking", timeout=5, after=t_js)
+    stack.wait_settled_on(*kin.fk(q_away), timeout=20)
+    _assert_smooth(np.array([c for _, c in probe.commands.since(t_js + 0.002)]), "after the srs_sim restart")
+    stack.assert_sim_clean()
+
+
+@pytest.mark.parametrize("how", ["sigint", "sigkill"])
+def test_restart_node_mid_motion(probe, stack, tracking, how):
+    q_a = probe.current_q()
+    q_b = poses.rad(poses.TOUR_DEG[3])
+    traj = PoseTrajectory.between_configs(q_a, q_b)
+    t0 = time.monotonic()
+    probe.stream_target(traj.target_fn(t0))
+    time.sleep(0.4 * traj.duration)
+    if how == "sigkill":
+        stack.node.kill()
+    else:
+        assert stack.node.stop() == 0, "armangle_node did not exit 0 on SIGINT"
+    t_down = time.monotonic()
+    time.sleep(0.3)
+    # The simulator holds its last command.
+    q_held = probe.current_q()
+    assert np.ptp(np.array([q for _, q in probe.joint_states.since(t_down + 0.05)]), axis=0).max() < 1e-9
+    t_start = time.monotonic()
+    stack.start_node()
+    t_cmd, cmd = _first_command_after(probe, t_start)
+    err = np.abs(cmd - q_held).max()
+    assert err < FIRST_CMD_TOL_RAD, (f"first command after the node restart ({how}) is {math.degrees(err):.2f} deg "
+                                     f"from the joint state")
+    time.sleep(max(0.0, t0 + traj.duration - time.monotonic()))
+    stack.wait_settled_on(*kin.fk(q_b), timeout=20)
+    _assert_smooth(np.array([c for _, c in probe.commands.since(t_start)]), f"after the node restart ({how})")
+    stack.assert_sim_clean()
+
+
+def test_restart_both_in_reverse_order(probe, stack, tracking):
+    """Node first, then the simulator: the node waits, then tracks."""
+    q_goal = poses.rad(poses.TOUR_DEG[0])
+    probe.stream_q(q_goal)
+    stack.node.stop()
+    stack.sim.stop()
+    t0 = time.monotonic()
+    stack.start_node(wait=False)
+    probe.wait_state("waiting for joint states", timeout=15, after=t0)
+    assert probe.commands.count_since(t0) == 0, "commands before any joint state"
+    stack.start_sim()
+    t_js = probe.joint_states.since(t0)[0][0]
+    t_cmd, cmd = _first_command_after(probe, t_js)
+    assert np.abs(cmd - kin.HOME).max() < FIRST_CMD_TOL_RAD
+    stack.wait_settled_on(*kin.fk(q_goal), timeout=20)
+    stack.assert_sim_clean()

@@ -1,0 +1,111 @@
+"""Tracking: smooth ruckig pose trajectories are followed. FK (numpy) of
+/joint_states is compared with the target at the same instant: bounded
+error and lag during motion, < 1 mm / 0.1° once the target stops."""
+
+import math
+import time
+
+import numpy as np
+
+import kin
+import poses
+from trajectories import PoseTrajectory, chain_fn
+
+# During motion (at ≤ 0.15 m/s and ≤ 0.5 rad/s): the flange stays this
+# close to the target of the same instant...
+MOTION_POS_TOL_M = 0.020
+MOTION_ROT_TOL_DEG = 2.0
+# ... and is at most this far behind it in time (median over the motion).
+LAG_TOL_S = 0.10
+FINAL_POS_TOL_M = 1e-3
+FINAL_ROT_TOL_DEG = 0.1
+
+
+def _track(probe, stack, segments, settle_s=3.0):
+    """Stream the segments back to back; return the joint-state samples
+    during the motion and the pose function."""
+    t0 = time.monotonic() + 0.05
+    fn, total, pose = chain_fn(segments, t0)
+    probe.stream_target(fn)
+    time.sleep(total + 0.05)
+    motion = probe.joint_states.since(t0, t0 + total)
+    r_end, p_end = pose(total)
+    q_final = stack.wait_settled_on(r_end, p_end, timeout=settle_s + 10.0)
+    return motion, pose, t0, total, q_final
+
+
+def _errors(motion, pose, t0, lag=0.0):
+    ep, er = [], []
+    for t, q in motion[::5]:
+        r_t, p_t = pose(t - t0 - lag)
+        a, b = kin.pose_error(q, r_t, p_t)
+        ep.append(a)
+        er.append(b)
+    return np.array(ep), np.degrees(er)
+
+
+def _lag(motion, pose, t0, total):
+    """Median time shift that best explains the position error."""
+    shifts = np.arange(0.0, 0.301, 0.005)
+    best = []
+    for t, q in motion[::25]:
+        tr = t - t0
+        if tr < 0.2 or tr > total - 0.2:
+            continue
+        _, p = kin.fk(q)
+        errs = [np.linalg.norm(p - pose(tr - s)[1]) for s in shifts]
+        best.append(shifts[int(np.argmin(errs))])
+    return float(np.median(best)) if best else 0.0
+
+
+def test_tracks_a_tour_of_ruckig_trajectories(probe, stack):
+    q0 = probe.current_q()
+    probe.stream_q(q0)
+    probe.wait_state("tracking", timeout=5)
+    qs = [q0] + [poses.rad(q) for q in poses.TOUR_DEG] + [poses.rad(poses.HOME_DEG)]
+    segments = [PoseTrajectory.between_configs(a, b) for a, b in zip(qs[:-1], qs[1:])]
+    total = sum(s.duration for s in segments)
+    assert 5 < total < 60, total
+    motion, pose, t0, total, q_final = _track(probe, stack, segments)
+    assert len(motion) > 0.9 * 1000 * total, f"only {len(motion)} joint states in {total:.1f}s"
+    ep, er = _errors(motion, pose, t0)
+    lag = _lag(motion, pose, t0, total)
+    print(f"tour {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
+    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm (lag ~{lag*1e3:.0f} ms)"
+    assert er.max() < MOTION_ROT_TOL_DEG, f"orientation error during motion up to {er.max():.2f} deg"
+    assert lag <= LAG_TOL_S, f"lag {lag*1e3:.0f} ms"
+    e_p, e_r = kin.pose_error(q_final, *kin.fk(qs[-1]))
+    assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
+    d = probe.next_diag()
+    assert d.values["state"] == "tracking", d.values
+    stack.assert_sim_clean()
+
+
+def test_tracks_a_pure_rotation_and_a_pure_translation(probe, stack):
+    q0 = probe.current_q()
+    r0, p0 = kin.fk(q0)
+    r1 = r0 @ kin.rot_x(math.radians(25)) @ kin.rot_y(math.radians(-20))
+    p2 = p0 + np.array([-0.10, 0.15, 0.08])
+    segments = [PoseTrajectory.between(r0, p0, r1, p0), PoseTrajectory.between(r1, p0, r1, p2),
+                PoseTrajectory.between(r1, p2, r0, p0)]
+    motion, pose, t0, total, q_final = _track(probe, stack, segments)
+    ep, er = _errors(motion, pose, t0)
+    lag = _lag(motion, pose, t0, total)
+    print(f"rotation/translation {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
+    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm"
+    assert er.max() < MOTION_ROT_TOL_DEG, f"orientation error during motion up to {er.max():.2f} deg"
+    e_p, e_r = kin.pose_error(q_final, r0, p0)
+    assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
+    stack.assert_sim_clean()
+
+
+def test_static_target_reached_exactly(probe, stack):
+    q_goal = poses.rad(poses.TOUR_DEG[1])
+    q = stack.go_to(q_goal)
+    e_p, e_r = kin.pose_error(q, *kin.fk(q_goal))
+    assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG
+    # The commands agree with the joint states once settled (srs_sim without
+    # latency or noise follows the command).
+    cmd = probe.commands.last()[1]
+    e_p, e_r = kin.pose_error(cmd, *kin.fk(q_goal))
+    assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG
