@@ -11,5 +11,7 @@
 //! The core builds without the default `ros` feature.
 
 pub mod config;
+pub mod control;
 pub mod analysis;
 pub mod kinematics;
+pub mod sim;

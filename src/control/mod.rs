@@ -173,3 +173,25 @@ pub struct CycleOutput {
     /// `seq` of the target used.
     pub target_seq: u64,
 }
+
+impl Default for CycleOutput {
+    /// The output of a [`ControlState::Waiting`] cycle: no command, NaN for
+    /// every undefined quantity.
+    fn default() -> Self {
+        CycleOutput {
+            command_rad: None,
+            command_velocity_rad_s: Joints::zeros(),
+            state: ControlState::Waiting,
+            lambda_rad: f64::NAN,
+            lambda_goal_rad: f64::NAN,
+            mu: f64::NAN,
+            mu_best_reachable: f64::NAN,
+            mu_best_global: f64::NAN,
+            lambda_best_global_rad: f64::NAN,
+            branch: Branch::STANDARD,
+            intervals: AdmissibleSet::default(),
+            switches: 0,
+            target_seq: 0,
+        }
+    }
+}

@@ -1,0 +1,517 @@
+//! The dedicated real-time thread that runs [`Controller::step`] at 1 kHz.
+//!
+//! Named `armangle-rt`; where permitted it switches to `SCHED_FIFO`, locks
+//! memory (`mlockall(MCL_CURRENT | MCL_FUTURE)`) and pins itself to a CPU,
+//! and reports how that went ([`RtSetupReport`]) so the caller can log a
+//! clear warning and carry on without. It sleeps with
+//! `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` to absolute deadlines,
+//! measures compute time and period error into fixed-size histograms and
+//! counts overruns; after an overrun the next deadline is re-anchored to
+//! now + period ([`next_deadline`]), so a slow cycle never causes a burst of
+//! catch-up cycles. Inside the loop nothing allocates, locks, logs or
+//! publishes: all I/O goes through [`super::handoff`].
+
+use super::handoff::{
+    channels, CycleRecord, RosSide, RtSide, TimingStats, TimingSummary, DEFAULT_RECORD_CAPACITY,
+};
+use super::step::Controller;
+use super::{CycleOutput, SafetyParams, TuningParams};
+use crate::kinematics::{RobotModel, SweepGrid};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+/// Name of the real-time thread.
+pub const THREAD_NAME: &str = "armangle-rt";
+/// Rate at which the profile and timing snapshots are published [Hz].
+pub const SNAPSHOT_RATE_HZ: f64 = 10.0;
+
+/// Monotonic time [ns] (`CLOCK_MONOTONIC`), the clock of every `*_ns` stamp
+/// in [`super::TargetSample`], [`super::JointSample`] and
+/// [`super::CycleInput`]. No alloc, no locks.
+pub fn now_ns() -> i64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: ts is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+    }
+    (ts.tv_sec as i64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec as i64)
+}
+
+/// Sleeps until the absolute monotonic time `deadline_ns` (retrying on
+/// signals). No alloc.
+pub fn sleep_until_ns(deadline_ns: i64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns.div_euclid(1_000_000_000)) as libc::time_t,
+        tv_nsec: (deadline_ns.rem_euclid(1_000_000_000)) as libc::c_long,
+    };
+    loop {
+        // SAFETY: ts is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                core::ptr::null_mut(),
+            )
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// The deadline policy: given the deadline the cycle was scheduled for and
+/// the time it finished [ns], the next deadline and whether this cycle
+/// overran. On time: previous + period (no drift). Overrun (finished at or
+/// after previous + period): now + period, skipping the missed slots instead
+/// of running them back to back. Pure.
+pub fn next_deadline(scheduled_ns: i64, finished_ns: i64, period_ns: i64) -> (i64, bool) {
+    let nominal = scheduled_ns.saturating_add(period_ns);
+    if finished_ns >= nominal {
+        (finished_ns.saturating_add(period_ns), true)
+    } else {
+        (nominal, false)
+    }
+}
+
+/// Bins of 1 µs; larger values land in the last bin (the maximum is exact).
+const HIST_BINS: usize = 2048;
+
+/// A fixed-size histogram of durations [ns] with 1 µs bins. No alloc.
+#[derive(Clone, Debug)]
+pub struct Histogram {
+    bins: [u64; HIST_BINS],
+    count: u64,
+    max_ns: i64,
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Histogram {
+            bins: [0; HIST_BINS],
+            count: 0,
+            max_ns: 0,
+        }
+    }
+}
+
+impl Histogram {
+    /// Adds one sample [ns] (negative values count as their magnitude).
+    pub fn record(&mut self, ns: i64) {
+        let ns = ns.saturating_abs();
+        let bin = ((ns / 1000) as usize).min(HIST_BINS - 1);
+        if let Some(b) = self.bins.get_mut(bin) {
+            *b += 1;
+        }
+        self.count += 1;
+        self.max_ns = self.max_ns.max(ns);
+    }
+
+    /// The q-quantile (0..=1) [ns], upper edge of its bin, at most the max.
+    pub fn quantile_ns(&self, q: f64) -> i64 {
+        if self.count == 0 {
+            return 0;
+        }
+        let rank = ((q.clamp(0.0, 1.0) * self.count as f64).ceil() as u64).max(1);
+        let mut acc = 0;
+        for (i, b) in self.bins.iter().enumerate() {
+            acc += b;
+            if acc >= rank {
+                return (((i as i64) + 1) * 1000).min(self.max_ns);
+            }
+        }
+        self.max_ns
+    }
+
+    /// p50, p99 and max.
+    pub fn summary(&self) -> TimingSummary {
+        TimingSummary {
+            p50_ns: self.quantile_ns(0.5),
+            p99_ns: self.quantile_ns(0.99),
+            max_ns: self.max_ns,
+        }
+    }
+
+    /// Number of samples.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+}
+
+/// What the real-time thread should try to set up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct RtOptions {
+    /// `SCHED_FIFO` priority (1..=99), or `None` to stay `SCHED_OTHER`.
+    pub fifo_priority: Option<i32>,
+    /// Lock all current and future memory of the process (`mlockall`).
+    pub lock_memory: bool,
+    /// Pin the thread to this CPU.
+    pub cpu: Option<usize>,
+}
+
+/// How one real-time setup step went. `Copy`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SetupOutcome {
+    /// Not asked for.
+    NotRequested,
+    /// Done.
+    Ok,
+    /// Refused; the OS error number (`EPERM`: no privilege — run with
+    /// CAP_SYS_NICE / CAP_IPC_LOCK or an rtprio/memlock limit).
+    Failed(i32),
+}
+
+impl SetupOutcome {
+    /// True if requested but refused.
+    pub fn failed(&self) -> bool {
+        matches!(self, SetupOutcome::Failed(_))
+    }
+}
+
+/// How the real-time setup went, for the caller to log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RtSetupReport {
+    /// `SCHED_FIFO`.
+    pub fifo: SetupOutcome,
+    /// `mlockall`.
+    pub mlock: SetupOutcome,
+    /// CPU affinity.
+    pub affinity: SetupOutcome,
+}
+
+impl RtSetupReport {
+    /// A one-line description of every failed step ("" if none failed), for
+    /// a warning log.
+    pub fn warning(&self) -> String {
+        let mut parts = Vec::new();
+        let name = |e: i32| std::io::Error::from_raw_os_error(e).to_string();
+        if let SetupOutcome::Failed(e) = self.fifo {
+            parts.push(format!(
+                "SCHED_FIFO refused ({}): running with normal scheduling",
+                name(e)
+            ));
+        }
+        if let SetupOutcome::Failed(e) = self.mlock {
+            parts.push(format!("mlockall refused ({}): memory may page", name(e)));
+        }
+        if let SetupOutcome::Failed(e) = self.affinity {
+            parts.push(format!("CPU pinning refused ({})", name(e)));
+        }
+        parts.join("; ")
+    }
+}
+
+/// Why the real-time thread could not be started.
+#[derive(Debug, thiserror::Error)]
+pub enum RtSpawnError {
+    /// The OS refused to create the thread.
+    #[error("cannot spawn the real-time thread: {0}")]
+    Spawn(#[from] std::io::Error),
+    /// The thread ended before reporting its setup.
+    #[error("the real-time thread ended during setup")]
+    SetupLost,
+}
+
+/// What the real-time thread returns when stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RtExit {
+    /// Final timing statistics.
+    pub timing: TimingStats,
+}
+
+/// Everything the ROS side needs to talk to the running real-time thread.
+pub struct RtHandles {
+    /// The hand-offs (inputs to write, records/profile/timing to read).
+    pub io: RosSide,
+    /// Set to true to stop the loop (checked once per cycle).
+    pub stop: Arc<AtomicBool>,
+    /// The thread; joins with the final statistics.
+    pub join: JoinHandle<RtExit>,
+    /// How the real-time setup went.
+    pub setup: RtSetupReport,
+}
+
+impl RtHandles {
+    /// Requests a stop and joins the thread.
+    pub fn stop_and_join(self) -> std::thread::Result<RtExit> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.join.join()
+    }
+}
+
+fn errno() -> i32 {
+    std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
+}
+
+fn apply_setup(opts: &RtOptions) -> RtSetupReport {
+    let mlock = if opts.lock_memory {
+        // SAFETY: plain syscall with constant flags.
+        if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+            SetupOutcome::Ok
+        } else {
+            SetupOutcome::Failed(errno())
+        }
+    } else {
+        SetupOutcome::NotRequested
+    };
+    let affinity = match opts.cpu {
+        None => SetupOutcome::NotRequested,
+        Some(cpu) if cpu >= libc::CPU_SETSIZE as usize => SetupOutcome::Failed(libc::EINVAL),
+        Some(cpu) => {
+            // SAFETY: cpu_set_t is plain data; CPU_SET is bounds-checked above.
+            unsafe {
+                let mut set: libc::cpu_set_t = core::mem::zeroed();
+                libc::CPU_SET(cpu, &mut set);
+                if libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0 {
+                    SetupOutcome::Ok
+                } else {
+                    SetupOutcome::Failed(errno())
+                }
+            }
+        }
+    };
+    let fifo = match opts.fifo_priority {
+        None => SetupOutcome::NotRequested,
+        Some(prio) => {
+            let param = libc::sched_param {
+                sched_priority: prio,
+            };
+            // SAFETY: valid param for the calling thread.
+            let rc = unsafe {
+                libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param)
+            };
+            if rc == 0 {
+                SetupOutcome::Ok
+            } else {
+                SetupOutcome::Failed(rc)
+            }
+        }
+    };
+    RtSetupReport {
+        fifo,
+        mlock,
+        affinity,
+    }
+}
+
+/// Touches `STACK_PREFAULT_BYTES` of stack so that its pages are resident
+/// (and locked, with mlockall) before the loop starts.
+const STACK_PREFAULT_BYTES: usize = 256 * 1024;
+#[inline(never)]
+fn prefault_stack() {
+    let buf = [0u8; STACK_PREFAULT_BYTES];
+    std::hint::black_box(&buf);
+}
+
+/// The loop's persistent state, boxed so the thread's stack stays small.
+struct Loop {
+    robot: Arc<RobotModel>,
+    grid: SweepGrid,
+    safety: SafetyParams,
+    ctrl: Controller,
+    out: CycleOutput,
+    rt: RtSide,
+    compute: Histogram,
+    period_error: Histogram,
+    overruns: u64,
+    cycle: u64,
+}
+
+impl Loop {
+    fn timing(&self) -> TimingStats {
+        let st = self.ctrl.stats();
+        TimingStats {
+            cycles: self.cycle,
+            overruns: self.overruns,
+            dropped_records: self.rt.dropped_records(),
+            compute: self.compute.summary(),
+            period_error: self.period_error.summary(),
+            clamped_cycles: st.clamped_cycles,
+            filter_fallbacks: st.filter_fallbacks,
+        }
+    }
+
+    fn run(&mut self, stop: &AtomicBool) {
+        let period_ns = ((self.safety.cycle_period_s * 1e9).round() as i64).max(1);
+        let snapshot_every = ((1.0 / SNAPSHOT_RATE_HZ) / self.safety.cycle_period_s)
+            .round()
+            .max(1.0) as u64;
+        let mut deadline = now_ns().saturating_add(period_ns);
+        while !stop.load(Ordering::Relaxed) {
+            sleep_until_ns(deadline);
+            let wake = now_ns();
+            let period_error_ns = wake - deadline;
+            let tuning: TuningParams;
+            let input;
+            (input, tuning) = self.rt.read_inputs(wake);
+            self.ctrl
+                .step(&self.robot, &self.grid, &tuning, &input, &mut self.out);
+            let done = now_ns();
+            let compute_ns = done - wake;
+            self.compute.record(compute_ns);
+            self.period_error.record(period_error_ns);
+            let (next, overran) = next_deadline(deadline, done, period_ns);
+            if overran {
+                self.overruns += 1;
+            }
+            self.rt.push_record(CycleRecord {
+                output: self.out,
+                now_ns: wake,
+                compute_ns,
+                period_error_ns,
+                overruns: self.overruns,
+                cycle: self.cycle,
+                dropped_records: 0,
+            });
+            if self.cycle % snapshot_every == 0 {
+                self.rt.publish_profile(
+                    &self.grid,
+                    self.ctrl.last_sweep(),
+                    &self.out,
+                    wake,
+                    self.cycle,
+                );
+                let t = self.timing();
+                self.rt.publish_timing(t);
+            }
+            self.cycle += 1;
+            deadline = next;
+        }
+    }
+}
+
+/// Starts the real-time thread running [`Controller::step`] every
+/// `safety.cycle_period_s` and returns the ROS side's handles once the
+/// thread has reported its setup ([`RtHandles::setup`]; a refused step is
+/// not an error: the loop runs anyway). Allocates (before the loop only).
+pub fn spawn(
+    robot: Arc<RobotModel>,
+    grid: SweepGrid,
+    safety: SafetyParams,
+    tuning: TuningParams,
+    opts: RtOptions,
+) -> Result<RtHandles, RtSpawnError> {
+    let (io, rt) = channels(tuning, DEFAULT_RECORD_CAPACITY);
+    let stop = Arc::new(AtomicBool::new(false));
+    let stop_rt = Arc::clone(&stop);
+    let (tx, rx) = std::sync::mpsc::sync_channel::<RtSetupReport>(1);
+    let join = std::thread::Builder::new()
+        .name(THREAD_NAME.to_string())
+        .spawn(move || {
+            let setup = apply_setup(&opts);
+            let ctrl = Controller::new(&robot, safety);
+            let safety = *ctrl.safety();
+            let mut lp = Box::new(Loop {
+                robot,
+                grid,
+                safety,
+                ctrl,
+                out: CycleOutput::default(),
+                rt,
+                compute: Histogram::default(),
+                period_error: Histogram::default(),
+                overruns: 0,
+                cycle: 0,
+            });
+            prefault_stack();
+            let _ = tx.send(setup);
+            drop(tx);
+            lp.run(&stop_rt);
+            RtExit {
+                timing: lp.timing(),
+            }
+        })?;
+    let setup = rx.recv().map_err(|_| RtSpawnError::SetupLost)?;
+    Ok(RtHandles {
+        io,
+        stop,
+        join,
+        setup,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deadline_policy_skips_missed_slots() {
+        let period = 1_000_000;
+        // cycle k scheduled at `deadline` takes `work[k]` ns; cycle 3 is slow (3.5 periods)
+        let work = [200_000, 200_000, 200_000, 3_500_000, 200_000, 200_000];
+        let mut deadline = 0i64;
+        let mut wakes = Vec::new();
+        let mut overruns = 0;
+        for w in work {
+            let wake = deadline; // an ideal sleep wakes at the deadline
+            wakes.push(wake);
+            let done = wake + w;
+            let (next, over) = next_deadline(deadline, done, period);
+            overruns += over as u32;
+            deadline = next;
+        }
+        assert_eq!(overruns, 1);
+        // on time: exactly one period apart
+        assert_eq!(&wakes[..4], &[0, 1_000_000, 2_000_000, 3_000_000]);
+        // after the slow cycle (done at 6.5 ms): re-anchored to done + period, then periodic again
+        assert_eq!(wakes[4], 7_500_000);
+        assert_eq!(wakes[5], 8_500_000);
+        // no catch-up burst: no two wakes closer than one period
+        assert!(wakes.windows(2).all(|w| w[1] - w[0] >= period));
+    }
+
+    #[test]
+    fn histogram_percentiles() {
+        let mut h = Histogram::default();
+        for k in 0..100 {
+            h.record(k * 1000 + 500);
+        }
+        h.record(10_000_000);
+        let s = h.summary();
+        assert_eq!(s.max_ns, 10_000_000);
+        assert_eq!(s.p50_ns, 51_000);
+        assert_eq!(s.p99_ns, 100_000);
+    }
+
+    #[test]
+    fn clock_is_monotonic_and_sleep_absolute() {
+        let a = now_ns();
+        sleep_until_ns(a + 2_000_000);
+        let b = now_ns();
+        assert!(b >= a + 2_000_000);
+    }
+
+    #[test]
+    fn thread_runs_and_stops() {
+        let robot = Arc::new(RobotModel::kuka_iiwa14_r820());
+        let h = spawn(
+            robot,
+            SweepGrid::one_degree(),
+            SafetyParams::default(),
+            TuningParams::default(),
+            RtOptions {
+                fifo_priority: Some(80),
+                lock_memory: false,
+                cpu: None,
+            },
+        )
+        .unwrap();
+        // without privileges FIFO fails; either way the loop runs
+        assert_ne!(h.setup.fifo, SetupOutcome::NotRequested);
+        let mut h = h;
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let mut n = 0;
+        while h.io.pop_record().is_some() {
+            n += 1;
+        }
+        assert!(n > 10, "only {n} records");
+        let exit = h.stop_and_join().unwrap();
+        assert!(exit.timing.cycles > 10);
+    }
+}

@@ -1,0 +1,628 @@
+//! One 1 kHz control cycle: target pose → arm angle with hysteresis → IK on
+//! the locked branch → jerk-limited joint command (the online redundancy
+//! resolution of Sec. 5.2, with the admissible intervals of Sec. 3.5 and the
+//! sweep of Sec. 5.2.1).
+//!
+//! [`Controller::step`] is pure: no allocation, no locks, no I/O, no clock
+//! (time comes in as [`CycleInput::now_ns`]), no panics. All state is fixed
+//! size and built in [`Controller::new`].
+
+use super::selection::{Candidate, PeakSelector};
+use super::trajectory::{second_order_step, FilterStatus, JointFilter, JointState};
+use super::{
+    ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TuningParams,
+};
+use crate::kinematics::admissible::admissible_set;
+use crate::kinematics::fk::{arm_angle_of_elbow, fk};
+use crate::kinematics::reference::chain;
+use crate::kinematics::rotation::wrap_angle;
+use crate::kinematics::sweep::sweep;
+use crate::kinematics::{
+    ik, mu_from_joints, project, AdmissibleSet, Branch, Joints, NullSpaceCoeffs, RobotModel,
+    SweepGrid, SweepResult, TaskParams, MAX_PEAKS,
+};
+use nalgebra::{Matrix3, Vector3};
+
+/// Fraction of each joint's velocity limit that the elbow swing (λ motion
+/// alone) may use, so the jerk-limited filter keeps headroom and the end
+/// effector stays on the pose while the elbow moves.
+pub const SWING_VELOCITY_FRACTION: f64 = 0.5;
+/// Fraction of each joint's acceleration limit the elbow swing may use.
+pub const SWING_ACCELERATION_FRACTION: f64 = 0.5;
+/// Step [rad] of the central difference that estimates dq/dλ.
+const DQ_DLAMBDA_STEP_RAD: f64 = 1e-4;
+
+/// Counters of rare events, for diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct ControllerStats {
+    /// Cycles run (excluding [`ControlState::Waiting`]).
+    pub cycles: u64,
+    /// Cycles in which the final position/velocity clamp changed the command
+    /// (should stay 0; a non-zero count means the filter was overridden).
+    pub clamped_cycles: u64,
+    /// Cycles in which rsruckig failed and the fallback step was used.
+    pub filter_fallbacks: u64,
+    /// Cycles in which the current λ was inadmissible and moved to the
+    /// nearest admissible arm angle.
+    pub lambda_projections: u64,
+}
+
+/// The redundancy-resolution controller. Construct once; then call
+/// [`Controller::step`] every cycle.
+pub struct Controller {
+    safety: SafetyParams,
+    /// |q_i| ≤ q_box_i = q_max_i − margin [rad].
+    q_box_rad: [f64; 7],
+    v_max_rad_s: [f64; 7],
+    a_max_rad_s2: [f64; 7],
+    /// Locked at the first joint sample.
+    branch: Option<Branch>,
+    filter: JointFilter,
+    selector: PeakSelector,
+    /// Rate of the arm angle [rad/s] (the λ follower's state).
+    lambda_rate_rad_s: f64,
+    /// IK solution commanded to the filter last cycle; `Some` only while
+    /// tracking continuously.
+    q_des_prev: Option<Joints>,
+    /// The last command output [rad].
+    q_cmd: Joints,
+    gamma_ref_prev_rad: f64,
+    r_base_ref_prev: Option<Matrix3<f64>>,
+    sweep: SweepResult,
+    sweep_valid: bool,
+    last_target_seq: u64,
+    stats: ControllerStats,
+}
+
+impl core::fmt::Debug for Controller {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Controller")
+            .field("branch", &self.branch)
+            .field("q_cmd", &self.q_cmd)
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What the tracking branch of a cycle determined (besides the command).
+struct Plan {
+    p: TaskParams,
+    set: AdmissibleSet,
+    lambda_goal_rad: f64,
+    mu_best_reachable: f64,
+}
+
+/// The elbow position E [m] of a joint vector, in the base frame.
+#[inline]
+fn elbow_position_of(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
+    chain(robot, q).p_elbow_m
+}
+
+fn finite_or(v: f64, d: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        d
+    }
+}
+
+/// Replaces out-of-range tuning values with the defaults (the ROS side
+/// validates too; this keeps the core total).
+fn sanitize(t: &TuningParams) -> TuningParams {
+    let d = TuningParams::default();
+    let pos = |v: f64, d: f64| if v.is_finite() && v > 0.0 { v } else { d };
+    TuningParams {
+        hysteresis_ratio: if (0.0..=1.0).contains(&t.hysteresis_ratio) {
+            t.hysteresis_ratio
+        } else {
+            d.hysteresis_ratio
+        },
+        dwell_time_s: if (0.0..=10.0).contains(&t.dwell_time_s) {
+            t.dwell_time_s
+        } else {
+            d.dwell_time_s
+        },
+        lambda_rate_max_rad_s: pos(t.lambda_rate_max_rad_s, d.lambda_rate_max_rad_s),
+        lambda_accel_max_rad_s2: pos(t.lambda_accel_max_rad_s2, d.lambda_accel_max_rad_s2),
+        target_timeout_s: pos(t.target_timeout_s, d.target_timeout_s),
+        joint_state_timeout_s: pos(t.joint_state_timeout_s, d.joint_state_timeout_s),
+    }
+}
+
+/// Age [s] of a sample received at `received_ns`, at `now_ns`; never negative.
+#[inline]
+fn age_s(now_ns: i64, received_ns: i64) -> f64 {
+    (now_ns.saturating_sub(received_ns)).max(0) as f64 * 1e-9
+}
+
+impl Controller {
+    /// A controller for `robot` with the given safety parameters (invalid
+    /// values are replaced by the defaults). Allocates once (the filter);
+    /// afterwards [`Controller::step`] never allocates.
+    pub fn new(robot: &RobotModel, safety: SafetyParams) -> Controller {
+        let d = SafetyParams::default();
+        let safety = SafetyParams {
+            limit_margin_rad: if safety.limit_margin_rad.is_finite()
+                && safety.limit_margin_rad >= 0.0
+            {
+                safety.limit_margin_rad
+            } else {
+                d.limit_margin_rad
+            },
+            cycle_period_s: if safety.cycle_period_s.is_finite() && safety.cycle_period_s > 0.0 {
+                safety.cycle_period_s
+            } else {
+                d.cycle_period_s
+            },
+        };
+        let q_box_rad = robot
+            .limits
+            .position_rad
+            .map(|q| (q - safety.limit_margin_rad).max(0.0));
+        Controller {
+            safety,
+            q_box_rad,
+            v_max_rad_s: robot.limits.velocity_rad_s,
+            a_max_rad_s2: robot.limits.acceleration_rad_s2,
+            branch: None,
+            filter: JointFilter::new(&robot.limits, safety.cycle_period_s, &Joints::zeros()),
+            selector: PeakSelector::new(),
+            lambda_rate_rad_s: 0.0,
+            q_des_prev: None,
+            q_cmd: Joints::zeros(),
+            gamma_ref_prev_rad: 0.0,
+            r_base_ref_prev: None,
+            sweep: SweepResult::default(),
+            sweep_valid: false,
+            last_target_seq: 0,
+            stats: ControllerStats::default(),
+        }
+    }
+
+    /// The safety parameters in use (after validation).
+    #[inline]
+    pub fn safety(&self) -> &SafetyParams {
+        &self.safety
+    }
+
+    /// The locked configuration branch (`None` before the first joint sample).
+    #[inline]
+    pub fn branch(&self) -> Option<Branch> {
+        self.branch
+    }
+
+    /// The sweep of the last cycle that computed one (μ per grid point of the
+    /// `grid` passed to [`Controller::step`], NaN where inadmissible), or
+    /// `None` if the last cycle did not (waiting or holding). No alloc.
+    #[inline]
+    pub fn last_sweep(&self) -> Option<&SweepResult> {
+        self.sweep_valid.then_some(&self.sweep)
+    }
+
+    /// Rare-event counters.
+    #[inline]
+    pub fn stats(&self) -> ControllerStats {
+        self.stats
+    }
+
+    /// The filter's current kinematic state (command position, velocity,
+    /// acceleration).
+    #[inline]
+    pub fn filter_state(&self) -> &JointState {
+        self.filter.state()
+    }
+
+    /// One control cycle; fills every field of `out`. Pure: no alloc, no
+    /// locks, no clock, no panic.
+    ///
+    /// Sequence: (1) start-up: on the first finite joint sample lock the
+    /// branch and command the measured q at zero velocity; (2) validity of
+    /// the inputs (joint-state and target age, reachability, admissible set)
+    /// else hold = brake smoothly; (3) current λ from the elbow of the last
+    /// commanded IK solution, projected on the target's elbow circle; (4)
+    /// peak of the interval containing λ, with hysteresis; (5) λ moved toward
+    /// it under rate/acceleration limits and the joint-speed cap; (6) IK on
+    /// the locked branch, jerk-limited filter with velocity feed-forward;
+    /// (7) last safety net: finite, |q_i| ≤ q_max_i − margin, |Δq_i| ≤ v_max_i·dt.
+    pub fn step(
+        &mut self,
+        robot: &RobotModel,
+        grid: &SweepGrid,
+        tuning: &TuningParams,
+        input: &CycleInput,
+        out: &mut CycleOutput,
+    ) {
+        let tuning = sanitize(tuning);
+        self.sweep_valid = false;
+        if let Some(t) = &input.target {
+            self.last_target_seq = t.seq;
+        }
+        let Some(branch) = self.branch.or_else(|| self.start_up(robot, input)) else {
+            self.fill_waiting(out);
+            return;
+        };
+        self.stats.cycles += 1;
+
+        let result = self
+            .check_inputs(&tuning, input)
+            .and_then(|t| self.track(robot, grid, &tuning, input.now_ns, &t, branch));
+        let (state, plan) = match result {
+            Ok(plan) => (ControlState::Tracking, Some(plan)),
+            Err(reason) => {
+                self.hold();
+                (ControlState::Holding(reason), None)
+            }
+        };
+        self.safety_net();
+        self.fill(robot, branch, state, plan.as_ref(), out);
+    }
+
+    /// Locks the branch and the start configuration on the first finite joint sample.
+    fn start_up(&mut self, robot: &RobotModel, input: &CycleInput) -> Option<Branch> {
+        let js = input.joints?;
+        if !js.q_rad.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let branch = Branch::of_joints(&js.q_rad);
+        self.branch = Some(branch);
+        self.filter.reset(&js.q_rad);
+        self.q_cmd = js.q_rad;
+        self.q_des_prev = None;
+        self.lambda_rate_rad_s = 0.0;
+        self.selector.reset();
+        if let Ok(st) = fk(robot, &js.q_rad, 0.0) {
+            self.gamma_ref_prev_rad = st.params.gamma_ref_rad;
+        }
+        Some(branch)
+    }
+
+    /// The target to track, or why not.
+    fn check_inputs(
+        &self,
+        tuning: &TuningParams,
+        input: &CycleInput,
+    ) -> Result<TargetSample, HoldReason> {
+        // `!(age <= timeout)` is also true for NaN: fail safe.
+        match &input.joints {
+            Some(js) if age_s(input.now_ns, js.received_ns) <= tuning.joint_state_timeout_s => {}
+            _ => return Err(HoldReason::StaleJointState),
+        }
+        let t = input.target.ok_or(HoldReason::NoTarget)?;
+        if !(age_s(input.now_ns, t.received_ns) <= tuning.target_timeout_s) {
+            return Err(HoldReason::StaleTarget);
+        }
+        Ok(t)
+    }
+
+    /// Holding: brake smoothly (or, if the command lies in the margin band,
+    /// move it smoothly inside) and forget the λ history.
+    fn hold(&mut self) {
+        self.q_des_prev = None;
+        self.lambda_rate_rad_s = 0.0;
+        self.selector.reset();
+        let q = self.filter.state().q_rad;
+        let inside = (0..7).all(|i| q[i].abs() <= self.q_box_rad[i]);
+        let st = if inside {
+            self.filter.brake()
+        } else {
+            let q_in = Joints::from_fn(|i, _| q[i].clamp(-self.q_box_rad[i], self.q_box_rad[i]));
+            self.filter.track(&q_in, &Joints::zeros())
+        };
+        if st == FilterStatus::Fallback {
+            self.stats.filter_fallbacks += 1;
+        }
+    }
+
+    /// The tracking part of a cycle; on `Err` nothing but the selector
+    /// history (frame) may have changed, and the caller holds.
+    fn track(
+        &mut self,
+        robot: &RobotModel,
+        grid: &SweepGrid,
+        tuning: &TuningParams,
+        now_ns: i64,
+        target: &TargetSample,
+        branch: Branch,
+    ) -> Result<Plan, HoldReason> {
+        let dt = self.safety.cycle_period_s;
+        let margin = self.safety.limit_margin_rad;
+        let p = project(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
+            .map_err(HoldReason::Unreachable)?;
+        let set = admissible_set(robot, &p, branch, margin).map_err(HoldReason::Unreachable)?;
+        if set.is_empty() {
+            return Err(HoldReason::NoAdmissibleArmAngle);
+        }
+        let coeffs = NullSpaceCoeffs::new(robot, &p).map_err(HoldReason::Unreachable)?;
+        sweep(&coeffs, &set, grid, &mut self.sweep);
+        self.sweep_valid = true;
+
+        // Keep the stored peak angles in step with a turning frame R.
+        let r_base_ref = p.r_base_ref();
+        if let Some(r_prev) = self.r_base_ref_prev {
+            let m = r_prev.transpose() * r_base_ref;
+            self.selector.shift_frame(m[(1, 0)].atan2(m[(0, 0)]));
+        }
+        self.r_base_ref_prev = Some(r_base_ref);
+        self.gamma_ref_prev_rad = p.gamma_ref_rad;
+
+        // Current λ: the elbow of the last commanded IK solution (or, after
+        // start-up/hold, of the command) projected on this target's circle.
+        // Using the IK solution rather than the filtered command keeps the
+        // filter's lag out of the λ dynamics.
+        let q_ref = self.q_des_prev.unwrap_or(self.filter.state().q_rad);
+        let lambda_now = arm_angle_of_elbow(robot, &p, &elbow_position_of(robot, &q_ref))
+            .or_else(|| {
+                fk(robot, &q_ref, p.gamma_ref_rad)
+                    .ok()
+                    .map(|s| s.lambda_rad)
+            })
+            .unwrap_or(0.0);
+        let (iv_index, lambda_now) = match set.containing(lambda_now) {
+            Some(i) => (
+                i,
+                set.intervals()
+                    .get(i)
+                    .and_then(|iv| iv.unwrap_into(lambda_now))
+                    .unwrap_or(lambda_now),
+            ),
+            None => {
+                let (i, l) = set
+                    .nearest(lambda_now)
+                    .ok_or(HoldReason::NoAdmissibleArmAngle)?;
+                self.stats.lambda_projections += 1;
+                self.lambda_rate_rad_s = 0.0;
+                self.selector.reset();
+                (i, l)
+            }
+        };
+        let iv = *set
+            .intervals()
+            .get(iv_index)
+            .ok_or(HoldReason::NoAdmissibleArmAngle)?;
+
+        // Candidates: the peaks of this interval only.
+        let mut cands = [Candidate {
+            lambda_rad: 0.0,
+            mu: 0.0,
+        }; MAX_PEAKS];
+        let mut n = 0;
+        for pk in self
+            .sweep
+            .peaks()
+            .iter()
+            .filter(|pk| pk.interval as usize == iv_index)
+        {
+            if let Some(c) = cands.get_mut(n) {
+                *c = Candidate {
+                    lambda_rad: pk.lambda_rad,
+                    mu: pk.mu,
+                };
+                n += 1;
+            }
+        }
+        let dwell_ns = (tuning.dwell_time_s * 1e9) as i64;
+        let sel = self.selector.update(
+            cands.get(..n).unwrap_or(&[]),
+            now_ns,
+            tuning.hysteresis_ratio,
+            dwell_ns,
+        );
+        let (goal_raw, mu_best_reachable) = match sel {
+            Some(s) => (s.goal.lambda_rad, s.best.mu),
+            None => (lambda_now, coeffs.mu_at(lambda_now)),
+        };
+        let lambda_goal = if iv.is_full_circle() {
+            lambda_now + wrap_angle(goal_raw - lambda_now)
+        } else {
+            iv.unwrap_into(goal_raw)
+                .unwrap_or(goal_raw)
+                .clamp(iv.lo_rad, iv.hi_rad)
+        };
+
+        // Joint-speed cap of the swing: |dq/dλ|·|λ̇| ≤ fraction·v_max.
+        let (mut rate_cap, mut accel_cap) =
+            (tuning.lambda_rate_max_rad_s, tuning.lambda_accel_max_rad_s2);
+        if let (Ok(qa), Ok(qb)) = (
+            ik(robot, &p, lambda_now + DQ_DLAMBDA_STEP_RAD, branch),
+            ik(robot, &p, lambda_now - DQ_DLAMBDA_STEP_RAD, branch),
+        ) {
+            for i in 0..7 {
+                let dq_dl = wrap_angle(qa[i] - qb[i]).abs() / (2.0 * DQ_DLAMBDA_STEP_RAD);
+                if dq_dl > 1e-9 {
+                    rate_cap = rate_cap.min(SWING_VELOCITY_FRACTION * self.v_max_rad_s[i] / dq_dl);
+                    accel_cap =
+                        accel_cap.min(SWING_ACCELERATION_FRACTION * self.a_max_rad_s2[i] / dq_dl);
+                }
+            }
+        }
+        let (mut lambda_next, mut rate) = second_order_step(
+            lambda_now,
+            self.lambda_rate_rad_s,
+            lambda_goal,
+            rate_cap,
+            accel_cap,
+            dt,
+        );
+        if !iv.is_full_circle() && !(iv.lo_rad..=iv.hi_rad).contains(&lambda_next) {
+            lambda_next = lambda_next.clamp(iv.lo_rad, iv.hi_rad);
+            rate = 0.0;
+        }
+        self.lambda_rate_rad_s = finite_or(rate, 0.0);
+
+        let q_des = ik(robot, &p, lambda_next, branch).map_err(HoldReason::Unreachable)?;
+        let q_des = Joints::from_fn(|i, _| q_des[i].clamp(-self.q_box_rad[i], self.q_box_rad[i]));
+        // Feed-forward velocity; a jump (faster than the limits) carries none.
+        let v_ff = match self.q_des_prev {
+            Some(prev) => {
+                let v = (q_des - prev) / dt;
+                if (0..7).all(|i| v[i].abs() <= self.v_max_rad_s[i]) {
+                    v
+                } else {
+                    Joints::zeros()
+                }
+            }
+            None => Joints::zeros(),
+        };
+        if self.filter.track(&q_des, &v_ff) == FilterStatus::Fallback {
+            self.stats.filter_fallbacks += 1;
+        }
+        self.q_des_prev = Some(q_des);
+        Ok(Plan {
+            p,
+            set,
+            lambda_goal_rad: lambda_goal,
+            mu_best_reachable,
+        })
+    }
+
+    /// Last safety net on the filter output: finite, inside the margin box
+    /// (or no farther out than the last command, for a start in the margin
+    /// band), and |Δq_i| ≤ v_max_i·dt from the last command. The box clamp
+    /// moves a value toward the last command and the step clamp keeps it
+    /// between the two, so neither can undo the other.
+    fn safety_net(&mut self) {
+        let dt = self.safety.cycle_period_s;
+        let mut s = *self.filter.state();
+        let mut clamped = false;
+        for i in 0..7 {
+            let last = self.q_cmd[i];
+            let mut q = s.q_rad[i];
+            if !q.is_finite() {
+                q = last;
+            }
+            let hi = self.q_box_rad[i].max(last);
+            let lo = (-self.q_box_rad[i]).min(last);
+            let step_max = self.v_max_rad_s[i] * dt;
+            let q_safe = last + (q.clamp(lo, hi) - last).clamp(-step_max, step_max);
+            if q_safe != s.q_rad[i] {
+                clamped = true;
+                s.q_rad[i] = q_safe;
+                s.v_rad_s[i] = (q_safe - last) / dt;
+                s.a_rad_s2[i] = 0.0;
+            }
+            if !s.v_rad_s[i].is_finite() {
+                s.v_rad_s[i] = 0.0;
+                clamped = true;
+            }
+        }
+        if clamped {
+            self.stats.clamped_cycles += 1;
+            self.filter.set_state(&s);
+        }
+        self.q_cmd = s.q_rad;
+    }
+
+    fn fill_waiting(&self, out: &mut CycleOutput) {
+        *out = CycleOutput {
+            command_rad: None,
+            command_velocity_rad_s: Joints::zeros(),
+            state: ControlState::Waiting,
+            lambda_rad: f64::NAN,
+            lambda_goal_rad: f64::NAN,
+            mu: f64::NAN,
+            mu_best_reachable: f64::NAN,
+            mu_best_global: f64::NAN,
+            lambda_best_global_rad: f64::NAN,
+            branch: Branch::STANDARD,
+            intervals: AdmissibleSet::default(),
+            switches: self.selector.switches(),
+            target_seq: self.last_target_seq,
+        };
+    }
+
+    fn fill(
+        &self,
+        robot: &RobotModel,
+        branch: Branch,
+        state: ControlState,
+        plan: Option<&Plan>,
+        out: &mut CycleOutput,
+    ) {
+        let q = self.q_cmd;
+        let (lambda_rad, lambda_goal_rad, mu_best_reachable, intervals) = match plan {
+            Some(pl) => {
+                let l = arm_angle_of_elbow(robot, &pl.p, &elbow_position_of(robot, &q))
+                    .unwrap_or(f64::NAN);
+                (l, pl.lambda_goal_rad, pl.mu_best_reachable, pl.set)
+            }
+            None => (f64::NAN, f64::NAN, f64::NAN, AdmissibleSet::default()),
+        };
+        let global = if plan.is_some() {
+            self.sweep.global_peak()
+        } else {
+            None
+        };
+        *out = CycleOutput {
+            command_rad: Some(q),
+            command_velocity_rad_s: self.filter.state().v_rad_s,
+            state,
+            lambda_rad,
+            lambda_goal_rad,
+            mu: mu_from_joints(robot, &q),
+            mu_best_reachable,
+            mu_best_global: global.map_or(f64::NAN, |g| g.mu),
+            lambda_best_global_rad: global.map_or(f64::NAN, |g| g.lambda_rad),
+            branch,
+            intervals,
+            switches: self.selector.switches(),
+            target_seq: self.last_target_seq,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::JointSample;
+    use crate::kinematics::surject;
+
+    fn home() -> Joints {
+        Joints::from([0.0, 0.5, 0.0, -1.0, 0.0, 0.6, 0.0])
+    }
+
+    #[test]
+    fn waits_then_starts_without_jump() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let grid = SweepGrid::one_degree();
+        let mut c = Controller::new(&robot, SafetyParams::default());
+        let mut out = CycleOutput::default();
+        let tuning = TuningParams::default();
+        let mut input = CycleInput {
+            now_ns: 0,
+            target: None,
+            joints: None,
+        };
+        c.step(&robot, &grid, &tuning, &input, &mut out);
+        assert_eq!(out.state, ControlState::Waiting);
+        assert!(out.command_rad.is_none());
+        input.joints = Some(JointSample {
+            q_rad: home(),
+            received_ns: 0,
+            seq: 1,
+        });
+        input.now_ns = 1_000_000;
+        c.step(&robot, &grid, &tuning, &input, &mut out);
+        assert_eq!(out.state, ControlState::Holding(HoldReason::NoTarget));
+        assert_eq!(out.command_rad, Some(home()));
+        // a target at the current pose: tracking, no jump
+        let st = fk(&robot, &home(), 0.0).unwrap();
+        let t = surject(&robot, &st.params);
+        input.target = Some(TargetSample {
+            t_base_tcp: t,
+            received_ns: 1_000_000,
+            seq: 1,
+        });
+        for k in 2..100 {
+            input.now_ns = k * 1_000_000;
+            input.joints = Some(JointSample {
+                q_rad: home(),
+                received_ns: input.now_ns,
+                seq: k as u64,
+            });
+            c.step(&robot, &grid, &tuning, &input, &mut out);
+            assert_eq!(out.state, ControlState::Tracking);
+        }
+        assert!(out.command_rad.is_some());
+        assert!(c.last_sweep().is_some());
+    }
+}

@@ -1,0 +1,297 @@
+//! A pure simulated 7-DOF arm for tests and the `srs_sim` binary: follows
+//! joint position commands within the velocity and acceleration limits, with
+//! optional seeded measurement noise and a fixed command latency, and counts
+//! every received command that violates a limit.
+//!
+//! No clock, no I/O: the caller advances time with [`SimArm::step`]. After
+//! construction nothing allocates.
+
+use crate::kinematics::{Joints, RobotModel};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Most cycles of command latency the delay line holds.
+pub const MAX_LATENCY_CYCLES: usize = 64;
+
+/// Tolerance [rad] on the hard position limits: |q_i| > q_max_i + this is a
+/// violation.
+pub const POSITION_TOLERANCE_RAD: f64 = 1e-9;
+/// Relative tolerance on the velocity limits: |Δq_i|/period > v_max_i·(1 + this)
+/// is a violation.
+pub const VELOCITY_TOLERANCE_REL: f64 = 1e-6;
+
+/// Configuration of a [`SimArm`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Initial (home) configuration [rad].
+    pub home_rad: Joints,
+    /// Nominal command period [s]: command-to-command differences are divided
+    /// by it for the velocity check.
+    pub nominal_period_s: f64,
+    /// Commands take effect this many received commands later (≤
+    /// [`MAX_LATENCY_CYCLES`]; larger values are capped).
+    pub latency_cycles: usize,
+    /// Standard deviation of the Gaussian noise on measured positions [rad] (0: none).
+    pub noise_std_rad: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+impl Default for SimConfig {
+    /// Home `[0, 30°, 0, −60°, 0, 60°, 0]` (non-singular, standard branch),
+    /// 1 ms, no latency, no noise.
+    fn default() -> Self {
+        SimConfig {
+            home_rad: Joints::from([
+                0.0,
+                30f64.to_radians(),
+                0.0,
+                -60f64.to_radians(),
+                0.0,
+                60f64.to_radians(),
+                0.0,
+            ]),
+            nominal_period_s: 0.001,
+            latency_cycles: 0,
+            noise_std_rad: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+/// Counts of limit-violating commands received.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Violations {
+    /// Commands with some |q_i| > q_max_i (+ [`POSITION_TOLERANCE_RAD`]).
+    pub position: u64,
+    /// Commands with some |q_i − q_prev_i| / period > v_max_i·(1 + [`VELOCITY_TOLERANCE_REL`]).
+    pub velocity: u64,
+    /// Commands containing NaN or an infinity (ignored by the arm).
+    pub non_finite: u64,
+}
+
+impl Violations {
+    /// Sum of all counts.
+    pub fn total(&self) -> u64 {
+        self.position + self.velocity + self.non_finite
+    }
+}
+
+/// The simulated arm. Fixed size; no alloc after [`SimArm::new`].
+#[derive(Clone, Debug)]
+pub struct SimArm {
+    q_max_rad: [f64; 7],
+    v_max_rad_s: [f64; 7],
+    a_max_rad_s2: [f64; 7],
+    cfg: SimConfig,
+    q_rad: Joints,
+    v_rad_s: Joints,
+    last_received: Option<Joints>,
+    delay: [Joints; MAX_LATENCY_CYCLES + 1],
+    delay_head: usize,
+    delay_len: usize,
+    applied: Option<Joints>,
+    rng: ChaCha8Rng,
+    violations: Violations,
+    commands: u64,
+    max_speed_ratio: f64,
+}
+
+impl SimArm {
+    /// An arm at rest at `cfg.home_rad` with the robot's limits.
+    pub fn new(robot: &RobotModel, cfg: SimConfig) -> Self {
+        let mut cfg = cfg;
+        cfg.latency_cycles = cfg.latency_cycles.min(MAX_LATENCY_CYCLES);
+        SimArm {
+            q_max_rad: robot.limits.position_rad,
+            v_max_rad_s: robot.limits.velocity_rad_s,
+            a_max_rad_s2: robot.limits.acceleration_rad_s2,
+            cfg,
+            q_rad: cfg.home_rad,
+            v_rad_s: Joints::zeros(),
+            last_received: None,
+            delay: [cfg.home_rad; MAX_LATENCY_CYCLES + 1],
+            delay_head: 0,
+            delay_len: 0,
+            applied: None,
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            violations: Violations::default(),
+            commands: 0,
+            max_speed_ratio: 0.0,
+        }
+    }
+
+    /// Receives one position command [rad]: checks it against the limits
+    /// (counting violations) and queues it behind the latency. A non-finite
+    /// command is counted and ignored. No alloc.
+    pub fn command(&mut self, q_cmd_rad: &Joints) {
+        self.commands += 1;
+        if !q_cmd_rad.iter().all(|v| v.is_finite()) {
+            self.violations.non_finite += 1;
+            return;
+        }
+        if (0..7).any(|i| q_cmd_rad[i].abs() > self.q_max_rad[i] + POSITION_TOLERANCE_RAD) {
+            self.violations.position += 1;
+        }
+        if let Some(prev) = self.last_received {
+            let mut bad = false;
+            for i in 0..7 {
+                let speed = (q_cmd_rad[i] - prev[i]).abs() / self.cfg.nominal_period_s;
+                let ratio = speed / self.v_max_rad_s[i];
+                self.max_speed_ratio = self.max_speed_ratio.max(ratio);
+                bad |= ratio > 1.0 + VELOCITY_TOLERANCE_REL;
+            }
+            if bad {
+                self.violations.velocity += 1;
+            }
+        }
+        self.last_received = Some(*q_cmd_rad);
+        // delay line: push, and pop once more than `latency_cycles` are queued
+        let cap = MAX_LATENCY_CYCLES + 1;
+        let tail = (self.delay_head + self.delay_len) % cap;
+        if let Some(slot) = self.delay.get_mut(tail) {
+            *slot = *q_cmd_rad;
+        }
+        self.delay_len += 1;
+        if self.delay_len > self.cfg.latency_cycles {
+            self.applied = self.delay.get(self.delay_head).copied();
+            self.delay_head = (self.delay_head + 1) % cap;
+            self.delay_len -= 1;
+        }
+    }
+
+    /// Advances the arm by `dt_s` [s]: each joint moves toward the applied
+    /// command as fast as its velocity and acceleration limits allow, without
+    /// overshoot. No alloc.
+    pub fn step(&mut self, dt_s: f64) {
+        let Some(target) = self.applied else { return };
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return;
+        }
+        for i in 0..7 {
+            let (q, v) = (self.q_rad[i], self.v_rad_s[i]);
+            let (vm, am) = (self.v_max_rad_s[i], self.a_max_rad_s2[i]);
+            let e = target[i] - q;
+            let v_stop = am * ((dt_s * dt_s + 2.0 * e.abs() / am).sqrt() - dt_s);
+            let v_des = e.signum() * v_stop.min(vm).min(e.abs() / dt_s);
+            let v_new = v_des.clamp(v - am * dt_s, v + am * dt_s).clamp(-vm, vm);
+            self.q_rad[i] = q + v_new * dt_s;
+            self.v_rad_s[i] = v_new;
+        }
+    }
+
+    /// The measured positions [rad]: the true ones plus seeded Gaussian noise.
+    /// No alloc.
+    pub fn measured(&mut self) -> Joints {
+        let sd = self.cfg.noise_std_rad;
+        if sd <= 0.0 {
+            return self.q_rad;
+        }
+        let mut q = self.q_rad;
+        for v in q.iter_mut() {
+            // Box–Muller
+            let u1: f64 = self.rng.gen_range(f64::MIN_POSITIVE..1.0);
+            let u2: f64 = self.rng.gen_range(0.0..1.0);
+            *v += sd * (-2.0 * u1.ln()).sqrt() * (2.0 * core::f64::consts::PI * u2).cos();
+        }
+        q
+    }
+
+    /// The true positions [rad].
+    #[inline]
+    pub fn position(&self) -> Joints {
+        self.q_rad
+    }
+
+    /// The true velocities [rad/s].
+    #[inline]
+    pub fn velocity(&self) -> Joints {
+        self.v_rad_s
+    }
+
+    /// Violations counted so far.
+    #[inline]
+    pub fn violations(&self) -> Violations {
+        self.violations
+    }
+
+    /// Commands received so far.
+    #[inline]
+    pub fn commands_received(&self) -> u64 {
+        self.commands
+    }
+
+    /// Largest max_i |Δq_i|/(period·v_max_i) seen between consecutive commands.
+    #[inline]
+    pub fn max_speed_ratio(&self) -> f64 {
+        self.max_speed_ratio
+    }
+
+    /// The configuration.
+    #[inline]
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_violations() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut s = SimArm::new(&robot, SimConfig::default());
+        let home = s.position();
+        s.command(&home);
+        let mut q = home;
+        q[0] += robot.limits.velocity_rad_s[0] * 0.001 * 0.999;
+        s.command(&q);
+        assert_eq!(s.violations().total(), 0);
+        q[0] += robot.limits.velocity_rad_s[0] * 0.001 * 1.01;
+        s.command(&q);
+        assert_eq!(s.violations().velocity, 1);
+        let mut far = q;
+        far[1] = 3.0;
+        s.command(&far);
+        assert_eq!(s.violations().position, 1);
+        s.command(&Joints::repeat(f64::NAN));
+        assert_eq!(s.violations().non_finite, 1);
+    }
+
+    #[test]
+    fn tracks_with_latency() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let cfg = SimConfig {
+            latency_cycles: 5,
+            ..SimConfig::default()
+        };
+        let mut s = SimArm::new(&robot, cfg);
+        let mut target = s.position();
+        target[2] = 0.3;
+        for k in 0..5 {
+            s.command(&target);
+            s.step(0.001);
+            assert_eq!(s.position(), cfg.home_rad, "moved before latency at {k}");
+        }
+        for _ in 0..3000 {
+            s.command(&target);
+            s.step(0.001);
+        }
+        assert!((s.position() - target).norm() < 1e-9);
+        assert!(s.velocity().norm() < 1e-9);
+    }
+
+    #[test]
+    fn noise_is_seeded() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let cfg = SimConfig {
+            noise_std_rad: 1e-3,
+            ..SimConfig::default()
+        };
+        let mut a = SimArm::new(&robot, cfg);
+        let mut b = SimArm::new(&robot, cfg);
+        assert_eq!(a.measured(), b.measured());
+        assert_ne!(a.measured(), a.position());
+    }
+}
