@@ -24,7 +24,7 @@ die() { log "ERROR: $*"; exit 1; }
 ros_env() {
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
     export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
-    export RUST_LOG="${RUST_LOG:-info}"
+    export RUST_LOG="${RUST_LOG:-info,rustdds=error,ros2_client=warn}"
 }
 
 # Build every binary in release (all default features, i.e. with ROS).
@@ -67,15 +67,17 @@ ARMANGLE_PIDS=()
 ARMANGLE_PID_NAMES=()
 
 # start_tracked NAME LOGFILE CMD... : start CMD in the background in its own
-# process group (so a Ctrl-C in the terminal reaches it only through us),
-# record its PID, and print it.
+# session (so a Ctrl-C in the terminal reaches it only through us), record
+# its PID, and print it. Background jobs of a script start with SIGINT
+# ignored; `env --default-signal` gives CMD a normal SIGINT again, so that
+# it can shut down cleanly on the SIGINT that stop_pid sends first.
 start_tracked() {
     local name="$1" logfile="$2"
     shift 2
     if [[ -n "$logfile" ]]; then
-        setsid "$@" >"$logfile" 2>&1 </dev/null &
+        setsid env --default-signal=INT "$@" >"$logfile" 2>&1 </dev/null &
     else
-        setsid "$@" </dev/null &
+        setsid env --default-signal=INT "$@" </dev/null &
     fi
     local pid=$!
     ARMANGLE_PIDS+=("$pid")
@@ -145,9 +147,10 @@ netns_setup_lo() {
 }
 
 # True if we already run in a private network namespace that only has lo.
+# (sysfs still shows the host's interfaces inside unshare -n: ask ip.)
 in_private_netns() {
     local ifs
-    ifs="$(ls /sys/class/net 2>/dev/null | tr '\n' ' ')"
+    ifs="$(ip -o link show 2>/dev/null | awk -F': ' '{print $2}' | tr '\n' ' ')"
     [[ "$ifs" == "lo " ]]
 }
 

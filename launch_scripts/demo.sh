@@ -70,7 +70,7 @@ status_args=("${plain[@]+"${plain[@]}"}")
 if [[ "$duration" != 0 ]]; then status_args+=(--duration "$duration"); fi
 # The status printer in the foreground: it ends at --duration or on Ctrl-C.
 # Meanwhile watch the others: if one dies, say so and stop.
-"$ARMANGLE_PY" "$ARMANGLE_ROOT/launch_scripts/status.py" ${status_args[@]+"${status_args[@]}"} &
+env --default-signal=INT "$ARMANGLE_PY" "$ARMANGLE_ROOT/launch_scripts/status.py" ${status_args[@]+"${status_args[@]}"} &
 status_pid=$!
 ARMANGLE_PIDS+=("$status_pid")
 ARMANGLE_PID_NAMES+=(status)

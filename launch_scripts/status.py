@@ -13,6 +13,7 @@ Options: --duration S (exit after S seconds), --plain (never redraw).
 
 import argparse
 import math
+import signal
 import sys
 import time
 
@@ -36,6 +37,9 @@ def main(argv=None):
     ap.add_argument("--status-name", default="armangle_node")
     args = ap.parse_args(argv)
     redraw = sys.stdout.isatty() and not args.plain
+    # Stop cleanly on SIGINT and SIGTERM alike (demo.sh sends either).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
 
     rclpy.init()
     node = rclpy.create_node("armangle_status")

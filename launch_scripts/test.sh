@@ -7,6 +7,8 @@
 #   launch_scripts/test.sh                 # everything
 #   launch_scripts/test.sh -- -k tracking  # extra args go to pytest
 #
+#   launch_scripts/test.sh -- tests/python/test_graph.py -x
+#
 # Environment: ROS_DOMAIN_ID (default 42 inside the private namespace),
 # ARMANGLE_SKIP_RUST=1 to go straight to the Python tests (local use only;
 # ignored when CI=true), PYTEST_TIMEOUT_S (default 1500).
@@ -56,8 +58,11 @@ run_pytest() {
     export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
     export PYTHONDONTWRITEBYTECODE=1
     # Our own timeout so that a hung DDS test can never hang CI.
+    # Default: the whole suite; a first argument naming tests replaces it.
+    local where=(tests/python)
+    if [[ "${1:-}" == tests/* ]]; then where=(); fi
     timeout --signal=INT --kill-after=30 "${PYTEST_TIMEOUT_S:-1500}" \
-        "$ARMANGLE_PY" -m pytest tests/python -ra --durations=15 \
+        "$ARMANGLE_PY" -m pytest ${where[@]+"${where[@]}"} -ra --durations=15 \
         -p no:cacheprovider --junitxml=out/test-logs/pytest.xml "$@"
 }
 export -f run_pytest log die

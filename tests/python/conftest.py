@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
 import time
 
 import numpy as np
@@ -37,6 +38,11 @@ def pytest_configure(config):
         raise pytest.UsageError(f"missing binaries {missing} in {BIN}: run cargo build --release --bins")
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
         raise pytest.UsageError("run through launch_scripts/test.sh (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, private netns)")
+    # DDS must not leave the machine: only loopback may exist here.
+    ifaces = subprocess.run(["ip", "-o", "link", "show"], capture_output=True, text=True).stdout
+    names = [line.split(": ")[1].split("@")[0] for line in ifaces.splitlines() if ": " in line]
+    if names != ["lo"] and os.environ.get("ARMANGLE_ALLOW_HOST_NETWORK") != "1":
+        raise pytest.UsageError(f"not in a private network namespace (interfaces {names}): run launch_scripts/test.sh")
 
 
 @pytest.fixture(scope="session")

@@ -61,7 +61,7 @@ class Proc:
         self._log.write(f"\n===== start {self.starts}: {' '.join(self.argv)}\n")
         self._log.flush()
         env = dict(os.environ)
-        env.setdefault("RUST_LOG", "info")
+        env.setdefault("RUST_LOG", "info,rustdds=error,ros2_client=warn")
         env.setdefault("RUST_BACKTRACE", "1")
         self.popen = subprocess.Popen(
             self.argv, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
