@@ -15,3 +15,5 @@ pub mod control;
 pub mod analysis;
 pub mod kinematics;
 pub mod sim;
+#[cfg(feature = "ros")]
+pub mod ros;

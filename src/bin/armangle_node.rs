@@ -1,1 +1,592 @@
-fn main(){}
+//! `armangle_node`: 1 kHz redundancy resolution for a 7-DOF S-R-S arm.
+//!
+//! ```text
+//!  tokio (ROS I/O)                         armangle-rt (SCHED_FIFO, 1 kHz)
+//!  target_pose, /joint_states ──latest──►  control::step()
+//!  parameter services ────────tuning────►
+//!  armangle-io thread  ◄──────SPSC ring──  CycleRecord (every cycle)
+//!    publishes commands (1 kHz), telemetry, profile, /diagnostics
+//! ```
+//! The real-time thread ([`armangle::control::rt_thread`]) never publishes,
+//! awaits, logs or locks; subscriptions validate and hand over the latest
+//! value; the `armangle-io` thread drains every cycle record and publishes.
+//!
+//! Usage: `armangle_node [--ros-args -p name:=value --params-file FILE -r __ns:=/ns -r from:=to ...]`.
+
+use armangle::config::node::{CommandInterface, NodeParams};
+use armangle::config::topics::TopicsConfig;
+use armangle::control::handoff::{CycleRecord, ProfileSnapshot, TimingStats};
+use armangle::control::rt_thread::{
+    self, now_ns, sleep_until_ns, RtOptions, RtSetupReport, SetupOutcome,
+};
+use armangle::control::{ControlState, HoldReason, JointSample, TargetSample, TuningParams};
+use armangle::kinematics::SweepGrid;
+use armangle::ros::args::RosArgs;
+use armangle::ros::convert::{self, TargetRejection};
+use armangle::ros::messages::{
+    DiagnosticArray, DiagnosticStatus, Float64, Float64MultiArray, JointState, JointTrajectory,
+    PoseStamped,
+};
+use armangle::ros::{self as ros, params, RosError, Throttle};
+use futures::StreamExt;
+use log::{error, info, warn};
+use ros2_client::{NodeName, Publisher, Subscription};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+const NODE: &str = "armangle_node";
+const USAGE: &str = "usage: armangle_node [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\
+parameters: see msg_config/armangle_node.params.yaml";
+/// How often the I/O thread drains the cycle-record ring [ns]: twice per
+/// default cycle, so a command waits at most ~0.5 ms for its publish.
+const IO_POLL_NS: i64 = 500_000;
+/// No cycle record for this long → the control thread is reported stalled [ns].
+const STALL_NS: i64 = 200_000_000;
+
+fn main() {
+    let args = match RosArgs::parse(std::env::args().skip(1)) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("armangle_node: {e}\n{USAGE}");
+            std::process::exit(2);
+        }
+    };
+    if args.app_args.iter().any(|a| a == "-h" || a == "--help") {
+        println!("{USAGE}");
+        return;
+    }
+    if let Some(a) = args.app_args.first() {
+        eprintln!("armangle_node: unexpected argument '{a}'\n{USAGE}");
+        std::process::exit(2);
+    }
+    ros::init_logging(args.log_filter());
+    if let Err(e) = run(&args) {
+        error!("armangle_node: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// Counters written by the subscription tasks and read for diagnostics.
+#[derive(Default)]
+struct Counters {
+    targets_received: AtomicU64,
+    rejected_frame: AtomicU64,
+    rejected_quaternion: AtomicU64,
+    rejected_nonfinite: AtomicU64,
+    joint_states_received: AtomicU64,
+    rejected_joint_state: AtomicU64,
+}
+
+fn get(a: &AtomicU64) -> u64 {
+    a.load(Ordering::Relaxed)
+}
+
+fn bump(a: &AtomicU64) -> u64 {
+    a.fetch_add(1, Ordering::Relaxed) + 1
+}
+
+/// The publishers the I/O thread owns.
+struct Outputs {
+    commands_array: Option<Publisher<Float64MultiArray>>,
+    commands_traj: Option<Publisher<JointTrajectory>>,
+    diagnostics: Publisher<DiagnosticArray>,
+    arm_angle: Publisher<Float64>,
+    manipulability: Publisher<Float64>,
+    profile: Publisher<Float64MultiArray>,
+}
+
+/// Static facts the I/O thread reports.
+struct IoContext {
+    joint_names: [String; 7],
+    robot_name: String,
+    cycle_period_s: f64,
+    grid_start_rad: f64,
+    grid_step_rad: f64,
+    grid_len: usize,
+    telemetry_period_ns: i64,
+    profile_period_ns: i64,
+    diagnostics_period_ns: i64,
+    realtime: String,
+}
+
+fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let id = args.identity(NODE)?;
+    let p: NodeParams =
+        params::load_layered(args, &id, NODE, Some(&params::default_params_file(NODE)))?;
+    let settings = p.validate()?;
+    let topics = TopicsConfig::load_default()?;
+    let t = &topics.armangle_node;
+    info!(
+        "{}: robot {} (base frame '{}'), period {} us, grid {:.4} deg, commands as {:?}",
+        id.fully_qualified_name(),
+        settings.robot.name,
+        settings.base_frame,
+        p.cycle_period_us,
+        settings.sweep_step_rad.to_degrees(),
+        settings.command_interface
+    );
+
+    // ---- the real-time thread first: it pre-faults and locks memory
+    let grid = SweepGrid::new(settings.sweep_step_rad)
+        .map_err(|e| format!("sweep grid step {} rad refused", e.0))?;
+    let (grid_start_rad, grid_step_rad, grid_len) = (grid.lambda(0), grid.step_rad(), grid.len());
+    let opts = RtOptions {
+        fifo_priority: (settings.realtime_priority > 0).then_some(settings.realtime_priority),
+        lock_memory: settings.lock_memory,
+        cpu: settings.cpu_affinity,
+    };
+    let rt = rt_thread::spawn(
+        Arc::new(settings.robot.clone()),
+        grid,
+        settings.safety,
+        settings.tuning,
+        opts,
+    )?;
+    let realtime = realtime_text(&rt.setup, settings.realtime_priority, settings.cpu_affinity);
+    let warning = rt.setup.warning();
+    if warning.is_empty() {
+        info!("control thread: {realtime}");
+    } else {
+        warn!("control thread: {warning}");
+    }
+    let stop_rt = Arc::clone(&rt.stop);
+    let rt_join = rt.join;
+    let io_side = rt.io;
+    let (target_in, joints_in, tuning_in) = (io_side.target, io_side.joints, io_side.tuning);
+    let (records, profile_out, timing_out) = (io_side.records, io_side.profile, io_side.timing);
+
+    // ---- ROS node
+    let (ctx, env) = ros::context_from_env()?;
+    info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
+    let shared = Arc::new(Mutex::new(p.clone()));
+    let tuning_in = Mutex::new(tuning_in);
+    let on_change = Box::new(move |np: &NodeParams| {
+        let tp: TuningParams = np.tuning();
+        if let Ok(mut t) = tuning_in.lock() {
+            t.write(tp);
+        }
+        info!("tuning updated: {tp:?}");
+    });
+    let opts = params::node_options(shared, on_change);
+    let mut node = ctx
+        .new_node(
+            NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
+            opts,
+        )
+        .map_err(|e| RosError::create("node", e))?;
+
+    let (target_sub, n_target) = ros::subscription::<PoseStamped>(&mut node, &id, &t.target_pose)?;
+    let (joint_sub, n_joints) = ros::subscription::<JointState>(&mut node, &id, &t.joint_states)?;
+    let (commands_array, commands_traj, n_cmd) = match settings.command_interface {
+        CommandInterface::Float64MultiArray => {
+            let (p, n) = ros::publisher::<Float64MultiArray>(
+                &mut node,
+                &id,
+                &t.commands_float64_multi_array,
+            )?;
+            (Some(p), None, n)
+        }
+        CommandInterface::JointTrajectory => {
+            let (p, n) =
+                ros::publisher::<JointTrajectory>(&mut node, &id, &t.commands_joint_trajectory)?;
+            (None, Some(p), n)
+        }
+    };
+    let (diagnostics, n_diag) = ros::publisher::<DiagnosticArray>(&mut node, &id, &t.diagnostics)?;
+    let (arm_angle, n_arm) = ros::publisher::<Float64>(&mut node, &id, &t.arm_angle)?;
+    let (manipulability, n_mu) = ros::publisher::<Float64>(&mut node, &id, &t.manipulability)?;
+    let (profile, n_prof) =
+        ros::publisher::<Float64MultiArray>(&mut node, &id, &t.null_space_profile)?;
+    info!("sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_prof}");
+
+    let rt_tokio = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .thread_name("armangle-ros")
+        .enable_all()
+        .build()?;
+    let spinner = node.spinner().map_err(|e| RosError::create("spinner", e))?;
+    rt_tokio.spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            error!("spinner ended: {e:?}");
+        }
+    });
+    let counters = Arc::new(Counters::default());
+    rt_tokio.spawn(target_task(
+        target_sub,
+        target_in,
+        settings.base_frame.clone(),
+        Arc::clone(&counters),
+    ));
+    rt_tokio.spawn(joint_task(
+        joint_sub,
+        joints_in,
+        settings.robot.joint_names.clone(),
+        Arc::clone(&counters),
+    ));
+
+    // ---- I/O thread
+    let stop_io = Arc::new(AtomicBool::new(false));
+    let ctx_io = IoContext {
+        joint_names: settings.robot.joint_names.clone(),
+        robot_name: settings.robot.name.clone(),
+        cycle_period_s: settings.safety.cycle_period_s,
+        grid_start_rad,
+        grid_step_rad,
+        grid_len,
+        telemetry_period_ns: (1e9 / settings.telemetry_rate_hz) as i64,
+        profile_period_ns: (1e9 / settings.profile_rate_hz) as i64,
+        diagnostics_period_ns: (1e9 / settings.diagnostics_rate_hz) as i64,
+        realtime,
+    };
+    let outputs = Outputs {
+        commands_array,
+        commands_traj,
+        diagnostics,
+        arm_angle,
+        manipulability,
+        profile,
+    };
+    let io_stop = Arc::clone(&stop_io);
+    let io_counters = Arc::clone(&counters);
+    let io = std::thread::Builder::new()
+        .name("armangle-io".into())
+        .spawn(move || {
+            let mut ring = IoRing {
+                records,
+                profile: profile_out,
+                timing: timing_out,
+            };
+            io_loop(&mut ring, &outputs, &ctx_io, &io_counters, &io_stop)
+        })?;
+
+    rt_tokio.block_on(wait_for_signal());
+    info!("shutting down: stopping the control thread");
+    stop_rt.store(true, Ordering::Relaxed);
+    match rt_join.join() {
+        Ok(exit) => info!(
+            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us, {} overruns, {} records dropped",
+            exit.timing.cycles,
+            exit.timing.compute.p50_ns / 1000,
+            exit.timing.compute.p99_ns / 1000,
+            exit.timing.compute.max_ns / 1000,
+            exit.timing.overruns,
+            exit.timing.dropped_records
+        ),
+        Err(_) => error!("control thread panicked"),
+    }
+    stop_io.store(true, Ordering::Relaxed);
+    if io.join().is_err() {
+        error!("I/O thread panicked");
+    }
+    drop(node);
+    rt_tokio.shutdown_timeout(Duration::from_millis(500));
+    Ok(())
+}
+
+/// Resolves on SIGINT or SIGTERM.
+async fn wait_for_signal() {
+    use tokio::signal::unix::{signal, SignalKind};
+    match (
+        signal(SignalKind::interrupt()),
+        signal(SignalKind::terminate()),
+    ) {
+        (Ok(mut i), Ok(mut t)) => {
+            tokio::select! { _ = i.recv() => {}, _ = t.recv() => {} }
+        }
+        _ => {
+            let _ = tokio::signal::ctrl_c().await;
+        }
+    }
+}
+
+fn errno_name(e: i32) -> String {
+    match e {
+        libc::EPERM => "EPERM".into(),
+        libc::ENOMEM => "ENOMEM".into(),
+        libc::EINVAL => "EINVAL".into(),
+        libc::EAGAIN => "EAGAIN".into(),
+        libc::ESRCH => "ESRCH".into(),
+        _ => format!("errno {e}"),
+    }
+}
+
+/// The `realtime` diagnostics value, e.g. `SCHED_FIFO 80, mlockall` or
+/// `no SCHED_FIFO (EPERM): normal scheduling, no mlockall (EPERM)`.
+fn realtime_text(s: &RtSetupReport, prio: i32, cpu: Option<usize>) -> String {
+    let mut parts = vec![match s.fifo {
+        SetupOutcome::Ok => format!("SCHED_FIFO {prio}"),
+        SetupOutcome::Failed(e) => format!("no SCHED_FIFO ({}): normal scheduling", errno_name(e)),
+        SetupOutcome::NotRequested => "normal scheduling (realtime_priority 0)".into(),
+    }];
+    match s.mlock {
+        SetupOutcome::Ok => parts.push("mlockall".into()),
+        SetupOutcome::Failed(e) => parts.push(format!("no mlockall ({})", errno_name(e))),
+        SetupOutcome::NotRequested => {}
+    }
+    match (s.affinity, cpu) {
+        (SetupOutcome::Ok, Some(c)) => parts.push(format!("pinned to CPU {c}")),
+        (SetupOutcome::Failed(e), Some(c)) => {
+            parts.push(format!("not pinned to CPU {c} ({})", errno_name(e)))
+        }
+        _ => {}
+    }
+    parts.join(", ")
+}
+
+async fn target_task(
+    sub: Subscription<PoseStamped>,
+    mut input: triple_buffer::Input<Option<TargetSample>>,
+    base_frame: String,
+    c: Arc<Counters>,
+) {
+    let mut throttle = Throttle::new(Duration::from_secs(1));
+    let mut seq = 0u64;
+    let stream = sub.async_stream();
+    futures::pin_mut!(stream);
+    while let Some(r) = stream.next().await {
+        let msg = match r {
+            Ok((m, _)) => m,
+            Err(e) => {
+                warn!("target_pose read error: {e:?}");
+                continue;
+            }
+        };
+        match convert::target_from_pose_stamped(&msg, &base_frame) {
+            Ok(t_base_tcp) => {
+                seq += 1;
+                input.write(Some(TargetSample {
+                    t_base_tcp,
+                    received_ns: now_ns(),
+                    seq,
+                }));
+                bump(&c.targets_received);
+            }
+            Err(e) => {
+                let n = match e {
+                    TargetRejection::Frame { .. } => bump(&c.rejected_frame),
+                    TargetRejection::Quaternion { .. } => bump(&c.rejected_quaternion),
+                    TargetRejection::NonFinite => bump(&c.rejected_nonfinite),
+                };
+                if let Some(s) = throttle.ready() {
+                    warn!("rejected target: {e} (this kind: {n}; +{s} suppressed messages)");
+                }
+            }
+        }
+    }
+}
+
+async fn joint_task(
+    sub: Subscription<JointState>,
+    mut input: triple_buffer::Input<Option<JointSample>>,
+    names: [String; 7],
+    c: Arc<Counters>,
+) {
+    let matcher = convert::JointMatcher::new(&names);
+    let mut throttle = Throttle::new(Duration::from_secs(1));
+    let mut seq = 0u64;
+    let stream = sub.async_stream();
+    futures::pin_mut!(stream);
+    while let Some(r) = stream.next().await {
+        let msg = match r {
+            Ok((m, _)) => m,
+            Err(e) => {
+                warn!("joint_states read error: {e:?}");
+                continue;
+            }
+        };
+        match matcher.positions(&msg) {
+            Ok((q_rad, _)) => {
+                seq += 1;
+                input.write(Some(JointSample {
+                    q_rad,
+                    received_ns: now_ns(),
+                    seq,
+                }));
+                bump(&c.joint_states_received);
+            }
+            Err(e) => {
+                let n = bump(&c.rejected_joint_state);
+                if let Some(s) = throttle.ready() {
+                    warn!("rejected joint state: {e} (total {n}; +{s} suppressed messages)");
+                }
+            }
+        }
+    }
+}
+
+/// The I/O thread's ends of the hand-offs.
+struct IoRing {
+    records: rtrb::Consumer<CycleRecord>,
+    profile: triple_buffer::Output<ProfileSnapshot>,
+    timing: triple_buffer::Output<TimingStats>,
+}
+
+fn hold_reason_text(s: &ControlState) -> String {
+    match s {
+        ControlState::Waiting | ControlState::Tracking => "none".into(),
+        ControlState::Holding(HoldReason::NoTarget) => "no_target".into(),
+        ControlState::Holding(HoldReason::StaleTarget) => "stale_target".into(),
+        ControlState::Holding(HoldReason::StaleJointState) => "stale_joint_state".into(),
+        ControlState::Holding(HoldReason::Unreachable(e)) => format!("unreachable: {e}"),
+        ControlState::Holding(HoldReason::NoAdmissibleArmAngle) => "no_admissible_arm_angle".into(),
+    }
+}
+
+fn state_text(s: &ControlState) -> &'static str {
+    match s {
+        ControlState::Waiting => "waiting",
+        ControlState::Tracking => "tracking",
+        ControlState::Holding(_) => "holding",
+    }
+}
+
+fn deg(x: f64) -> String {
+    format!("{:.3}", x.to_degrees())
+}
+
+fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop: &AtomicBool) {
+    let mut last: Option<CycleRecord> = None;
+    let mut last_record_ns = now_ns();
+    let mut commands_published = 0u64;
+    let mut publish_failures = 0u64;
+    let mut fail_throttle = Throttle::new(Duration::from_secs(5));
+    let start = now_ns();
+    let (mut next_tel, mut next_prof, mut next_diag) =
+        (start, start, start + ctx.diagnostics_period_ns);
+    let mut deadline = start;
+    let nan_profile = vec![f64::NAN; ctx.grid_len];
+    let mut profile_pending: Option<Float64MultiArray> = None;
+    while !stop.load(Ordering::Relaxed) {
+        deadline += IO_POLL_NS;
+        sleep_until_ns(deadline);
+        let now = now_ns();
+        if now > deadline + IO_POLL_NS {
+            deadline = now;
+        }
+        // every cycle's command, in order
+        while let Ok(rec) = ring.records.pop() {
+            if let Some(q) = rec.output.command_rad {
+                let r = match (&out.commands_array, &out.commands_traj) {
+                    (Some(p), _) => p
+                        .publish(convert::command_multi_array(&q))
+                        .map_err(|e| format!("{e:?}")),
+                    (None, Some(p)) => p
+                        .publish(convert::command_trajectory(
+                            &ctx.joint_names,
+                            &q,
+                            &rec.output.command_velocity_rad_s,
+                            ctx.cycle_period_s,
+                        ))
+                        .map_err(|e| format!("{e:?}")),
+                    (None, None) => Ok(()),
+                };
+                match r {
+                    Ok(()) => commands_published += 1,
+                    Err(e) => {
+                        publish_failures += 1;
+                        if let Some(n) = fail_throttle.ready() {
+                            warn!("command publish failed: {e} (+{n} suppressed)");
+                        }
+                    }
+                }
+            }
+            last = Some(rec);
+            last_record_ns = now;
+        }
+        if let Some(snap) = ring.profile.updated().then(|| ring.profile.read()) {
+            let data: &[f64] = if snap.valid && snap.n > 0 {
+                &snap.mu[..snap.n]
+            } else {
+                &nan_profile
+            };
+            let start = if snap.valid && snap.n > 0 {
+                snap.lambda_rad[0]
+            } else {
+                ctx.grid_start_rad
+            };
+            profile_pending = Some(convert::profile_multi_array(start, ctx.grid_step_rad, data));
+        }
+        let Some(rec) = last else { continue };
+        if now >= next_tel {
+            next_tel = now + ctx.telemetry_period_ns;
+            let _ = out
+                .arm_angle
+                .publish(convert::float64(rec.output.lambda_rad));
+            let _ = out.manipulability.publish(convert::float64(rec.output.mu));
+        }
+        if now >= next_prof {
+            if let Some(m) = profile_pending.take() {
+                next_prof = now + ctx.profile_period_ns;
+                let _ = out.profile.publish(m);
+            }
+        }
+        if now >= next_diag {
+            next_diag = now + ctx.diagnostics_period_ns;
+            let timing = *ring.timing.read();
+            let stalled = now - last_record_ns > STALL_NS;
+            let o = &rec.output;
+            let (level, message) = if stalled {
+                (
+                    DiagnosticStatus::ERROR,
+                    "control thread stalled: no cycle for 200 ms".to_string(),
+                )
+            } else {
+                let level = match o.state {
+                    ControlState::Tracking => DiagnosticStatus::OK,
+                    _ => DiagnosticStatus::WARN,
+                };
+                (level, o.state.describe().to_string())
+            };
+            let us = |ns: i64| format!("{:.1}", ns as f64 / 1000.0);
+            let values = vec![
+                ("state", state_text(&o.state).to_string()),
+                ("hold_reason", hold_reason_text(&o.state)),
+                ("lambda_deg", deg(o.lambda_rad)),
+                ("lambda_goal_deg", deg(o.lambda_goal_rad)),
+                ("mu", format!("{:.6}", o.mu)),
+                ("mu_best_reachable", format!("{:.6}", o.mu_best_reachable)),
+                ("mu_best_global", format!("{:.6}", o.mu_best_global)),
+                ("lambda_best_global_deg", deg(o.lambda_best_global_rad)),
+                ("branch", o.branch.label().to_string()),
+                ("intervals_deg", convert::intervals_text(&o.intervals)),
+                ("switches", o.switches.to_string()),
+                ("cycle_compute_us_p50", us(timing.compute.p50_ns)),
+                ("cycle_compute_us_p99", us(timing.compute.p99_ns)),
+                ("cycle_compute_us_max", us(timing.compute.max_ns)),
+                ("period_error_us_p50", us(timing.period_error.p50_ns)),
+                ("period_error_us_p99", us(timing.period_error.p99_ns)),
+                ("period_error_us_max", us(timing.period_error.max_ns)),
+                ("overruns", rec.overruns.to_string()),
+                ("commands_published", commands_published.to_string()),
+                ("records_dropped", rec.dropped_records.to_string()),
+                ("rejected_frame", get(&c.rejected_frame).to_string()),
+                (
+                    "rejected_quaternion",
+                    get(&c.rejected_quaternion).to_string(),
+                ),
+                ("rejected_nonfinite", get(&c.rejected_nonfinite).to_string()),
+                (
+                    "rejected_joint_state",
+                    get(&c.rejected_joint_state).to_string(),
+                ),
+                ("targets_received", get(&c.targets_received).to_string()),
+                (
+                    "joint_states_received",
+                    get(&c.joint_states_received).to_string(),
+                ),
+                ("publish_failures", publish_failures.to_string()),
+                ("cycles", timing.cycles.to_string()),
+                ("target_seq", o.target_seq.to_string()),
+                ("realtime", ctx.realtime.clone()),
+            ];
+            let _ = out.diagnostics.publish(convert::diagnostic_array(
+                level,
+                NODE,
+                &message,
+                &ctx.robot_name,
+                values,
+            ));
+        }
+    }
+}

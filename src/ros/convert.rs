@@ -1,0 +1,567 @@
+//! Every conversion between the wire structs ([`super::messages`]), ROS
+//! parameter values, ros2-client QoS and the domain types, in one place.
+//!
+//! Inbound conversions validate (finite values, unit quaternions, frames,
+//! joint names) and return a typed rejection; outbound ones allocate the
+//! `Vec`s the wire format needs (off the real-time path).
+
+use super::messages::*;
+use crate::config::topics::{DurabilityConfig, QosConfig, ReliabilityConfig};
+use crate::kinematics::{AdmissibleSet, Joints, LimitSide};
+use nalgebra::{Isometry3, Quaternion as NaQuaternion, Translation3, UnitQuaternion};
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::{ParameterValue, QosProfile};
+use serde_yaml::Value;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+// ---------------------------------------------------------------- time
+
+/// Wall-clock now as a `builtin_interfaces/Time` (header stamps).
+pub fn stamp_now() -> Time {
+    let d = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default();
+    Time {
+        sec: d.as_secs().min(i32::MAX as u64) as i32,
+        nanosec: d.subsec_nanos(),
+    }
+}
+
+/// A `builtin_interfaces/Duration` of `s` [s] (≥ 0; negatives clamp to 0).
+pub fn duration_from_secs(s: f64) -> Duration {
+    let s = s.max(0.0);
+    let sec = s.floor();
+    Duration {
+        sec: sec.min(i32::MAX as f64) as i32,
+        nanosec: (((s - sec) * 1e9).round() as u32).min(999_999_999),
+    }
+}
+
+/// A header stamped now in `frame_id`.
+pub fn header_now(frame_id: &str) -> Header {
+    Header {
+        stamp: stamp_now(),
+        frame_id: frame_id.to_string(),
+    }
+}
+
+// ---------------------------------------------------------------- target pose
+
+/// How far from unit norm a quaternion may be and still be normalized.
+pub const QUATERNION_NORM_TOL: f64 = 1e-3;
+
+/// Why a target pose was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TargetRejection {
+    /// `header.frame_id` is not the base frame.
+    #[error("target frame '{got}' is not the base frame '{expected}'")]
+    Frame {
+        /// The received frame.
+        got: String,
+        /// The required frame.
+        expected: String,
+    },
+    /// NaN or infinity in position or orientation.
+    #[error("target pose contains NaN or infinity")]
+    NonFinite,
+    /// |q| differs from 1 by more than [`QUATERNION_NORM_TOL`].
+    #[error("target quaternion norm {norm} is not within {QUATERNION_NORM_TOL} of 1")]
+    Quaternion {
+        /// The norm received.
+        norm: f64,
+    },
+}
+
+/// `geometry_msgs/PoseStamped` → TCP pose in the base frame, validated: frame
+/// must equal `base_frame`, all values finite, quaternion within 1e-3 of unit
+/// norm (then normalized).
+pub fn target_from_pose_stamped(
+    msg: &PoseStamped,
+    base_frame: &str,
+) -> Result<Isometry3<f64>, TargetRejection> {
+    let p = &msg.pose.position;
+    let o = &msg.pose.orientation;
+    if ![p.x, p.y, p.z, o.x, o.y, o.z, o.w]
+        .iter()
+        .all(|v| v.is_finite())
+    {
+        return Err(TargetRejection::NonFinite);
+    }
+    if msg.header.frame_id != base_frame {
+        return Err(TargetRejection::Frame {
+            got: msg.header.frame_id.clone(),
+            expected: base_frame.to_string(),
+        });
+    }
+    let q = NaQuaternion::new(o.w, o.x, o.y, o.z);
+    let norm = q.norm();
+    if (norm - 1.0).abs() > QUATERNION_NORM_TOL {
+        return Err(TargetRejection::Quaternion { norm });
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::new(p.x, p.y, p.z),
+        UnitQuaternion::new_normalize(q),
+    ))
+}
+
+/// TCP pose → `geometry_msgs/PoseStamped` in `frame_id`, stamped now.
+pub fn pose_stamped_from_isometry(t: &Isometry3<f64>, frame_id: &str) -> PoseStamped {
+    let q = t.rotation.quaternion();
+    PoseStamped {
+        header: header_now(frame_id),
+        pose: Pose {
+            position: Point {
+                x: t.translation.x,
+                y: t.translation.y,
+                z: t.translation.z,
+            },
+            orientation: Quaternion {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            },
+        },
+    }
+}
+
+// ---------------------------------------------------------------- joint states
+
+/// Why a joint state was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum JointStateRejection {
+    /// `position` and `name` differ in length.
+    #[error("joint state has {names} names but {positions} positions")]
+    LengthMismatch {
+        /// `name.len()`.
+        names: usize,
+        /// `position.len()`.
+        positions: usize,
+    },
+    /// A configured joint is not in the message.
+    #[error("joint state lacks joint '{0}'")]
+    MissingJoint(String),
+    /// A position of a configured joint is NaN or infinite.
+    #[error("joint state position of '{0}' is not finite")]
+    NonFinite(String),
+}
+
+/// Matches `sensor_msgs/JointState` names to the robot's A1..A7 order. Other
+/// joints in the message are ignored; order does not matter.
+#[derive(Clone, Debug)]
+pub struct JointMatcher {
+    names: [String; 7],
+}
+
+impl JointMatcher {
+    /// For the robot's joint names A1..A7.
+    pub fn new(names: &[String; 7]) -> Self {
+        JointMatcher {
+            names: names.clone(),
+        }
+    }
+
+    /// The positions [rad] of the 7 joints in A1..A7 order, and the
+    /// velocities if the message carries them for every joint.
+    pub fn positions(
+        &self,
+        msg: &JointState,
+    ) -> Result<(Joints, Option<Joints>), JointStateRejection> {
+        if msg.position.len() != msg.name.len() {
+            return Err(JointStateRejection::LengthMismatch {
+                names: msg.name.len(),
+                positions: msg.position.len(),
+            });
+        }
+        let has_vel = msg.velocity.len() == msg.name.len();
+        let mut q = Joints::zeros();
+        let mut v = Joints::zeros();
+        for (i, want) in self.names.iter().enumerate() {
+            let k = msg
+                .name
+                .iter()
+                .position(|n| n == want)
+                .ok_or_else(|| JointStateRejection::MissingJoint(want.clone()))?;
+            let x = msg.position[k];
+            if !x.is_finite() {
+                return Err(JointStateRejection::NonFinite(want.clone()));
+            }
+            q[i] = x;
+            if has_vel {
+                v[i] = msg.velocity[k];
+            }
+        }
+        let vel = (has_vel && v.iter().all(|x| x.is_finite())).then_some(v);
+        Ok((q, vel))
+    }
+}
+
+/// A `sensor_msgs/JointState` with names, positions [rad] and velocities [rad/s].
+pub fn joint_state(names: &[String; 7], q: &[f64; 7], v: &[f64; 7]) -> JointState {
+    JointState {
+        header: header_now(""),
+        name: names.to_vec(),
+        position: q.to_vec(),
+        velocity: v.to_vec(),
+        effort: Vec::new(),
+    }
+}
+
+// ---------------------------------------------------------------- commands
+
+/// Joint command → `std_msgs/Float64MultiArray` (7 values in A1..A7 order,
+/// empty layout, as forward_command_controller expects).
+pub fn command_multi_array(q: &Joints) -> Float64MultiArray {
+    Float64MultiArray {
+        layout: MultiArrayLayout::default(),
+        data: q.iter().copied().collect(),
+    }
+}
+
+/// Joint command → `trajectory_msgs/JointTrajectory` with one point reached
+/// `time_from_start_s` after now (header stamp zero = "start now").
+pub fn command_trajectory(
+    names: &[String; 7],
+    q: &Joints,
+    v: &Joints,
+    time_from_start_s: f64,
+) -> JointTrajectory {
+    JointTrajectory {
+        header: Header::default(),
+        joint_names: names.to_vec(),
+        points: vec![JointTrajectoryPoint {
+            positions: q.iter().copied().collect(),
+            velocities: v.iter().copied().collect(),
+            accelerations: Vec::new(),
+            effort: Vec::new(),
+            time_from_start: duration_from_secs(time_from_start_s),
+        }],
+    }
+}
+
+/// Why a command (on the simulator side) was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CommandRejection {
+    /// Not 7 values / no point / missing joint.
+    #[error("command shape: {0}")]
+    Shape(String),
+    /// NaN or infinity.
+    #[error("command contains NaN or infinity")]
+    NonFinite,
+}
+
+/// `std_msgs/Float64MultiArray` → 7 joint positions (exactly 7 finite values,
+/// after `layout.data_offset`).
+pub fn joints_from_multi_array(msg: &Float64MultiArray) -> Result<[f64; 7], CommandRejection> {
+    let d = msg
+        .data
+        .get(msg.layout.data_offset as usize..)
+        .unwrap_or(&[]);
+    let q: [f64; 7] = d
+        .try_into()
+        .map_err(|_| CommandRejection::Shape(format!("{} values, expected 7", d.len())))?;
+    if !q.iter().all(|x| x.is_finite()) {
+        return Err(CommandRejection::NonFinite);
+    }
+    Ok(q)
+}
+
+/// `trajectory_msgs/JointTrajectory` → the last point's positions, matched
+/// by name to `names`.
+pub fn joints_from_trajectory(
+    msg: &JointTrajectory,
+    names: &[String; 7],
+) -> Result<[f64; 7], CommandRejection> {
+    let pt = msg
+        .points
+        .last()
+        .ok_or_else(|| CommandRejection::Shape("no points".into()))?;
+    if pt.positions.len() != msg.joint_names.len() {
+        return Err(CommandRejection::Shape(format!(
+            "{} names but {} positions",
+            msg.joint_names.len(),
+            pt.positions.len()
+        )));
+    }
+    let mut q = [0.0; 7];
+    for (i, want) in names.iter().enumerate() {
+        let k = msg
+            .joint_names
+            .iter()
+            .position(|n| n == want)
+            .ok_or_else(|| CommandRejection::Shape(format!("missing joint '{want}'")))?;
+        q[i] = pt.positions[k];
+    }
+    if !q.iter().all(|x| x.is_finite()) {
+        return Err(CommandRejection::NonFinite);
+    }
+    Ok(q)
+}
+
+// ---------------------------------------------------------------- telemetry
+
+/// A scalar → `std_msgs/Float64`.
+pub fn float64(x: f64) -> Float64 {
+    Float64 { data: x }
+}
+
+/// The label of `null_space_profile`'s single dimension:
+/// `lambda_rad: start=<λ_0> step=<Δλ>`, so that sample k is at
+/// λ_k = start + k·step [rad].
+pub fn profile_label(start_rad: f64, step_rad: f64) -> String {
+    format!("lambda_rad: start={start_rad:.9} step={step_rad:.9}")
+}
+
+/// μ on the λ grid → `std_msgs/Float64MultiArray`: one dimension,
+/// `label` = [`profile_label`], `size` = `stride` = n, `data_offset` 0;
+/// `data[k]` = μ(λ_k), NaN where λ_k is inadmissible.
+pub fn profile_multi_array(start_rad: f64, step_rad: f64, mu: &[f64]) -> Float64MultiArray {
+    let n = mu.len() as u32;
+    Float64MultiArray {
+        layout: MultiArrayLayout {
+            dim: vec![MultiArrayDimension {
+                label: profile_label(start_rad, step_rad),
+                size: n,
+                stride: n,
+            }],
+            data_offset: 0,
+        },
+        data: mu.to_vec(),
+    }
+}
+
+/// Admissible intervals as text, degrees with one decimal and the bounding
+/// limits, e.g. `[-170.2, 35.1] (A5-, A2+); [60.0, 120.5] (A2+, A3-)`;
+/// `full circle` if unbounded, `none` if empty.
+pub fn intervals_text(set: &AdmissibleSet) -> String {
+    if set.is_empty() {
+        return "none".into();
+    }
+    let bound = |b: Option<crate::kinematics::JointBound>| match b {
+        None => "-".to_string(),
+        Some(b) => format!(
+            "A{}{}",
+            b.joint,
+            if b.side == LimitSide::Lower { '-' } else { '+' }
+        ),
+    };
+    set.intervals()
+        .iter()
+        .map(|iv| {
+            if iv.is_full_circle() {
+                "full circle".to_string()
+            } else {
+                format!(
+                    "[{:.1}, {:.1}] ({}, {})",
+                    iv.lo_rad.to_degrees(),
+                    iv.hi_rad.to_degrees(),
+                    bound(iv.lo_bound),
+                    bound(iv.hi_bound)
+                )
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// One `diagnostic_msgs/DiagnosticStatus` inside a `DiagnosticArray`
+/// stamped now.
+pub fn diagnostic_array(
+    level: u8,
+    name: &str,
+    message: &str,
+    hardware_id: &str,
+    values: Vec<(&str, String)>,
+) -> DiagnosticArray {
+    DiagnosticArray {
+        header: header_now(""),
+        status: vec![DiagnosticStatus {
+            level,
+            name: name.to_string(),
+            message: message.to_string(),
+            hardware_id: hardware_id.to_string(),
+            values: values
+                .into_iter()
+                .map(|(k, v)| KeyValue {
+                    key: k.to_string(),
+                    value: v,
+                })
+                .collect(),
+        }],
+    }
+}
+
+// ---------------------------------------------------------------- QoS
+
+/// Topic QoS config → ros2-client profile. Reliable writers fail at once when
+/// the window is full (they never block the I/O thread).
+pub fn qos_profile(c: &QosConfig) -> QosProfile {
+    let reliability = match c.reliability {
+        ReliabilityConfig::BestEffort => Reliability::BestEffort,
+        ReliabilityConfig::Reliable => Reliability::Reliable {
+            when_full: WhenFull::Fail,
+        },
+    };
+    let durability = match c.durability {
+        DurabilityConfig::Volatile => Durability::Volatile,
+        DurabilityConfig::TransientLocal => Durability::TransientLocal,
+    };
+    QosProfile::subscription_default()
+        .reliability(reliability)
+        .durability(durability)
+        .history(History::KeepLast {
+            depth: c.history_depth as usize,
+        })
+}
+
+// ---------------------------------------------------------------- parameters
+
+/// A YAML value (from a typed params struct) → ROS parameter value. Integers
+/// → Integer, floats → Double, lists by their element type (a list mixing
+/// ints and floats → DoubleArray). `None` for maps and nulls.
+pub fn yaml_to_parameter(v: &Value) -> Option<ParameterValue> {
+    Some(match v {
+        Value::Bool(b) => ParameterValue::Boolean(*b),
+        Value::Number(n) if n.is_i64() => ParameterValue::Integer(n.as_i64()?),
+        Value::Number(n) => ParameterValue::Double(n.as_f64()?),
+        Value::String(s) => ParameterValue::String(s.clone()),
+        Value::Sequence(s) => {
+            if s.iter().all(Value::is_bool) {
+                ParameterValue::BooleanArray(s.iter().filter_map(Value::as_bool).collect())
+            } else if s.iter().all(Value::is_i64) {
+                ParameterValue::IntegerArray(s.iter().filter_map(Value::as_i64).collect())
+            } else if s.iter().all(Value::is_number) {
+                ParameterValue::DoubleArray(s.iter().filter_map(Value::as_f64).collect())
+            } else if s.iter().all(Value::is_string) {
+                ParameterValue::StringArray(
+                    s.iter()
+                        .filter_map(|x| x.as_str().map(str::to_string))
+                        .collect(),
+                )
+            } else {
+                return None;
+            }
+        }
+        _ => return None,
+    })
+}
+
+/// A ROS parameter value → YAML value (for typed deserialization). `None`
+/// for `NotSet`.
+pub fn parameter_to_yaml(p: &ParameterValue) -> Option<Value> {
+    Some(match p {
+        ParameterValue::NotSet => return None,
+        ParameterValue::Boolean(b) => Value::Bool(*b),
+        ParameterValue::Integer(i) => Value::from(*i),
+        ParameterValue::Double(d) => Value::from(*d),
+        ParameterValue::String(s) => Value::String(s.clone()),
+        ParameterValue::ByteArray(b) => {
+            Value::Sequence(b.iter().map(|x| Value::from(*x)).collect())
+        }
+        ParameterValue::BooleanArray(b) => {
+            Value::Sequence(b.iter().map(|x| Value::Bool(*x)).collect())
+        }
+        ParameterValue::IntegerArray(b) => {
+            Value::Sequence(b.iter().map(|x| Value::from(*x)).collect())
+        }
+        ParameterValue::DoubleArray(b) => {
+            Value::Sequence(b.iter().map(|x| Value::from(*x)).collect())
+        }
+        ParameterValue::StringArray(b) => {
+            Value::Sequence(b.iter().map(|x| Value::String(x.clone())).collect())
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(frame: &str, q: [f64; 4]) -> PoseStamped {
+        PoseStamped {
+            header: Header {
+                frame_id: frame.into(),
+                ..Default::default()
+            },
+            pose: Pose {
+                position: Point {
+                    x: 0.5,
+                    y: 0.0,
+                    z: 0.6,
+                },
+                orientation: Quaternion {
+                    x: q[0],
+                    y: q[1],
+                    z: q[2],
+                    w: q[3],
+                },
+            },
+        }
+    }
+
+    #[test]
+    fn target_validation() {
+        assert!(target_from_pose_stamped(&pose("world", [0.0, 1.0, 0.0, 0.0]), "world").is_ok());
+        let t = target_from_pose_stamped(&pose("world", [0.0, 1.0005, 0.0, 0.0]), "world").unwrap();
+        assert!((t.rotation.quaternion().norm() - 1.0).abs() < 1e-12);
+        assert!(matches!(
+            target_from_pose_stamped(&pose("world", [0.0, 1.1, 0.0, 0.0]), "world"),
+            Err(TargetRejection::Quaternion { .. })
+        ));
+        assert!(matches!(
+            target_from_pose_stamped(&pose("base", [0.0, 0.0, 0.0, 1.0]), "world"),
+            Err(TargetRejection::Frame { .. })
+        ));
+        assert_eq!(
+            target_from_pose_stamped(&pose("world", [f64::NAN, 0.0, 0.0, 1.0]), "world"),
+            Err(TargetRejection::NonFinite)
+        );
+    }
+
+    #[test]
+    fn joints_by_name() {
+        let names: [String; 7] = core::array::from_fn(|i| format!("joint_a{}", i + 1));
+        let m = JointMatcher::new(&names);
+        let mut js = JointState {
+            name: names.iter().rev().cloned().collect(),
+            position: (0..7).map(|i| i as f64).collect(),
+            ..Default::default()
+        };
+        let (q, v) = m.positions(&js).unwrap();
+        assert_eq!(q[0], 6.0);
+        assert!(v.is_none());
+        js.position.pop();
+        assert!(matches!(
+            m.positions(&js),
+            Err(JointStateRejection::LengthMismatch { .. })
+        ));
+        js.name.pop();
+        assert!(matches!(
+            m.positions(&js),
+            Err(JointStateRejection::MissingJoint(_))
+        ));
+    }
+
+    #[test]
+    fn parameter_round_trip() {
+        for p in [
+            ParameterValue::Double(1.5),
+            ParameterValue::Integer(3),
+            ParameterValue::String("a".into()),
+            ParameterValue::DoubleArray(vec![1.0, 2.5]),
+        ] {
+            assert_eq!(yaml_to_parameter(&parameter_to_yaml(&p).unwrap()), Some(p));
+        }
+    }
+
+    #[test]
+    fn durations() {
+        assert_eq!(
+            duration_from_secs(1.25),
+            Duration {
+                sec: 1,
+                nanosec: 250_000_000
+            }
+        );
+    }
+}

@@ -1,0 +1,1 @@
+//! Built-in demo target sequence (placeholder until filled in).

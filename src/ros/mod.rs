@@ -1,0 +1,253 @@
+//! The ROS 2 adapter (feature `ros`): a thin layer between ros2-client
+//! (pure-Rust DDS) and the pure core.
+//!
+//! - [`messages`]: wire structs mirroring the standard `.msg` files;
+//! - [`convert`]: every conversion between wire, parameter, QoS and domain types;
+//! - [`args`]: the standard `--ros-args` command line and ROS name resolution;
+//! - [`params`]: params YAML files and the parameter services;
+//! - [`demo_targets`]: a built-in demo sequence of target poses.
+//!
+//! This module also builds the DDS context from the environment
+//! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
+//! which ros2-client does not read itself. The real-time control thread
+//! never touches anything here: poses travel ros → hand-off → control →
+//! hand-off → ros.
+
+pub mod args;
+pub mod convert;
+pub mod demo_targets;
+pub mod messages;
+pub mod params;
+
+use crate::config::topics::TopicConfig;
+use args::NodeIdentity;
+use messages::MessageType;
+use ros2_client::{Context, Name, Node, Publisher, Subscription};
+use std::net::{IpAddr, Ipv4Addr};
+use std::time::{Duration, Instant};
+
+/// Why the ROS side could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RosError {
+    /// `ROS_DOMAIN_ID` is not an integer in [0, 232].
+    #[error("ROS_DOMAIN_ID='{0}' is not an integer in [0, 232]")]
+    DomainId(String),
+    /// `ROS_AUTOMATIC_DISCOVERY_RANGE` has an unknown value.
+    #[error(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE='{0}' is not one of SUBNET, LOCALHOST, OFF, SYSTEM_DEFAULT"
+    )]
+    DiscoveryRange(String),
+    /// A name did not resolve.
+    #[error(transparent)]
+    Args(#[from] args::ArgsError),
+    /// Parameters were refused.
+    #[error(transparent)]
+    Params(#[from] params::ParamsError),
+    /// ros2-client could not create an entity.
+    #[error("ros2-client: {what}: {detail}")]
+    Create {
+        /// What was being created.
+        what: String,
+        /// The cause, formatted.
+        detail: String,
+    },
+}
+
+impl RosError {
+    /// Wraps a ros2-client creation error.
+    pub fn create(what: impl Into<String>, e: impl std::fmt::Debug) -> Self {
+        RosError::Create {
+            what: what.into(),
+            detail: format!("{e:?}"),
+        }
+    }
+}
+
+/// The discovery range of `ROS_AUTOMATIC_DISCOVERY_RANGE`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DiscoveryRange {
+    /// Unset, `SUBNET` or `SYSTEM_DEFAULT`: all interfaces.
+    Subnet,
+    /// `LOCALHOST` (and `OFF`, treated the same): 127.0.0.1 only.
+    Localhost,
+}
+
+/// The DDS-relevant environment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RosEnv {
+    /// `ROS_DOMAIN_ID`, default 0.
+    pub domain_id: u16,
+    /// `ROS_AUTOMATIC_DISCOVERY_RANGE`.
+    pub range: DiscoveryRange,
+}
+
+impl RosEnv {
+    /// Reads and validates `ROS_DOMAIN_ID` and `ROS_AUTOMATIC_DISCOVERY_RANGE`.
+    pub fn from_env() -> Result<Self, RosError> {
+        Self::from_values(
+            std::env::var("ROS_DOMAIN_ID").ok().as_deref(),
+            std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+                .ok()
+                .as_deref(),
+        )
+    }
+
+    /// As [`Self::from_env`] from given values (empty = unset).
+    pub fn from_values(domain: Option<&str>, range: Option<&str>) -> Result<Self, RosError> {
+        let domain_id = match domain.map(str::trim).filter(|s| !s.is_empty()) {
+            None => 0,
+            Some(s) => s
+                .parse::<u16>()
+                .ok()
+                .filter(|d| *d <= 232)
+                .ok_or_else(|| RosError::DomainId(s.to_string()))?,
+        };
+        let range = match range.map(str::trim).filter(|s| !s.is_empty()) {
+            None | Some("SUBNET") | Some("SYSTEM_DEFAULT") => DiscoveryRange::Subnet,
+            Some("LOCALHOST") | Some("OFF") => DiscoveryRange::Localhost,
+            Some(other) => return Err(RosError::DiscoveryRange(other.to_string())),
+        };
+        Ok(RosEnv { domain_id, range })
+    }
+}
+
+/// A DDS context on `env.domain_id`; with [`DiscoveryRange::Localhost`] the
+/// participant uses and advertises only 127.0.0.1, so no traffic leaves
+/// this machine.
+pub fn context_for(env: RosEnv) -> Result<Context, RosError> {
+    use ros2_client::dds::rustdds::DomainParticipantBuilder;
+    let mut b = DomainParticipantBuilder::new(env.domain_id);
+    if env.range == DiscoveryRange::Localhost {
+        b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    }
+    let dp = b
+        .build()
+        .map_err(|e| RosError::create("DDS domain participant", e))?;
+    Context::from_domain_participant(dp).map_err(|e| RosError::create("context", e))
+}
+
+/// [`context_for`] of [`RosEnv::from_env`].
+pub fn context_from_env() -> Result<(Context, RosEnv), RosError> {
+    let env = RosEnv::from_env()?;
+    Ok((context_for(env)?, env))
+}
+
+/// The ros2-client [`Name`] of an absolute, already resolved topic name.
+pub fn absolute_name(resolved: &str) -> Result<Name, RosError> {
+    Name::parse(resolved).map_err(|e| RosError::create(format!("topic name {resolved}"), e))
+}
+
+/// A publisher on the resolved, remapped name of `topic`, with its
+/// configured QoS.
+pub fn publisher<M: MessageType>(
+    node: &mut Node,
+    id: &NodeIdentity,
+    topic: &TopicConfig,
+) -> Result<(Publisher<M>, String), RosError> {
+    let resolved = id.resolve(&topic.name)?;
+    let qos = convert::qos_profile(&topic.qos);
+    let t = node
+        .create_topic(&absolute_name(&resolved)?, M::type_name(), &qos)
+        .map_err(|e| RosError::create(format!("topic {resolved}"), e))?;
+    let p = node
+        .create_publisher(&t, Some(qos))
+        .map_err(|e| RosError::create(format!("publisher {resolved}"), e))?;
+    Ok((p, resolved))
+}
+
+/// A subscription on the resolved, remapped name of `topic`, with its
+/// configured QoS.
+pub fn subscription<M: MessageType + 'static>(
+    node: &mut Node,
+    id: &NodeIdentity,
+    topic: &TopicConfig,
+) -> Result<(Subscription<M>, String), RosError> {
+    let resolved = id.resolve(&topic.name)?;
+    let qos = convert::qos_profile(&topic.qos);
+    let t = node
+        .create_topic(&absolute_name(&resolved)?, M::type_name(), &qos)
+        .map_err(|e| RosError::create(format!("topic {resolved}"), e))?;
+    let s = node
+        .create_subscription(&t, Some(qos))
+        .map_err(|e| RosError::create(format!("subscription {resolved}"), e))?;
+    Ok((s, resolved))
+}
+
+/// Lets one message through per `period`, counting the suppressed ones
+/// (throttled warnings).
+#[derive(Debug)]
+pub struct Throttle {
+    period: Duration,
+    last: Option<Instant>,
+    suppressed: u64,
+}
+
+impl Throttle {
+    /// At most one message per `period`.
+    pub fn new(period: Duration) -> Self {
+        Throttle {
+            period,
+            last: None,
+            suppressed: 0,
+        }
+    }
+
+    /// `Some(n)` if a message may be emitted now, `n` = how many were
+    /// suppressed since the last one; `None` otherwise.
+    pub fn ready(&mut self) -> Option<u64> {
+        let now = Instant::now();
+        if self
+            .last
+            .is_none_or(|t| now.duration_since(t) >= self.period)
+        {
+            self.last = Some(now);
+            let n = self.suppressed;
+            self.suppressed = 0;
+            Some(n)
+        } else {
+            self.suppressed += 1;
+            None
+        }
+    }
+}
+
+/// Sets up env_logger on stderr: `RUST_LOG` if set, else `--log-level`, else
+/// `info`.
+pub fn init_logging(filter_from_args: Option<String>) {
+    let mut b = env_logger::Builder::new();
+    b.target(env_logger::Target::Stderr);
+    match std::env::var("RUST_LOG") {
+        Ok(f) if !f.is_empty() => {
+            b.parse_filters(&f);
+        }
+        _ => {
+            b.parse_filters(&filter_from_args.unwrap_or_else(|| "info".into()));
+        }
+    }
+    let _ = b.try_init();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn env_values() {
+        assert_eq!(
+            RosEnv::from_values(None, None).unwrap(),
+            RosEnv {
+                domain_id: 0,
+                range: DiscoveryRange::Subnet
+            }
+        );
+        assert_eq!(
+            RosEnv::from_values(Some("42"), Some("LOCALHOST")).unwrap(),
+            RosEnv {
+                domain_id: 42,
+                range: DiscoveryRange::Localhost
+            }
+        );
+        assert!(RosEnv::from_values(Some("300"), None).is_err());
+        assert!(RosEnv::from_values(None, Some("bogus")).is_err());
+    }
+}
