@@ -13,7 +13,9 @@ use armangle::kinematics::batch::{evaluate_mu, BatchInput};
 use armangle::kinematics::reference::mu_reference;
 use armangle::kinematics::sampling::uniform_parameter;
 use armangle::kinematics::sweep::sweep;
-use armangle::kinematics::{ik, project, surject, Branch, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams};
+use armangle::kinematics::{
+    ik, project, surject, Branch, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams,
+};
 use criterion::{black_box, Criterion};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
@@ -36,7 +38,9 @@ fn realistic_poses(robot: &RobotModel) -> Vec<Isometry3<f64>> {
         q[5] = q[5].abs();
         let t = armangle::kinematics::reference::chain(robot, &q).t_base_tcp;
         if let Ok(p) = project(robot, &t, 0.0) {
-            if armangle::kinematics::admissible::admissible_set(robot, &p, Branch::STANDARD, 0.0).is_ok_and(|s| !s.is_empty()) {
+            if armangle::kinematics::admissible::admissible_set(robot, &p, Branch::STANDARD, 0.0)
+                .is_ok_and(|s| !s.is_empty())
+            {
                 out.push(t);
             }
         }
@@ -46,10 +50,21 @@ fn realistic_poses(robot: &RobotModel) -> Vec<Isometry3<f64>> {
 
 /// The closed-form cycle for one pose; returns the chosen μ.
 #[inline]
-fn cycle(robot: &RobotModel, grid: &SweepGrid, pose: &Isometry3<f64>, out: &mut SweepResult) -> f64 {
-    let Ok(p) = project(robot, pose, 0.0) else { return 0.0 };
-    let Ok(c) = NullSpaceCoeffs::new(robot, &p) else { return 0.0 };
-    let Ok((set, _)) = admissible_set_with(robot, &p, &c.triangle, Branch::STANDARD, 0.0) else { return 0.0 };
+fn cycle(
+    robot: &RobotModel,
+    grid: &SweepGrid,
+    pose: &Isometry3<f64>,
+    out: &mut SweepResult,
+) -> f64 {
+    let Ok(p) = project(robot, pose, 0.0) else {
+        return 0.0;
+    };
+    let Ok(c) = NullSpaceCoeffs::new(robot, &p) else {
+        return 0.0;
+    };
+    let Ok((set, _)) = admissible_set_with(robot, &p, &c.triangle, Branch::STANDARD, 0.0) else {
+        return 0.0;
+    };
     sweep(&c, &set, grid, out);
     out.global_peak().map_or(0.0, |g| g.mu)
 }
@@ -78,11 +93,17 @@ fn main() {
     let robot = RobotModel::kuka_iiwa14_r820();
     let grid = SweepGrid::one_degree();
     let poses = realistic_poses(&robot);
-    let params: Vec<TaskParams> = poses.iter().map(|t| project(&robot, t, 0.0).unwrap()).collect();
+    let params: Vec<TaskParams> = poses
+        .iter()
+        .map(|t| project(&robot, t, 0.0).unwrap())
+        .collect();
     // sanity: both methods agree on the best grid μ (ignoring limits for generic)
     let _ = surject(&robot, &params[0]);
 
-    let mut crit = Criterion::default().configure_from_args().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+    let mut crit = Criterion::default()
+        .configure_from_args()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
     let mut out = SweepResult::default();
     crit.bench_function("cycle_1000_poses", |b| {
         b.iter(|| {
@@ -105,26 +126,43 @@ fn main() {
     let n = 10_000_000;
     let s = uniform_parameter(&robot, n, 7);
     let mut mu = vec![0.0; n];
-    let inp = BatchInput { r_ref_m: &s.r_ref_m, beta_ref_rad: &s.beta_ref_rad, gamma_ee_rad: &s.gamma_ee_rad, beta_ee_rad: &s.beta_ee_rad, lambda_rad: &s.lambda_rad };
+    let inp = BatchInput {
+        r_ref_m: &s.r_ref_m,
+        beta_ref_rad: &s.beta_ref_rad,
+        gamma_ee_rad: &s.gamma_ee_rad,
+        beta_ee_rad: &s.beta_ee_rad,
+        lambda_rad: &s.lambda_rad,
+    };
     let mut g = crit.benchmark_group("batch");
     g.sample_size(10);
-    g.bench_function("batch_1e7", |b| b.iter(|| evaluate_mu(&robot, inp, &mut mu).unwrap()));
+    g.bench_function("batch_1e7", |b| {
+        b.iter(|| evaluate_mu(&robot, inp, &mut mu).unwrap())
+    });
     g.finish();
     crit.final_summary();
 
     println!();
-    println!("=== summary (medians; threads for batch: {}) ===", rayon::current_num_threads());
+    println!(
+        "=== summary (medians; threads for batch: {}) ===",
+        rayon::current_num_threads()
+    );
     let c = median_ns("cycle_1000_poses").map(|v| v / 1000.0);
     let gsw = median_ns("generic_sweep_10_poses").map(|v| v / 10.0);
     let b = median_ns("batch/batch_1e7");
     if let Some(c) = c {
-        println!("(1) closed-form cycle per pose:          {:>10.3} µs   (goal ≤ 1 µs)", c / 1e3);
+        println!(
+            "(1) closed-form cycle per pose:          {:>10.3} µs   (goal ≤ 1 µs)",
+            c / 1e3
+        );
     }
     if let Some(g) = gsw {
         println!("(2) generic FK+Jacobian+det sweep/pose:  {:>10.3} µs   (measured peer: 119 µs; paper MATLAB: 250 µs)", g / 1e3);
     }
     if let (Some(c), Some(g)) = (c, gsw) {
-        println!("    ratio (2)/(1):                        {:>10.1} ×   (goal ≥ 100×)", g / c);
+        println!(
+            "    ratio (2)/(1):                        {:>10.1} ×   (goal ≥ 100×)",
+            g / c
+        );
     }
     if let Some(b) = b {
         println!("(3) batch μ, 1e7 samples:                {:>10.3} ms   (goal ≤ 50 ms; {:.2} ns/sample)", b / 1e6, b / 1e7);

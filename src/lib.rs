@@ -10,6 +10,6 @@
 //!
 //! The core builds without the default `ros` feature.
 
-pub mod config;
 pub mod analysis;
+pub mod config;
 pub mod kinematics;

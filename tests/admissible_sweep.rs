@@ -6,7 +6,10 @@ use armangle::kinematics::admissible::{admissible_set, LimitSide};
 use armangle::kinematics::reference::mu_reference;
 use armangle::kinematics::sampling::uniform_parameter;
 use armangle::kinematics::sweep::{sweep, PeakKind};
-use armangle::kinematics::{ik, AdmissibleSet, Branch, Joints, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams};
+use armangle::kinematics::{
+    ik, AdmissibleSet, Branch, Joints, KinError, NullSpaceCoeffs, RobotModel, SweepGrid,
+    SweepResult, TaskParams,
+};
 use common::*;
 use rand::Rng;
 use std::f64::consts::PI;
@@ -14,7 +17,10 @@ use std::f64::consts::PI;
 const MARGIN: f64 = 0.0;
 
 fn within_limits(robot: &RobotModel, q: &Joints, margin: f64, tol: f64) -> bool {
-    (0..7).all(|i| robot.limits.position_rad[i] >= PI || q[i].abs() <= robot.limits.position_rad[i] - margin + tol)
+    (0..7).all(|i| {
+        robot.limits.position_rad[i] >= PI
+            || q[i].abs() <= robot.limits.position_rad[i] - margin + tol
+    })
 }
 
 /// λ at 0.01° over the whole circle.
@@ -42,21 +48,40 @@ fn intervals_agree_with_brute_force_sampling() {
             let b = Branch::ALL[i % 8];
             let set = admissible_set(&robot, &p, b, MARGIN).unwrap();
             nonempty += !set.is_empty() as usize;
-            cut += (set.intervals().len() > 1 || set.intervals().first().is_some_and(|iv| !iv.is_full_circle())) as usize;
+            cut += (set.intervals().len() > 1
+                || set
+                    .intervals()
+                    .first()
+                    .is_some_and(|iv| !iv.is_full_circle())) as usize;
             let step = 2.0 * PI / 36_000.0;
             for lam in fine_grid() {
                 total += 1;
                 let q = ik(&robot, &p, lam, b).unwrap();
                 let ok = within_limits(&robot, &q, MARGIN, 1e-9);
                 let inside = set.intervals().iter().any(|iv| {
-                    iv.unwrap_into(lam).is_some_and(|l| l > iv.lo_rad + 1e-9 && l < iv.hi_rad - 1e-9) || (iv.is_full_circle())
+                    iv.unwrap_into(lam)
+                        .is_some_and(|l| l > iv.lo_rad + 1e-9 && l < iv.hi_rad - 1e-9)
+                        || (iv.is_full_circle())
                 });
                 if inside {
-                    assert!(ok, "{}: λ={lam} inside {:?} but q={q:?} violates limits", robot.name, set.intervals());
+                    assert!(
+                        ok,
+                        "{}: λ={lam} inside {:?} but q={q:?} violates limits",
+                        robot.name,
+                        set.intervals()
+                    );
                 }
                 if ok {
-                    let near = set.intervals().iter().any(|iv| iv.nearest(lam).0 <= step + 1e-12);
-                    assert!(near, "{}: admissible λ={lam} not in {:?}, p={p:?} b={b:?}", robot.name, set.intervals());
+                    let near = set
+                        .intervals()
+                        .iter()
+                        .any(|iv| iv.nearest(lam).0 <= step + 1e-12);
+                    assert!(
+                        near,
+                        "{}: admissible λ={lam} not in {:?}, p={p:?} b={b:?}",
+                        robot.name,
+                        set.intervals()
+                    );
                 }
             }
             // every bounded end is a limit of the joint it names
@@ -66,8 +91,19 @@ fn intervals_agree_with_brute_force_sampling() {
                     let q = ik(&robot, &p, lam, b).unwrap();
                     let j = bound.joint as usize - 1;
                     let lim = robot.limits.position_rad[j] - MARGIN;
-                    let want = if bound.side == LimitSide::Upper { lim } else { -lim };
-                    assert!((q[j] - want).abs() < 1e-7, "{}: end λ={lam} says A{} {:?} but q={}", robot.name, bound.joint, bound.side, q[j]);
+                    let want = if bound.side == LimitSide::Upper {
+                        lim
+                    } else {
+                        -lim
+                    };
+                    assert!(
+                        (q[j] - want).abs() < 1e-7,
+                        "{}: end λ={lam} says A{} {:?} but q={}",
+                        robot.name,
+                        bound.joint,
+                        bound.side,
+                        q[j]
+                    );
                 }
             }
         }
@@ -80,14 +116,32 @@ fn intervals_agree_with_brute_force_sampling() {
 #[test]
 fn empty_set_and_elbow_limit_are_reported() {
     let robot = RobotModel::kuka_iiwa14_r820();
-    let mut p = TaskParams { r_ref_m: 0.3, beta_ref_rad: 1.0, ..Default::default() };
-    assert_eq!(admissible_set(&robot, &p, Branch::STANDARD, 0.0), Err(KinError::ElbowLimit));
+    let mut p = TaskParams {
+        r_ref_m: 0.3,
+        beta_ref_rad: 1.0,
+        ..Default::default()
+    };
+    assert_eq!(
+        admissible_set(&robot, &p, Branch::STANDARD, 0.0),
+        Err(KinError::ElbowLimit)
+    );
     p.r_ref_m = 0.9;
-    assert_eq!(admissible_set(&robot, &p, Branch::STANDARD, 0.0), Err(KinError::OutOfReach));
+    assert_eq!(
+        admissible_set(&robot, &p, Branch::STANDARD, 0.0),
+        Err(KinError::OutOfReach)
+    );
     p.r_ref_m = f64::NAN;
-    assert_eq!(admissible_set(&robot, &p, Branch::STANDARD, 0.0), Err(KinError::NonFinite));
+    assert_eq!(
+        admissible_set(&robot, &p, Branch::STANDARD, 0.0),
+        Err(KinError::NonFinite)
+    );
     // a margin eating a whole limit leaves nothing
-    let p = TaskParams { r_ref_m: 0.7, beta_ref_rad: 1.0, beta_ee_rad: 1.0, ..Default::default() };
+    let p = TaskParams {
+        r_ref_m: 0.7,
+        beta_ref_rad: 1.0,
+        beta_ee_rad: 1.0,
+        ..Default::default()
+    };
     let set = admissible_set(&robot, &p, Branch::STANDARD, 1.9).unwrap_or_default();
     assert!(set.is_empty());
 }
@@ -129,7 +183,12 @@ fn sweep_global_maximum_matches_brute_force() {
             }
             let g = out.global_peak().unwrap();
             let bf = brute_force_best(&robot, &p, b, &set);
-            assert!((g.mu - bf).abs() <= 1e-6 * bf, "{}: sweep {} vs brute force {bf} at {p:?} {b:?}", robot.name, g.mu);
+            assert!(
+                (g.mu - bf).abs() <= 1e-6 * bf,
+                "{}: sweep {} vs brute force {bf} at {p:?} {b:?}",
+                robot.name,
+                g.mu
+            );
             // the reported peak is real: μ there is the closed form's and the Jacobian's
             let q = ik(&robot, &p, g.lambda_rad, b).unwrap();
             assert!((mu_reference(&robot, &q) - g.mu).abs() < 1e-9);
@@ -155,16 +214,28 @@ fn refined_peak_moves_continuously_with_the_pose() {
         let g = out.global_peak().unwrap();
         if let Some(l) = prev {
             let d = ang_err(g.lambda_rad, l);
-            assert!(d < 0.2f64.to_radians(), "λ* jumped by {}° at step {k}", d.to_degrees());
+            assert!(
+                d < 0.2f64.to_radians(),
+                "λ* jumped by {}° at step {k}",
+                d.to_degrees()
+            );
         }
         prev = Some(g.lambda_rad);
     }
 }
 
-fn count_maxima_full_circle(robot: &RobotModel, p: &TaskParams, grid: &SweepGrid, out: &mut SweepResult) -> usize {
+fn count_maxima_full_circle(
+    robot: &RobotModel,
+    p: &TaskParams,
+    grid: &SweepGrid,
+    out: &mut SweepResult,
+) -> usize {
     let c = NullSpaceCoeffs::new(robot, p).unwrap();
     sweep(&c, &AdmissibleSet::full_circle(), grid, out);
-    out.peaks().iter().filter(|pk| pk.kind == PeakKind::Interior).count()
+    out.peaks()
+        .iter()
+        .filter(|pk| pk.kind == PeakKind::Interior)
+        .count()
 }
 
 #[test]
@@ -173,7 +244,11 @@ fn figure_10_pose_has_four_maxima_without_limits() {
     let p = TaskParams::from_reduced([0.6, 0.7, 1.4, 0.7]);
     let mut out = SweepResult::default();
     let n = count_maxima_full_circle(&robot, &p, &SweepGrid::one_degree(), &mut out);
-    let peaks: Vec<_> = out.peaks().iter().map(|p| (p.lambda_rad.to_degrees(), p.mu)).collect();
+    let peaks: Vec<_> = out
+        .peaks()
+        .iter()
+        .map(|p| (p.lambda_rad.to_degrees(), p.mu))
+        .collect();
     eprintln!("Figure 10 peaks: {peaks:?}");
     assert_eq!(n, 4, "{peaks:?}");
 }
@@ -186,7 +261,18 @@ fn figure_10_pose_has_a_narrow_q5_gap_near_80_degrees() {
     for b in Branch::ALL {
         let set = admissible_set(&robot, &p, b, 0.0).unwrap();
         let iv = set.intervals();
-        eprintln!("{}: {:?}", b.label(), iv.iter().map(|i| (i.lo_rad.to_degrees(), i.hi_rad.to_degrees(), i.lo_bound, i.hi_bound)).collect::<Vec<_>>());
+        eprintln!(
+            "{}: {:?}",
+            b.label(),
+            iv.iter()
+                .map(|i| (
+                    i.lo_rad.to_degrees(),
+                    i.hi_rad.to_degrees(),
+                    i.lo_bound,
+                    i.hi_bound
+                ))
+                .collect::<Vec<_>>()
+        );
         for w in iv.windows(2) {
             let gap = (w[1].lo_rad - w[0].hi_rad).to_degrees();
             let at = w[0].hi_rad.to_degrees();
@@ -214,13 +300,22 @@ fn table_1_distribution_of_local_maxima() {
     let mut out = SweepResult::default();
     let mut hist = [0usize; 8];
     for i in 0..n {
-        let p = TaskParams::from_reduced([s.r_ref_m[i], s.beta_ref_rad[i], s.gamma_ee_rad[i], s.beta_ee_rad[i]]);
+        let p = TaskParams::from_reduced([
+            s.r_ref_m[i],
+            s.beta_ref_rad[i],
+            s.gamma_ee_rad[i],
+            s.beta_ee_rad[i],
+        ]);
         let k = count_maxima_full_circle(&robot, &p, &grid, &mut out);
         hist[k.min(7)] += 1;
     }
     let pct: Vec<f64> = hist.iter().map(|&h| 100.0 * h as f64 / n as f64).collect();
     eprintln!("local maxima 0..7: {pct:.1?} (paper: 1:20 2:41 3:27 4:12)");
     for (k, paper) in [(1, 20.0), (2, 41.0), (3, 27.0), (4, 12.0)] {
-        assert!((pct[k] - paper).abs() <= 6.0, "{k} maxima: {:.1}% vs paper {paper}%", pct[k]);
+        assert!(
+            (pct[k] - paper).abs() <= 6.0,
+            "{k} maxima: {:.1}% vs paper {paper}%",
+            pct[k]
+        );
     }
 }

@@ -81,7 +81,8 @@ pub fn nelder_mead_max<const N: usize>(
                 c[d] += pts[i][d] / N as f64;
             }
         }
-        let lerp = |t: f64| -> [f64; N] { core::array::from_fn(|d| c[d] + t * (pts[worst][d] - c[d])) };
+        let lerp =
+            |t: f64| -> [f64; N] { core::array::from_fn(|d| c[d] + t * (pts[worst][d] - c[d])) };
         let xr = lerp(-1.0);
         let fr = g(&xr);
         if fr < val[best] {
@@ -98,7 +99,11 @@ pub fn nelder_mead_max<const N: usize>(
             pts[worst] = xr;
             val[worst] = fr;
         } else {
-            let xc = if fr < val[worst] { lerp(-0.5) } else { lerp(0.5) };
+            let xc = if fr < val[worst] {
+                lerp(-0.5)
+            } else {
+                lerp(0.5)
+            };
             let fc = g(&xc);
             if fc < val[worst].min(fr) {
                 pts[worst] = xc;
@@ -122,7 +127,12 @@ pub fn nelder_mead_max<const N: usize>(
             bi = i;
         }
     }
-    LocalMax { x: pts[bi], value: -val[bi], iterations: it, termination }
+    LocalMax {
+        x: pts[bi],
+        value: -val[bi],
+        iterations: it,
+        termination,
+    }
 }
 
 /// One optimum of the best overall configuration search (eq. 64).
@@ -137,15 +147,30 @@ pub struct BestConfiguration {
 /// max_q μ(q) (eq. 64) by multi-start Nelder–Mead over q2..q6 from `starts`
 /// seeded random points; joint limits ignored, as in the paper. Returns every
 /// local result, best first.
-pub fn best_overall_configuration(robot: &RobotModel, starts: usize, seed: u64) -> Vec<BestConfiguration> {
+pub fn best_overall_configuration(
+    robot: &RobotModel,
+    starts: usize,
+    seed: u64,
+) -> Vec<BestConfiguration> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let f = |x: &[f64; 5]| mu_from_joints(robot, &Joints::from([0.0, x[0], x[1], x[2], x[3], x[4], 0.0]));
+    let f = |x: &[f64; 5]| {
+        mu_from_joints(
+            robot,
+            &Joints::from([0.0, x[0], x[1], x[2], x[3], x[4], 0.0]),
+        )
+    };
     let mut out: Vec<BestConfiguration> = (0..starts)
         .map(|_| {
-            let x0: [f64; 5] = core::array::from_fn(|_| rng.gen_range(-core::f64::consts::PI..core::f64::consts::PI));
+            let x0: [f64; 5] = core::array::from_fn(|_| {
+                rng.gen_range(-core::f64::consts::PI..core::f64::consts::PI)
+            });
             let r = nelder_mead_max(f, x0, 0.3, 1e-13, 4000);
-            let q = Joints::from([0.0, r.x[0], r.x[1], r.x[2], r.x[3], r.x[4], 0.0]).map(crate::kinematics::rotation::wrap_angle);
-            BestConfiguration { q_rad: q, mu: r.value }
+            let q = Joints::from([0.0, r.x[0], r.x[1], r.x[2], r.x[3], r.x[4], 0.0])
+                .map(crate::kinematics::rotation::wrap_angle);
+            BestConfiguration {
+                q_rad: q,
+                mu: r.value,
+            }
         })
         .collect();
     out.sort_by(|a, b| b.mu.total_cmp(&a.mu));

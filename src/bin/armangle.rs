@@ -10,14 +10,20 @@ use armangle::kinematics::admissible::admissible_set;
 use armangle::kinematics::reference::chain;
 use armangle::kinematics::sweep::{sweep, PeakKind};
 use armangle::kinematics::tsp::project_parts;
-use armangle::kinematics::{Branch, Joints, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams};
+use armangle::kinematics::{
+    Branch, Joints, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams,
+};
 use clap::{Args, Parser, Subcommand};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Serialize;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "armangle", version, about = "Closed-form arm-angle (null-space) analysis for 7-DOF S-R-S arms")]
+#[command(
+    name = "armangle",
+    version,
+    about = "Closed-form arm-angle (null-space) analysis for 7-DOF S-R-S arms"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -86,7 +92,9 @@ fn parse_list<const N: usize>(what: &str, s: &str) -> Result<[f64; N], String> {
     let v: Result<Vec<f64>, _> = s.split(',').map(|t| t.trim().parse::<f64>()).collect();
     let v = v.map_err(|e| format!("--{what}: {e} in '{s}'"))?;
     if v.len() != N || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("--{what} needs {N} finite comma-separated numbers, got '{s}'"));
+        return Err(format!(
+            "--{what} needs {N} finite comma-separated numbers, got '{s}'"
+        ));
     }
     let mut a = [0.0; N];
     a.copy_from_slice(&v);
@@ -94,7 +102,10 @@ fn parse_list<const N: usize>(what: &str, s: &str) -> Result<[f64; N], String> {
 }
 
 fn parse_branch(s: &str) -> Result<Branch, String> {
-    Branch::ALL.into_iter().find(|b| b.label() == s).ok_or_else(|| format!("--branch must be three signs of q2,q4,q6 like +-+, got '{s}'"))
+    Branch::ALL
+        .into_iter()
+        .find(|b| b.label() == s)
+        .ok_or_else(|| format!("--branch must be three signs of q2,q4,q6 like +-+, got '{s}'"))
 }
 
 #[derive(Serialize)]
@@ -133,7 +144,14 @@ struct JsonProfile {
 }
 
 fn bound(b: Option<armangle::kinematics::JointBound>) -> Option<JsonBound> {
-    b.map(|b| JsonBound { joint: b.joint, side: if b.side == armangle::kinematics::LimitSide::Upper { "+" } else { "-" } })
+    b.map(|b| JsonBound {
+        joint: b.joint,
+        side: if b.side == armangle::kinematics::LimitSide::Upper {
+            "+"
+        } else {
+            "-"
+        },
+    })
 }
 
 fn kind(k: PeakKind) -> &'static str {
@@ -147,7 +165,15 @@ fn kind(k: PeakKind) -> &'static str {
 fn bound_text(b: Option<armangle::kinematics::JointBound>) -> String {
     match b {
         None => "-".into(),
-        Some(b) => format!("A{}{}", b.joint, if b.side == armangle::kinematics::LimitSide::Upper { "+" } else { "-" }),
+        Some(b) => format!(
+            "A{}{}",
+            b.joint,
+            if b.side == armangle::kinematics::LimitSide::Upper {
+                "+"
+            } else {
+                "-"
+            }
+        ),
     }
 }
 
@@ -163,11 +189,21 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
         if (q.norm() - 1.0).abs() > 1e-3 {
             return Err(format!("--pose quaternion norm {:.6} is not 1", q.norm()));
         }
-        let r = UnitQuaternion::from_quaternion(q).to_rotation_matrix().into_inner();
-        project_parts(&robot, &Vector3::new(v[0], v[1], v[2]), &r, 0.0).map_err(|e| e.to_string())?
+        let r = UnitQuaternion::from_quaternion(q)
+            .to_rotation_matrix()
+            .into_inner();
+        project_parts(&robot, &Vector3::new(v[0], v[1], v[2]), &r, 0.0)
+            .map_err(|e| e.to_string())?
     } else if let Some(s) = &a.p {
         let v = parse_list::<6>("p", s)?;
-        TaskParams { r_ref_m: v[0], gamma_ref_rad: v[1], beta_ref_rad: v[2], gamma_ee_rad: v[3], beta_ee_rad: v[4], psi_ee_rad: v[5] }
+        TaskParams {
+            r_ref_m: v[0],
+            gamma_ref_rad: v[1],
+            beta_ref_rad: v[2],
+            gamma_ee_rad: v[3],
+            beta_ee_rad: v[4],
+            psi_ee_rad: v[5],
+        }
     } else if let Some(s) = &a.p_red {
         TaskParams::from_reduced(parse_list::<4>("p-red", s)?)
     } else if let Some(s) = &a.joints {
@@ -178,7 +214,12 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     } else {
         return Err("give a pose: --pose, --p, --p-red or --joints (see --help)".into());
     };
-    let grid = SweepGrid::new(a.step_deg.to_radians()).map_err(|_| format!("--step-deg {} must divide 360° into 4..1440 steps", a.step_deg))?;
+    let grid = SweepGrid::new(a.step_deg.to_radians()).map_err(|_| {
+        format!(
+            "--step-deg {} must divide 360° into 4..1440 steps",
+            a.step_deg
+        )
+    })?;
     let margin = a.margin_deg.to_radians();
     let coeffs = NullSpaceCoeffs::new(&robot, &p).map_err(|e: KinError| e.to_string())?;
     let set = admissible_set(&robot, &p, branch, margin).map_err(|e| e.to_string())?;
@@ -188,7 +229,14 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     let lam_deg: Vec<f64> = (0..n).map(|k| grid.lambda(k).to_degrees()).collect();
     let mu_all: Vec<f64> = (0..n).map(|k| coeffs.mu_at(grid.lambda(k))).collect();
     let admissible: Vec<bool> = (0..n).map(|k| res.mu_at_grid(k).is_finite()).collect();
-    let pv = [p.r_ref_m, p.gamma_ref_rad, p.beta_ref_rad, p.gamma_ee_rad, p.beta_ee_rad, p.psi_ee_rad];
+    let pv = [
+        p.r_ref_m,
+        p.gamma_ref_rad,
+        p.beta_ref_rad,
+        p.gamma_ee_rad,
+        p.beta_ee_rad,
+        p.psi_ee_rad,
+    ];
     if a.csv {
         println!("lambda_deg,mu,admissible");
         for k in 0..n {
@@ -196,27 +244,47 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
         }
         return Ok(());
     }
-    let jpeak = |pk: &armangle::kinematics::Peak| JsonPeak { lambda_deg: pk.lambda_rad.to_degrees(), mu: pk.mu, interval: pk.interval, kind: kind(pk.kind) };
+    let jpeak = |pk: &armangle::kinematics::Peak| JsonPeak {
+        lambda_deg: pk.lambda_rad.to_degrees(),
+        mu: pk.mu,
+        interval: pk.interval,
+        kind: kind(pk.kind),
+    };
     if a.json {
         let j = JsonProfile {
             robot: robot.name.clone(),
             branch: branch.label(),
             p: pv,
-            q4_deg: -coeffs.triangle.q4_abs_rad.to_degrees() * if branch.elbow_flipped() { -1.0 } else { 1.0 },
+            q4_deg: -coeffs.triangle.q4_abs_rad.to_degrees()
+                * if branch.elbow_flipped() { -1.0 } else { 1.0 },
             intervals: set
                 .intervals()
                 .iter()
-                .map(|iv| JsonInterval { lo_deg: iv.lo_rad.to_degrees(), hi_deg: iv.hi_rad.to_degrees(), lo_bound: bound(iv.lo_bound), hi_bound: bound(iv.hi_bound) })
+                .map(|iv| JsonInterval {
+                    lo_deg: iv.lo_rad.to_degrees(),
+                    hi_deg: iv.hi_rad.to_degrees(),
+                    lo_bound: bound(iv.lo_bound),
+                    hi_bound: bound(iv.hi_bound),
+                })
                 .collect(),
             peaks: res.peaks().iter().map(jpeak).collect(),
             global: res.global_peak().as_ref().map(jpeak),
             lambda_deg: lam_deg,
-            mu: (0..n).map(|k| Some(res.mu_at_grid(k)).filter(|v| v.is_finite())).collect(),
+            mu: (0..n)
+                .map(|k| Some(res.mu_at_grid(k)).filter(|v| v.is_finite()))
+                .collect(),
         };
-        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?
+        );
         return Ok(());
     }
-    println!("robot   {}   branch {} (signs of q2, q4, q6)", robot.name, branch.label());
+    println!(
+        "robot   {}   branch {} (signs of q2, q4, q6)",
+        robot.name,
+        branch.label()
+    );
     println!(
         "p       r_ref {:.4} m  γ_ref {:.2}°  β_ref {:.2}°  γ_EE {:.2}°  β_EE {:.2}°  ψ_EE {:.2}°",
         p.r_ref_m,
@@ -231,8 +299,14 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     if set.is_empty() {
         println!("admissible λ: none (every arm angle violates a joint limit on this branch)");
     } else {
-        println!("admissible λ intervals ({:.2}° in all):", set.total_width_rad().to_degrees());
-        println!("  {:>9} {:>9} {:>8}  bounded by", "from °", "to °", "width °");
+        println!(
+            "admissible λ intervals ({:.2}° in all):",
+            set.total_width_rad().to_degrees()
+        );
+        println!(
+            "  {:>9} {:>9} {:>8}  bounded by",
+            "from °", "to °", "width °"
+        );
         for iv in set.intervals() {
             println!(
                 "  {:>9.3} {:>9.3} {:>8.3}  {} / {}",
@@ -249,8 +323,19 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     println!("  {:>9} {:>9} {:>8}  where", "λ °", "μ", "interval");
     let g = res.global;
     for (i, pk) in res.peaks().iter().enumerate() {
-        let star = if Some(i as u8) == g { "  <- global" } else { "" };
-        println!("  {:>9.3} {:>9.6} {:>8}  {}{}", pk.lambda_rad.to_degrees(), pk.mu, pk.interval, kind(pk.kind), star);
+        let star = if Some(i as u8) == g {
+            "  <- global"
+        } else {
+            ""
+        };
+        println!(
+            "  {:>9.3} {:>9.6} {:>8}  {}{}",
+            pk.lambda_rad.to_degrees(),
+            pk.mu,
+            pk.interval,
+            kind(pk.kind),
+            star
+        );
     }
     println!();
     println!("μ(λ) every {}° ('x' = inadmissible):", a.table_every_deg);
@@ -258,7 +343,13 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     let mx = mu_all.iter().cloned().fold(1e-12, f64::max);
     for k in (0..n).step_by(every) {
         let bar = "#".repeat((40.0 * mu_all[k] / mx).round() as usize);
-        println!("  {:>8.1}  {:.6} {} {}", lam_deg[k], mu_all[k], if admissible[k] { ' ' } else { 'x' }, bar);
+        println!(
+            "  {:>8.1}  {:.6} {} {}",
+            lam_deg[k],
+            mu_all[k],
+            if admissible[k] { ' ' } else { 'x' },
+            bar
+        );
     }
     Ok(())
 }
@@ -268,7 +359,12 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }

@@ -4,7 +4,9 @@
 //! lies in `$ARMANGLE_CONFIG_DIR/robots/` or this repository's
 //! `msg_config/robots/`. The three shipped presets are also compiled in.
 
-use crate::kinematics::robot::{JointLimits, RobotModel, Tool, DEFAULT_ACCEL_PER_VEL, DEFAULT_JERK_PER_ACCEL};
+use crate::kinematics::robot::{
+    JointLimits, RobotModel, Tool, DEFAULT_ACCEL_PER_VEL, DEFAULT_JERK_PER_ACCEL,
+};
 use nalgebra::{Rotation3, Vector3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -97,12 +99,18 @@ pub enum RobotConfigError {
 impl RobotConfig {
     /// Parses YAML text (`origin` names it in errors).
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, RobotConfigError> {
-        serde_yaml::from_str(text).map_err(|source| RobotConfigError::Parse { origin: origin.to_string(), source })
+        serde_yaml::from_str(text).map_err(|source| RobotConfigError::Parse {
+            origin: origin.to_string(),
+            source,
+        })
     }
 
     /// Validates and converts to the immutable model.
     pub fn validate(&self) -> Result<RobotModel, RobotConfigError> {
-        let bad = |what: String| RobotConfigError::Invalid { name: self.name.clone(), what };
+        let bad = |what: String| RobotConfigError::Invalid {
+            name: self.name.clone(),
+            what,
+        };
         let l = &self.links;
         for (n, v) in [("d_bs_m", l.d_bs_m), ("d_wf_m", l.d_wf_m)] {
             if !(v.is_finite() && v >= 0.0) {
@@ -123,14 +131,20 @@ impl RobotConfig {
         for i in 0..7 {
             for j in 0..i {
                 if self.joint_names[i] == self.joint_names[j] {
-                    return Err(bad(format!("joint name '{}' appears twice", self.joint_names[i])));
+                    return Err(bad(format!(
+                        "joint name '{}' appears twice",
+                        self.joint_names[i]
+                    )));
                 }
             }
         }
         let check = |what: &str, v: &[f64; 7], max: f64| -> Result<(), RobotConfigError> {
             for (i, x) in v.iter().enumerate() {
                 if !(x.is_finite() && *x > 0.0 && *x <= max) {
-                    return Err(bad(format!("{what}[A{}] = {x} must be in (0, {max}]", i + 1)));
+                    return Err(bad(format!(
+                        "{what}[A{}] = {x} must be in (0, {max}]",
+                        i + 1
+                    )));
                 }
             }
             Ok(())
@@ -155,14 +169,21 @@ impl RobotConfig {
         let tool = match &self.tool {
             None => Tool::default(),
             Some(t) => {
-                if !(t.length_m.is_finite() && t.length_m >= 0.0) || !t.rpy_deg.iter().all(|v| v.is_finite()) {
-                    return Err(bad("tool.length_m must be >= 0 and tool.rpy_deg finite".into()));
+                if !(t.length_m.is_finite() && t.length_m >= 0.0)
+                    || !t.rpy_deg.iter().all(|v| v.is_finite())
+                {
+                    return Err(bad(
+                        "tool.length_m must be >= 0 and tool.rpy_deg finite".into()
+                    ));
                 }
                 let [r, p, y] = t.rpy_deg.map(f64::to_radians);
                 let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), y)
                     * Rotation3::from_axis_angle(&Vector3::y_axis(), p)
                     * Rotation3::from_axis_angle(&Vector3::x_axis(), r);
-                Tool { length_m: t.length_m, r_flange_tcp: *rot.matrix() }
+                Tool {
+                    length_m: t.length_m,
+                    r_flange_tcp: *rot.matrix(),
+                }
             }
         };
         Ok(RobotModel {
@@ -186,14 +207,26 @@ impl RobotConfig {
 
 /// The presets shipped in `msg_config/robots/`, compiled in.
 pub const BUILTIN_PRESETS: [(&str, &str); 3] = [
-    ("kuka_iiwa14_r820", include_str!("../../msg_config/robots/kuka_iiwa14_r820.yaml")),
-    ("kuka_iiwa7_r800", include_str!("../../msg_config/robots/kuka_iiwa7_r800.yaml")),
-    ("kuka_lwr4plus", include_str!("../../msg_config/robots/kuka_lwr4plus.yaml")),
+    (
+        "kuka_iiwa14_r820",
+        include_str!("../../msg_config/robots/kuka_iiwa14_r820.yaml"),
+    ),
+    (
+        "kuka_iiwa7_r800",
+        include_str!("../../msg_config/robots/kuka_iiwa7_r800.yaml"),
+    ),
+    (
+        "kuka_lwr4plus",
+        include_str!("../../msg_config/robots/kuka_lwr4plus.yaml"),
+    ),
 ];
 
 /// Loads and validates a robot YAML file.
 pub fn load_robot(path: &Path) -> Result<RobotModel, RobotConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RobotConfigError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| RobotConfigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     RobotConfig::from_yaml(&text, &path.display().to_string())?.validate()
 }
 

@@ -65,7 +65,12 @@ pub struct ArmAngleInterval {
 }
 
 impl ArmAngleInterval {
-    const EMPTY: ArmAngleInterval = ArmAngleInterval { lo_rad: 0.0, hi_rad: 0.0, lo_bound: None, hi_bound: None };
+    const EMPTY: ArmAngleInterval = ArmAngleInterval {
+        lo_rad: 0.0,
+        hi_rad: 0.0,
+        lo_bound: None,
+        hi_bound: None,
+    };
 
     /// Width [rad].
     #[inline]
@@ -123,7 +128,10 @@ pub struct AdmissibleSet {
 
 impl Default for AdmissibleSet {
     fn default() -> Self {
-        AdmissibleSet { intervals: [ArmAngleInterval::EMPTY; MAX_INTERVALS], len: 0 }
+        AdmissibleSet {
+            intervals: [ArmAngleInterval::EMPTY; MAX_INTERVALS],
+            len: 0,
+        }
     }
 }
 
@@ -143,14 +151,21 @@ impl AdmissibleSet {
     /// The whole circle, unbounded.
     pub fn full_circle() -> Self {
         let mut s = Self::default();
-        s.intervals[0] = ArmAngleInterval { lo_rad: -PI, hi_rad: PI, lo_bound: None, hi_bound: None };
+        s.intervals[0] = ArmAngleInterval {
+            lo_rad: -PI,
+            hi_rad: PI,
+            lo_bound: None,
+            hi_bound: None,
+        };
         s.len = 1;
         s
     }
 
     /// Index of the interval that contains λ, if any.
     pub fn containing(&self, lambda_rad: f64) -> Option<usize> {
-        self.intervals().iter().position(|iv| iv.unwrap_into(lambda_rad).is_some())
+        self.intervals()
+            .iter()
+            .position(|iv| iv.unwrap_into(lambda_rad).is_some())
     }
 
     /// The interval nearest to λ and the nearest admissible arm angle in it.
@@ -214,31 +229,75 @@ pub struct JointFunctions {
 impl JointFunctions {
     /// Builds the closed forms (App. B) of q1, q2, q3, q5, q6, q7 as functions
     /// of λ for pose p on `branch`, with limits q^max − `margin_rad`. No alloc.
-    pub fn new(robot: &RobotModel, p: &TaskParams, tri: &ElbowTriangle, branch: Branch, margin_rad: f64) -> Self {
+    pub fn new(
+        robot: &RobotModel,
+        p: &TaskParams,
+        tri: &ElbowTriangle,
+        branch: Branch,
+        margin_rad: f64,
+    ) -> Self {
         let [cs, ss, cw, sw] = tri.cs_sn;
-        let (sb, cb) = p.beta_ref_rad.sin_cos();
-        let (sbe, cbe) = p.beta_ee_rad.sin_cos();
-        let (sg, cg) = p.gamma_ee_rad.sin_cos();
+        let (sb, cb) = super::trig::sin_cos(p.beta_ref_rad);
+        let (sbe, cbe) = super::trig::sin_cos(p.beta_ee_rad);
+        let (sg, cg) = super::trig::sin_cos(p.gamma_ee_rad);
         let off = branch.offsets_rad();
         let lim = |j: usize| robot.limits.position_rad[j] - margin_rad;
         let unlimited: [bool; 7] = core::array::from_fn(|j| robot.limits.position_rad[j] >= PI);
         let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64| {
             let l = lim(joint as usize - 1);
-            let (so, co) = off.sin_cos();
-            let (sl, cl) = l.sin_cos();
-            AtanJoint { y, x, off, cos_off: co, sin_off: so, lim: l, cos_lim: cl, sin_lim: sl, joint }
+            let (so, co) = super::trig::sin_cos(off);
+            let (sl, cl) = super::trig::sin_cos(l);
+            AtanJoint {
+                y,
+                x,
+                off,
+                cos_off: co,
+                sin_off: so,
+                lim: l,
+                cos_lim: cl,
+                sin_lim: sl,
+                joint,
+            }
         };
         // Coefficients [a_s, b_c, c] of sλ, cλ, 1. Wrist terms use
         // cos(γ_EE − λ) = cγ cλ + sγ sλ and sin(γ_EE − λ) = sγ cλ − cγ sλ.
         let atan = [
-            at(1, [-ss, 0.0, 0.0], [0.0, -cb * ss, sb * cs], p.gamma_ref_rad + off[0]), // A2
-            at(3, [sb, 0.0, 0.0], [0.0, sb * cs, -cb * ss], off[1]),                   // A4
-            at(5, [-sbe * cg, sbe * sg, 0.0], [sbe * cw * sg, sbe * cw * cg, -cbe * sw], off[2]), // A6
-            at(7, [sw * cg, -sw * sg, 0.0], [-cbe * sw * sg, -cbe * sw * cg, sbe * cw], p.psi_ee_rad + off[3]), // A8
+            at(
+                1,
+                [-ss, 0.0, 0.0],
+                [0.0, -cb * ss, sb * cs],
+                p.gamma_ref_rad + off[0],
+            ), // A2
+            at(3, [sb, 0.0, 0.0], [0.0, sb * cs, -cb * ss], off[1]), // A4
+            at(
+                5,
+                [-sbe * cg, sbe * sg, 0.0],
+                [sbe * cw * sg, sbe * cw * cg, -cbe * sw],
+                off[2],
+            ), // A6
+            at(
+                7,
+                [sw * cg, -sw * sg, 0.0],
+                [-cbe * sw * sg, -cbe * sw * cg, sbe * cw],
+                p.psi_ee_rad + off[3],
+            ), // A8
         ];
-        let side = |flipped: bool| if flipped { LimitSide::Lower } else { LimitSide::Upper };
+        let side = |flipped: bool| {
+            if flipped {
+                LimitSide::Lower
+            } else {
+                LimitSide::Upper
+            }
+        };
         let acos = [
-            AcosJoint { a: cb * cs, bc: sb * ss, bs: 0.0, cos_lim: lim(1).cos(), joint: 2, side: side(branch.shoulder_flipped()) }, // A10
+            AcosJoint {
+                a: cb * cs,
+                bc: sb * ss,
+                bs: 0.0,
+                cos_lim: lim(1).cos(),
+                joint: 2,
+                side: side(branch.shoulder_flipped()),
+            }, // A10
             AcosJoint {
                 a: cbe * cw,
                 bc: sbe * sw * cg,
@@ -248,7 +307,11 @@ impl JointFunctions {
                 side: side(branch.wrist_flipped()),
             }, // A14
         ];
-        JointFunctions { atan, acos, unlimited }
+        JointFunctions {
+            atan,
+            acos,
+            unlimited,
+        }
     }
 
     /// True if every joint is within its limit at the arm angle with cosine
@@ -265,7 +328,11 @@ impl JointFunctions {
             let xr = x * j.cos_off - y * j.sin_off;
             let yr = x * j.sin_off + y * j.cos_off;
             let rho = (xr * xr + yr * yr).sqrt();
-            let inside = if rho > 0.0 { xr >= rho * j.cos_lim } else { super::rotation::wrap_angle(j.off).abs() <= j.lim };
+            let inside = if rho > 0.0 {
+                xr >= rho * j.cos_lim
+            } else {
+                super::rotation::wrap_angle(j.off).abs() <= j.lim
+            };
             if !inside {
                 return false;
             }
@@ -285,7 +352,12 @@ impl JointFunctions {
         let mut n = 0;
         let mut push = |c: f64, s: f64, bound: JointBound| {
             if n < MAX_EVENTS {
-                out[n] = Event { lam: s.atan2(c), c, s, bound };
+                out[n] = Event {
+                    lam: s.atan2(c),
+                    c,
+                    s,
+                    bound,
+                };
                 n += 1;
             }
         };
@@ -295,7 +367,10 @@ impl JointFunctions {
             }
             // sin and cos of c0 = ±lim − off, by the angle-difference identities
             let (sl, cl, so, co) = (j.sin_lim, j.cos_lim, j.sin_off, j.cos_off);
-            let targets = [(sl * co - cl * so, cl * co + sl * so, LimitSide::Upper), (-sl * co - cl * so, cl * co - sl * so, LimitSide::Lower)];
+            let targets = [
+                (sl * co - cl * so, cl * co + sl * so, LimitSide::Upper),
+                (-sl * co - cl * so, cl * co - sl * so, LimitSide::Lower),
+            ];
             for (sc, cc, side) in targets {
                 // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
                 let a = j.y[0] * cc - j.x[0] * sc;
@@ -305,7 +380,14 @@ impl JointFunctions {
                     let y = j.y[0] * sl + j.y[1] * cl + j.y[2];
                     let x = j.x[0] * sl + j.x[1] * cl + j.x[2];
                     if x * cc + y * sc > 0.0 {
-                        push(cl, sl, JointBound { joint: j.joint, side });
+                        push(
+                            cl,
+                            sl,
+                            JointBound {
+                                joint: j.joint,
+                                side,
+                            },
+                        );
                     }
                 }
             }
@@ -314,8 +396,18 @@ impl JointFunctions {
             if self.unlimited[j.joint as usize - 1] {
                 continue;
             }
-            for (cl, sl) in solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a).into_iter().flatten() {
-                push(cl, sl, JointBound { joint: j.joint, side: j.side });
+            for (cl, sl) in solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a)
+                .into_iter()
+                .flatten()
+            {
+                push(
+                    cl,
+                    sl,
+                    JointBound {
+                        joint: j.joint,
+                        side: j.side,
+                    },
+                );
             }
         }
         n
@@ -343,7 +435,10 @@ fn solve_linear_trig(a: f64, b: f64, d: f64) -> [Option<(f64, f64)>; 2] {
         return [None, None];
     }
     let k = disc.sqrt();
-    [Some(((b * d + a * k) / r2, (a * d - b * k) / r2)), Some(((b * d - a * k) / r2, (a * d + b * k) / r2))]
+    [
+        Some(((b * d + a * k) / r2, (a * d - b * k) / r2)),
+        Some(((b * d - a * k) / r2, (a * d + b * k) / r2)),
+    ]
 }
 
 /// The admissible set 𝒜 of eq. 50 for pose p on `branch`, with every limit
@@ -353,7 +448,12 @@ fn solve_linear_trig(a: f64, b: f64, d: f64) -> [Option<(f64, f64)>; 2] {
 /// elbow triangle, [`KinError::ElbowLimit`] if |q4| exceeds its limit
 /// (eqs. 52–53), [`KinError::NonFinite`]. An empty set is `Ok` and
 /// [`AdmissibleSet::is_empty`]. No alloc.
-pub fn admissible_set(robot: &RobotModel, p: &TaskParams, branch: Branch, margin_rad: f64) -> Result<AdmissibleSet, KinError> {
+pub fn admissible_set(
+    robot: &RobotModel,
+    p: &TaskParams,
+    branch: Branch,
+    margin_rad: f64,
+) -> Result<AdmissibleSet, KinError> {
     if !(p.is_finite() && margin_rad.is_finite()) {
         return Err(KinError::NonFinite);
     }
@@ -370,11 +470,21 @@ pub fn admissible_set_with(
     branch: Branch,
     margin_rad: f64,
 ) -> Result<(AdmissibleSet, JointFunctions), KinError> {
-    if robot.limits.position_rad[3] < PI && tri.q4_abs_rad > robot.limits.position_rad[3] - margin_rad {
+    if robot.limits.position_rad[3] < PI
+        && tri.q4_abs_rad > robot.limits.position_rad[3] - margin_rad
+    {
         return Err(KinError::ElbowLimit);
     }
     let jf = JointFunctions::new(robot, p, tri, branch, margin_rad);
-    let mut ev = [Event { lam: 0.0, c: 1.0, s: 0.0, bound: JointBound { joint: 0, side: LimitSide::Lower } }; MAX_EVENTS];
+    let mut ev = [Event {
+        lam: 0.0,
+        c: 1.0,
+        s: 0.0,
+        bound: JointBound {
+            joint: 0,
+            side: LimitSide::Lower,
+        },
+    }; MAX_EVENTS];
     let n = jf.events(&mut ev);
     let ev = &mut ev[..n];
     // insertion sort: n ≤ 20
@@ -398,7 +508,11 @@ pub fn admissible_set_with(
     for i in 0..n {
         let a = ev[i];
         let b = if i + 1 < n { ev[i + 1] } else { ev[0] };
-        let w = if i + 1 < n { b.lam - a.lam } else { b.lam + 2.0 * PI - a.lam };
+        let w = if i + 1 < n {
+            b.lam - a.lam
+        } else {
+            b.lam + 2.0 * PI - a.lam
+        };
         width[i] = w;
         // The arc's midpoint direction is the normalized sum of its end
         // directions (negated for arcs wider than π): no trigonometry.
@@ -408,7 +522,7 @@ pub fn admissible_set_with(
             let k = if w < PI { 1.0 / norm } else { -1.0 / norm };
             (sc * k, ss * k)
         } else {
-            let (s, c) = (a.lam + 0.5 * w).sin_cos();
+            let (s, c) = super::trig::sin_cos(a.lam + 0.5 * w);
             (c, s)
         };
         adm[i] = jf.admissible_at(c, s);
@@ -459,5 +573,10 @@ fn make_interval(lo: f64, lo_b: JointBound, hi: f64, hi_b: JointBound) -> ArmAng
     while l < -PI {
         l += 2.0 * PI;
     }
-    ArmAngleInterval { lo_rad: l, hi_rad: l + w, lo_bound: Some(lo_b), hi_bound: Some(hi_b) }
+    ArmAngleInterval {
+        lo_rad: l,
+        hi_rad: l + w,
+        lo_bound: Some(lo_b),
+        hi_bound: Some(hi_b),
+    }
 }

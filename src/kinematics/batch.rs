@@ -35,7 +35,12 @@ pub struct LengthMismatch;
 impl<'a> BatchInput<'a> {
     fn len(&self) -> Result<usize, LengthMismatch> {
         let n = self.r_ref_m.len();
-        let all = [self.beta_ref_rad.len(), self.gamma_ee_rad.len(), self.beta_ee_rad.len(), self.lambda_rad.len()];
+        let all = [
+            self.beta_ref_rad.len(),
+            self.gamma_ee_rad.len(),
+            self.beta_ee_rad.len(),
+            self.lambda_rad.len(),
+        ];
         if all.iter().all(|&l| l == n) {
             Ok(n)
         } else {
@@ -46,32 +51,169 @@ impl<'a> BatchInput<'a> {
 
 #[inline]
 fn one(robot: &RobotModel, inp: &BatchInput, i: usize, branch: Option<Branch>) -> (f64, bool) {
-    let p = TaskParams::from_reduced([inp.r_ref_m[i], inp.beta_ref_rad[i], inp.gamma_ee_rad[i], inp.beta_ee_rad[i]]);
+    let p = TaskParams::from_reduced([
+        inp.r_ref_m[i],
+        inp.beta_ref_rad[i],
+        inp.gamma_ee_rad[i],
+        inp.beta_ee_rad[i],
+    ]);
     let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
         return (f64::NAN, false);
     };
     let c = NullSpaceCoeffs::with_triangle(robot, &p, tri);
-    let (s, cl) = inp.lambda_rad[i].sin_cos();
+    let (s, cl) = super::trig::sin_cos(inp.lambda_rad[i]);
     let mu = c.mu_squared(cl, s).max(0.0).sqrt();
     let adm = branch.is_some_and(|b| {
-        tri.q4_abs_rad <= robot.limits.position_rad[3] && JointFunctions::new(robot, &p, &tri, b, 0.0).admissible_at(cl, s)
+        tri.q4_abs_rad <= robot.limits.position_rad[3]
+            && JointFunctions::new(robot, &p, &tri, b, 0.0).admissible_at(cl, s)
     });
     (mu, adm)
 }
 
+/// μ of one sample without branches (NaN when r_ref has no elbow triangle),
+/// written so that a loop over it vectorizes: the elbow triangle by the law
+/// of cosines without inverse trigonometry, four branch-free sin/cos.
+#[inline(always)]
+fn mu_kernel(
+    robot: &RobotModel,
+    r: f64,
+    beta_ref: f64,
+    gamma_ee: f64,
+    beta_ee: f64,
+    lambda: f64,
+) -> f64 {
+    let (a, b) = (robot.d_se_m, robot.d_ew_m);
+    let reach = r <= a + b + super::ik::REACH_TOL_M
+        && r >= (a - b).abs() - super::ik::REACH_TOL_M
+        && r > 0.0;
+    let cs = ((r * r + a * a - b * b) / (2.0 * r * a)).clamp(-1.0, 1.0);
+    let cw = ((r * r + b * b - a * a) / (2.0 * r * b)).clamp(-1.0, 1.0);
+    let ss = (1.0 - cs * cs).max(0.0).sqrt();
+    let sw = (1.0 - cw * cw).max(0.0).sqrt();
+    let (sb, cb) = super::trig::sin_cos(beta_ref);
+    let (sbe, cbe) = super::trig::sin_cos(beta_ee);
+    let (sge, cge) = super::trig::sin_cos(gamma_ee);
+    let (sl, cl) = super::trig::sin_cos(lambda);
+    let c = NullSpaceCoeffs::from_cos_sin(robot, [cs, ss, cw, sw], [cb, sb, cbe, sbe, cge, sge]);
+    let mu = c.mu_squared(cl, sl).max(0.0).sqrt();
+    if reach {
+        mu
+    } else {
+        f64::NAN
+    }
+}
+
+#[inline(always)]
+fn mu_chunk_portable(
+    robot: &RobotModel,
+    r: &[f64],
+    br: &[f64],
+    ge: &[f64],
+    be: &[f64],
+    l: &[f64],
+    out: &mut [f64],
+) {
+    let n = out
+        .len()
+        .min(r.len())
+        .min(br.len())
+        .min(ge.len())
+        .min(be.len())
+        .min(l.len());
+    let (r, br, ge, be, l, out) = (
+        &r[..n],
+        &br[..n],
+        &ge[..n],
+        &be[..n],
+        &l[..n],
+        &mut out[..n],
+    );
+    for i in 0..n {
+        out[i] = mu_kernel(robot, r[i], br[i], ge[i], be[i], l[i]);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn mu_chunk_avx512(
+    robot: &RobotModel,
+    r: &[f64],
+    br: &[f64],
+    ge: &[f64],
+    be: &[f64],
+    l: &[f64],
+    out: &mut [f64],
+) {
+    mu_chunk_portable(robot, r, br, ge, be, l, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn mu_chunk_avx2(
+    robot: &RobotModel,
+    r: &[f64],
+    br: &[f64],
+    ge: &[f64],
+    be: &[f64],
+    l: &[f64],
+    out: &mut [f64],
+) {
+    mu_chunk_portable(robot, r, br, ge, be, l, out)
+}
+
+fn mu_chunk(
+    robot: &RobotModel,
+    r: &[f64],
+    br: &[f64],
+    ge: &[f64],
+    be: &[f64],
+    l: &[f64],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+        {
+            // SAFETY: the features were detected at run time.
+            return unsafe { mu_chunk_avx512(robot, r, br, ge, be, l, out) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the features were detected at run time.
+            return unsafe { mu_chunk_avx2(robot, r, br, ge, be, l, out) };
+        }
+    }
+    mu_chunk_portable(robot, r, br, ge, be, l, out)
+}
+
 /// μ for every sample into `mu_out` (NaN where r_ref is unreachable), on all
 /// cores. With γ_ref = ψ_EE = 0, which μ does not depend on.
-pub fn evaluate_mu(robot: &RobotModel, inp: BatchInput, mu_out: &mut [f64]) -> Result<(), LengthMismatch> {
+pub fn evaluate_mu(
+    robot: &RobotModel,
+    inp: BatchInput,
+    mu_out: &mut [f64],
+) -> Result<(), LengthMismatch> {
     let n = inp.len()?;
     if mu_out.len() != n {
         return Err(LengthMismatch);
     }
-    mu_out.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, chunk)| {
-        let base = ci * CHUNK;
-        for (j, o) in chunk.iter_mut().enumerate() {
-            *o = one(robot, &inp, base + j, None).0;
-        }
-    });
+    mu_out
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            let a = ci * CHUNK;
+            let b = a + chunk.len();
+            mu_chunk(
+                robot,
+                &inp.r_ref_m[a..b],
+                &inp.beta_ref_rad[a..b],
+                &inp.gamma_ee_rad[a..b],
+                &inp.beta_ee_rad[a..b],
+                &inp.lambda_rad[a..b],
+                chunk,
+            );
+        });
     Ok(())
 }
 
@@ -88,13 +230,17 @@ pub fn evaluate_mu_admissible(
     if mu_out.len() != n || admissible_out.len() != n {
         return Err(LengthMismatch);
     }
-    mu_out.par_chunks_mut(CHUNK).zip(admissible_out.par_chunks_mut(CHUNK)).enumerate().for_each(|(ci, (m, a))| {
-        let base = ci * CHUNK;
-        for j in 0..m.len() {
-            let (mu, adm) = one(robot, &inp, base + j, Some(branch));
-            m[j] = mu;
-            a[j] = adm;
-        }
-    });
+    mu_out
+        .par_chunks_mut(CHUNK)
+        .zip(admissible_out.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(ci, (m, a))| {
+            let base = ci * CHUNK;
+            for j in 0..m.len() {
+                let (mu, adm) = one(robot, &inp, base + j, Some(branch));
+                m[j] = mu;
+                a[j] = adm;
+            }
+        });
     Ok(())
 }

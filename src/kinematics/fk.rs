@@ -45,7 +45,13 @@ pub fn fk(robot: &RobotModel, q: &Joints, gamma_ref_hint_rad: f64) -> Result<Arm
     let r_base_l = c.r_base_link[2] * rot_z(flip) * rot_y(tri.theta_s_rad); // eq. 47b
     let m = params.r_base_ref().transpose() * r_base_l; // = rot_z(λ)
     let lambda_rad = m[(1, 0)].atan2(m[(0, 0)]);
-    Ok(ArmState { params, lambda_rad, branch, t_base_tcp: c.t_base_tcp, p_elbow_base_m: c.p_elbow_m })
+    Ok(ArmState {
+        params,
+        lambda_rad,
+        branch,
+        t_base_tcp: c.t_base_tcp,
+        p_elbow_base_m: c.p_elbow_m,
+    })
 }
 
 /// The arm angle λ [rad] at which the elbow of target `p` comes closest to a
@@ -53,7 +59,11 @@ pub fn fk(robot: &RobotModel, q: &Joints, gamma_ref_hint_rad: f64) -> Result<Arm
 /// projection on the circle of `p`. Lets a controller keep the physical elbow
 /// continuous when R jumps (wrist crossing the base axis). Returns `None` when
 /// the projection is degenerate (elbow on the shoulder–wrist line). No alloc.
-pub fn arm_angle_of_elbow(robot: &RobotModel, p: &TaskParams, p_elbow_base_m: &Vector3<f64>) -> Option<f64> {
+pub fn arm_angle_of_elbow(
+    robot: &RobotModel,
+    p: &TaskParams,
+    p_elbow_base_m: &Vector3<f64>,
+) -> Option<f64> {
     let e = p.r_base_ref().transpose() * (p_elbow_base_m - robot.shoulder_base_m());
     // The elbow lies along −x_L, with x_L = rot_z(λ)·x in frame R.
     let h = e.x.hypot(e.y);

@@ -59,7 +59,11 @@ pub struct Branch {
 
 impl Branch {
     /// The paper's standard configuration (eq. 30) in KUKA signs: q2 ≥ 0, q4 ≤ 0, q6 ≥ 0.
-    pub const STANDARD: Branch = Branch { shoulder: Sign::Pos, elbow: Sign::Neg, wrist: Sign::Pos };
+    pub const STANDARD: Branch = Branch {
+        shoulder: Sign::Pos,
+        elbow: Sign::Neg,
+        wrist: Sign::Pos,
+    };
 
     /// All 8 branches; `ALL[b.index()] == b`.
     pub const ALL: [Branch; 8] = {
@@ -84,7 +88,9 @@ impl Branch {
 
     /// Inverse of [`Branch::from_index`].
     pub fn index(self) -> u8 {
-        self.shoulder_flipped() as u8 | (self.elbow_flipped() as u8) << 1 | (self.wrist_flipped() as u8) << 2
+        self.shoulder_flipped() as u8
+            | (self.elbow_flipped() as u8) << 1
+            | (self.wrist_flipped() as u8) << 2
     }
 
     /// The branch of a joint vector: the signs of q2, q4, q6. At exactly
@@ -116,7 +122,11 @@ impl Branch {
     /// Constant offsets [rad] that eq. 29 adds to q1, q3, q5, q7 on this branch.
     #[inline]
     pub fn offsets_rad(self) -> [f64; 4] {
-        let (s, e, w) = (self.shoulder_flipped(), self.elbow_flipped(), self.wrist_flipped());
+        let (s, e, w) = (
+            self.shoulder_flipped(),
+            self.elbow_flipped(),
+            self.wrist_flipped(),
+        );
         let pi = |b: bool| if b { PI } else { 0.0 };
         [pi(s), pi(s ^ e), pi(e ^ w), pi(w)]
     }
@@ -167,7 +177,12 @@ pub fn elbow_triangle(robot: &RobotModel, r_ref_m: f64) -> Result<ElbowTriangle,
     let sw = (1.0 - cw * cw).max(0.0).sqrt();
     let theta_s_rad = ss.atan2(cs);
     let theta_w_rad = sw.atan2(cw);
-    Ok(ElbowTriangle { theta_s_rad, theta_w_rad, q4_abs_rad: theta_s_rad + theta_w_rad, cs_sn: [cs, ss, cw, sw] })
+    Ok(ElbowTriangle {
+        theta_s_rad,
+        theta_w_rad,
+        q4_abs_rad: theta_s_rad + theta_w_rad,
+        cs_sn: [cs, ss, cw, sw],
+    })
 }
 
 /// Inverse kinematics (eqs. 39–42, App. B) on a given branch (eq. 29).
@@ -177,7 +192,12 @@ pub fn elbow_triangle(robot: &RobotModel, r_ref_m: f64) -> Result<ElbowTriangle,
 /// neighbouring joints is defined) q1 resp. q5 keeps its generic value and
 /// q3 resp. q7 takes the rest, so the pose is still exact. Errors: those of
 /// [`elbow_triangle`], and [`KinError::NonFinite`]. No alloc.
-pub fn ik(robot: &RobotModel, p: &TaskParams, lambda_rad: f64, branch: Branch) -> Result<Joints, KinError> {
+pub fn ik(
+    robot: &RobotModel,
+    p: &TaskParams,
+    lambda_rad: f64,
+    branch: Branch,
+) -> Result<Joints, KinError> {
     if !(p.is_finite() && lambda_rad.is_finite()) {
         return Err(KinError::NonFinite);
     }
@@ -186,7 +206,7 @@ pub fn ik(robot: &RobotModel, p: &TaskParams, lambda_rad: f64, branch: Branch) -
     let r_base_l = r_base_ref * rot_z(lambda_rad); // eq. 19
     let r_base_3 = r_base_l * rot_y(-tri.theta_s_rad); // eq. 39
     let (q1, q2, q3) = zyz_from_matrix(&r_base_3, p.gamma_ref_rad); // eq. 40
-    // Standard branch: R_b_4 = R_b_3 · rot_y(−q4) with q4 = −(θ_S + θ_W).
+                                                                    // Standard branch: R_b_4 = R_b_3 · rot_y(−q4) with q4 = −(θ_S + θ_W).
     let r_base_4 = r_base_l * rot_y(tri.theta_w_rad);
     let r_ref_7 = super::rotation::zyz_matrix(p.gamma_ee_rad, p.beta_ee_rad, p.psi_ee_rad);
     let r_4_7 = r_base_4.transpose() * r_base_ref * r_ref_7; // eq. 41

@@ -27,7 +27,8 @@ pub fn mu_squared_from_joints(robot: &RobotModel, q: &Joints) -> f64 {
         + rew * rew * c2s * c3s * (c4s + c6s - c4s * c6s - 1.0)
         + (rse * rse + 2.0 * rse * rew * c4) * (c2s + c6s - c2s * c6s - 1.0)
         + (rse * rse * s4 * s6 * c4 * c5 * c6 + rse * rew * s4 * s6 * c5 * c6) * (1.0 - c2s)
-        + ((rse * rew + rew * rew * c4) * s2 * s4 * c2 * c3 + rew * rew * c2s - rew * rew) * (1.0 - c6s);
+        + ((rse * rew + rew * rew * c4) * s2 * s4 * c2 * c3 + rew * rew * c2s - rew * rew)
+            * (1.0 - c6s);
     2.0 * rse * rse * rew * rew * (c4s - 1.0) * sum
 }
 
@@ -81,10 +82,23 @@ impl NullSpaceCoeffs {
 
     /// As [`NullSpaceCoeffs::new`] with a precomputed triangle.
     pub fn with_triangle(robot: &RobotModel, p: &TaskParams, tri: ElbowTriangle) -> Self {
-        let [cs, ss, cw, sw] = tri.cs_sn;
-        let (sb, cb) = p.beta_ref_rad.sin_cos();
-        let (sbe, cbe) = p.beta_ee_rad.sin_cos();
-        let (sge, cge) = p.gamma_ee_rad.sin_cos();
+        let (sb, cb) = super::trig::sin_cos(p.beta_ref_rad);
+        let (sbe, cbe) = super::trig::sin_cos(p.beta_ee_rad);
+        let (sge, cge) = super::trig::sin_cos(p.gamma_ee_rad);
+        let mut c = Self::from_cos_sin(robot, tri.cs_sn, [cb, sb, cbe, sbe, cge, sge]);
+        c.triangle = tri;
+        c
+    }
+
+    /// The coefficients from cos/sin of θ_S, θ_W (`tri_cs_sn` =
+    /// [cθ_S, sθ_S, cθ_W, sθ_W]) and of β_ref, β_EE, γ_EE (`ang_cs_sn` =
+    /// [cβ_ref, sβ_ref, cβ_EE, sβ_EE, cγ_EE, sγ_EE]); `triangle` is left with
+    /// angles NaN-free but only its `cs_sn` meaningful. Branch-free, for batch
+    /// kernels. No alloc.
+    #[inline(always)]
+    pub fn from_cos_sin(robot: &RobotModel, tri_cs_sn: [f64; 4], ang_cs_sn: [f64; 6]) -> Self {
+        let [cs, ss, cw, sw] = tri_cs_sn;
+        let [cb, sb, cbe, sbe, cge, sge] = ang_cs_sn;
         // q4 = −(θ_S + θ_W) on the standard branch (KUKA sign).
         let c4 = cs * cw - ss * sw;
         let s4 = -(ss * cw + cs * sw);
@@ -92,12 +106,12 @@ impl NullSpaceCoeffs {
         let pre = 2.0 * rse * rse * rew * rew * (c4 * c4 - 1.0);
         let s4s = s4 * s4;
         let k = [
-            pre * rse * rse * (-s4s),             // × c5² c6² s2²        (term 1, (c2²+c4²−c2²c4²−1) = −s2² s4²)
-            pre * rew * rew * (-s4s),             // × c2² c3² s6²        (term 2)
+            pre * rse * rse * (-s4s), // × c5² c6² s2²   (term 1: c2²+c4²−c2²c4²−1 = −s2² s4²)
+            pre * rew * rew * (-s4s), // × c2² c3² s6²   (term 2)
             pre * -(rse * rse + 2.0 * rse * rew * c4), // × s2² s6²       (term 3)
-            pre * (rse * rse * c4 + rse * rew) * s4,   // × s6c5 c6 s2²   (term 4)
-            pre * (rse * rew + rew * rew * c4) * s4,   // × c2 s2c3 s6²   (term 5a)
-            pre * -(rew * rew),                   // × s2² s6²           (term 5b)
+            pre * (rse * rse * c4 + rse * rew) * s4, // × s6c5 c6 s2²   (term 4)
+            pre * (rse * rew + rew * rew * c4) * s4, // × c2 s2c3 s6²   (term 5a)
+            pre * -(rew * rew),       // × s2² s6²       (term 5b)
         ];
         NullSpaceCoeffs {
             a2: cb * cs,
@@ -111,7 +125,12 @@ impl NullSpaceCoeffs {
             cos_gamma_ee: cge,
             sin_gamma_ee: sge,
             k,
-            triangle: tri,
+            triangle: ElbowTriangle {
+                theta_s_rad: 0.0,
+                theta_w_rad: 0.0,
+                q4_abs_rad: 0.0,
+                cs_sn: tri_cs_sn,
+            },
         }
     }
 
@@ -140,7 +159,7 @@ impl NullSpaceCoeffs {
     /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
     #[inline]
     pub fn mu_at(&self, lambda_rad: f64) -> f64 {
-        let (s, c) = lambda_rad.sin_cos();
+        let (s, c) = super::trig::sin_cos(lambda_rad);
         self.mu_squared(c, s).max(0.0).sqrt()
     }
 
@@ -157,7 +176,9 @@ impl NullSpaceCoeffs {
                 // SAFETY: the feature was detected at run time.
                 return unsafe { self.mu_slice_avx512(cos_tab, sin_tab, out) };
             }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
                 // SAFETY: the features were detected at run time.
                 return unsafe { self.mu_slice_avx2(cos_tab, sin_tab, out) };
             }

@@ -38,6 +38,7 @@ pub mod robot;
 pub mod rotation;
 pub mod sampling;
 pub mod sweep;
+pub mod trig;
 pub mod tsp;
 
 pub use admissible::{AdmissibleSet, ArmAngleInterval, JointBound, LimitSide, MAX_INTERVALS};

@@ -58,7 +58,9 @@ pub fn chain(robot: &RobotModel, q: &Joints) -> ChainFrames {
         p_flange_m: f,
         t_base_tcp: Isometry3::from_parts(
             Translation3::from(tcp),
-            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r_tcp)),
+            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+                r_tcp,
+            )),
         ),
     }
 }

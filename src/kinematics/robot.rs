@@ -32,7 +32,10 @@ pub struct Tool {
 
 impl Default for Tool {
     fn default() -> Self {
-        Tool { length_m: 0.0, r_flange_tcp: Matrix3::identity() }
+        Tool {
+            length_m: 0.0,
+            r_flange_tcp: Matrix3::identity(),
+        }
     }
 }
 
@@ -74,7 +77,9 @@ impl RobotModel {
     pub fn r_ref_at_q4(&self, q4_abs_rad: f64) -> f64 {
         let (a, b) = (self.d_se_m, self.d_ew_m);
         // cos(π − q4) = −cos q4
-        (a * a + b * b + 2.0 * a * b * q4_abs_rad.cos()).max(0.0).sqrt()
+        (a * a + b * b + 2.0 * a * b * q4_abs_rad.cos())
+            .max(0.0)
+            .sqrt()
     }
 
     /// Smallest r_ref allowed by the q4 limit less `margin_rad` [m] (eqs. 52–53).

@@ -58,7 +58,9 @@ fn angle(u: f64) -> f64 {
 /// row-major (7 values per sample).
 pub fn joint_uniform(n: usize, seed: u64) -> Vec<[f64; 7]> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..n).map(|_| core::array::from_fn(|_| angle(rng.gen::<f64>()))).collect()
+    (0..n)
+        .map(|_| core::array::from_fn(|_| angle(rng.gen::<f64>())))
+        .collect()
 }
 
 /// Naive parameter sampling (eq. 62): r_ref uniform in its range, the four
@@ -86,7 +88,8 @@ pub fn uniform_parameter(robot: &RobotModel, n: usize, seed: u64) -> ParamSample
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut s = ParamSamples::with_capacity(n);
     for _ in 0..n {
-        s.r_ref_m.push((rmin * rmin + (rmax * rmax - rmin * rmin) * rng.gen::<f64>()).sqrt());
+        s.r_ref_m
+            .push((rmin * rmin + (rmax * rmax - rmin * rmin) * rng.gen::<f64>()).sqrt());
         s.beta_ref_rad.push(angle(rng.gen()));
         s.gamma_ee_rad.push(angle(rng.gen()));
         s.beta_ee_rad.push((1.0 - 2.0 * rng.gen::<f64>()).acos());

@@ -11,6 +11,9 @@ use super::admissible::{AdmissibleSet, ArmAngleInterval};
 use super::manipulability::NullSpaceCoeffs;
 use core::f64::consts::PI;
 
+/// Most peaks kept per interval (μ(λ) has at most a handful; see Table 1).
+const PEAKS_PER_INTERVAL: usize = 12;
+
 /// Most grid points: a step of at least 0.25°.
 pub const MAX_GRID_POINTS: usize = 1440;
 /// Most peaks a [`SweepResult`] holds; further ones (rare) are dropped, the
@@ -44,7 +47,12 @@ impl SweepGrid {
         }
         let n = n as usize;
         let step = 2.0 * PI / n as f64;
-        let mut g = SweepGrid { n, step_rad: step, cos: [0.0; MAX_GRID_POINTS], sin: [0.0; MAX_GRID_POINTS] };
+        let mut g = SweepGrid {
+            n,
+            step_rad: step,
+            cos: [0.0; MAX_GRID_POINTS],
+            sin: [0.0; MAX_GRID_POINTS],
+        };
         for k in 0..n {
             let (s, c) = g.lambda(k).sin_cos();
             g.cos[k] = c;
@@ -111,7 +119,12 @@ pub struct Peak {
 }
 
 impl Peak {
-    const NONE: Peak = Peak { lambda_rad: 0.0, mu: 0.0, interval: 0, kind: PeakKind::Interior };
+    const NONE: Peak = Peak {
+        lambda_rad: 0.0,
+        mu: 0.0,
+        interval: 0,
+        kind: PeakKind::Interior,
+    };
 }
 
 /// Everything one sweep found. Fixed capacity; fill with [`sweep`].
@@ -175,7 +188,11 @@ impl SweepResult {
 
     /// The best peak inside interval `interval`.
     pub fn best_in_interval(&self, interval: usize) -> Option<Peak> {
-        self.peaks().iter().filter(|p| p.interval as usize == interval).copied().max_by(|a, b| a.mu.total_cmp(&b.mu))
+        self.peaks()
+            .iter()
+            .filter(|p| p.interval as usize == interval)
+            .copied()
+            .max_by(|a, b| a.mu.total_cmp(&b.mu))
     }
 
     fn push_peak(&mut self, p: Peak) {
@@ -186,7 +203,12 @@ impl SweepResult {
         }
         self.truncated = true;
         // replace the lowest if this one is better
-        if let Some((i, low)) = self.peaks().iter().enumerate().min_by(|a, b| a.1.mu.total_cmp(&b.1.mu)) {
+        if let Some((i, low)) = self
+            .peaks()
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.mu.total_cmp(&b.1.mu))
+        {
             if p.mu > low.mu {
                 self.peaks[i] = p;
             }
@@ -196,7 +218,7 @@ impl SweepResult {
 
 #[inline]
 fn mu2_at(c: &NullSpaceCoeffs, lambda_rad: f64) -> f64 {
-    let (s, co) = lambda_rad.sin_cos();
+    let (s, co) = super::trig::sin_cos(lambda_rad);
     c.mu_squared(co, s).max(0.0)
 }
 
@@ -211,7 +233,12 @@ struct Sample {
 /// local maximum (interior ones refined by two steps of successive parabolic
 /// interpolation, so the chosen λ* moves continuously with the pose) and the
 /// global maximum. Nothing outside the intervals is evaluated. No alloc.
-pub fn sweep(coeffs: &NullSpaceCoeffs, set: &AdmissibleSet, grid: &SweepGrid, out: &mut SweepResult) {
+pub fn sweep(
+    coeffs: &NullSpaceCoeffs,
+    set: &AdmissibleSet,
+    grid: &SweepGrid,
+    out: &mut SweepResult,
+) {
     let n = grid.n;
     out.n_grid = n;
     out.profile_mu_sq[..n].fill(f64::NAN);
@@ -251,7 +278,13 @@ fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
     (k0 as usize, k1 as usize)
 }
 
-fn sweep_interval(coeffs: &NullSpaceCoeffs, iv: &ArmAngleInterval, index: u8, grid: &SweepGrid, out: &mut SweepResult) {
+fn sweep_interval(
+    coeffs: &NullSpaceCoeffs,
+    iv: &ArmAngleInterval,
+    index: u8,
+    grid: &SweepGrid,
+    out: &mut SweepResult,
+) {
     let n = grid.n;
     let full = iv.is_full_circle();
     let (k0, k1) = if full { (0, n) } else { grid_range(iv, grid) };
@@ -281,12 +314,26 @@ fn sweep_interval(coeffs: &NullSpaceCoeffs, iv: &ArmAngleInterval, index: u8, gr
         }
         for &i in &found[..nf] {
             let lam = grid.lambda(i);
-            let pv = Sample { lambda: lam - step, mu: out.profile_mu_sq[if i == 0 { n - 1 } else { i - 1 }] };
-            let cur = Sample { lambda: lam, mu: out.profile_mu_sq[i] };
-            let nx = Sample { lambda: lam + step, mu: out.profile_mu_sq[if i + 1 == n { 0 } else { i + 1 }] };
+            let pv = Sample {
+                lambda: lam - step,
+                mu: out.profile_mu_sq[if i == 0 { n - 1 } else { i - 1 }],
+            };
+            let cur = Sample {
+                lambda: lam,
+                mu: out.profile_mu_sq[i],
+            };
+            let nx = Sample {
+                lambda: lam + step,
+                mu: out.profile_mu_sq[if i + 1 == n { 0 } else { i + 1 }],
+            };
             let (l, mu, ev) = refine(coeffs, pv, cur, nx);
             out.evaluations += ev;
-            out.push_peak(Peak { lambda_rad: super::rotation::wrap_angle(l), mu: mu.sqrt(), interval: index, kind: PeakKind::Interior });
+            out.push_peak(Peak {
+                lambda_rad: super::rotation::wrap_angle(l),
+                mu: mu.sqrt(),
+                interval: index,
+                kind: PeakKind::Interior,
+            });
         }
         return;
     }
@@ -307,43 +354,73 @@ fn sweep_interval(coeffs: &NullSpaceCoeffs, iv: &ArmAngleInterval, index: u8, gr
         }
     };
     // Peaks found: (sample index, kind) plus their bracketing samples.
-    let mut found = [(0usize, PeakKind::Interior, [Sample { lambda: 0.0, mu: 0.0 }; 3]); MAX_PEAKS];
+    let mut found = [(
+        0usize,
+        PeakKind::Interior,
+        [Sample {
+            lambda: 0.0,
+            mu: 0.0,
+        }; 3],
+    ); PEAKS_PER_INTERVAL];
     let mut nf = 0;
     {
-        let vals = &mut out.scratch;
-        vals[0] = mu2_at(coeffs, iv.lo_rad);
-        if inner == 0 {
-            vals[1] = mu2_at(coeffs, 0.5 * (iv.lo_rad + iv.hi_rad));
+        let mu_lo = mu2_at(coeffs, iv.lo_rad);
+        let mu_hi = mu2_at(coeffs, iv.hi_rad);
+        // The inner samples, contiguous: the profile itself unless the arc
+        // wraps past +π, then a copy in the scratch buffer.
+        let mid = [mu2_at(coeffs, 0.5 * (iv.lo_rad + iv.hi_rad))];
+        let inner_vals: &[f64] = if inner == 0 {
+            &mid
+        } else if k1 <= n {
+            &out.profile_mu_sq[k0..k1]
         } else {
-            let mut k = k0;
-            let mut w = 1;
-            while k < k1 {
-                let start = k % n;
-                let len = (k1 - k).min(n - start);
-                vals[w..w + len].copy_from_slice(&out.profile_mu_sq[start..start + len]);
-                w += len;
-                k += len;
+            let first = n - k0;
+            out.scratch[..first].copy_from_slice(&out.profile_mu_sq[k0..n]);
+            out.scratch[first..inner].copy_from_slice(&out.profile_mu_sq[..k1 - n]);
+            &out.scratch[..inner]
+        };
+        let mi = inner_vals.len();
+        // sample i of [lo, inner.., hi]
+        let v = |i: usize| -> f64 {
+            if i == 0 {
+                mu_lo
+            } else if i == m - 1 {
+                mu_hi
+            } else {
+                inner_vals[i - 1]
             }
-        }
-        vals[m - 1] = mu2_at(coeffs, iv.hi_rad);
-        let v = &vals[..m];
+        };
         let mut note = |i: usize, kind: PeakKind| {
-            if nf < MAX_PEAKS {
-                let smp = |j: usize| Sample { lambda: lam_at(j), mu: v[j] };
-                let tri = if kind == PeakKind::Interior { [smp(i - 1), smp(i), smp(i + 1)] } else { [smp(i); 3] };
+            if nf < PEAKS_PER_INTERVAL {
+                let smp = |j: usize| Sample {
+                    lambda: lam_at(j),
+                    mu: v(j),
+                };
+                let tri = if kind == PeakKind::Interior {
+                    [smp(i - 1), smp(i), smp(i + 1)]
+                } else {
+                    [smp(i); 3]
+                };
                 found[nf] = (i, kind, tri);
                 nf += 1;
             }
         };
-        if v[0] >= v[1] {
+        if mu_lo >= inner_vals[0] {
             note(0, PeakKind::AtLowerEnd);
         }
-        for i in 1..m - 1 {
-            if v[i] > v[i - 1] && v[i] >= v[i + 1] {
-                note(i, PeakKind::Interior);
+        if inner_vals[0] > mu_lo && inner_vals[0] >= v(2) {
+            note(1, PeakKind::Interior);
+        }
+        for j in 1..mi.saturating_sub(1) {
+            let x = inner_vals[j];
+            if x > inner_vals[j - 1] && x >= inner_vals[j + 1] {
+                note(j + 1, PeakKind::Interior);
             }
         }
-        if v[m - 1] > v[m - 2] {
+        if mi > 1 && inner_vals[mi - 1] > inner_vals[mi - 2] && inner_vals[mi - 1] >= mu_hi {
+            note(mi, PeakKind::Interior);
+        }
+        if mu_hi > inner_vals[mi - 1] {
             note(m - 1, PeakKind::AtUpperEnd);
         }
     }
@@ -356,7 +433,12 @@ fn sweep_interval(coeffs: &NullSpaceCoeffs, iv: &ArmAngleInterval, index: u8, gr
         } else {
             (b.lambda, b.mu)
         };
-        out.push_peak(Peak { lambda_rad: l, mu: mu2.sqrt(), interval: index, kind });
+        out.push_peak(Peak {
+            lambda_rad: l,
+            mu: mu2.sqrt(),
+            interval: index,
+            kind,
+        });
     }
 }
 
@@ -385,7 +467,10 @@ fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f6
         if (v - b.lambda).abs() < 1e-13 {
             break;
         }
-        let s = Sample { lambda: v, mu: mu2_at(coeffs, v) };
+        let s = Sample {
+            lambda: v,
+            mu: mu2_at(coeffs, v),
+        };
         if s.mu > best.mu {
             best = s;
         }

@@ -31,14 +31,26 @@ pub struct TaskParams {
 impl TaskParams {
     /// True if every component is finite.
     pub fn is_finite(&self) -> bool {
-        [self.r_ref_m, self.gamma_ref_rad, self.beta_ref_rad, self.gamma_ee_rad, self.beta_ee_rad, self.psi_ee_rad]
-            .iter()
-            .all(|v| v.is_finite())
+        [
+            self.r_ref_m,
+            self.gamma_ref_rad,
+            self.beta_ref_rad,
+            self.gamma_ee_rad,
+            self.beta_ee_rad,
+            self.psi_ee_rad,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
     }
 
     /// The reduced vector p_red = [r_ref, β_ref, γ_EE, β_EE] (eq. 22) that μ depends on.
     pub fn reduced(&self) -> [f64; 4] {
-        [self.r_ref_m, self.beta_ref_rad, self.gamma_ee_rad, self.beta_ee_rad]
+        [
+            self.r_ref_m,
+            self.beta_ref_rad,
+            self.gamma_ee_rad,
+            self.beta_ee_rad,
+        ]
     }
 
     /// Builds p from p_red with γ_ref = ψ_EE = 0 (the paper's Figure 10 style).
@@ -72,9 +84,18 @@ pub const BASE_AXIS_EPS_M: f64 = 1e-9;
 /// continuous. Likewise when β_EE ∈ {0, π}, γ_EE takes the whole rotation
 /// about z and ψ_EE = 0. Note eq. 25c is a polar angle,
 /// `atan2(‖(x, y)‖, z)`; the printed arctan is an OCR error. No alloc.
-pub fn project(robot: &RobotModel, t_base_tcp: &Isometry3<f64>, gamma_ref_hint_rad: f64) -> Result<TaskParams, KinError> {
+pub fn project(
+    robot: &RobotModel,
+    t_base_tcp: &Isometry3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<TaskParams, KinError> {
     let r_base_tcp = t_base_tcp.rotation.to_rotation_matrix().into_inner();
-    project_parts(robot, &t_base_tcp.translation.vector, &r_base_tcp, gamma_ref_hint_rad)
+    project_parts(
+        robot,
+        &t_base_tcp.translation.vector,
+        &r_base_tcp,
+        gamma_ref_hint_rad,
+    )
 }
 
 /// [`project`] from a TCP position [m] and rotation matrix, both in the base frame.
@@ -84,7 +105,10 @@ pub fn project_parts(
     r_base_tcp: &Matrix3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<TaskParams, KinError> {
-    if !(p_base_tcp_m.iter().all(|v| v.is_finite()) && r_base_tcp.iter().all(|v| v.is_finite()) && gamma_ref_hint_rad.is_finite()) {
+    if !(p_base_tcp_m.iter().all(|v| v.is_finite())
+        && r_base_tcp.iter().all(|v| v.is_finite())
+        && gamma_ref_hint_rad.is_finite())
+    {
         return Err(KinError::NonFinite);
     }
     // Flange orientation, then the wrist (eq. 16): the TCP sits l_T along the
@@ -95,20 +119,32 @@ pub fn project_parts(
     let r_ref_m = r_sw_base.norm(); // eq. 25b
     let horiz = r_sw_base.x.hypot(r_sw_base.y);
     let beta_ref_rad = horiz.atan2(r_sw_base.z); // eq. 25c (polar angle)
-    let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M { r_sw_base.y.atan2(r_sw_base.x) } else { gamma_ref_hint_rad }; // eq. 25d
+    let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M {
+        r_sw_base.y.atan2(r_sw_base.x)
+    } else {
+        gamma_ref_hint_rad
+    }; // eq. 25d
     let r_base_ref = rot_z(gamma_ref_rad) * rot_y(beta_ref_rad);
     let r_ref_flange = r_base_ref.transpose() * r_base_flange; // eq. 27 (A_7R^T)
     let (gamma_ee_rad, beta_ee_rad, psi_ee_rad) = zyz_from_matrix(&r_ref_flange, 0.0);
     // In the gimbal case zyz_from_matrix returned (0, b, γ+ψ); give the
     // rotation to γ_EE instead, so ψ_EE = 0 (documented above).
-    let (gamma_ee_rad, psi_ee_rad) = if r_ref_flange[(0, 2)].hypot(r_ref_flange[(1, 2)]) > SINGULAR_SIN {
-        (gamma_ee_rad, psi_ee_rad)
-    } else if r_ref_flange[(2, 2)] > 0.0 {
-        (psi_ee_rad, 0.0)
-    } else {
-        (-psi_ee_rad, 0.0)
-    };
-    Ok(TaskParams { r_ref_m, gamma_ref_rad, beta_ref_rad, gamma_ee_rad, beta_ee_rad, psi_ee_rad })
+    let (gamma_ee_rad, psi_ee_rad) =
+        if r_ref_flange[(0, 2)].hypot(r_ref_flange[(1, 2)]) > SINGULAR_SIN {
+            (gamma_ee_rad, psi_ee_rad)
+        } else if r_ref_flange[(2, 2)] > 0.0 {
+            (psi_ee_rad, 0.0)
+        } else {
+            (-psi_ee_rad, 0.0)
+        };
+    Ok(TaskParams {
+        r_ref_m,
+        gamma_ref_rad,
+        beta_ref_rad,
+        gamma_ee_rad,
+        beta_ee_rad,
+        psi_ee_rad,
+    })
 }
 
 /// Task Space Surjection TSS: p → TCP pose in the base frame (eq. 28). No alloc.
@@ -120,6 +156,8 @@ pub fn surject(robot: &RobotModel, p: &TaskParams) -> Isometry3<f64> {
     let r_base_tcp = r_base_flange * robot.tool.r_flange_tcp;
     Isometry3::from_parts(
         Translation3::from(p_tcp),
-        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r_base_tcp)),
+        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+            r_base_tcp,
+        )),
     )
 }

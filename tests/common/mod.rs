@@ -38,5 +38,9 @@ pub fn ang_err(a: f64, b: f64) -> f64 {
 }
 
 pub fn robots() -> [RobotModel; 3] {
-    [RobotModel::kuka_iiwa14_r820(), RobotModel::kuka_iiwa7_r800(), RobotModel::kuka_lwr4plus()]
+    [
+        RobotModel::kuka_iiwa14_r820(),
+        RobotModel::kuka_iiwa7_r800(),
+        RobotModel::kuka_lwr4plus(),
+    ]
 }
