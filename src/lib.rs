@@ -10,9 +10,9 @@
 //!
 //! The core builds without the default `ros` feature.
 
+pub mod analysis;
 pub mod config;
 pub mod control;
-pub mod analysis;
 pub mod kinematics;
 pub mod sim;
 #[cfg(feature = "ros")]
