@@ -36,7 +36,10 @@ enum Cmd {
     /// Example: armangle profile --robot kuka_lwr4plus --p-red 0.6,0.7,1.4,0.7
     Profile(ProfileArgs),
     /// Publish the built-in demo target sequence on /target_pose (ROS 2).
+    ///
+    /// Example: armangle demo-targets --ros-args -p robot:=kuka_iiwa14_r820
     #[cfg(feature = "ros")]
+    #[command(disable_help_flag = true)]
     DemoTargets(DemoArgs),
 }
 
@@ -390,6 +393,13 @@ fn main() -> ExitCode {
 
 #[cfg(feature = "ros")]
 fn demo_targets(rest: Vec<String>) -> Result<(), String> {
-    let _ = rest;
-    Err("demo-targets is not wired yet".into())
+    let wants_help = rest.iter().take_while(|a| *a != "--ros-args").any(|a| a == "-h" || a == "--help");
+    match armangle::ros::demo_targets::run(rest) {
+        // clap's help text comes back as a usage "error"
+        Err(armangle::ros::demo_targets::DemoError::Usage(text)) if wants_help => {
+            println!("{text}");
+            Ok(())
+        }
+        r => r.map_err(|e| e.to_string()),
+    }
 }
