@@ -9,6 +9,32 @@
 //! - [`config`]: typed, validated YAML configuration (robot presets).
 //!
 //! The core builds without the default `ros` feature.
+//!
+//! # Example: the null space of one pose
+//! ```
+//! use armangle::kinematics::{admissible::admissible_set, sweep::sweep, *};
+//!
+//! let robot = RobotModel::kuka_iiwa14_r820();
+//! // a TCP pose in the base frame (here made from task parameters, eq. 28)
+//! let p = TaskParams { r_ref_m: 0.6, gamma_ref_rad: 0.2, beta_ref_rad: 1.1,
+//!                      gamma_ee_rad: 0.5, beta_ee_rad: 1.3, psi_ee_rad: 0.0 };
+//! let t_base_tcp = surject(&robot, &p);
+//!
+//! let p = project(&robot, &t_base_tcp, 0.0).unwrap();            // eqs. 25–27
+//! let set = admissible_set(&robot, &p, Branch::STANDARD, 0.0).unwrap(); // eqs. 49–59
+//! let coeffs = NullSpaceCoeffs::new(&robot, &p).unwrap();        // App. A + B
+//! let grid = SweepGrid::one_degree();
+//! let mut result = SweepResult::default();                       // fixed capacity
+//! sweep(&coeffs, &set, &grid, &mut result);                      // Sec. 5.2.1
+//!
+//! let best = result.global_peak().unwrap();
+//! let q = ik(&robot, &p, best.lambda_rad, Branch::STANDARD).unwrap(); // eqs. 39–42
+//! assert!((mu_from_joints(&robot, &q) - best.mu).abs() < 1e-9);
+//! for iv in set.intervals() {
+//!     println!("λ ∈ [{:.1}°, {:.1}°] bounded by {:?} / {:?}",
+//!              iv.lo_rad.to_degrees(), iv.hi_rad.to_degrees(), iv.lo_bound, iv.hi_bound);
+//! }
+//! ```
 
 pub mod analysis;
 pub mod config;
