@@ -41,5 +41,6 @@ pub mod config;
 pub mod control;
 pub mod kinematics;
 pub mod sim;
+pub mod viz;
 #[cfg(feature = "ros")]
 pub mod ros;
