@@ -139,14 +139,30 @@ class Stack:
     def sim_diag(self):
         return self.probe.last_diag(SIM_STATUS)
 
+    SIM_COUNTERS = ("limit_violations", "position_violations", "velocity_violations", "nonfinite_commands")
+
+    def mark_baseline(self):
+        """Remember srs_sim's counters now (per simulator instance), so that a
+        test is judged by the violations it caused, not by earlier ones."""
+        d = self.probe.last_diag(SIM_STATUS)
+        vals = {k: (d.f(k) if d is not None else 0.0) for k in self.SIM_COUNTERS}
+        self._baseline = (self.sim.starts, vals)
+
+    def baseline_violations(self, key="limit_violations") -> float:
+        starts, vals = getattr(self, "_baseline", (None, {}))
+        if starts != self.sim.starts:
+            return 0.0  # the simulator was restarted since: a fresh count
+        v = vals.get(key, 0.0)
+        return 0.0 if math.isnan(v) else v
+
     def assert_sim_clean(self, timeout=3.0):
-        """srs_sim's counters (fresh, published after now) report no violation."""
+        """srs_sim's counters (fresh, published after now) grew by nothing
+        since the test's start (or since the simulator's restart)."""
         d = self.probe.wait_diag(lambda d: True, timeout, name=SIM_STATUS)
-        bad = {k: d.values.get(k) for k in ("limit_violations", "position_violations", "velocity_violations", "nonfinite_commands")}
-        assert all(float(v) == 0 for v in bad.values() if v is not None), f"srs_sim counted violations: {bad}"
-        assert bad["limit_violations"] is not None, f"srs_sim diagnostics lack limit_violations: {d.values}"
-        lv = self.probe.sim_violations.last()
-        assert lv is None or lv[1] == 0, f"/srs_sim/limit_violations = {lv[1]}"
+        assert d.values.get("limit_violations") is not None, f"srs_sim diagnostics lack limit_violations: {d.values}"
+        grown = {k: (self.baseline_violations(k), d.f(k)) for k in self.SIM_COUNTERS if d.f(k) > self.baseline_violations(k)}
+        assert not grown, (f"srs_sim counted violations (before, now): {grown}; max_speed_ratio "
+                           f"{d.values.get('max_speed_ratio')}")
 
 
 @pytest.fixture(scope="module")
@@ -166,15 +182,19 @@ def stack(request, probe):
 @pytest.fixture(autouse=True)
 def safety(request, probe):
     """Every command seen during the test was finite and within limits less
-    margin; srs_sim counted no violation."""
+    margin; srs_sim counted no new violation during the test."""
     n0 = len(probe.violations)
+    st = getattr(request.node.parent, "_armangle_stack", None) if request.node.parent else None
+    if st is not None:
+        st.mark_baseline()
     yield
     new = probe.violations[n0:]
     assert not new, f"{len(new)} bad commands during the test, first: {new[:3]}"
-    sim_stack = getattr(request.node.parent, "_armangle_stack", None) if request.node.parent else None
-    if sim_stack is not None and sim_stack.sim.alive():
+    if st is not None and st.sim.alive():
+        time.sleep(0.15)
         lv = probe.sim_violations.last()
-        assert lv is None or lv[1] == 0, f"/srs_sim/limit_violations = {lv[1]}"
+        base = st.baseline_violations()
+        assert lv is None or lv[1] <= base, f"/srs_sim/limit_violations grew from {base} to {lv[1]} during the test"
 
 
 @pytest.hookimpl(hookwrapper=True)

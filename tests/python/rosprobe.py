@@ -97,6 +97,8 @@ class Proc:
         """SIGINT, then SIGTERM, then SIGKILL. Returns the exit code."""
         if self.popen is None:
             return None
+        if self._log.closed:
+            return self.popen.returncode
         self.resume()
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if self.popen.poll() is not None:
@@ -147,6 +149,12 @@ class Diag:
     level: int
     message: str
     values: dict
+
+    @property
+    def state(self) -> str:
+        """The state text ("tracking", "holding: stale target", ...): the
+        status message, by the interface contract."""
+        return self.message
 
     def f(self, key: str) -> float:
         """A KeyValue as float (NaN if absent or unparsable)."""
@@ -211,6 +219,12 @@ class Probe:
         rel10 = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         self.commands = Series(120_000)
         self.joint_states = Series(120_000)
+        # The same joint states keyed by their header stamp (the simulator's
+        # publish time) mapped onto time.monotonic(): immune to the probe's
+        # own processing delay, which is tracked in js_delay_max.
+        self.js_stamped = Series(120_000)
+        self.js_delay = Series(20_000)
+        self._mono_minus_wall = time.monotonic() - time.time()
         self.diags: dict[str, Series] = collections.defaultdict(lambda: Series(2000))
         self.arm_angle = Series(20_000)
         self.manipulability = Series(20_000)
@@ -270,7 +284,29 @@ class Probe:
     def _on_js(self, m):
         t = time.monotonic()
         if list(m.name) == kin.JOINT_NAMES and len(m.position) == 7:
-            self.joint_states.add(t, np.array(m.position, dtype=float))
+            q = np.array(m.position, dtype=float)
+            self.joint_states.add(t, q)
+            ts = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec + self._mono_minus_wall
+            self.js_stamped.add(ts, q)
+            if self.joint_states.count % 50 == 0:
+                self.js_delay.add(t, t - ts)
+
+    def probe_delay(self, t0=0.0) -> float:
+        """Largest delay [s] between a joint state's stamp and its processing
+        here since t0 (how far behind this probe is)."""
+        d = [v for _, v in self.js_delay.since(t0)]
+        return max(d) if d else math.nan
+
+    def wait_quiet(self, series: "Series", quiet_s=0.5, timeout=10.0):
+        """Wait until nothing has arrived on series for quiet_s (the probe has
+        drained what was in flight)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            last = series.last()
+            if last is None or time.monotonic() - last[0] > quiet_s:
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"still receiving after {timeout}s")
 
     def _on_diag(self, m):
         t = time.monotonic()
@@ -357,7 +393,7 @@ class Probe:
                              f"{None if seen is None else (seen.message, seen.values)}")
 
     def wait_state(self, state: str, timeout=10.0, after=None) -> Diag:
-        return self.wait_diag(lambda d: d.values.get("state", d.message) == state, timeout, after=after)
+        return self.wait_diag(lambda d: d.state == state, timeout, after=after)
 
     def next_diag(self, timeout=5.0, name=NODE_STATUS) -> Diag:
         return self.wait_diag(lambda d: True, timeout, name)

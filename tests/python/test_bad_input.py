@@ -6,7 +6,9 @@ brings it back to tracking.
 Order matters only in that each test starts from, and ends in, tracking a
 valid target near home."""
 
+import contextlib
 import math
+import threading
 import time
 
 import numpy as np
@@ -22,13 +24,29 @@ NEARLY_UNIT_DEVIATION = 1e-5
 
 
 @pytest.fixture(scope="module")
-def base(stack, probe):
+def base_q(stack, probe):
     """A valid target (FK of a configuration near home), tracked."""
     q = poses.rad(poses.TOUR_DEG[0])
     probe.stream_q(probe.current_q())
     probe.wait_state("tracking", timeout=5)
     stack.go_to(q)
     return q
+
+
+@pytest.fixture
+def base(stack, probe, base_q):
+    """Each test starts tracking the valid target, whatever the previous
+    test left behind (so that one failure does not cascade)."""
+    if stack.sim.popen is not None and stack.sim.alive():
+        stack.sim.resume()
+    if not (stack.sim.alive() and stack.node.alive()):
+        stack.stop()
+        stack.start()
+    t = time.monotonic()
+    probe.stream_q(base_q)
+    probe.wait_state("tracking", timeout=10, after=t)
+    stack.wait_settled_on(*kin.fk(base_q), timeout=15)
+    return base_q
 
 
 def _valid(probe, q):
@@ -38,7 +56,8 @@ def _valid(probe, q):
 
 def _commands_held(probe, t0, t1, tol=1e-9):
     cmds = np.array([c for _, c in probe.commands.since(t0, t1)])
-    assert len(cmds) > 0.9 * 1000 * (t1 - t0), f"only {len(cmds)} commands while holding ({t1-t0:.1f}s)"
+    # (the rate is test_rate's business: here, that it keeps publishing)
+    assert len(cmds) > 0.5 * 1000 * (t1 - t0), f"only {len(cmds)} commands while holding ({t1-t0:.1f}s)"
     ptp = np.ptp(cmds, axis=0).max()
     assert ptp <= tol, f"commands moved by {math.degrees(ptp):.4f} deg while holding"
     return cmds
@@ -55,6 +74,25 @@ def _recover(probe, stack, q):
 def _counter(probe, key, after):
     d = probe.wait_diag(lambda d: True, 3, after=after)
     return d.f(key), d
+
+
+@contextlib.contextmanager
+def _publishing_joint_states(probe, names, positions, period=0.004):
+    """Publish a fixed joint state from a thread while the block runs."""
+    stop = threading.Event()
+
+    def run():
+        while not stop.is_set():
+            probe.publish_joint_state(names, positions)
+            time.sleep(period)
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join(2)
 
 
 def _bad_stream(probe, q, mutate, period=0.01):
@@ -81,12 +119,12 @@ def test_rejected_target_then_recovery(probe, stack, base, case, key):
         "wrong_frame": lambda p, qv: (p, qv, "base_link"),
     }
     t0 = time.monotonic()
-    before, _ = _counter(probe, key, t0)
+    before, d0 = _counter(probe, key, t0)
     cmd_before = probe.commands.last()[1]
     _bad_stream(probe, base, mutations[case])
     # Only bad targets now: each is rejected and counted, and after the
     # timeout the node holds because its last valid target went stale.
-    d = probe.wait_state("holding: stale target", timeout=3, after=t0)
+    d = probe.wait_state("holding: stale target", timeout=3, after=d0.t + 1e-6)
     assert d.f(key) > before, f"{key} did not grow: {before} -> {d.f(key)}"
     assert d.values.get("hold_reason"), f"no hold_reason while holding: {d.values}"
     t1 = time.monotonic()
@@ -104,8 +142,8 @@ def test_nearly_unit_quaternion_accepted(probe, stack, base):
     rej0, rec0 = d0.f("rejected_quaternion"), d0.f("targets_received")
     _bad_stream(probe, base, lambda p, qv: (p, qv * (1 + NEARLY_UNIT_DEVIATION), "world"))
     time.sleep(1.5)
-    d = probe.wait_diag(lambda d: True, 3)
-    assert d.values["state"] == "tracking", d.values
+    d = probe.wait_diag(lambda d: True, 3, after=d0.t + 1.0)
+    assert d.state == "tracking", d.values
     assert d.f("rejected_quaternion") == rej0, "a quaternion of norm 1 + 1e-5 was rejected"
     assert d.f("targets_received") > rec0 + 50
     _recover(probe, stack, base)
@@ -195,13 +233,11 @@ def test_joint_name_mismatch_rejected_then_recovers(probe, stack, base):
     stack.sim.pause()
     try:
         wrong = [f"iiwa_joint_{i}" for i in range(1, 8)]
-        t_end = time.monotonic() + 2.0
-        while time.monotonic() < t_end:
-            probe.publish_joint_state(wrong, q)
-            time.sleep(0.005)
-        d = probe.wait_diag(lambda d: True, 3)
+        with _publishing_joint_states(probe, wrong, q):
+            time.sleep(1.0)
+            d = probe.wait_diag(lambda d: True, 3)
         assert d.f("rejected_joint_state") > rej0, f"rejected_joint_state did not grow: {rej0} -> {d.f('rejected_joint_state')}"
-        assert d.values["state"] == "holding: joint states missing or stale", d.values
+        assert d.state == "holding: joint states missing or stale", d.values
     finally:
         stack.sim.resume()
     t2 = time.monotonic()
@@ -222,14 +258,12 @@ def test_joint_states_matched_by_name_not_order(probe, stack, base):
     pos = [q[i] for i in order] + [0.01]
     stack.sim.pause()
     try:
-        t_end = time.monotonic() + 2.5
-        while time.monotonic() < t_end:
-            probe.publish_joint_state(names, pos)
-            time.sleep(0.004)
-        d = probe.wait_diag(lambda d: True, 3)
-        assert d.values["state"] == "tracking", f"permuted joint states were not accepted: {d.values}"
+        with _publishing_joint_states(probe, names, pos):
+            time.sleep(1.0)
+            d = probe.wait_diag(lambda d: True, 3)
+            cmd = probe.commands.last()[1]
+        assert d.state == "tracking", f"permuted joint states were not accepted: {d.values}"
         assert d.f("rejected_joint_state") == rej0
-        cmd = probe.commands.last()[1]
         assert np.abs(cmd - q).max() < math.radians(0.1), np.degrees(cmd - q)
     finally:
         stack.sim.resume()
@@ -242,16 +276,17 @@ def test_waiting_without_joint_states(probe, stack, base):
     from rosprobe import node_proc
     stack.node.stop()
     stack.sim.stop()
+    probe.wait_quiet(probe.commands)
     t0 = time.monotonic()
     lonely = node_proc(log_name="bad_input-node-without-sim").start()
     try:
         d = probe.wait_state("waiting for joint states", timeout=15, after=t0)
-        assert d.values.get("state") == "waiting for joint states"
+        assert d.state == "waiting for joint states"
         time.sleep(1.0)
         assert probe.commands.count_since(t0) == 0, "commands published before any joint state"
     finally:
         lonely.stop()
-    # Bring the module's stack back for any later test.
+    # Bring the module's stack back (at home, with home as the target).
+    probe.stream_q(kin.HOME)
     stack.start()
-    probe.stream_q(probe.current_q())
     probe.wait_state("tracking", timeout=5)

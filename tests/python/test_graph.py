@@ -97,8 +97,9 @@ def test_node_diagnostics_keys_and_rate(probe, stack):
     missing = [k for k in NODE_DIAG_KEYS if k not in d3.values]
     assert not missing, f"missing diagnostics keys {missing}; has {sorted(d3.values)}"
     assert d3.name == NODE_STATUS
-    assert d3.values["state"] in STATES, d3.values["state"]
-    assert d3.message == d3.values["state"], (d3.message, d3.values["state"])
+    # The message is the state text; the state key its first word(s).
+    assert d3.message in STATES, d3.message
+    assert d3.message.startswith(d3.values["state"]), (d3.message, d3.values["state"])
     # 1 Hz: two intervals of about one second.
     dt = (d3.t - d1.t) / 2
     assert 0.7 < dt < 1.4, f"diagnostics period {dt:.2f}s"

@@ -36,7 +36,7 @@ def _wait_lambda_settled(probe, timeout=20.0):
     while time.monotonic() < deadline:
         d = probe.next_diag(3)
         lam, goal = d.f("lambda_deg"), d.f("lambda_goal_deg")
-        settled = d.values.get("state") == "tracking" and abs(lam - goal) < 0.05
+        settled = d.state == "tracking" and abs(lam - goal) < 0.05
         if settled and prev is not None and abs(prev - lam) < 0.05:
             return d
         prev = lam if settled else None
@@ -96,6 +96,7 @@ def test_null_space_profile_consistent(probe, stack, approached):
     finite = prof[np.isfinite(prof)]
     assert len(prof) >= 36 and len(finite) > 0, f"profile of {len(prof)} samples, {len(finite)} finite"
     d = probe.next_diag()
-    # Its maximum is the global best the node reports (up to the grid).
-    assert finite.max() <= d.f("mu_best_global") * (1 + 1e-6)
+    # Its maximum is the global best the node reports (up to the grid, and
+    # the 6 digits of the diagnostics).
+    assert finite.max() <= d.f("mu_best_global") * (1 + 1e-4)
     assert finite.max() >= d.f("mu_best_global") * 0.98

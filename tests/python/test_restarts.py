@@ -53,22 +53,25 @@ def test_restart_sim_under_running_node(probe, stack, tracking):
     stack.sim.stop()
     probe.wait_state("holding: joint states missing or stale", timeout=3, after=t_stop)
     time.sleep(0.5)
+    probe.wait_quiet(probe.joint_states)
     t_start = time.monotonic()
     stack.start_sim()
-    # The first joint state of the new simulator instance (at home).
+    # The first joint state of the new simulator instance (at home), and the
+    # first command processed after its 10th joint state: by then the node
+    # has had 10 ms of the new joint states.
     js = probe.joint_states.since(t_start)
     assert js, "no joint state after the restart"
     t_js, q_js = js[0]
     assert np.abs(q_js - kin.HOME).max() < 1e-6, "the restarted srs_sim did not start at home"
-    # The first command after the node saw it (2 ms for it to arrive there).
-    t_cmd, cmd = _first_command_after(probe, t_js + 0.002)
-    q_then = js[min(len(js) - 1, max(0, int((t_cmd - t_js) * 1000)))][1]
+    t_js10 = js[min(9, len(js) - 1)][0]
+    t_cmd, cmd = _first_command_after(probe, t_js10)
+    q_then = [q for t, q in probe.joint_states.since(t_js) if t <= t_cmd][-1]
     err = np.abs(cmd - q_then).max()
     assert err < FIRST_CMD_TOL_RAD, (f"first command after the srs_sim restart is {math.degrees(err):.2f} deg from the "
                                      f"joint state: {np.degrees(cmd).round(2).tolist()} vs {np.degrees(q_then).round(2).tolist()}")
     probe.wait_state("tracking", timeout=5, after=t_js)
     stack.wait_settled_on(*kin.fk(q_away), timeout=20)
-    _assert_smooth(np.array([c for _, c in probe.commands.since(t_js + 0.002)]), "after the srs_sim restart")
+    _assert_smooth(np.array([c for _, c in probe.commands.since(t_cmd)]), "after the srs_sim restart")
     stack.assert_sim_clean()
 
 
@@ -84,11 +87,13 @@ def test_restart_node_mid_motion(probe, stack, tracking, how):
         stack.node.kill()
     else:
         assert stack.node.stop() == 0, "armangle_node did not exit 0 on SIGINT"
+    probe.wait_quiet(probe.commands, 0.3)
     t_down = time.monotonic()
     time.sleep(0.3)
-    # The simulator holds its last command.
+    # The simulator holds its last command (once it has reached it).
     q_held = probe.current_q()
-    assert np.ptp(np.array([q for _, q in probe.joint_states.since(t_down + 0.05)]), axis=0).max() < 1e-9
+    still = np.array([q for _, q in probe.joint_states.since(t_down + 0.2)])
+    assert len(still) and np.ptp(still, axis=0).max() < 1e-9, "srs_sim still moving 0.5 s after the node stopped"
     t_start = time.monotonic()
     stack.start_node()
     t_cmd, cmd = _first_command_after(probe, t_start)
@@ -107,6 +112,8 @@ def test_restart_both_in_reverse_order(probe, stack, tracking):
     probe.stream_q(q_goal)
     stack.node.stop()
     stack.sim.stop()
+    probe.wait_quiet(probe.commands)
+    probe.wait_quiet(probe.joint_states)
     t0 = time.monotonic()
     stack.start_node(wait=False)
     probe.wait_state("waiting for joint states", timeout=15, after=t0)

@@ -52,7 +52,7 @@ def test_namespace_node_name_topic_remap_and_params(probe, procs, tmp_path):
     # The remapped pair works end to end: the node gets joint states.
     t0 = time.monotonic()
     def no_target_reported():
-        return any(d.values.get("state") == "holding: no target yet"
+        return any(d.state == "holding: no target yet"
                    for name in list(probe.diags) if name != "srs_sim" for _, d in probe.diags[name].since(t0))
 
     wait_until(no_target_reported, 10, what="the remapped node reporting 'holding: no target yet'")

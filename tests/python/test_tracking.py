@@ -28,7 +28,9 @@ def _track(probe, stack, segments, settle_s=3.0):
     fn, total, pose = chain_fn(segments, t0)
     probe.stream_target(fn)
     time.sleep(total + 0.05)
-    motion = probe.joint_states.since(t0, t0 + total)
+    # Joint states by their own stamps: the probe's processing delay must
+    # not count as the robot's lag.
+    motion = probe.js_stamped.since(t0, t0 + total)
     r_end, p_end = pose(total)
     q_final = stack.wait_settled_on(r_end, p_end, timeout=settle_s + 10.0)
     return motion, pose, t0, total, q_final
@@ -42,6 +44,20 @@ def _errors(motion, pose, t0, lag=0.0):
         ep.append(a)
         er.append(b)
     return np.array(ep), np.degrees(er)
+
+
+def _worst(probe, motion, pose, t0, ep):
+    """Where the worst position error happened, and how far the node's own
+    command of that instant was from the target (node vs simulator lag)."""
+    k = int(np.argmax(ep)) * 5
+    t, q = motion[k]
+    cmds = probe.commands.since(t - 0.05, t)
+    r_t, p_t = pose(t - t0)
+    c_err = kin.pose_error(cmds[-1][1], r_t, p_t)[0] if cmds else math.nan
+    lam = probe.arm_angle.since(t - 0.2, t + 0.2)
+    lam_rate = (math.degrees(lam[-1][1] - lam[0][1]) / (lam[-1][0] - lam[0][0])) if len(lam) > 1 else math.nan
+    return (f"worst at t = {t - t0:.2f}s: joint-state error {ep.max()*1e3:.1f} mm, the command's own error "
+            f"{c_err*1e3:.1f} mm, dλ/dt ≈ {lam_rate:.0f} deg/s; probe delay up to {probe.probe_delay(t0)*1e3:.0f} ms")
 
 
 def _lag(motion, pose, t0, total):
@@ -67,17 +83,18 @@ def test_tracks_a_tour_of_ruckig_trajectories(probe, stack):
     total = sum(s.duration for s in segments)
     assert 5 < total < 60, total
     motion, pose, t0, total, q_final = _track(probe, stack, segments)
-    assert len(motion) > 0.9 * 1000 * total, f"only {len(motion)} joint states in {total:.1f}s"
+    # (the rate itself is test_rate's business; this only guards the data)
+    assert len(motion) > 0.5 * 1000 * total, f"only {len(motion)} joint states in {total:.1f}s"
     ep, er = _errors(motion, pose, t0)
     lag = _lag(motion, pose, t0, total)
-    print(f"tour {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
-    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm (lag ~{lag*1e3:.0f} ms)"
+    print(f"(probe delay up to {probe.probe_delay(t0)*1e3:.0f} ms) tour {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
+    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm (lag ~{lag*1e3:.0f} ms); {_worst(probe, motion, pose, t0, ep)}"
     assert er.max() < MOTION_ROT_TOL_DEG, f"orientation error during motion up to {er.max():.2f} deg"
     assert lag <= LAG_TOL_S, f"lag {lag*1e3:.0f} ms"
     e_p, e_r = kin.pose_error(q_final, *kin.fk(qs[-1]))
     assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
     d = probe.next_diag()
-    assert d.values["state"] == "tracking", d.values
+    assert d.state == "tracking", d.values
     stack.assert_sim_clean()
 
 
@@ -92,7 +109,7 @@ def test_tracks_a_pure_rotation_and_a_pure_translation(probe, stack):
     ep, er = _errors(motion, pose, t0)
     lag = _lag(motion, pose, t0, total)
     print(f"rotation/translation {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
-    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm"
+    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm; {_worst(probe, motion, pose, t0, ep)}"
     assert er.max() < MOTION_ROT_TOL_DEG, f"orientation error during motion up to {er.max():.2f} deg"
     e_p, e_r = kin.pose_error(q_final, r0, p0)
     assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
