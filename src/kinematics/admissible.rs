@@ -243,9 +243,13 @@ impl JointFunctions {
         let off = branch.offsets_rad();
         let lim = |j: usize| robot.limits.position_rad[j] - margin_rad;
         let unlimited: [bool; 7] = core::array::from_fn(|j| robot.limits.position_rad[j] >= PI);
-        let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64| {
+        // sin/cos of each offset: γ_ref or ψ_EE (or 0) plus 0 or π, so two
+        // sin_cos calls serve all four joints (a π flips both signs).
+        let (s_gr, c_gr) = super::trig::sin_cos(p.gamma_ref_rad);
+        let (s_ps, c_ps) = super::trig::sin_cos(p.psi_ee_rad);
+        let flip = |o: f64| if o != 0.0 { -1.0 } else { 1.0 };
+        let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64, so: f64, co: f64| {
             let l = lim(joint as usize - 1);
-            let (so, co) = super::trig::sin_cos(off);
             let (sl, cl) = super::trig::sin_cos(l);
             AtanJoint {
                 y,
@@ -262,25 +266,42 @@ impl JointFunctions {
         // Coefficients [a_s, b_c, c] of sλ, cλ, 1. Wrist terms use
         // cos(γ_EE − λ) = cγ cλ + sγ sλ and sin(γ_EE − λ) = sγ cλ − cγ sλ.
         let atan = [
+            // A2
             at(
                 1,
                 [-ss, 0.0, 0.0],
                 [0.0, -cb * ss, sb * cs],
                 p.gamma_ref_rad + off[0],
-            ), // A2
-            at(3, [sb, 0.0, 0.0], [0.0, sb * cs, -cb * ss], off[1]), // A4
+                flip(off[0]) * s_gr,
+                flip(off[0]) * c_gr,
+            ),
+            // A4
+            at(
+                3,
+                [sb, 0.0, 0.0],
+                [0.0, sb * cs, -cb * ss],
+                off[1],
+                0.0,
+                flip(off[1]),
+            ),
+            // A6
             at(
                 5,
                 [-sbe * cg, sbe * sg, 0.0],
                 [sbe * cw * sg, sbe * cw * cg, -cbe * sw],
                 off[2],
-            ), // A6
+                0.0,
+                flip(off[2]),
+            ),
+            // A8
             at(
                 7,
                 [sw * cg, -sw * sg, 0.0],
                 [-cbe * sw * sg, -cbe * sw * cg, sbe * cw],
                 p.psi_ee_rad + off[3],
-            ), // A8
+                flip(off[3]) * s_ps,
+                flip(off[3]) * c_ps,
+            ),
         ];
         let side = |flipped: bool| {
             if flipped {

@@ -368,7 +368,11 @@ fn sweep_interval(
         let mu_hi = mu2_at(coeffs, iv.hi_rad);
         // The inner samples, contiguous: the profile itself unless the arc
         // wraps past +π, then a copy in the scratch buffer.
-        let mid = [mu2_at(coeffs, 0.5 * (iv.lo_rad + iv.hi_rad))];
+        let mid = [if inner == 0 {
+            mu2_at(coeffs, 0.5 * (iv.lo_rad + iv.hi_rad))
+        } else {
+            0.0
+        }];
         let inner_vals: &[f64] = if inner == 0 {
             &mid
         } else if k1 <= n {
@@ -411,11 +415,34 @@ fn sweep_interval(
         if inner_vals[0] > mu_lo && inner_vals[0] >= v(2) {
             note(1, PeakKind::Interior);
         }
-        for j in 1..mi.saturating_sub(1) {
-            let x = inner_vals[j];
-            if x > inner_vals[j - 1] && x >= inner_vals[j + 1] {
-                note(j + 1, PeakKind::Interior);
+        // Interior samples j = 1..mi−1, scanned in blocks whose "any peak?"
+        // test is branch-free (it vectorizes); only blocks with a peak are
+        // rescanned one by one. Peaks are rare, so this is ~1 op per sample.
+        let last = mi.saturating_sub(1);
+        let mut j0 = 1;
+        while j0 < last {
+            let j1 = (j0 + 32).min(last);
+            let (a, b, c) = (
+                &inner_vals[j0 - 1..j1 - 1],
+                &inner_vals[j0..j1],
+                &inner_vals[j0 + 1..j1 + 1],
+            );
+            let hits = a
+                .iter()
+                .zip(b)
+                .zip(c)
+                .map(|((a, b), c)| ((b > a) & (b >= c)) as u32)
+                .sum::<u32>();
+            let any = hits != 0;
+            if any {
+                for j in j0..j1 {
+                    let x = inner_vals[j];
+                    if x > inner_vals[j - 1] && x >= inner_vals[j + 1] {
+                        note(j + 1, PeakKind::Interior);
+                    }
+                }
             }
+            j0 = j1;
         }
         if mi > 1 && inner_vals[mi - 1] > inner_vals[mi - 2] && inner_vals[mi - 1] >= mu_hi {
             note(mi, PeakKind::Interior);
