@@ -61,14 +61,14 @@ srs_sim:
     name: /forward_position_controller/commands
     qos:
       reliability: best_effort
-      history_depth: 1
-      reason: "the simulator tracks the latest command; best-effort keep-last-1 matches any writer and never queues stale commands"
+      history_depth: 100
+      reason: "best-effort matches any writer; depth 100 (0.1 s at 1 kHz) so every command reaches the limit checks, which compare consecutive commands, even when the sim loop wakes late"
   commands_joint_trajectory:
     name: /joint_trajectory_controller/joint_trajectory
     qos:
       reliability: best_effort
-      history_depth: 1
-      reason: "as above: only the newest trajectory point is tracked"
+      history_depth: 100
+      reason: "as above: every trajectory command is checked against the limits in order"
   joint_states:
     name: /joint_states
     qos:

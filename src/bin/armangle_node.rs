@@ -175,6 +175,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
             opts,
         )
         .map_err(|e| RosError::create("node", e))?;
+    ros::attach_rosout(&node);
 
     let (target_sub, n_target) = ros::subscription::<PoseStamped>(&mut node, &id, &t.target_pose)?;
     let (joint_sub, n_joints) = ros::subscription::<JointState>(&mut node, &id, &t.joint_states)?;

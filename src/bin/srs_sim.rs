@@ -87,6 +87,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
             opts,
         )
         .map_err(|e| RosError::create("node", e))?;
+    ros::attach_rosout(&node);
 
     let (cmd_array, n1) =
         ros::subscription::<Float64MultiArray>(&mut node, &id, &t.commands_float64_multi_array)?;
@@ -166,6 +167,7 @@ async fn wait_for_signal() {
 #[derive(Default)]
 struct LoopStats {
     malformed: u64,
+    last_command: Option<Joints>,
     publish_failures: u64,
 }
 
@@ -188,7 +190,10 @@ fn feed(
             return;
         }
     };
-    let prev = arm.position();
+    let prev = stats
+        .last_command
+        .replace(q)
+        .unwrap_or_else(|| arm.position());
     arm.command(&q);
     let after = arm.violations();
     if after != before {
@@ -205,7 +210,7 @@ fn feed(
                 .iter()
                 .map(|x| format!("{:.3}", x.to_degrees()))
                 .collect();
-            warn!("limit violation ({what}): command [{}] deg, arm at [{}] deg, total {} (+{n} suppressed messages)", deg.join(", "), prev.join(", "), after.total());
+            warn!("limit violation ({what}): command [{}] deg after [{}] deg, total {} (+{n} suppressed messages)", deg.join(", "), prev.join(", "), after.total());
         }
     }
 }

@@ -211,8 +211,63 @@ impl Throttle {
     }
 }
 
-/// Sets up env_logger on stderr: `RUST_LOG` if set, else `--log-level`, else
-/// `info`.
+/// One log record on its way to `/rosout`.
+struct RosoutRecord {
+    level: ros2_client::log::LogLevel,
+    msg: String,
+    file: String,
+    line: u32,
+}
+
+/// Hand-off from the logger to the `/rosout` thread: bounded, `try_send`
+/// only, so logging never blocks on DDS (a full queue drops the record).
+static ROSOUT: std::sync::OnceLock<std::sync::mpsc::SyncSender<RosoutRecord>> =
+    std::sync::OnceLock::new();
+
+/// env_logger on stderr, plus a copy of our own info-and-above records to
+/// `/rosout` once [`attach_rosout`] has run (DDS-internal crates excluded,
+/// which also rules out feedback loops).
+struct DualLogger {
+    inner: env_logger::Logger,
+}
+
+impl log::Log for DualLogger {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        self.inner.enabled(m)
+    }
+
+    fn log(&self, r: &log::Record) {
+        if !self.inner.matches(r) {
+            return;
+        }
+        self.inner.log(r);
+        let t = r.target();
+        if r.level() > log::Level::Info || t.starts_with("rustdds") || t.starts_with("ros2_client")
+        {
+            return;
+        }
+        if let Some(tx) = ROSOUT.get() {
+            let level = match r.level() {
+                log::Level::Error => ros2_client::log::LogLevel::Error,
+                log::Level::Warn => ros2_client::log::LogLevel::Warn,
+                _ => ros2_client::log::LogLevel::Info,
+            };
+            let _ = tx.try_send(RosoutRecord {
+                level,
+                msg: r.args().to_string(),
+                file: r.file().unwrap_or("").to_string(),
+                line: r.line().unwrap_or(0),
+            });
+        }
+    }
+
+    fn flush(&self) {
+        self.inner.flush()
+    }
+}
+
+/// Sets up logging to stderr: `RUST_LOG` if set, else `--log-level`, else
+/// `info`. Records also go to `/rosout` after [`attach_rosout`].
 pub fn init_logging(filter_from_args: Option<String>) {
     let mut b = env_logger::Builder::new();
     b.target(env_logger::Target::Stderr);
@@ -224,7 +279,38 @@ pub fn init_logging(filter_from_args: Option<String>) {
             b.parse_filters(&filter_from_args.unwrap_or_else(|| "info".into()));
         }
     }
-    let _ = b.try_init();
+    let inner = b.build();
+    let max = inner.filter();
+    if log::set_boxed_logger(Box::new(DualLogger { inner })).is_ok() {
+        log::set_max_level(max);
+    }
+}
+
+/// Starts the thread that publishes log records to `/rosout` through
+/// `node`'s rosout writer (enabled by [`params::node_options`]). Call once.
+pub fn attach_rosout(node: &Node) {
+    use ros2_client::RosoutRaw;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<RosoutRecord>(256);
+    if ROSOUT.set(tx).is_err() {
+        return;
+    }
+    let handle = node.logging_handle();
+    let name = node.base_name().to_string();
+    let _ = std::thread::Builder::new()
+        .name("rosout".into())
+        .spawn(move || {
+            while let Ok(r) = rx.recv() {
+                handle.rosout_raw(
+                    ros2_client::builtin_interfaces::Time::now(),
+                    r.level,
+                    &name,
+                    &r.msg,
+                    &r.file,
+                    "",
+                    r.line,
+                );
+            }
+        });
 }
 
 #[cfg(test)]
