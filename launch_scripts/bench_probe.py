@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""Measures a running armangle_node from outside, for bench_node.sh.
+
+- pose-in -> command-out latency: with the arm settled, publish a target
+  1 mm away and time the first command on /forward_position_controller/commands
+  that differs from the settled one (rclpy clock, both ends in this process);
+- the node's CPU use: utime + stime of its PID over the run (/proc);
+- the node's own cycle figures from /diagnostics (compute time, period error,
+  overruns) at the end of the run.
+Prints one JSON object on stdout.
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "python"))
+import kin  # noqa: E402  (the tests' independent numpy kinematics)
+
+
+def cpu_ticks(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--node-pid", type=int, required=True)
+    ap.add_argument("--steps", type=int, default=150)
+    ap.add_argument("--settle-s", type=float, default=0.3)
+    ap.add_argument("--frame", default="world")
+    args = ap.parse_args()
+
+    rclpy.init()
+    node = rclpy.create_node("armangle_bench_probe")
+    state = {"cmd": None, "cmd_t": None, "q": None, "diag": None}
+    changes = []
+
+    def on_cmd(msg):
+        now = time.monotonic()
+        v = np.array(msg.data)
+        prev = state["cmd"]
+        if prev is not None and np.max(np.abs(v - prev)) > 1e-9:
+            changes.append(now)
+        state["cmd"] = v
+        state["cmd_t"] = now
+
+    def on_js(msg):
+        state["q"] = np.array(msg.position[:7])
+
+    def on_diag(msg):
+        for s in msg.status:
+            if s.name == "armangle_node":
+                state["diag"] = {kv.key: kv.value for kv in s.values}
+
+    be = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node.create_subscription(Float64MultiArray, "/forward_position_controller/commands", on_cmd, be)
+    node.create_subscription(JointState, "/joint_states", on_js, be)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    pub = node.create_publisher(PoseStamped, "/target_pose", 10)
+
+    def spin_for(s):
+        end = time.monotonic() + s
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.001)
+
+    t_end = time.monotonic() + 20
+    while (state["q"] is None or state["cmd"] is None) and time.monotonic() < t_end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if state["q"] is None or state["cmd"] is None:
+        print(json.dumps({"error": "no joint states or commands"}))
+        return 1
+    r0, p0 = kin.fk(state["q"])
+    quat = kin.quat_from_matrix(r0)  # x, y, z, w
+
+    def target(dx):
+        m = PoseStamped()
+        m.header.frame_id = args.frame
+        m.header.stamp = node.get_clock().now().to_msg()
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = float(p0[0] + dx), float(p0[1]), float(p0[2])
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (float(v) for v in quat)
+        return m
+
+    def settle(dx, max_s):
+        """Publish the target at dx until no command changed for 150 ms."""
+        end = time.monotonic() + max_s
+        while time.monotonic() < end:
+            pub.publish(target(dx))
+            spin_for(0.05)
+            if not changes or time.monotonic() - changes[-1] > 0.15:
+                return True
+        return False
+
+    settle(0.0, 30.0)  # first acquisition: the elbow may swing to its peak
+    ticks0, wall0 = cpu_ticks(args.node_pid), time.monotonic()
+    lat = []
+    skipped = 0
+    for i in range(args.steps):
+        here, there = (0.0, 0.001) if i % 2 == 0 else (0.001, 0.0)
+        if not settle(here, 3.0):
+            skipped += 1
+            continue
+        n0 = len(changes)
+        t0 = time.monotonic()
+        pub.publish(target(there))
+        while len(changes) == n0 and time.monotonic() < t0 + 0.1:
+            rclpy.spin_once(node, timeout_sec=0.0005)
+        if len(changes) > n0:
+            lat.append(changes[n0] - t0)
+        else:
+            skipped += 1
+    ticks1, wall1 = cpu_ticks(args.node_pid), time.monotonic()
+    spin_for(1.5)
+    hz = os.sysconf("SC_CLK_TCK")
+    lat_ms = np.array(lat) * 1e3
+    out = {
+        "latency_samples": len(lat),
+        "latency_skipped": skipped,
+        "latency_ms_p50": float(np.percentile(lat_ms, 50)) if len(lat) else math.nan,
+        "latency_ms_p99": float(np.percentile(lat_ms, 99)) if len(lat) else math.nan,
+        "latency_ms_max": float(np.max(lat_ms)) if len(lat) else math.nan,
+        "node_cpu_percent_of_one_core": 100.0 * (ticks1 - ticks0) / hz / (wall1 - wall0),
+        "window_s": wall1 - wall0,
+        "diagnostics": state["diag"],
+    }
+    print(json.dumps(out, indent=1))
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
