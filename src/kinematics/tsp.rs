@@ -82,7 +82,9 @@ pub const BASE_AXIS_EPS_M: f64 = 1e-9;
 /// used as γ_ref when the wrist lies on the base axis (β_ref ∈ {0, π}), where
 /// eq. 25d is undefined; pass the previous cycle's γ_ref to keep λ
 /// continuous. Likewise when β_EE ∈ {0, π}, γ_EE takes the whole rotation
-/// about z and ψ_EE = 0. Note eq. 25c is a polar angle,
+/// about z and ψ_EE = 0. Errors: [`KinError::NonFinite`],
+/// [`KinError::NotARotation`] (tolerance 1e-6), [`KinError::OutOfReach`] when
+/// the distance overflows. Note eq. 25c is a polar angle,
 /// `atan2(‖(x, y)‖, z)`; the printed arctan is an OCR error. No alloc.
 pub fn project(
     robot: &RobotModel,
@@ -111,12 +113,19 @@ pub fn project_parts(
     {
         return Err(KinError::NonFinite);
     }
+    if !super::rotation::is_rotation(r_base_tcp, 1e-6) {
+        return Err(KinError::NotARotation);
+    }
     // Flange orientation, then the wrist (eq. 16): the TCP sits l_T along the
     // flange z axis, the flange d_wf beyond the wrist.
     let r_base_flange = r_base_tcp * robot.tool.r_flange_tcp.transpose();
     let z_flange = r_base_flange.column(2).into_owned();
     let r_sw_base = p_base_tcp_m - z_flange * robot.d_wt_m() - robot.shoulder_base_m(); // eq. 26
     let r_ref_m = r_sw_base.norm(); // eq. 25b
+    if !r_ref_m.is_finite() {
+        // finite inputs so large that the distance overflows
+        return Err(KinError::OutOfReach);
+    }
     let horiz = r_sw_base.x.hypot(r_sw_base.y);
     let beta_ref_rad = horiz.atan2(r_sw_base.z); // eq. 25c (polar angle)
     let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M {
