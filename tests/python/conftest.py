@@ -220,14 +220,20 @@ class ParamClient:
         self.set_c = n.create_client(SetParameters, f"{node_fqn}/set_parameters")
         self.desc_c = n.create_client(DescribeParameters, f"{node_fqn}/describe_parameters")
 
-    def _call(self, client, req, timeout=5.0):
+    def _call(self, client, req, timeout=9.0, tries=3):
+        """Call with retries: right after discovery a DDS service may not yet
+        have matched our reply reader and its first reply is lost (a known
+        DDS service race, not a failure of the node)."""
         assert client.wait_for_service(timeout_sec=10.0), f"service {client.srv_name} not available"
-        fut = client.call_async(req)
-        deadline = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert fut.done(), f"{client.srv_name}: no response within {timeout}s"
-        return fut.result()
+        for _ in range(tries):
+            fut = client.call_async(req)
+            deadline = time.monotonic() + timeout / tries
+            while not fut.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if fut.done():
+                return fut.result()
+            client.remove_pending_request(fut)
+        raise AssertionError(f"{client.srv_name}: no response to {tries} tries within {timeout}s")
 
     def list(self):
         return sorted(self._call(self.list_c, ListParameters.Request()).result.names)

@@ -16,6 +16,7 @@ import collections
 import math
 import os
 import signal
+import struct
 import subprocess
 import threading
 import time
@@ -141,6 +142,54 @@ def sim_proc(*ros_args: str, log_name="srs_sim") -> Proc:
     return Proc("srs_sim", argv, log_name)
 
 
+# ------------------------------------------------------- raw CDR decoding
+# The two 1 kHz streams are taken raw and decoded here: rclpy's executor and
+# message conversion cost ~0.3 ms per message, which on a 2-core machine is
+# more than the node and the simulator together.
+def _cdr_align(o: int, n: int, max_align: int) -> int:
+    n = min(n, max_align)
+    return 4 + ((o - 4 + n - 1) // n) * n
+
+
+def _cdr_max_align(b: bytes) -> int:
+    # encapsulation id: 0x0000/0x0001 = CDR (XCDR1), 0x0006..0x000b = XCDR2
+    return 8 if b[1] in (0, 1) else 4
+
+
+def decode_float64_multi_array(b: bytes) -> np.ndarray:
+    """std_msgs/Float64MultiArray.data from its serialized form."""
+    ma = _cdr_max_align(b)
+    o = 4
+    (ndim,) = struct.unpack_from("<I", b, o)
+    o += 4
+    for _ in range(ndim):
+        (slen,) = struct.unpack_from("<I", b, o)
+        o = _cdr_align(o + 4 + slen, 4, ma) + 8  # label, size, stride
+    o += 4  # data_offset
+    (n,) = struct.unpack_from("<I", b, o)
+    o = _cdr_align(o + 4, 8, ma)
+    return np.frombuffer(b, "<f8", n, o).copy()
+
+
+def decode_joint_state(b: bytes):
+    """(stamp [s], names, positions) of a serialized sensor_msgs/JointState."""
+    ma = _cdr_max_align(b)
+    o = 4
+    sec, nsec, slen = struct.unpack_from("<iII", b, o)
+    o = _cdr_align(o + 12 + slen, 4, ma)
+    (nn,) = struct.unpack_from("<I", b, o)
+    o += 4
+    names = []
+    for _ in range(nn):
+        (slen,) = struct.unpack_from("<I", b, o)
+        names.append(b[o + 4:o + 3 + slen].decode())
+        o = _cdr_align(o + 4 + slen, 4, ma)
+    (npos,) = struct.unpack_from("<I", b, o)
+    o = _cdr_align(o + 4, 8, ma)
+    pos = np.frombuffer(b, "<f8", npos, o).copy()
+    return sec + 1e-9 * nsec, names, pos
+
+
 # ----------------------------------------------------------------- probe
 @dataclass
 class Diag:
@@ -234,8 +283,15 @@ class Probe:
         self.bad_commands = 0
         self.cmd_len_errors = 0
         self._lim = kin.POS_LIMIT - kin.LIMIT_MARGIN + LIMIT_TOL
-        n.create_subscription(Float64MultiArray, "/forward_position_controller/commands", self._on_cmd, deep)
-        n.create_subscription(JointState, "/joint_states", self._on_js, deep_be)
+        # The 1 kHz streams live on a second node that no executor spins:
+        # a thread takes their raw messages directly (see _poll_fast).
+        self.fast_node = rclpy.create_node(name + "_fast")
+        self._fast_subs = [
+            (self.fast_node.create_subscription(Float64MultiArray, "/forward_position_controller/commands",
+                                                lambda m: None, deep, raw=True), self._on_cmd_raw),
+            (self.fast_node.create_subscription(JointState, "/joint_states", lambda m: None, deep_be, raw=True),
+             self._on_js_raw),
+        ]
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, rel10)
         n.create_subscription(Float64, "/armangle_node/arm_angle", lambda m: self.arm_angle.add(time.monotonic(), m.data), rel10)
         n.create_subscription(Float64, "/armangle_node/manipulability", lambda m: self.manipulability.add(time.monotonic(), m.data), rel10)
@@ -251,8 +307,10 @@ class Probe:
         self.targets_sent = 0
         self._spin_thread = threading.Thread(target=self._spin, name="probe-spin", daemon=True)
         self._stream_thread = threading.Thread(target=self._stream, name="probe-targets", daemon=True)
+        self._fast_thread = threading.Thread(target=self._poll_fast, name="probe-fast", daemon=True)
         self._spin_thread.start()
         self._stream_thread.start()
+        self._fast_thread.start()
 
     # ---------------------------------------------------------- callbacks
     def _spin(self):
@@ -264,9 +322,39 @@ class Probe:
                     return
                 raise
 
-    def _on_cmd(self, m):
+    def _poll_fast(self):
+        while not self._stop.is_set():
+            n = 0
+            for sub, handler in self._fast_subs:
+                while True:
+                    try:
+                        with sub.handle:
+                            r = sub.handle.take_message(sub.msg_type, True)
+                    except Exception:
+                        if self._stop.is_set():
+                            return
+                        raise
+                    if r is None:
+                        break
+                    handler(r[0])
+                    n += 1
+            if n == 0:
+                time.sleep(0.002)
+
+    def _on_cmd_raw(self, b):
+        self._on_cmd_values(time.monotonic(), decode_float64_multi_array(b))
+
+    def _on_js_raw(self, b):
         t = time.monotonic()
-        q = np.array(m.data, dtype=float)
+        stamp, names, pos = decode_joint_state(b)
+        if names == kin.JOINT_NAMES and len(pos) == 7:
+            self.joint_states.add(t, pos)
+            ts = stamp + self._mono_minus_wall
+            self.js_stamped.add(ts, pos)
+            if self.joint_states.count % 50 == 0:
+                self.js_delay.add(t, t - ts)
+
+    def _on_cmd_values(self, t, q):
         if q.shape != (7,):
             self.cmd_len_errors += 1
             self.violations.append(Violation(t, f"command has {q.size} values", q.tolist()))
@@ -280,16 +368,6 @@ class Probe:
             if len(self.violations) < 1000:
                 self.violations.append(Violation(t, "command beyond the limits less margin", np.degrees(q).round(3).tolist()))
         self.commands.add(t, q)
-
-    def _on_js(self, m):
-        t = time.monotonic()
-        if list(m.name) == kin.JOINT_NAMES and len(m.position) == 7:
-            q = np.array(m.position, dtype=float)
-            self.joint_states.add(t, q)
-            ts = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec + self._mono_minus_wall
-            self.js_stamped.add(ts, q)
-            if self.joint_states.count % 50 == 0:
-                self.js_delay.add(t, t - ts)
 
     def probe_delay(self, t0=0.0) -> float:
         """Largest delay [s] between a joint state's stamp and its processing
@@ -429,8 +507,10 @@ class Probe:
         self._stop.set()
         self._stream_thread.join(2)
         self._spin_thread.join(2)
+        self._fast_thread.join(2)
         self.executor.shutdown()
         self.node.destroy_node()
+        self.fast_node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
 

@@ -39,8 +39,12 @@ def base(stack, probe, base_q):
     test left behind (so that one failure does not cascade)."""
     if stack.sim.popen is not None and stack.sim.alive():
         stack.sim.resume()
-    if not (stack.sim.alive() and stack.node.alive()):
+    time.sleep(0.3)
+    js_flowing = probe.joint_states.count_since(time.monotonic() - 0.3) > 30
+    if not (stack.sim.alive() and stack.node.alive() and js_flowing):
+        # (a previous test left a dead or silent process behind: start over)
         stack.stop()
+        probe.stream_q(kin.HOME)
         stack.start()
     t = time.monotonic()
     probe.stream_q(base_q)
@@ -93,6 +97,25 @@ def _publishing_joint_states(probe, names, positions, period=0.004):
     finally:
         stop.set()
         th.join(2)
+
+
+@contextlib.contextmanager
+def _sim_away(stack, probe):
+    """srs_sim gone for the block (stopped, so no joint states at all), then
+    back where the arm was (home_deg = its last position)."""
+    q_last = probe.current_q()
+    stack.sim.stop()
+    probe.wait_quiet(probe.joint_states, 0.3)
+    try:
+        yield q_last
+    finally:
+        home = ",".join(f"{v:.9f}" for v in np.degrees(q_last))
+        argv = stack.sim.argv
+        stack.sim.argv = [argv[0], "--ros-args", "-p", f"home_deg:=[{home}]"]
+        try:
+            stack.start_sim()
+        finally:
+            stack.sim.argv = argv
 
 
 def _bad_stream(probe, q, mutate, period=0.01):
@@ -224,22 +247,34 @@ def test_joint_states_missing_holds_then_recovers(probe, stack, base):
     stack.assert_sim_clean()
 
 
+def test_joint_states_gone_then_back_in_place(probe, stack, base):
+    """srs_sim exits (no joint states at all) and comes back where the arm
+    was: hold, then track again."""
+    probe.stream_q(base)
+    t0 = time.monotonic()
+    with _sim_away(stack, probe):
+        d = probe.wait_state("holding: joint states missing or stale", timeout=3, after=t0)
+        assert d.values.get("hold_reason"), d.values
+        time.sleep(0.5)
+        t1 = time.monotonic()
+    probe.wait_state("tracking", timeout=5, after=t1)
+    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.assert_sim_clean()
+
+
 def test_joint_name_mismatch_rejected_then_recovers(probe, stack, base):
     probe.stream_q(base)
     q = probe.current_q()
     t0 = time.monotonic()
     d0 = probe.wait_diag(lambda d: True, 3, after=t0)
     rej0 = d0.f("rejected_joint_state")
-    stack.sim.pause()
-    try:
+    with _sim_away(stack, probe):
         wrong = [f"iiwa_joint_{i}" for i in range(1, 8)]
         with _publishing_joint_states(probe, wrong, q):
             time.sleep(1.0)
             d = probe.wait_diag(lambda d: True, 3)
         assert d.f("rejected_joint_state") > rej0, f"rejected_joint_state did not grow: {rej0} -> {d.f('rejected_joint_state')}"
         assert d.state == "holding: joint states missing or stale", d.values
-    finally:
-        stack.sim.resume()
     t2 = time.monotonic()
     probe.wait_state("tracking", timeout=5, after=t2)
     stack.wait_settled_on(*kin.fk(base), timeout=10)
@@ -256,8 +291,7 @@ def test_joint_states_matched_by_name_not_order(probe, stack, base):
     order = [6, 2, 0, 4, 1, 5, 3]
     names = [kin.JOINT_NAMES[i] for i in order] + ["gripper_finger"]
     pos = [q[i] for i in order] + [0.01]
-    stack.sim.pause()
-    try:
+    with _sim_away(stack, probe):
         with _publishing_joint_states(probe, names, pos):
             time.sleep(1.0)
             d = probe.wait_diag(lambda d: True, 3)
@@ -265,8 +299,6 @@ def test_joint_states_matched_by_name_not_order(probe, stack, base):
         assert d.state == "tracking", f"permuted joint states were not accepted: {d.values}"
         assert d.f("rejected_joint_state") == rej0
         assert np.abs(cmd - q).max() < math.radians(0.1), np.degrees(cmd - q)
-    finally:
-        stack.sim.resume()
     probe.wait_state("tracking", timeout=5)
     stack.wait_settled_on(*kin.fk(base), timeout=10)
 

@@ -25,28 +25,42 @@ def tracking(stack, probe):
     return True
 
 
-def _settle(stack, probe, q_goal):
+def _settle(stack, probe, q_goal, timeout=30.0):
+    """On the pose, λ on its goal, and the commands constant for 1 s."""
+    t_start = time.monotonic()
     stack.go_to(q_goal, settle_timeout=25.0)
-    # λ may still creep toward its goal after the pose is reached.
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         d = probe.next_diag(3)
-        if abs(d.f("lambda_deg") - d.f("lambda_goal_deg")) < 1e-3:
+        cmds = np.array([c for _, c in probe.commands.since(time.monotonic() - 1.0)])
+        if (abs(d.f("lambda_deg") - d.f("lambda_goal_deg")) < 1e-3 and len(cmds) > 100
+                and np.ptp(cmds, axis=0).max() < JOINT_STILL_RAD):
             return d
-    raise AssertionError(f"λ never reached its goal: {d.values}")
+    raise AssertionError(f"never settled within {timeout}s of reaching the pose: "
+                         f"(t, state, λ, λ goal, μ, μ best reachable, switches): {_history(probe, t_start, time.monotonic())}")
+
+
+def _history(probe, t0, t1):
+    return [(round(d.t - t0, 1), d.state, d.values.get("lambda_deg"), d.values.get("lambda_goal_deg"),
+             d.values.get("mu"), d.values.get("mu_best_reachable"), d.values.get("switches"))
+            for _, d in probe.diags["armangle_node"].since(t0 - 2, t1 + 1)]
 
 
 def _assert_still(probe, stack, t0, t1, sw0):
+    time.sleep(1.1)
+    hist = _history(probe, t0, t1)
+    d = probe.next_diag()
+    assert d.f("switches") == sw0, (f"switches grew from {sw0} to {d.f('switches')} with a static target; "
+                                    f"(t, state, λ, λ goal, μ, μ best reachable, switches): {hist}")
     cmds = np.array([c for _, c in probe.commands.since(t0, t1)])
     assert len(cmds) > 0.5 * 1000 * (t1 - t0), f"{len(cmds)} commands in {t1-t0:.1f}s"
     ptp = np.ptp(cmds, axis=0)
-    assert ptp.max() < JOINT_STILL_RAD, f"commands still move with a static target: ptp per joint {np.degrees(ptp)} deg"
+    assert ptp.max() < JOINT_STILL_RAD, (f"commands still move with a static target: ptp per joint {np.degrees(ptp)} deg; "
+                                         f"(t, state, λ, λ goal, μ, μ best reachable, switches): {hist}")
     lam = np.array([v for _, v in probe.arm_angle.since(t0, t1)])
     assert len(lam) > 10, f"only {len(lam)} samples on /armangle_node/arm_angle"
     lam_ptp = math.degrees(np.ptp(np.unwrap(lam)))
     assert lam_ptp < LAMBDA_STILL_DEG, f"λ oscillates by {lam_ptp:.4f} deg with a static target"
-    d = probe.next_diag()
-    assert d.f("switches") == sw0, f"switches grew from {sw0} to {d.f('switches')} with a static target"
     assert d.state == "tracking"
     # λ's direction changes: a settled stream has none.
     d_lam = np.diff(np.unwrap(lam))
