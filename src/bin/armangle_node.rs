@@ -168,7 +168,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         info!("tuning updated: {tp:?}");
     });
-    let opts = params::node_options(shared, on_change);
+    let opts = params::node_options(Arc::clone(&shared), on_change);
     let mut node = ctx
         .new_node(
             NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
@@ -176,6 +176,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         )
         .map_err(|e| RosError::create("node", e))?;
     ros::attach_rosout(&node);
+    let param_services = params::ParameterServices::new(&mut node, shared)?;
 
     let (target_sub, n_target) = ros::subscription::<PoseStamped>(&mut node, &id, &t.target_pose)?;
     let (joint_sub, n_joints) = ros::subscription::<JointState>(&mut node, &id, &t.joint_states)?;
@@ -207,11 +208,13 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         .enable_all()
         .build()?;
     let spinner = node.spinner().map_err(|e| RosError::create("spinner", e))?;
+    let node = Arc::new(node);
     rt_tokio.spawn(async move {
         if let Err(e) = spinner.spin().await {
             error!("spinner ended: {e:?}");
         }
     });
+    rt_tokio.spawn(param_services.serve(Arc::clone(&node)));
     let counters = Arc::new(Counters::default());
     rt_tokio.spawn(target_task(
         target_sub,

@@ -80,7 +80,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         env.range
     );
     let shared = Arc::new(Mutex::new(p.clone()));
-    let opts = params::node_options(shared, Box::new(|_| {}));
+    let opts = params::node_options(Arc::clone(&shared), Box::new(|_| {}));
     let mut node = ctx
         .new_node(
             NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
@@ -88,6 +88,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         )
         .map_err(|e| RosError::create("node", e))?;
     ros::attach_rosout(&node);
+    let param_services = params::ParameterServices::new(&mut node, shared)?;
 
     let (cmd_array, n1) =
         ros::subscription::<Float64MultiArray>(&mut node, &id, &t.commands_float64_multi_array)?;
@@ -106,11 +107,13 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         .enable_all()
         .build()?;
     let spinner = node.spinner().map_err(|e| RosError::create("spinner", e))?;
+    let node = Arc::new(node);
     rt.spawn(async move {
         if let Err(e) = spinner.spin().await {
             error!("spinner ended: {e:?}");
         }
     });
+    rt.spawn(param_services.serve(Arc::clone(&node)));
 
     let stop = Arc::new(AtomicBool::new(false));
     let stop_sim = Arc::clone(&stop);

@@ -10,8 +10,16 @@
 
 use super::args::{NodeIdentity, RosArgs};
 use super::convert;
+use super::RosError;
 use crate::config::node::{NodeConfigError, NodeParams, SimParams};
-use ros2_client::{NodeOptions, ParameterValue};
+use futures::StreamExt;
+use ros2_client::parameters::raw;
+use ros2_client::qos::{History, WhenFull};
+use ros2_client::rcl_interfaces as rcl;
+use ros2_client::{
+    Name, Node, NodeOptions, Parameter, ParameterValue, QosProfile, Server, ServiceMapping,
+    ServiceTypeName,
+};
 use serde::{de::DeserializeOwned, Serialize};
 use serde_yaml::{Mapping, Value};
 use std::path::{Path, PathBuf};
@@ -25,10 +33,97 @@ pub trait ParamSchema:
     const READ_ONLY: &'static [&'static str];
     /// Range checks (cheap, no I/O); the error text is the rejection reason.
     fn check(&self) -> Result<(), NodeConfigError>;
+    /// Per parameter: description (with unit and range) and, for numbers,
+    /// the range `(from, to)` advertised by `describe_parameters`.
+    const DOCS: &'static [(&'static str, &'static str, Option<(f64, f64)>)];
 }
 
 impl ParamSchema for NodeParams {
     const READ_ONLY: &'static [&'static str] = NodeParams::READ_ONLY;
+    const DOCS: &'static [(&'static str, &'static str, Option<(f64, f64)>)] = &[
+        ("robot", "robot preset name or YAML path", None),
+        (
+            "base_frame",
+            "frame target poses must be given in; empty = the robot's base_frame",
+            None,
+        ),
+        (
+            "limit_margin_deg",
+            "joint limits are tightened by this [deg], [0, 20]",
+            Some((0.0, 20.0)),
+        ),
+        (
+            "cycle_period_us",
+            "control cycle period [us], [250, 20000]",
+            Some((250.0, 20000.0)),
+        ),
+        (
+            "sweep_step_deg",
+            "arm-angle sweep grid step [deg], [0.25, 10]",
+            Some((0.25, 10.0)),
+        ),
+        (
+            "hysteresis_ratio",
+            "switch peaks only if mu_new >= (1 + h) mu_tracked, [0, 1]",
+            Some((0.0, 1.0)),
+        ),
+        (
+            "dwell_time_s",
+            "how long the switch condition must hold [s], [0, 10]",
+            Some((0.0, 10.0)),
+        ),
+        (
+            "lambda_rate_max_deg_s",
+            "max arm-angle rate [deg/s], (0, 720]",
+            Some((0.0, 720.0)),
+        ),
+        (
+            "lambda_accel_max_deg_s2",
+            "max arm-angle acceleration [deg/s^2], (0, 7200]",
+            Some((0.0, 7200.0)),
+        ),
+        (
+            "target_timeout_s",
+            "hold when the target is older than this [s], (0, 3600]",
+            Some((0.0, 3600.0)),
+        ),
+        (
+            "joint_state_timeout_s",
+            "hold when joint states are older than this [s], (0, 10]",
+            Some((0.0, 10.0)),
+        ),
+        (
+            "command_interface",
+            "float64_multi_array or joint_trajectory",
+            None,
+        ),
+        (
+            "realtime_priority",
+            "SCHED_FIFO priority of the control thread, 0 = normal scheduling, [0, 99]",
+            Some((0.0, 99.0)),
+        ),
+        ("lock_memory", "mlockall at start-up", None),
+        (
+            "cpu_affinity",
+            "CPU the control thread is pinned to, -1 = none",
+            Some((-1.0, 1023.0)),
+        ),
+        (
+            "telemetry_rate_hz",
+            "rate of ~/arm_angle and ~/manipulability [Hz], (0, 1000]",
+            Some((0.0, 1000.0)),
+        ),
+        (
+            "profile_rate_hz",
+            "rate of ~/null_space_profile [Hz], (0, 100]",
+            Some((0.0, 100.0)),
+        ),
+        (
+            "diagnostics_rate_hz",
+            "rate of /diagnostics [Hz], (0, 100]",
+            Some((0.0, 100.0)),
+        ),
+    ];
     fn check(&self) -> Result<(), NodeConfigError> {
         NodeParams::check(self)
     }
@@ -36,6 +131,26 @@ impl ParamSchema for NodeParams {
 
 impl ParamSchema for SimParams {
     const READ_ONLY: &'static [&'static str] = SimParams::READ_ONLY;
+    const DOCS: &'static [(&'static str, &'static str, Option<(f64, f64)>)] = &[
+        ("robot", "robot preset name or YAML path", None),
+        ("home_deg", "start configuration A1..A7 [deg]", None),
+        (
+            "latency_ms",
+            "command-to-motion latency [ms], whole 1 ms cycles, [0, 64]",
+            Some((0.0, 64.0)),
+        ),
+        (
+            "noise_rad",
+            "std. dev. of Gaussian noise on published positions [rad], [0, 0.1]",
+            Some((0.0, 0.1)),
+        ),
+        (
+            "rate_hz",
+            "/joint_states and simulation rate [Hz], [1, 2000]",
+            Some((1.0, 2000.0)),
+        ),
+        ("seed", "noise seed", None),
+    ];
     fn check(&self) -> Result<(), NodeConfigError> {
         SimParams::check(self)
     }
@@ -281,7 +396,7 @@ pub fn validate_change<T: ParamSchema>(
     Ok(t)
 }
 
-/// NodeOptions that declare every field of `shared` as a parameter, validate
+/// NodeOptions (rosout on, ros2-client's parameter services off) that declare every field of `shared` as a parameter, validate
 /// sets with [`validate_change`], store accepted values in `shared` and then
 /// call `on_change` with the new struct (on the ROS spinner's task: keep it
 /// short and non-blocking, e.g. a wait-free hand-off).
@@ -315,6 +430,177 @@ pub fn node_options<T: ParamSchema>(
         }
         Ok(())
     }))
+}
+
+/// The six `rcl_interfaces` parameter services of a node (list, get,
+/// get_types, set, set_atomically, describe), served by [`Self::serve`] on
+/// the node's local parameter API, so every set runs the validator and set
+/// action of [`node_options`] and `/parameter_events` is published.
+/// `describe_parameters` reports `read_only`, a description and the range.
+pub struct ParameterServices<T: ParamSchema> {
+    list: Server<rcl::ListParametersRequest, rcl::ListParametersResponse>,
+    get: Server<rcl::GetParametersRequest, rcl::GetParametersResponse>,
+    get_types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse>,
+    set: Server<rcl::SetParametersRequest, rcl::SetParametersResponse>,
+    set_atomically: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
+    describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
+    shared: SharedParams<T>,
+}
+
+impl<T: ParamSchema> ParameterServices<T> {
+    /// Creates the servers under `<node fqn>/<service>`.
+    pub fn new(node: &mut Node, shared: SharedParams<T>) -> Result<Self, RosError> {
+        // Reliable (what rclpy/rclcpp clients use) and keep-last 10: a short
+        // burst of requests is answered in full.
+        let qos = QosProfile::subscription_default()
+            .reliability_reliable(WhenFull::Wait(std::time::Duration::from_millis(10)))
+            .history(History::KeepLast { depth: 10 });
+        let fqn = node.fully_qualified_name();
+        macro_rules! server {
+            ($name:literal, $ty:literal) => {{
+                let name = Name::new(&fqn, $name)
+                    .map_err(|e| RosError::create(concat!("service name ", $name), e))?;
+                node.create_server(
+                    ServiceMapping::Enhanced,
+                    &name,
+                    &ServiceTypeName::new("rcl_interfaces", $ty),
+                    qos.clone(),
+                    qos.clone(),
+                )
+                .map_err(|e| RosError::create(concat!("service ", $name), e))?
+            }};
+        }
+        Ok(ParameterServices {
+            list: server!("list_parameters", "ListParameters"),
+            get: server!("get_parameters", "GetParameters"),
+            get_types: server!("get_parameter_types", "GetParameterTypes"),
+            set: server!("set_parameters", "SetParameters"),
+            set_atomically: server!("set_parameters_atomically", "SetParametersAtomically"),
+            describe: server!("describe_parameters", "DescribeParameters"),
+            shared,
+        })
+    }
+
+    fn descriptor(node: &Node, name: &str) -> raw::ParameterDescriptor {
+        let value = node.get_parameter(name);
+        let ptype = value
+            .as_ref()
+            .map(ParameterValue::to_parameter_type_raw)
+            .unwrap_or(0);
+        let doc = T::DOCS.iter().find(|(n, _, _)| *n == name);
+        let (floating_point_range, integer_range) = match (doc.and_then(|d| d.2), &value) {
+            (Some((lo, hi)), Some(ParameterValue::Double(_))) => (
+                vec![raw::FloatingPointRange {
+                    from_value: lo,
+                    to_value: hi,
+                    step: 0.0,
+                }],
+                vec![],
+            ),
+            (Some((lo, hi)), Some(ParameterValue::Integer(_))) => (
+                vec![],
+                vec![raw::IntegerRange {
+                    from_value: lo as i64,
+                    to_value: hi as i64,
+                    step: 1,
+                }],
+            ),
+            _ => (vec![], vec![]),
+        };
+        let read_only = T::READ_ONLY.contains(&name);
+        raw::ParameterDescriptor {
+            name: name.to_string(),
+            r#type: ptype,
+            description: doc.map(|d| d.1.to_string()).unwrap_or_default(),
+            additional_constraints: if read_only {
+                "read-only at run time".into()
+            } else {
+                String::new()
+            },
+            read_only,
+            dynamic_typing: false,
+            floating_point_range,
+            integer_range,
+        }
+    }
+
+    fn list_names(node: &Node, req: &rcl::ListParametersRequest) -> rcl::ListParametersResult {
+        let within = |rest: &str| req.depth == 0 || (rest.matches('.').count() as u64) < req.depth;
+        let names: Vec<String> = node
+            .list_parameters()
+            .into_iter()
+            .filter(|n| {
+                if req.prefixes.is_empty() {
+                    within(n)
+                } else {
+                    req.prefixes.iter().any(|p| {
+                        n == p
+                            || n.strip_prefix(p.as_str())
+                                .and_then(|r| r.strip_prefix('.'))
+                                .is_some_and(within)
+                    })
+                }
+            })
+            .collect();
+        let mut prefixes: Vec<String> = names
+            .iter()
+            .filter_map(|n| n.rsplit_once('.').map(|(p, _)| p.to_string()))
+            .collect();
+        prefixes.dedup();
+        rcl::ListParametersResult { names, prefixes }
+    }
+
+    /// Answers requests until the node goes away (run it on the ROS runtime).
+    pub async fn serve(self, node: Arc<Node>) {
+        let mut list = self.list.receive_request_stream();
+        let mut get = self.get.receive_request_stream();
+        let mut get_types = self.get_types.receive_request_stream();
+        let mut set = self.set.receive_request_stream();
+        let mut set_atomically = self.set_atomically.receive_request_stream();
+        let mut describe = self.describe.receive_request_stream();
+        loop {
+            futures::select! {
+                r = list.select_next_some() => if let Ok((id, req)) = r {
+                    let result = Self::list_names(&node, &req);
+                    let _ = self.list.async_send_response(id, rcl::ListParametersResponse { result }).await;
+                },
+                r = get.select_next_some() => if let Ok((id, req)) = r {
+                    let values = req.names.iter().map(|n| raw::ParameterValue::from(node.get_parameter(n).unwrap_or(ParameterValue::NotSet))).collect();
+                    let _ = self.get.async_send_response(id, rcl::GetParametersResponse { values }).await;
+                },
+                r = get_types.select_next_some() => if let Ok((id, req)) = r {
+                    let values = req.names.iter().map(|n| node.get_parameter(n).as_ref().map(ParameterValue::to_parameter_type_raw).unwrap_or(0)).collect();
+                    let _ = self.get_types.async_send_response(id, rcl::GetParameterTypesResponse { values }).await;
+                },
+                r = set.select_next_some() => if let Ok((id, req)) = r {
+                    let results = req.parameter.into_iter().map(Parameter::from).map(|p| {
+                        let r = node.set_parameter(&p.name, p.value);
+                        if let Err(e) = &r { log::warn!("parameter {} refused: {e}", p.name); } else { log::info!("parameter {} set", p.name); }
+                        raw::SetParametersResult::from(r)
+                    }).collect();
+                    let _ = self.set.async_send_response(id, rcl::SetParametersResponse { results }).await;
+                },
+                r = set_atomically.select_next_some() => if let Ok((id, req)) = r {
+                    let params: Vec<Parameter> = req.parameter.into_iter().map(Parameter::from).collect();
+                    // validate all against the chained candidate first: all or nothing
+                    let check = {
+                        let cur = self.shared.lock().map(|g| g.clone()).map_err(|_| "parameter store poisoned".to_string());
+                        cur.and_then(|c| params.iter().try_fold(c, |acc, p| validate_change(&acc, &p.name, &p.value)))
+                    };
+                    let result = match check {
+                        Err(e) => Err(e),
+                        Ok(_) => params.into_iter().try_for_each(|p| node.set_parameter(&p.name, p.value)),
+                    };
+                    let _ = self.set_atomically.async_send_response(id, rcl::SetParametersAtomicallyResponse { result: result.into() }).await;
+                },
+                r = describe.select_next_some() => if let Ok((id, req)) = r {
+                    let values = req.names.iter().map(|n| Self::descriptor(&node, n)).collect();
+                    let _ = self.describe.async_send_response(id, rcl::DescribeParametersResponse { values }).await;
+                },
+                complete => break,
+            }
+        }
+    }
 }
 
 #[cfg(test)]
