@@ -35,12 +35,187 @@ enum Cmd {
     ///
     /// Example: armangle profile --robot kuka_lwr4plus --p-red 0.6,0.7,1.4,0.7
     Profile(ProfileArgs),
+    /// Pictures (PNG/SVG): μ(λ) of one pose (Fig. 10) or the null-space map along a path (Fig. 11).
+    ///
+    /// Example: armangle plot profile --robot kuka_lwr4plus --no-limits --p-red 0.6,0.7,1.4,0.7 --out fig10.png
+    #[command(subcommand)]
+    Plot(PlotCmd),
+    /// Sections 4.3–4.5 on N samples: CDFs of normalized μ for the three sampling strategies
+    /// (Fig. 7), local optima per pose (Table 1), μ against each parameter (Fig. 8).
+    ///
+    /// Example: armangle stats --robot kuka_lwr4plus --samples 1000000 --out-dir stats/
+    Stats(StatsArgs),
+    /// Section 5.1: best overall configuration (eq. 64), best placement for task poses (eq. 66)
+    /// and for a box workspace (eq. 68).
+    ///
+    /// Example: armangle placement --robot kuka_lwr4plus --box 0.4,0.4,0.3 --out placement.png
+    Placement(PlacementArgs),
     /// Publish the built-in demo target sequence on /target_pose (ROS 2).
     ///
     /// Example: armangle demo-targets --ros-args -p robot:=kuka_iiwa14_r820
     #[cfg(feature = "ros")]
     #[command(disable_help_flag = true)]
     DemoTargets(DemoArgs),
+}
+
+#[derive(Subcommand)]
+enum PlotCmd {
+    /// μ(λ) of one pose like Figure 10: inadmissible ranges shaded and labelled by the
+    /// bounding joint, local maxima marked, the global one highlighted.
+    ///
+    /// Example: armangle plot profile --robot kuka_lwr4plus --p-red 0.6,0.7,1.4,0.7 --out fig10.png
+    Profile(PlotProfileArgs),
+    /// μ(s, λ) along a path like Figure 11: heat map, joint-limit boundaries labelled by joint,
+    /// the local-optimization path and the global-with-hysteresis path.
+    ///
+    /// The path interpolates p linearly (eq. 70 read as p(s) = (1−s)·p_start + s·p_end; the
+    /// periodic angles along the shorter arc), piecewise through the poses of --poses.
+    ///
+    /// Example: armangle plot path --robot kuka_lwr4plus --start 0.55,0,0.5,1.4,0.7,0 --end 0.6,0.8,1.6,-0.6,1.9,0.5 --out fig11.png
+    Path(PlotPathArgs),
+}
+
+#[derive(Args)]
+struct PlotProfileArgs {
+    #[command(flatten)]
+    pose: PoseArgs,
+    /// Safety margin subtracted from every joint limit [deg].
+    #[arg(long, default_value_t = 0.0)]
+    margin_deg: f64,
+    /// Ignore joint position limits (nothing is shaded).
+    #[arg(long)]
+    no_limits: bool,
+    /// Grid step [deg].
+    #[arg(long, default_value_t = 0.5)]
+    step_deg: f64,
+    /// Output picture (.png or .svg).
+    #[arg(long, default_value = "profile.png")]
+    out: std::path::PathBuf,
+    /// Print a JSON summary instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct PlotPathArgs {
+    /// Robot preset name or path to a robot YAML file.
+    #[arg(long, default_value = "kuka_iiwa14_r820")]
+    robot: String,
+    /// Start pose: x,y,z,qx,qy,qz,qw (TCP in the base frame) or p (6 numbers, eq. 20).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        requires = "end",
+        conflicts_with = "poses"
+    )]
+    start: Option<String>,
+    /// End pose, same forms as --start.
+    #[arg(long, allow_hyphen_values = true, requires = "start")]
+    end: Option<String>,
+    /// CSV or JSON file of ≥ 2 poses (one per line / entry, 7 or 6 numbers), passed in order.
+    #[arg(long)]
+    poses: Option<std::path::PathBuf>,
+    /// Branch as the signs of q2, q4, q6.
+    #[arg(long, default_value = "+-+")]
+    branch: String,
+    /// Samples along s.
+    #[arg(long, default_value_t = 100)]
+    steps: usize,
+    /// Samples of λ over [−180°, 180°] (361 = 1°).
+    #[arg(long, default_value_t = 361)]
+    lambda_steps: usize,
+    /// Safety margin subtracted from every joint limit [deg].
+    #[arg(long, default_value_t = 0.0)]
+    margin_deg: f64,
+    /// Ignore joint position limits.
+    #[arg(long)]
+    no_limits: bool,
+    /// Hysteresis ratio h: switch peaks when another is ≥ (1 + h)·better.
+    #[arg(long, default_value_t = 0.05)]
+    hysteresis: f64,
+    /// Samples the switching condition must hold before switching.
+    #[arg(long, default_value_t = 3)]
+    dwell: usize,
+    /// Output picture (.png or .svg).
+    #[arg(long, default_value = "path.png")]
+    out: std::path::PathBuf,
+    /// Print a JSON summary instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct StatsArgs {
+    /// Robot preset name or path to a robot YAML file.
+    #[arg(long, default_value = "kuka_lwr4plus")]
+    robot: String,
+    /// Samples per sampling strategy (Fig. 7, 8).
+    #[arg(long, default_value_t = 1_000_000)]
+    samples: usize,
+    /// Poses for the local-optima count (Table 1); default: --samples.
+    #[arg(long)]
+    optima_samples: Option<usize>,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Directory for cdf.png, histograms.png, local_optima.png and summary.json.
+    #[arg(long, default_value = "armangle-stats")]
+    out_dir: std::path::PathBuf,
+    /// Picture format: png or svg.
+    #[arg(long, default_value = "png")]
+    format: String,
+    /// No progress line on stderr.
+    #[arg(long)]
+    no_progress: bool,
+    /// Print the JSON summary instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct PlacementArgs {
+    /// Robot preset name or path to a robot YAML file.
+    #[arg(long, default_value = "kuka_lwr4plus")]
+    robot: String,
+    /// CSV or JSON file of task poses (7 or 6 numbers each) for eq. 66.
+    #[arg(long)]
+    poses: Option<std::path::PathBuf>,
+    /// Box workspace Δx,Δy,Δz [m] for eq. 68 (V = [−Δx/2, Δx/2] × [−Δy/2, Δy/2] × [0, Δz]).
+    #[arg(long, allow_hyphen_values = true)]
+    r#box: Option<String>,
+    /// Grid points per box axis (the integral of eq. 68 as a mean).
+    #[arg(long, default_value = "4,4,3")]
+    box_grid: String,
+    /// Local runs for the best overall configuration (eq. 64; the paper uses 1000).
+    #[arg(long, default_value_t = 1000)]
+    starts: usize,
+    /// Random candidates batch-evaluated before the local searches.
+    #[arg(long, default_value_t = 200_000)]
+    candidates: usize,
+    /// Local searches started from the best candidates (eqs. 66, 68).
+    #[arg(long, default_value_t = 16)]
+    local_starts: usize,
+    /// Branch for the joint-limit checks.
+    #[arg(long, default_value = "+-+")]
+    branch: String,
+    /// Safety margin subtracted from every joint limit [deg].
+    #[arg(long, default_value_t = 0.0)]
+    margin_deg: f64,
+    /// Ignore joint limits in eqs. 66 and 68 (eq. 64 always ignores them).
+    #[arg(long)]
+    no_limits: bool,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output picture (.png or .svg).
+    #[arg(long, default_value = "placement.png")]
+    out: std::path::PathBuf,
+    /// No progress line on stderr.
+    #[arg(long)]
+    no_progress: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[cfg(feature = "ros")]
@@ -51,8 +226,9 @@ struct DemoArgs {
     rest: Vec<String>,
 }
 
+/// The pose options shared by `profile` and `plot profile`.
 #[derive(Args)]
-struct ProfileArgs {
+struct PoseArgs {
     /// Robot preset name or path to a robot YAML file.
     #[arg(long, default_value = "kuka_iiwa14_r820")]
     robot: String,
@@ -71,6 +247,12 @@ struct ProfileArgs {
     /// Branch as the signs of q2, q4, q6, e.g. "+-+" (the standard one).
     #[arg(long, default_value = "+-+")]
     branch: String,
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    #[command(flatten)]
+    pose: PoseArgs,
     /// Grid step [deg].
     #[arg(long, default_value_t = 1.0)]
     step_deg: f64,
@@ -180,9 +362,11 @@ fn bound_text(b: Option<armangle::kinematics::JointBound>) -> String {
     }
 }
 
-fn profile(a: ProfileArgs) -> Result<(), String> {
+/// The robot (limits dropped with `no_limits`), the pose and the branch the
+/// pose options select (`--joints` sets the branch of the joints).
+fn resolve_pose(a: &PoseArgs, no_limits: bool) -> Result<(RobotModel, TaskParams, Branch), String> {
     let mut robot: RobotModel = load_robot_preset(&a.robot).map_err(|e| e.to_string())?;
-    if a.no_limits {
+    if no_limits {
         robot = robot.without_position_limits();
     }
     let mut branch = parse_branch(&a.branch)?;
@@ -217,6 +401,11 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     } else {
         return Err("give a pose: --pose, --p, --p-red or --joints (see --help)".into());
     };
+    Ok((robot, p, branch))
+}
+
+fn profile(a: ProfileArgs) -> Result<(), String> {
+    let (robot, p, branch) = resolve_pose(&a.pose, a.no_limits)?;
     let grid = SweepGrid::new(a.step_deg.to_radians()).map_err(|_| {
         format!(
             "--step-deg {} must divide 360° into 4..1440 steps",
@@ -357,6 +546,9 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
     Ok(())
 }
 
+#[path = "armangle_cli/analysis.rs"]
+mod cli_plot;
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -379,6 +571,10 @@ fn main() -> ExitCode {
     };
     let r = match cli.cmd {
         Cmd::Profile(a) => profile(a),
+        Cmd::Plot(PlotCmd::Profile(a)) => cli_plot::plot_profile(a),
+        Cmd::Plot(PlotCmd::Path(a)) => cli_plot::plot_path(a),
+        Cmd::Stats(a) => cli_plot::stats(a),
+        Cmd::Placement(a) => cli_plot::placement(a),
         #[cfg(feature = "ros")]
         Cmd::DemoTargets(d) => demo_targets(d.rest),
     };
@@ -393,7 +589,10 @@ fn main() -> ExitCode {
 
 #[cfg(feature = "ros")]
 fn demo_targets(rest: Vec<String>) -> Result<(), String> {
-    let wants_help = rest.iter().take_while(|a| *a != "--ros-args").any(|a| a == "-h" || a == "--help");
+    let wants_help = rest
+        .iter()
+        .take_while(|a| *a != "--ros-args")
+        .any(|a| a == "-h" || a == "--help");
     match armangle::ros::demo_targets::run(rest) {
         // clap's help text comes back as a usage "error"
         Err(armangle::ros::demo_targets::DemoError::Usage(text)) if wants_help => {

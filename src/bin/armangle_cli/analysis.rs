@@ -1,0 +1,561 @@
+//! The analysis subcommands of `armangle` (`plot profile`, `plot path`,
+//! `stats`, `placement`): argument handling and printing only; the work is in
+//! `armangle::analysis`.
+
+use super::{
+    bound_text, kind, parse_branch, parse_list, resolve_pose, PlacementArgs, PlotPathArgs,
+    PlotProfileArgs, StatsArgs,
+};
+use armangle::analysis::path::{
+    compute_map, hysteresis_path, limit_curves, local_optimization_path, MapConfig, PathEnd,
+    TrackedPath,
+};
+use armangle::analysis::placement::{
+    best_overall, place_for_box, place_for_poses, Placement, PlacementConfig,
+};
+use armangle::analysis::plot;
+use armangle::analysis::poses::{parse_pose_list, PoseSpec};
+use armangle::analysis::stats::run_stats;
+use armangle::config::load_robot_preset;
+use armangle::kinematics::{RobotModel, TaskParams};
+use serde::Serialize;
+use std::io::IsTerminal;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// A `\r` progress line on stderr (only on a terminal), redrawn when the
+/// whole percentage changes.
+fn progress_line(enabled: bool) -> impl Fn(&str, usize, usize) + Sync {
+    let enabled = enabled && std::io::stderr().is_terminal();
+    let last = std::sync::Mutex::new((String::new(), usize::MAX));
+    move |stage: &str, done: usize, total: usize| {
+        if !enabled {
+            return;
+        }
+        let pct = if total == 0 { 100 } else { 100 * done / total };
+        let mut l = last.lock().unwrap_or_else(|e| e.into_inner());
+        if l.0 == stage && l.1 == pct {
+            return;
+        }
+        *l = (stage.to_string(), pct);
+        eprint!("\r{stage}: {pct:3}% ({done}/{total})\x1b[K");
+        if done >= total {
+            eprintln!();
+        }
+    }
+}
+
+fn load_robot(name: &str, no_limits: bool) -> Result<RobotModel, String> {
+    let r = load_robot_preset(name).map_err(|e| e.to_string())?;
+    Ok(if no_limits {
+        r.without_position_limits()
+    } else {
+        r
+    })
+}
+
+fn p6(p: &TaskParams) -> [f64; 6] {
+    [
+        p.r_ref_m,
+        p.gamma_ref_rad,
+        p.beta_ref_rad,
+        p.gamma_ee_rad,
+        p.beta_ee_rad,
+        p.psi_ee_rad,
+    ]
+}
+
+fn read_poses(path: &Path, robot: &RobotModel) -> Result<Vec<TaskParams>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    parse_pose_list(&text)
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            s.to_params(robot)
+                .map_err(|e| format!("{}: pose {}: {e}", path.display(), i + 1))
+        })
+        .collect()
+}
+
+fn pose_arg(what: &str, s: &str, robot: &RobotModel) -> Result<TaskParams, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|t| t.trim().parse::<f64>()).collect();
+    let v = v.map_err(|e| format!("--{what}: {e} in '{s}'"))?;
+    PoseSpec::from_values(&v)
+        .and_then(|p| p.to_params(robot))
+        .map_err(|e| format!("--{what}: {e}"))
+}
+
+fn json_out<T: Serialize>(v: &T) -> Result<(), String> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).map_err(|e| e.to_string())?
+    );
+    Ok(())
+}
+
+// ------------------------------------------------------------ plot profile
+
+#[derive(Serialize)]
+struct JsonPlotProfile {
+    robot: String,
+    branch: &'static str,
+    p: [f64; 6],
+    out: String,
+    peaks: Vec<(f64, f64, &'static str)>,
+    global: Option<(f64, f64)>,
+    inadmissible_deg: Vec<(f64, f64, String, String)>,
+}
+
+pub fn plot_profile(a: PlotProfileArgs) -> Result<(), String> {
+    plot::check_output(&a.out)?;
+    if !(a.margin_deg.is_finite() && a.margin_deg >= 0.0) {
+        return Err(format!("--margin-deg must be ≥ 0, got {}", a.margin_deg));
+    }
+    let (robot, p, branch) = resolve_pose(&a.pose, a.no_limits)?;
+    let title = format!(
+        "{}  p_red = [{:.3}, {:.3}, {:.3}, {:.3}]  branch {}",
+        robot.name,
+        p.r_ref_m,
+        p.beta_ref_rad,
+        p.gamma_ee_rad,
+        p.beta_ee_rad,
+        branch.label()
+    );
+    let d = plot::profile_data(
+        &robot,
+        &p,
+        branch,
+        a.margin_deg.to_radians(),
+        a.step_deg.to_radians(),
+        title,
+    )?;
+    plot::plot_profile(&a.out, &d)?;
+    let ranges = plot::inadmissible_ranges_deg(&d.set);
+    if a.json {
+        return json_out(&JsonPlotProfile {
+            robot: robot.name.clone(),
+            branch: branch.label(),
+            p: p6(&p),
+            out: a.out.display().to_string(),
+            peaks: d
+                .peaks
+                .iter()
+                .map(|pk| (pk.lambda_rad.to_degrees(), pk.mu, kind(pk.kind)))
+                .collect(),
+            global: d
+                .global
+                .and_then(|g| d.peaks.get(g))
+                .map(|g| (g.lambda_rad.to_degrees(), g.mu)),
+            inadmissible_deg: ranges,
+        });
+    }
+    println!(
+        "wrote {} ({} local maxima, {} inadmissible ranges)",
+        a.out.display(),
+        d.peaks.len(),
+        ranges.len()
+    );
+    for (i, pk) in d.peaks.iter().enumerate() {
+        println!(
+            "  λ {:>8.2}°  μ {:.6}  {}{}",
+            pk.lambda_rad.to_degrees(),
+            pk.mu,
+            kind(pk.kind),
+            if Some(i) == d.global {
+                "  <- global"
+            } else {
+                ""
+            }
+        );
+    }
+    for iv in d.set.intervals() {
+        println!(
+            "  admissible [{:.2}°, {:.2}°]  bounded by {} / {}",
+            iv.lo_rad.to_degrees(),
+            iv.hi_rad.to_degrees(),
+            bound_text(iv.lo_bound),
+            bound_text(iv.hi_bound)
+        );
+    }
+    Ok(())
+}
+
+// ------------------------------------------------------------ plot path
+
+#[derive(Serialize)]
+struct JsonTiming {
+    n_s: usize,
+    n_lambda: usize,
+    runs: usize,
+    min_ms: f64,
+    median_ms: f64,
+}
+
+#[derive(Serialize)]
+struct JsonPath<'a> {
+    robot: String,
+    branch: &'static str,
+    out: String,
+    interpolation: &'static str,
+    waypoints: Vec<[f64; 6]>,
+    map_compute: JsonTiming,
+    mu_max: f64,
+    limit_curves: &'a [armangle::analysis::path::LimitCurve],
+    paths: &'a [TrackedPath],
+}
+
+fn end_text(e: &PathEnd) -> String {
+    match *e {
+        PathEnd::Completed => "reaches s = 1".into(),
+        PathEnd::JointLimit { s, joint, upper } => format!(
+            "stops at the {} limit of q{joint} at s = {s:.2}",
+            if upper { "upper" } else { "lower" }
+        ),
+        PathEnd::NoAdmissible { s } => format!("stops at s = {s:.2}: no admissible λ nearby"),
+    }
+}
+
+pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
+    plot::check_output(&a.out)?;
+    let robot = load_robot(&a.robot, a.no_limits)?;
+    let branch = parse_branch(&a.branch)?;
+    if !(a.margin_deg.is_finite() && a.margin_deg >= 0.0) {
+        return Err(format!("--margin-deg must be ≥ 0, got {}", a.margin_deg));
+    }
+    if !(a.hysteresis.is_finite() && a.hysteresis >= 0.0) {
+        return Err(format!("--hysteresis must be ≥ 0, got {}", a.hysteresis));
+    }
+    if a.steps < 2 || a.lambda_steps < 3 || a.steps > 100_000 || a.lambda_steps > 100_000 {
+        return Err(format!(
+            "--steps must be in 2..=100000 and --lambda-steps in 3..=100000, got {} and {}",
+            a.steps, a.lambda_steps
+        ));
+    }
+    let waypoints = match (&a.start, &a.end, &a.poses) {
+        (Some(s), Some(e), None) => {
+            vec![pose_arg("start", s, &robot)?, pose_arg("end", e, &robot)?]
+        }
+        (None, None, Some(f)) => {
+            let w = read_poses(f, &robot)?;
+            if w.len() < 2 {
+                return Err(format!("{}: a path needs at least 2 poses", f.display()));
+            }
+            w
+        }
+        _ => return Err("give --start and --end, or --poses FILE (see --help)".into()),
+    };
+    let cfg = MapConfig {
+        n_s: a.steps,
+        n_lambda: a.lambda_steps,
+        branch,
+        margin_rad: a.margin_deg.to_radians(),
+    };
+    let map = compute_map(&robot, &waypoints, cfg)?;
+    // Time the map arithmetic alone over repeated runs (no drawing).
+    let runs = 21;
+    let mut times: Vec<Duration> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            let m = compute_map(&robot, &waypoints, cfg);
+            let d = t.elapsed();
+            std::hint::black_box(m).ok();
+            d
+        })
+        .collect();
+    times.sort();
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let timing = JsonTiming {
+        n_s: a.steps,
+        n_lambda: a.lambda_steps,
+        runs,
+        min_ms: ms(times[0]),
+        median_ms: ms(times[runs / 2]),
+    };
+    let curves = limit_curves(&map);
+    let paths = [
+        local_optimization_path(&robot, &map),
+        hysteresis_path(&robot, &map, a.hysteresis, a.dwell),
+    ];
+    let title = format!(
+        "{}: μ(s, λ) along the path, branch {}",
+        robot.name,
+        branch.label()
+    );
+    plot::plot_path(&a.out, &title, &map, &curves, &paths)?;
+    if a.json {
+        return json_out(&JsonPath {
+            robot: robot.name.clone(),
+            branch: branch.label(),
+            out: a.out.display().to_string(),
+            interpolation: "linear in p (eq. 70 as p(s) = (1-s) p_start + s p_end), periodic angles along the shorter arc",
+            waypoints: waypoints.iter().map(p6).collect(),
+            map_compute: timing,
+            mu_max: map.mu_max(),
+            limit_curves: &curves,
+            paths: &paths,
+        });
+    }
+    println!(
+        "map μ(s, λ) {} × {}: computed in {:.3} ms (median of {runs}; min {:.3} ms; drawing excluded)",
+        a.steps, a.lambda_steps, timing.median_ms, timing.min_ms
+    );
+    let mut joints: Vec<u8> = curves.iter().map(|c| c.joint).collect();
+    joints.sort();
+    joints.dedup();
+    println!(
+        "joint-limit boundaries: {} curves (joints {:?})",
+        curves.len(),
+        joints
+    );
+    for p in &paths {
+        println!(
+            "{:<24} mean μ {:.5} over {} samples, {}{}",
+            p.rule,
+            p.mean_mu,
+            p.points.len(),
+            end_text(&p.end),
+            if p.rule.starts_with("global") {
+                format!(", {} switches", p.switches)
+            } else {
+                String::new()
+            }
+        );
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+// ------------------------------------------------------------ stats
+
+pub fn stats(a: StatsArgs) -> Result<(), String> {
+    let fmt = a.format.to_ascii_lowercase();
+    if fmt != "png" && fmt != "svg" {
+        return Err(format!("--format must be png or svg, got '{}'", a.format));
+    }
+    if a.samples == 0 || a.samples > 200_000_000 {
+        return Err(format!("--samples must be in 1..=2e8, got {}", a.samples));
+    }
+    plot::init_font()?;
+    let robot = load_robot(&a.robot, false)?;
+    std::fs::create_dir_all(&a.out_dir)
+        .map_err(|e| format!("--out-dir {}: {e}", a.out_dir.display()))?;
+    let progress = progress_line(!a.no_progress);
+    let t = Instant::now();
+    let r = run_stats(
+        &robot,
+        a.samples,
+        a.optima_samples.unwrap_or(a.samples),
+        a.seed,
+        &progress,
+    );
+    let secs = t.elapsed().as_secs_f64();
+    let f = |n: &str| a.out_dir.join(format!("{n}.{fmt}"));
+    plot::plot_cdf(&f("cdf"), &r.sampling)?;
+    plot::plot_histograms(&f("histograms"), &r.histograms)?;
+    plot::plot_local_optima(&f("local_optima"), &r.local_optima)?;
+    let summary = a.out_dir.join("summary.json");
+    std::fs::write(
+        &summary,
+        serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| format!("{}: {e}", summary.display()))?;
+    if a.json {
+        return json_out(&r);
+    }
+    println!(
+        "{}: {} samples per strategy, {} poses for Table 1, seed {} ({secs:.1} s)",
+        r.robot, r.samples, r.local_optima.n, r.seed
+    );
+    println!(
+        "average normalized manipulability (μ / {:.4}, the largest encountered):",
+        r.sampling.normalizer
+    );
+    for s in &r.sampling.strategies {
+        println!(
+            "  {:<30} {:5.1} %   (paper {:.0} %)",
+            s.strategy.label(),
+            s.mean_normalized_percent,
+            s.paper_mean_percent
+        );
+    }
+    println!("local optima of μ(λ) per pose (Table 1; joint limits ignored):");
+    for k in 1..=4 {
+        println!(
+            "  {k}: {:5.1} %   (paper {:.0} %)",
+            r.local_optima.percent[k],
+            r.local_optima.paper_percent_1_to_4[k - 1]
+        );
+    }
+    let rest: f64 = r.local_optima.percent[5..].iter().sum::<f64>() + r.local_optima.percent[0];
+    println!("  other (0 or ≥ 5): {rest:.2} %");
+    println!("highest μ mode per parameter (Fig. 8):");
+    for (name, x, m) in &r.histogram_peaks {
+        println!("  {name:<9} at {x:>7.3}: mode μ {m:.4}");
+    }
+    println!(
+        "wrote {}, {}, {}, {}",
+        f("cdf").display(),
+        f("histograms").display(),
+        f("local_optima").display(),
+        summary.display()
+    );
+    Ok(())
+}
+
+// ------------------------------------------------------------ placement
+
+#[derive(Serialize)]
+struct JsonPlacement<'a> {
+    robot: String,
+    out: String,
+    best_overall: &'a armangle::analysis::placement::OverallBest,
+    task_poses: Option<&'a Placement>,
+    r#box: Option<(&'a Placement, [f64; 3])>,
+}
+
+fn print_placement(title: &str, p: &Placement) {
+    println!("{title}");
+    println!(
+        "  p = [{:.4} m, {:.2}°, {:.2}°, {:.2}°, {:.2}°, {:.2}°], λ = {:.2}°",
+        p.p[0],
+        p.p[1].to_degrees(),
+        p.p[2].to_degrees(),
+        p.p[3].to_degrees(),
+        p.p[4].to_degrees(),
+        p.p[5].to_degrees(),
+        p.lambda_rad.to_degrees()
+    );
+    println!(
+        "  mean μ {:.5}, min μ {:.5} over {} poses",
+        p.mean_mu,
+        p.min_mu,
+        p.mu.len()
+    );
+    let t = p.t_base_reference;
+    println!(
+        "  reference pose in the base frame: x,y,z = {:.4}, {:.4}, {:.4} m  q = {:.4}, {:.4}, {:.4}, {:.4}",
+        t[0], t[1], t[2], t[3], t[4], t[5], t[6]
+    );
+    let b = p.t_reference_base;
+    println!(
+        "  mount the base at (reference frame): x,y,z = {:.4}, {:.4}, {:.4} m  q = {:.4}, {:.4}, {:.4}, {:.4}",
+        b[0], b[1], b[2], b[3], b[4], b[5], b[6]
+    );
+    let q: Vec<String> = p
+        .q_reference_rad
+        .iter()
+        .map(|q| format!("{:.1}", q.to_degrees()))
+        .collect();
+    println!("  joints at the reference pose [°]: {}", q.join(", "));
+}
+
+pub fn placement(a: PlacementArgs) -> Result<(), String> {
+    plot::check_output(&a.out)?;
+    plot::init_font()?;
+    let robot = load_robot(&a.robot, false)?;
+    let box_size = a
+        .r#box
+        .as_deref()
+        .map(|s| parse_list::<3>("box", s))
+        .transpose()?;
+    if let Some(b) = box_size {
+        if b.iter().any(|v| *v < 0.0) {
+            return Err(format!("--box sizes must be ≥ 0, got {b:?}"));
+        }
+    }
+    let g = parse_list::<3>("box-grid", &a.box_grid)?;
+    if g.iter().any(|v| *v < 1.0 || *v > 20.0 || v.fract() != 0.0) {
+        return Err(format!(
+            "--box-grid needs three integers in 1..=20, got '{}'",
+            a.box_grid
+        ));
+    }
+    if a.starts == 0 || a.local_starts == 0 || a.candidates == 0 {
+        return Err("--starts, --local-starts and --candidates must be ≥ 1".into());
+    }
+    if !(a.margin_deg.is_finite() && a.margin_deg >= 0.0) {
+        return Err(format!("--margin-deg must be ≥ 0, got {}", a.margin_deg));
+    }
+    let cfg = PlacementConfig {
+        candidates: a.candidates,
+        starts: a.local_starts,
+        seed: a.seed,
+        branch: parse_branch(&a.branch)?,
+        respect_limits: !a.no_limits,
+        margin_rad: a.margin_deg.to_radians(),
+        box_grid: [g[0] as usize, g[1] as usize, g[2] as usize],
+    };
+    let poses = a
+        .poses
+        .as_deref()
+        .map(|f| read_poses(f, &robot))
+        .transpose()?;
+    let progress = progress_line(!a.no_progress);
+    let overall = best_overall(&robot, a.starts, a.candidates, a.seed, &progress);
+    let tasks = match &poses {
+        Some(ps) => Some(place_for_poses(&robot, ps, &cfg, &progress)?),
+        None => None,
+    };
+    let boxed = match box_size {
+        Some(b) => Some((place_for_box(&robot, b, &cfg, &progress)?, b)),
+        None => None,
+    };
+    let panels = plot::placement_panels(
+        &robot,
+        &overall,
+        tasks.as_ref(),
+        boxed.as_ref().map(|(p, b)| (p, *b)),
+    );
+    plot::plot_placement(&a.out, &robot, &panels)?;
+    if a.json {
+        return json_out(&JsonPlacement {
+            robot: robot.name.clone(),
+            out: a.out.display().to_string(),
+            best_overall: &overall,
+            task_poses: tasks.as_ref(),
+            r#box: boxed.as_ref().map(|(p, b)| (p, *b)),
+        });
+    }
+    println!(
+        "best overall configuration (eq. 64, joint limits ignored): μ_max = {:.5}",
+        overall.mu_max
+    );
+    println!(
+        "  {} equivalent optima up to the shoulder/wrist flips of eq. 29 (paper: 8), {} joint vectors with q1 = q7 = 0;",
+        overall.distinct_configurations.len(),
+        overall.optima_rad.len(),
+    );
+    println!(
+        "  {:.0} % of {} runs reached it (paper: 83 %)",
+        100.0 * overall.converged_fraction,
+        overall.starts
+    );
+    for q in &overall.distinct_configurations {
+        let v: Vec<String> = q
+            .iter()
+            .map(|x| format!("{:7.2}", x.to_degrees()))
+            .collect();
+        println!("  q [°] = {}", v.join(" "));
+    }
+    println!(
+        "  parameter space (batch pre-evaluation + Nelder–Mead): μ_max = {:.5} at r_ref {:.4} m, λ {:.2}°",
+        overall.mu_max_parameter_space,
+        overall.parameter_space_optimum[0],
+        overall.parameter_space_optimum[4].to_degrees()
+    );
+    if let Some(t) = &tasks {
+        print_placement("best placement for the task poses (eq. 66):", t);
+    }
+    if let Some((b, s)) = &boxed {
+        print_placement(
+            &format!(
+                "best placement for the box {:.3} × {:.3} × {:.3} m (eq. 68):",
+                s[0], s[1], s[2]
+            ),
+            b,
+        );
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
