@@ -91,6 +91,7 @@ pub struct SimArm {
     delay_head: usize,
     delay_len: usize,
     applied: Option<Joints>,
+    applied_prev: Option<Joints>,
     rng: ChaCha8Rng,
     violations: Violations,
     commands: u64,
@@ -114,6 +115,7 @@ impl SimArm {
             delay_head: 0,
             delay_len: 0,
             applied: None,
+            applied_prev: None,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             violations: Violations::default(),
             commands: 0,
@@ -160,24 +162,42 @@ impl SimArm {
         }
     }
 
-    /// Advances the arm by `dt_s` [s]: each joint moves toward the applied
-    /// command as fast as its velocity and acceleration limits allow, without
-    /// overshoot. No alloc.
+    /// Advances the arm by `dt_s` [s]. A command reachable within the
+    /// velocity and acceleration limits is reached exactly (an ideal position
+    /// controller); otherwise each joint follows the command's own velocity
+    /// plus a correction that could still stop within the remaining error,
+    /// limited in velocity and acceleration. No alloc.
     pub fn step(&mut self, dt_s: f64) {
         let Some(target) = self.applied else { return };
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
+        let reference_v = self
+            .applied_prev
+            .map(|p| (target - p) / dt_s)
+            .unwrap_or_else(Joints::zeros);
         for i in 0..7 {
             let (q, v) = (self.q_rad[i], self.v_rad_s[i]);
             let (vm, am) = (self.v_max_rad_s[i], self.a_max_rad_s2[i]);
             let e = target[i] - q;
-            let v_stop = am * ((dt_s * dt_s + 2.0 * e.abs() / am).sqrt() - dt_s);
-            let v_des = e.signum() * v_stop.min(vm).min(e.abs() / dt_s);
+            let v_exact = e / dt_s;
+            let tol = 1.0 + VELOCITY_TOLERANCE_REL;
+            let v_des = if v_exact.abs() <= vm * tol && (v_exact - v).abs() <= am * dt_s * tol {
+                v_exact
+            } else {
+                let v_stop = am * ((dt_s * dt_s + 2.0 * e.abs() / am).sqrt() - dt_s);
+                let v_ff = if reference_v[i].is_finite() {
+                    reference_v[i].clamp(-vm, vm)
+                } else {
+                    0.0
+                };
+                v_ff + e.signum() * v_stop.min(e.abs() / dt_s)
+            };
             let v_new = v_des.clamp(v - am * dt_s, v + am * dt_s).clamp(-vm, vm);
             self.q_rad[i] = q + v_new * dt_s;
             self.v_rad_s[i] = v_new;
         }
+        self.applied_prev = Some(target);
     }
 
     /// The measured positions [rad]: the true ones plus seeded Gaussian noise.

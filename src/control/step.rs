@@ -8,7 +8,9 @@
 //! size and built in [`Controller::new`].
 
 use super::selection::{Candidate, PeakSelector};
-use super::trajectory::{second_order_step, FilterStatus, JointFilter, JointState};
+use super::trajectory::{
+    FilterStatus, JointFilter, JointState, LambdaFilter, LAMBDA_JERK_PER_ACCEL,
+};
 use super::{
     ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TuningParams,
 };
@@ -29,8 +31,12 @@ use nalgebra::{Matrix3, Vector3};
 pub const SWING_VELOCITY_FRACTION: f64 = 0.5;
 /// Fraction of each joint's acceleration limit the elbow swing may use.
 pub const SWING_ACCELERATION_FRACTION: f64 = 0.5;
-/// Step [rad] of the central difference that estimates dq/dλ.
-const DQ_DLAMBDA_STEP_RAD: f64 = 1e-4;
+/// Fraction of each joint's jerk limit the elbow swing may use (lower: the
+/// λ̇·λ̈ and λ̇³ terms of the joint jerk are not in the estimate).
+pub const SWING_JERK_FRACTION: f64 = 0.3;
+/// Step [rad] of the central differences that estimate dq/dλ and its
+/// derivatives.
+const DQ_DLAMBDA_STEP_RAD: f64 = 1e-3;
 
 /// Counters of rare events, for diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -40,6 +46,10 @@ pub struct ControllerStats {
     /// Cycles in which the final position/velocity clamp changed the command
     /// (should stay 0; a non-zero count means the filter was overridden).
     pub clamped_cycles: u64,
+    /// Of those, cycles in which some joint was outside q_max − margin.
+    pub clamped_position: u64,
+    /// Of those, cycles in which some joint stepped faster than v_max.
+    pub clamped_velocity: u64,
     /// Cycles in which rsruckig failed and the fallback step was used.
     pub filter_fallbacks: u64,
     /// Cycles in which the current λ was inadmissible and moved to the
@@ -55,15 +65,18 @@ pub struct Controller {
     q_box_rad: [f64; 7],
     v_max_rad_s: [f64; 7],
     a_max_rad_s2: [f64; 7],
+    j_max_rad_s3: [f64; 7],
     /// Locked at the first joint sample.
     branch: Option<Branch>,
     filter: JointFilter,
     selector: PeakSelector,
-    /// Rate of the arm angle [rad/s] (the λ follower's state).
-    lambda_rate_rad_s: f64,
+    /// The jerk-limited λ follower.
+    lambda_filter: LambdaFilter,
     /// IK solution commanded to the filter last cycle; `Some` only while
     /// tracking continuously.
     q_des_prev: Option<Joints>,
+    /// Its velocity estimate [rad/s] (for the acceleration feed-forward).
+    v_des_prev: Option<Joints>,
     /// The last command output [rad].
     q_cmd: Joints,
     gamma_ref_prev_rad: f64,
@@ -96,14 +109,6 @@ struct Plan {
 #[inline]
 fn elbow_position_of(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
     chain(robot, q).p_elbow_m
-}
-
-fn finite_or(v: f64, d: f64) -> f64 {
-    if v.is_finite() {
-        v
-    } else {
-        d
-    }
 }
 
 /// Replaces out-of-range tuning values with the defaults (the ROS side
@@ -164,11 +169,18 @@ impl Controller {
             q_box_rad,
             v_max_rad_s: robot.limits.velocity_rad_s,
             a_max_rad_s2: robot.limits.acceleration_rad_s2,
+            j_max_rad_s3: robot.limits.jerk_rad_s3,
             branch: None,
-            filter: JointFilter::new(&robot.limits, safety.cycle_period_s, &Joints::zeros()),
+            filter: JointFilter::new(
+                &robot.limits,
+                q_box_rad,
+                safety.cycle_period_s,
+                &Joints::zeros(),
+            ),
             selector: PeakSelector::new(),
-            lambda_rate_rad_s: 0.0,
+            lambda_filter: LambdaFilter::new(safety.cycle_period_s),
             q_des_prev: None,
+            v_des_prev: None,
             q_cmd: Joints::zeros(),
             gamma_ref_prev_rad: 0.0,
             r_base_ref_prev: None,
@@ -197,6 +209,19 @@ impl Controller {
     #[inline]
     pub fn last_sweep(&self) -> Option<&SweepResult> {
         self.sweep_valid.then_some(&self.sweep)
+    }
+
+    /// Rate of the arm angle [rad/s] as the λ follower commands it.
+    #[inline]
+    pub fn lambda_rate_rad_s(&self) -> f64 {
+        self.lambda_filter.rate_rad_s()
+    }
+
+    /// The IK solution [rad] given to the jerk-limited filter in the last
+    /// cycle (`None` while holding or waiting).
+    #[inline]
+    pub fn last_ik_solution(&self) -> Option<Joints> {
+        self.q_des_prev
     }
 
     /// Rare-event counters.
@@ -268,7 +293,8 @@ impl Controller {
         self.filter.reset(&js.q_rad);
         self.q_cmd = js.q_rad;
         self.q_des_prev = None;
-        self.lambda_rate_rad_s = 0.0;
+        self.v_des_prev = None;
+        self.lambda_filter.reset();
         self.selector.reset();
         if let Ok(st) = fk(robot, &js.q_rad, 0.0) {
             self.gamma_ref_prev_rad = st.params.gamma_ref_rad;
@@ -298,7 +324,8 @@ impl Controller {
     /// move it smoothly inside) and forget the λ history.
     fn hold(&mut self) {
         self.q_des_prev = None;
-        self.lambda_rate_rad_s = 0.0;
+        self.v_des_prev = None;
+        self.lambda_filter.reset();
         self.selector.reset();
         let q = self.filter.state().q_rad;
         let inside = (0..7).all(|i| q[i].abs() <= self.q_box_rad[i]);
@@ -306,7 +333,7 @@ impl Controller {
             self.filter.brake()
         } else {
             let q_in = Joints::from_fn(|i, _| q[i].clamp(-self.q_box_rad[i], self.q_box_rad[i]));
-            self.filter.track(&q_in, &Joints::zeros())
+            self.filter.track(&q_in, &Joints::zeros(), &Joints::zeros())
         };
         if st == FilterStatus::Fallback {
             self.stats.filter_fallbacks += 1;
@@ -370,7 +397,7 @@ impl Controller {
                     .nearest(lambda_now)
                     .ok_or(HoldReason::NoAdmissibleArmAngle)?;
                 self.stats.lambda_projections += 1;
-                self.lambda_rate_rad_s = 0.0;
+                self.lambda_filter.reset();
                 self.selector.reset();
                 (i, l)
             }
@@ -419,53 +446,39 @@ impl Controller {
                 .clamp(iv.lo_rad, iv.hi_rad)
         };
 
-        // Joint-speed cap of the swing: |dq/dλ|·|λ̇| ≤ fraction·v_max.
-        let (mut rate_cap, mut accel_cap) =
-            (tuning.lambda_rate_max_rad_s, tuning.lambda_accel_max_rad_s2);
-        if let (Ok(qa), Ok(qb)) = (
-            ik(robot, &p, lambda_now + DQ_DLAMBDA_STEP_RAD, branch),
-            ik(robot, &p, lambda_now - DQ_DLAMBDA_STEP_RAD, branch),
-        ) {
-            for i in 0..7 {
-                let dq_dl = wrap_angle(qa[i] - qb[i]).abs() / (2.0 * DQ_DLAMBDA_STEP_RAD);
-                if dq_dl > 1e-9 {
-                    rate_cap = rate_cap.min(SWING_VELOCITY_FRACTION * self.v_max_rad_s[i] / dq_dl);
-                    accel_cap =
-                        accel_cap.min(SWING_ACCELERATION_FRACTION * self.a_max_rad_s2[i] / dq_dl);
-                }
-            }
-        }
-        let (mut lambda_next, mut rate) = second_order_step(
-            lambda_now,
-            self.lambda_rate_rad_s,
-            lambda_goal,
-            rate_cap,
-            accel_cap,
-            dt,
-        );
+        let (rate_cap, accel_cap, jerk_cap) =
+            self.swing_caps(robot, &p, lambda_now, branch, tuning);
+        let mut lambda_next =
+            self.lambda_filter
+                .step(lambda_now, lambda_goal, rate_cap, accel_cap, jerk_cap);
         if !iv.is_full_circle() && !(iv.lo_rad..=iv.hi_rad).contains(&lambda_next) {
             lambda_next = lambda_next.clamp(iv.lo_rad, iv.hi_rad);
-            rate = 0.0;
+            self.lambda_filter.reset();
         }
-        self.lambda_rate_rad_s = finite_or(rate, 0.0);
 
         let q_des = ik(robot, &p, lambda_next, branch).map_err(HoldReason::Unreachable)?;
         let q_des = Joints::from_fn(|i, _| q_des[i].clamp(-self.q_box_rad[i], self.q_box_rad[i]));
-        // Feed-forward velocity; a jump (faster than the limits) carries none.
-        let v_ff = match self.q_des_prev {
+        // Feed-forward velocity and acceleration by backward differences; a
+        // jump (faster than the velocity limits) carries none.
+        let (v_ff, a_ff) = match self.q_des_prev {
             Some(prev) => {
                 let v = (q_des - prev) / dt;
                 if (0..7).all(|i| v[i].abs() <= self.v_max_rad_s[i]) {
-                    v
+                    let a = match self.v_des_prev {
+                        Some(vp) => (v - vp) / dt,
+                        None => Joints::zeros(),
+                    };
+                    (v, a)
                 } else {
-                    Joints::zeros()
+                    (Joints::zeros(), Joints::zeros())
                 }
             }
-            None => Joints::zeros(),
+            None => (Joints::zeros(), Joints::zeros()),
         };
-        if self.filter.track(&q_des, &v_ff) == FilterStatus::Fallback {
+        if self.filter.track(&q_des, &v_ff, &a_ff) == FilterStatus::Fallback {
             self.stats.filter_fallbacks += 1;
         }
+        self.v_des_prev = Some(v_ff);
         self.q_des_prev = Some(q_des);
         Ok(Plan {
             p,
@@ -473,6 +486,62 @@ impl Controller {
             lambda_goal_rad: lambda_goal,
             mu_best_reachable,
         })
+    }
+
+    /// Limits of λ̇ [rad/s], λ̈ [rad/s²] and λ⃛ [rad/s³] such that the joint
+    /// motion of the swing alone stays within fractions of the joint limits:
+    /// with q′, q″, q‴ the λ-derivatives of the IK solution (central
+    /// differences), `|q′|λ̇ ≤ fv·v_max`, `|q′|λ̈ + |q″|λ̇² ≤ fa·a_max` and
+    /// `|q′|λ⃛ + 3|q″|λ̇λ̈ + |q‴|λ̇³ ≤ fj·j_max`, each budget split between its
+    /// terms. The filter's pass-through then follows the swing exactly, so the
+    /// TCP stays on the pose. No alloc.
+    fn swing_caps(
+        &self,
+        robot: &RobotModel,
+        p: &TaskParams,
+        lambda_rad: f64,
+        branch: Branch,
+        tuning: &TuningParams,
+    ) -> (f64, f64, f64) {
+        let mut rate = tuning.lambda_rate_max_rad_s;
+        let mut accel = tuning.lambda_accel_max_rad_s2;
+        let mut jerk = LAMBDA_JERK_PER_ACCEL * tuning.lambda_accel_max_rad_s2;
+        let h = DQ_DLAMBDA_STEP_RAD;
+        let q = |k: f64| ik(robot, p, lambda_rad + k * h, branch);
+        let (Ok(q0), Ok(qp1), Ok(qm1), Ok(qp2), Ok(qm2)) =
+            (q(0.0), q(1.0), q(-1.0), q(2.0), q(-2.0))
+        else {
+            return (rate, accel, jerk);
+        };
+        let tiny = 1e-9;
+        for i in 0..7 {
+            let d = |a: &Joints, b: &Joints| wrap_angle(a[i] - b[i]);
+            let d1 = (d(&qp1, &qm1) / (2.0 * h)).abs();
+            let d2 = ((d(&qp1, &q0) - d(&q0, &qm1)) / (h * h)).abs();
+            let d3 = ((d(&qp2, &qp1) - 2.0 * d(&qp1, &q0) + 2.0 * d(&q0, &qm1) - d(&qm1, &qm2))
+                / (2.0 * h * h * h))
+                .abs();
+            let (v, a, j) = (
+                SWING_VELOCITY_FRACTION * self.v_max_rad_s[i],
+                SWING_ACCELERATION_FRACTION * self.a_max_rad_s2[i],
+                SWING_JERK_FRACTION * self.j_max_rad_s3[i],
+            );
+            if d1 > tiny {
+                rate = rate.min(v / d1);
+                accel = accel.min(0.5 * a / d1);
+                jerk = jerk.min(j / (3.0 * d1));
+            }
+            if d2 > tiny {
+                rate = rate.min((0.5 * a / d2).sqrt());
+            }
+            if d3 > tiny {
+                rate = rate.min((j / (3.0 * d3)).cbrt());
+            }
+            if d2 > tiny && rate > 0.0 {
+                accel = accel.min(j / (9.0 * d2 * rate));
+            }
+        }
+        (rate, accel, jerk)
     }
 
     /// Last safety net on the filter output: finite, inside the margin box
@@ -484,6 +553,7 @@ impl Controller {
         let dt = self.safety.cycle_period_s;
         let mut s = *self.filter.state();
         let mut clamped = false;
+        let (mut pos_hit, mut vel_hit) = (false, false);
         for i in 0..7 {
             let last = self.q_cmd[i];
             let mut q = s.q_rad[i];
@@ -493,7 +563,15 @@ impl Controller {
             let hi = self.q_box_rad[i].max(last);
             let lo = (-self.q_box_rad[i]).min(last);
             let step_max = self.v_max_rad_s[i] * dt;
-            let q_safe = last + (q.clamp(lo, hi) - last).clamp(-step_max, step_max);
+            let q_in = q.clamp(lo, hi);
+            pos_hit |= q_in != q;
+            vel_hit |= (q_in - last).abs() > step_max;
+            // exactly q_in when no step clamp is needed (last + (q − last) may round)
+            let q_safe = if (q_in - last).abs() <= step_max {
+                q_in
+            } else {
+                last + (q_in - last).clamp(-step_max, step_max)
+            };
             if q_safe != s.q_rad[i] {
                 clamped = true;
                 s.q_rad[i] = q_safe;
@@ -507,6 +585,8 @@ impl Controller {
         }
         if clamped {
             self.stats.clamped_cycles += 1;
+            self.stats.clamped_position += pos_hit as u64;
+            self.stats.clamped_velocity += vel_hit as u64;
             self.filter.set_state(&s);
         }
         self.q_cmd = s.q_rad;

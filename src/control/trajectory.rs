@@ -1,14 +1,20 @@
-//! The jerk-limited 7-DOF joint filter: a thin wrapper around rsruckig 3.x
-//! (time-optimal, jerk-limited state-to-state trajectories, re-planned every
-//! cycle from the filter's own state).
+//! The jerk-limited 7-DOF joint filter (a thin wrapper around rsruckig 3.x)
+//! and the 1-DOF jerk-limited follower of the arm angle.
 //!
-//! Everything rsruckig needs is built in [`JointFilter::new`] with fixed-size
-//! (stack) storage, `DOF = 7`. rsruckig's `update` allocates only when it
-//! formats an error message; the inputs are therefore sanitized here
-//! (finite, target velocity strictly inside the limits, target acceleration
-//! zero) so that its validation never fails, and a calculator failure (rare
-//! numerical corner) falls back to an allocation-free acceleration-limited
-//! step ([`FilterStatus::Fallback`]).
+//! [`JointFilter::track`]: a reference that can be reached exactly in one
+//! cycle within the velocity, acceleration and jerk limits (finite
+//! differences from the filter state) is passed through unchanged, so a
+//! feasible reference — e.g. the elbow swing, whose λ profile is jerk-limited
+//! and capped by the joint limits — is followed without lag. Otherwise
+//! rsruckig's `Trackig` re-plans every cycle a time-optimal, jerk-limited
+//! trajectory toward the moving target state (position, velocity,
+//! acceleration), per joint without time synchronization and inside the
+//! position box. [`JointFilter::brake`] tracks, at rest, the end point of
+//! each joint's fastest stop (clamped into the box). Everything rsruckig needs
+//! is built and warmed up in [`JointFilter::new`] with fixed-size (stack)
+//! storage, `DOF = 7`, so no update allocates; rsruckig allocates only to
+//! format an error message, and a failure falls back to an allocation-free
+//! acceleration-limited step ([`FilterStatus::Fallback`]).
 
 use crate::kinematics::{JointLimits, Joints};
 use rsruckig::prelude::*;
@@ -16,10 +22,10 @@ use rsruckig::prelude::*;
 /// Number of joints.
 const N: usize = 7;
 
-/// Fraction of the velocity limit that a target velocity may use: rsruckig
-/// rejects target velocities beyond the limit, and a target at exactly the
-/// limit leaves no room to correct position errors.
-pub const TARGET_VELOCITY_FRACTION: f64 = 0.9;
+/// Relative amount by which the filter's velocity limits are lowered, so
+/// that rounding in the sampled trajectory can never make one cycle's step
+/// exceed v_max·dt.
+pub const VELOCITY_ROUNDING_MARGIN: f64 = 1e-6;
 
 /// How one filter update went. `Copy`, no payload.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -51,10 +57,13 @@ pub struct JointState {
 /// clock that affects the result (rsruckig's `std` build times itself with
 /// `Instant::now`, informational only).
 pub struct JointFilter {
-    otg: Ruckig<N, ThrowErrorHandler>,
-    input: InputParameter<N>,
+    tracker: Trackig<N, IgnoreErrorHandler>,
+    track_input: InputParameter<N>,
+    target: TargetState<N>,
     output: OutputParameter<N>,
     state: JointState,
+    /// |q_i| ≤ this [rad] (the box the tracker keeps the trajectory in).
+    q_box_rad: [f64; N],
     v_max_rad_s: [f64; N],
     a_max_rad_s2: [f64; N],
     dt_s: f64,
@@ -76,30 +85,45 @@ fn to_arr(j: &Joints) -> [f64; N] {
 
 impl JointFilter {
     /// A filter at rest at `q0_rad` with the robot's velocity, acceleration and
-    /// jerk limits, stepping `dt_s` [s] per update. Allocates (once).
-    pub fn new(limits: &JointLimits, dt_s: f64, q0_rad: &Joints) -> Self {
+    /// jerk limits, keeping tracked trajectories inside |q_i| ≤ `q_box_rad[i]`,
+    /// stepping `dt_s` [s] per update. Allocates (once).
+    pub fn new(limits: &JointLimits, q_box_rad: [f64; N], dt_s: f64, q0_rad: &Joints) -> Self {
         let mut input = InputParameter::<N>::new(None);
-        let output = OutputParameter::<N>::new(None);
-        input.max_velocity.copy_from_slice(&limits.velocity_rad_s);
+        input.max_velocity.copy_from_slice(
+            &limits
+                .velocity_rad_s
+                .map(|v| v * (1.0 - VELOCITY_ROUNDING_MARGIN)),
+        );
         input
             .max_acceleration
             .copy_from_slice(&limits.acceleration_rad_s2);
         input.max_jerk.copy_from_slice(&limits.jerk_rad_s3);
-        input.synchronization = Synchronization::Time;
+        input.synchronization = Synchronization::None;
+        input.max_position = Some(DataArrayOrVec::Stack(q_box_rad));
+        input.min_position = Some(DataArrayOrVec::Stack(q_box_rad.map(|q| -q)));
         let mut f = JointFilter {
-            otg: Ruckig::<N, ThrowErrorHandler>::new(None, dt_s),
-            input,
-            output,
+            tracker: Trackig::new(None, dt_s),
+            track_input: input,
+            target: TargetState::new(None),
+            output: OutputParameter::new(None),
             state: JointState {
                 q_rad: *q0_rad,
                 v_rad_s: Joints::zeros(),
                 a_rad_s2: Joints::zeros(),
             },
+            q_box_rad,
             v_max_rad_s: limits.velocity_rad_s,
             a_max_rad_s2: limits.acceleration_rad_s2,
             dt_s,
             fallbacks: 0,
         };
+        // Warm up both generators once (their first update sizes internal
+        // storage), then start from rest at q0.
+        let q_in = Joints::from_fn(|i, _| q0_rad[i].clamp(-q_box_rad[i], q_box_rad[i]));
+        f.reset(&q_in);
+        f.track(&q_in, &Joints::zeros(), &Joints::zeros());
+        f.brake();
+        f.fallbacks = 0;
         f.reset(q0_rad);
         f
     }
@@ -112,6 +136,7 @@ impl JointFilter {
             v_rad_s: Joints::zeros(),
             a_rad_s2: Joints::zeros(),
         });
+        self.tracker.reset();
     }
 
     /// Overwrites the filter state (e.g. after a safety clamp changed the
@@ -150,30 +175,6 @@ impl JointFilter {
         self.fallbacks
     }
 
-    fn load_current(&mut self) {
-        self.input
-            .current_position
-            .copy_from_slice(&to_arr(&self.state.q_rad));
-        self.input
-            .current_velocity
-            .copy_from_slice(&to_arr(&self.state.v_rad_s));
-        self.input
-            .current_acceleration
-            .copy_from_slice(&to_arr(&self.state.a_rad_s2));
-    }
-
-    fn run(&mut self) -> FilterStatus {
-        match self.otg.update(&self.input, &mut self.output) {
-            Ok(RuckigResult::Working) => self.take_output(FilterStatus::Working),
-            Ok(RuckigResult::Finished) => self.take_output(FilterStatus::Finished),
-            _ => {
-                self.fallbacks += 1;
-                self.otg.reset();
-                FilterStatus::Fallback
-            }
-        }
-    }
-
     fn take_output(&mut self, st: FilterStatus) -> FilterStatus {
         let ok = self
             .output
@@ -182,8 +183,6 @@ impl JointFilter {
             .chain(self.output.new_velocity.iter())
             .all(|v| v.is_finite());
         if !ok {
-            self.fallbacks += 1;
-            self.otg.reset();
             return FilterStatus::Fallback;
         }
         for (i, ((p, v), a)) in self
@@ -202,52 +201,108 @@ impl JointFilter {
         st
     }
 
-    /// One step toward the target position `q_target_rad` [rad], arriving with
-    /// velocity `v_target_rad_s` [rad/s] (the feed-forward). Non-finite target
-    /// entries hold the current position; target velocities are clamped to
-    /// ±[`TARGET_VELOCITY_FRACTION`]·v_max. No alloc.
-    pub fn track(&mut self, q_target_rad: &Joints, v_target_rad_s: &Joints) -> FilterStatus {
-        self.input.control_interface = ControlInterface::Position;
-        self.load_current();
+    /// One step toward the moving target: position `q_target_rad` [rad],
+    /// velocity `v_target_rad_s` [rad/s] and acceleration `a_target_rad_s2`
+    /// [rad/s²] (the feed-forward). The target is clamped into the reachable
+    /// set and the trajectory stays inside the position box (widened to the
+    /// current position if that lies outside). Non-finite target entries hold
+    /// the current position, resp. are zero. No alloc.
+    pub fn track(
+        &mut self,
+        q_target_rad: &Joints,
+        v_target_rad_s: &Joints,
+        a_target_rad_s2: &Joints,
+    ) -> FilterStatus {
+        let fin = |v: f64, d: f64| if v.is_finite() { v } else { d };
+        let q_now = to_arr(&self.state.q_rad);
+        let (mut hi, mut lo) = (self.q_box_rad, self.q_box_rad.map(|q| -q));
         for i in 0..N {
-            let q = if q_target_rad[i].is_finite() {
-                q_target_rad[i]
-            } else {
-                self.state.q_rad[i]
-            };
-            let vlim = TARGET_VELOCITY_FRACTION * self.v_max_rad_s[i];
-            let v = if v_target_rad_s[i].is_finite() {
-                v_target_rad_s[i].clamp(-vlim, vlim)
-            } else {
-                0.0
-            };
-            self.input.target_position[i] = q;
-            self.input.target_velocity[i] = v;
-            self.input.target_acceleration[i] = 0.0;
+            hi[i] = hi[i].max(q_now[i]);
+            lo[i] = lo[i].min(q_now[i]);
         }
-        let st = self.run();
+        if let Some(m) = self.track_input.max_position.as_mut() {
+            m.copy_from_slice(&hi);
+        }
+        if let Some(m) = self.track_input.min_position.as_mut() {
+            m.copy_from_slice(&lo);
+        }
+        self.track_input.current_position.copy_from_slice(&q_now);
+        self.track_input
+            .current_velocity
+            .copy_from_slice(&to_arr(&self.state.v_rad_s));
+        self.track_input
+            .current_acceleration
+            .copy_from_slice(&to_arr(&self.state.a_rad_s2));
+        for i in 0..N {
+            self.target.position[i] = fin(q_target_rad[i], q_now[i]).clamp(lo[i], hi[i]);
+            self.target.velocity[i] = fin(v_target_rad_s[i], 0.0);
+            self.target.acceleration[i] = fin(a_target_rad_s2[i], 0.0);
+        }
+        if self.pass_through() {
+            return FilterStatus::Working;
+        }
+        let st = match self
+            .tracker
+            .update(&self.target, &self.track_input, &mut self.output)
+        {
+            Ok(RuckigResult::Working) => self.take_output(FilterStatus::Working),
+            Ok(RuckigResult::Finished) => self.take_output(FilterStatus::Finished),
+            _ => FilterStatus::Fallback,
+        };
         if st == FilterStatus::Fallback {
+            self.fallbacks += 1;
+            self.tracker.reset();
             self.fallback_step(Some(q_target_rad));
         }
         st
     }
 
-    /// One step of a time-optimal, jerk-limited stop (target velocity and
-    /// acceleration zero, position free). No alloc.
-    pub fn brake(&mut self) -> FilterStatus {
-        self.input.control_interface = ControlInterface::Velocity;
-        self.load_current();
-        // target_position is ignored by the velocity interface; leaving it
-        // unchanged lets rsruckig skip re-planning while the stop proceeds.
+    /// If the target position can be reached exactly in one cycle within the
+    /// velocity, acceleration and jerk limits (by finite differences from
+    /// the current state), takes it: a feasible reference is followed without
+    /// lag. Otherwise leaves the state alone and returns false.
+    fn pass_through(&mut self) -> bool {
+        let dt = self.dt_s;
+        let mut next = self.state;
         for i in 0..N {
-            self.input.target_velocity[i] = 0.0;
-            self.input.target_acceleration[i] = 0.0;
+            let q = self.target.position[i];
+            let v = (q - self.state.q_rad[i]) / dt;
+            let a = (v - self.state.v_rad_s[i]) / dt;
+            let j = (a - self.state.a_rad_s2[i]) / dt;
+            let feasible = v.abs() <= self.track_input.max_velocity[i]
+                && a.abs() <= self.track_input.max_acceleration[i]
+                && j.abs() <= self.track_input.max_jerk[i];
+            if !feasible {
+                return false;
+            }
+            next.q_rad[i] = q;
+            next.v_rad_s[i] = v;
+            next.a_rad_s2[i] = a;
         }
-        let st = self.run();
-        if st == FilterStatus::Fallback {
-            self.fallback_step(None);
+        self.state = next;
+        self.tracker.reset();
+        true
+    }
+
+    /// One step of a time-optimal, jerk-limited stop: each joint tracks, at
+    /// rest, the point where its own fastest stop would end (clamped into the
+    /// position box, so a stop never crosses it). No alloc.
+    pub fn brake(&mut self) -> FilterStatus {
+        let mut q_stop = self.state.q_rad;
+        for i in 0..N {
+            let (v, a) = (self.state.v_rad_s[i], self.state.a_rad_s2[i]);
+            let (am, jm) = (
+                self.track_input.max_acceleration[i],
+                self.track_input.max_jerk[i],
+            );
+            let fwd = rsruckig::brake::stop_distance_third_order(v, a, -am, jm);
+            let bwd = rsruckig::brake::stop_distance_third_order(-v, -a, -am, jm);
+            let d = fwd - bwd;
+            if d.is_finite() {
+                q_stop[i] += d;
+            }
         }
-        st
+        self.track(&q_stop, &Joints::zeros(), &Joints::zeros())
     }
 
     /// Acceleration-limited (not jerk-limited) step toward `target` or, with
@@ -270,6 +325,106 @@ impl JointFilter {
             self.state.q_rad[i] = q + v_new * dt;
             self.state.a_rad_s2[i] = (v_new - v) / dt;
             self.state.v_rad_s[i] = v_new;
+        }
+    }
+}
+
+/// Jerk limit of the arm angle per unit of its acceleration limit [1/s]:
+/// full λ acceleration is reached in 0.1 s.
+pub const LAMBDA_JERK_PER_ACCEL: f64 = 10.0;
+
+/// A 1-DOF jerk-limited, time-optimal follower of the arm angle λ (rsruckig,
+/// position interface toward the goal at rest). Its position is re-based
+/// every cycle on the caller's current λ (which may shift with the pose);
+/// velocity and acceleration are its own state. Fixed-size, no alloc after
+/// [`LambdaFilter::new`].
+pub struct LambdaFilter {
+    otg: Ruckig<1, ThrowErrorHandler>,
+    input: InputParameter<1>,
+    output: OutputParameter<1>,
+    v_rad_s: f64,
+    a_rad_s2: f64,
+    dt_s: f64,
+}
+
+impl core::fmt::Debug for LambdaFilter {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("LambdaFilter")
+            .field("v_rad_s", &self.v_rad_s)
+            .field("a_rad_s2", &self.a_rad_s2)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LambdaFilter {
+    /// A follower at rest, stepping `dt_s` [s]. Allocates (once).
+    pub fn new(dt_s: f64) -> Self {
+        let mut f = LambdaFilter {
+            otg: Ruckig::new(None, dt_s),
+            input: InputParameter::new(None),
+            output: OutputParameter::new(None),
+            v_rad_s: 0.0,
+            a_rad_s2: 0.0,
+            dt_s,
+        };
+        f.input.synchronization = Synchronization::None;
+        f.step(0.0, 0.1, 1.0, 1.0, 10.0);
+        f.reset();
+        f
+    }
+
+    /// Zero velocity and acceleration. No alloc.
+    pub fn reset(&mut self) {
+        self.v_rad_s = 0.0;
+        self.a_rad_s2 = 0.0;
+        self.otg.reset();
+    }
+
+    /// Rate [rad/s] after the last step.
+    #[inline]
+    pub fn rate_rad_s(&self) -> f64 {
+        self.v_rad_s
+    }
+
+    /// One cycle from λ = `x_rad` toward `goal_rad` (arriving at rest) with
+    /// |λ̇| ≤ `v_max`, |λ̈| ≤ `a_max`, |λ⃛| ≤ `j_max` (positive; a current rate
+    /// above a lowered `v_max` is braked). Returns the new λ [rad]. Falls back
+    /// to [`second_order_step`] if rsruckig fails. No alloc.
+    pub fn step(&mut self, x_rad: f64, goal_rad: f64, v_max: f64, a_max: f64, j_max: f64) -> f64 {
+        let pos = |v: f64, d: f64| if v.is_finite() && v > 0.0 { v } else { d };
+        if !(x_rad.is_finite() && goal_rad.is_finite()) {
+            self.reset();
+            return x_rad;
+        }
+        let (vm, am, jm) = (pos(v_max, 1e-9), pos(a_max, 1e-9), pos(j_max, 1e-9));
+        self.input.current_position[0] = x_rad;
+        self.input.current_velocity[0] = self.v_rad_s;
+        self.input.current_acceleration[0] = self.a_rad_s2;
+        self.input.target_position[0] = goal_rad;
+        self.input.target_velocity[0] = 0.0;
+        self.input.target_acceleration[0] = 0.0;
+        self.input.max_velocity[0] = vm;
+        self.input.max_acceleration[0] = am;
+        self.input.max_jerk[0] = jm;
+        let ok = matches!(
+            self.otg.update(&self.input, &mut self.output),
+            Ok(RuckigResult::Working | RuckigResult::Finished)
+        );
+        let (x, v, a) = (
+            self.output.new_position[0],
+            self.output.new_velocity[0],
+            self.output.new_acceleration[0],
+        );
+        if ok && x.is_finite() && v.is_finite() && a.is_finite() {
+            self.v_rad_s = v;
+            self.a_rad_s2 = a;
+            x
+        } else {
+            self.otg.reset();
+            let (x1, v1) = second_order_step(x_rad, self.v_rad_s, goal_rad, vm, am, self.dt_s);
+            self.a_rad_s2 = 0.0;
+            self.v_rad_s = v1;
+            x1
         }
     }
 }
@@ -317,33 +472,53 @@ mod tests {
     fn reaches_target_within_limits() {
         let robot = RobotModel::kuka_iiwa14_r820();
         let q0 = Joints::zeros();
-        let mut f = JointFilter::new(&robot.limits, 0.001, &q0);
+        let mut f = JointFilter::new(&robot.limits, robot.limits.position_rad, 0.001, &q0);
         let target = Joints::from([0.5, -0.3, 0.2, -1.0, 0.1, 0.7, -0.4]);
         let mut prev = q0;
-        let mut finished = false;
         for _ in 0..5000 {
-            let st = f.track(&target, &Joints::zeros());
+            let st = f.track(&target, &Joints::zeros(), &Joints::zeros());
             assert_ne!(st, FilterStatus::Fallback);
             let q = f.state().q_rad;
             for i in 0..7 {
-                assert!(
-                    (q[i] - prev[i]).abs() <= robot.limits.velocity_rad_s[i] * 0.001 * (1.0 + 1e-9)
-                );
+                assert!((q[i] - prev[i]).abs() <= robot.limits.velocity_rad_s[i] * 0.001);
             }
             prev = q;
-            if st == FilterStatus::Finished {
-                finished = true;
-                break;
-            }
         }
-        assert!(finished);
         assert!((f.state().q_rad - target).norm() < 1e-9);
+        assert!(f.state().v_rad_s.norm() < 1e-9);
+    }
+
+    #[test]
+    fn feasible_reference_passes_through_exactly() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut f = JointFilter::new(
+            &robot.limits,
+            robot.limits.position_rad,
+            0.001,
+            &Joints::zeros(),
+        );
+        // a smooth, slow reference: q = 0.1·(1 − cos t)
+        for k in 1..3000 {
+            let t = k as f64 * 0.001;
+            let q = Joints::repeat(0.1 * (1.0 - t.cos()));
+            f.track(
+                &q,
+                &Joints::repeat(0.1 * t.sin()),
+                &Joints::repeat(0.1 * t.cos()),
+            );
+            assert!((f.state().q_rad - q).amax() < 1e-12, "lag at {t}");
+        }
     }
 
     #[test]
     fn brakes_to_a_stop() {
         let robot = RobotModel::kuka_iiwa14_r820();
-        let mut f = JointFilter::new(&robot.limits, 0.001, &Joints::zeros());
+        let mut f = JointFilter::new(
+            &robot.limits,
+            robot.limits.position_rad,
+            0.001,
+            &Joints::zeros(),
+        );
         let mut s = *f.state();
         s.v_rad_s = Joints::repeat(0.5);
         f.set_state(&s);
@@ -356,9 +531,18 @@ mod tests {
     #[test]
     fn non_finite_target_holds() {
         let robot = RobotModel::kuka_iiwa14_r820();
-        let mut f = JointFilter::new(&robot.limits, 0.001, &Joints::zeros());
+        let mut f = JointFilter::new(
+            &robot.limits,
+            robot.limits.position_rad,
+            0.001,
+            &Joints::zeros(),
+        );
         let t = Joints::repeat(f64::NAN);
-        f.track(&t, &Joints::repeat(f64::INFINITY));
+        f.track(
+            &t,
+            &Joints::repeat(f64::INFINITY),
+            &Joints::repeat(f64::NAN),
+        );
         assert!(f.state().q_rad.iter().all(|v| v.is_finite()));
     }
 

@@ -1,0 +1,267 @@
+//! The real-time path makes no heap allocation: a counting global allocator
+//! counts every allocation (and reallocation) made by the test's own thread
+//! while armed, and the test fails on any.
+//!
+//! Covered: `project` + `admissible_set` + `NullSpaceCoeffs` + `sweep`
+//! (kinematics), `Controller::step` over thousands of cycles with moving
+//! targets, target jumps, NaN / unreachable / stale targets and stale joint
+//! states (after one warm-up cycle), and the real-time side of the hand-offs.
+
+use armangle::control::handoff::{channels, CycleRecord};
+use armangle::control::step::Controller;
+use armangle::control::{
+    ControlState, CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
+};
+use armangle::kinematics::admissible::admissible_set;
+use armangle::kinematics::sweep::sweep;
+use armangle::kinematics::{
+    fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
+};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    // Per thread, so that tests running in parallel do not see each other.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn note() {
+    // try_with: thread-locals may be gone during thread teardown
+    if ARMED.try_with(|a| a.get()).unwrap_or(false) {
+        let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
+        // ALLOC_TRACE=1 prints where it happened (disarmed meanwhile, since
+        // printing allocates).
+        ARMED.with(|a| a.set(false));
+        if std::env::var_os("ALLOC_TRACE").is_some() {
+            eprintln!(
+                "allocation while armed:\n{}",
+                std::backtrace::Backtrace::force_capture()
+            );
+        }
+        ARMED.with(|a| a.set(true));
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        note();
+        System.alloc(l)
+    }
+    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
+        note();
+        System.alloc_zeroed(l)
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        note();
+        System.realloc(p, l, n)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        System.dealloc(p, l)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs `f` with counting armed on this thread; returns the allocations made.
+fn count_allocs<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    let before = ALLOCS.with(|n| n.get());
+    ARMED.with(|a| a.set(true));
+    let r = f();
+    ARMED.with(|a| a.set(false));
+    (ALLOCS.with(|n| n.get()) - before, r)
+}
+
+#[test]
+fn the_counter_counts() {
+    let (n, v) = count_allocs(|| vec![1u8; 16]);
+    assert!(n >= 1, "the counting allocator does not see allocations");
+    drop(v);
+}
+
+fn pose_of(robot: &RobotModel, q: &Joints) -> Isometry3<f64> {
+    fk(robot, q, 0.0).unwrap().t_base_tcp
+}
+
+fn config(k: usize) -> Joints {
+    let t = k as f64 * 0.37;
+    Joints::from([
+        0.8 * t.sin(),
+        0.5 + 0.3 * (1.3 * t).cos(),
+        0.6 * (0.7 * t).sin(),
+        -1.2 + 0.4 * (0.9 * t).sin(),
+        0.5 * (1.1 * t).cos(),
+        0.7 + 0.3 * (0.5 * t).sin(),
+        0.4 * t.cos(),
+    ])
+}
+
+#[test]
+fn kinematics_cycle_is_allocation_free() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let poses: Vec<Isometry3<f64>> = (0..500).map(|k| pose_of(&robot, &config(k))).collect();
+    let mut res = SweepResult::default();
+    let margin = 2f64.to_radians();
+    let (n, peaks) = count_allocs(|| {
+        let mut peaks = 0usize;
+        let mut hint = 0.0;
+        for pose in &poses {
+            let Ok(p) = project(&robot, pose, hint) else {
+                continue;
+            };
+            hint = p.gamma_ref_rad;
+            for b in Branch::ALL {
+                let Ok(set) = admissible_set(&robot, &p, b, margin) else {
+                    continue;
+                };
+                let Ok(c) = NullSpaceCoeffs::new(&robot, &p) else {
+                    continue;
+                };
+                sweep(&c, &set, &grid, &mut res);
+                peaks += res.peaks().len();
+            }
+        }
+        peaks
+    });
+    assert!(peaks > 100, "the loop did real work");
+    assert_eq!(n, 0, "kinematics allocated {n} times");
+}
+
+#[test]
+fn controller_step_is_allocation_free() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let tuning = TuningParams::default();
+    let home = Joints::from([
+        0.0,
+        30f64.to_radians(),
+        0.0,
+        -60f64.to_radians(),
+        0.0,
+        60f64.to_radians(),
+        0.0,
+    ]);
+    let base = pose_of(&robot, &home);
+    let mut ctrl = Controller::new(&robot, SafetyParams::default());
+    let mut out = CycleOutput::default();
+    let (mut ros, mut rt) = channels(tuning, 64);
+    let dt_ns = 1_000_000i64;
+    let mut q_meas = home;
+    // Warm-up: start-up and the first tracking cycle.
+    let mut now = 0i64;
+    let js = |q: Joints, now: i64| {
+        Some(JointSample {
+            q_rad: q,
+            received_ns: now,
+            seq: now as u64,
+        })
+    };
+    ctrl.step(
+        &robot,
+        &grid,
+        &tuning,
+        &CycleInput {
+            now_ns: now,
+            target: None,
+            joints: js(q_meas, now),
+        },
+        &mut out,
+    );
+    now += dt_ns;
+    let t0 = TargetSample {
+        t_base_tcp: base,
+        received_ns: now,
+        seq: 1,
+    };
+    ctrl.step(
+        &robot,
+        &grid,
+        &tuning,
+        &CycleInput {
+            now_ns: now,
+            target: Some(t0),
+            joints: js(q_meas, now),
+        },
+        &mut out,
+    );
+    assert_eq!(out.state, ControlState::Tracking);
+
+    let cycles = 6000;
+    let mut states = [0u32; 3];
+    let (n, ()) = count_allocs(|| {
+        for k in 0..cycles {
+            now += dt_ns;
+            let tk = k as f64 * 1e-3;
+            // a moving target (circle + rotation), with a jump, a NaN, an
+            // unreachable and a stale phase, and a stale joint phase
+            let mut pose = base;
+            pose.translation.vector += Vector3::new(
+                0.05 * (tk * 2.0).sin(),
+                0.05 * (tk * 2.0).cos() - 0.05,
+                0.02 * tk.sin(),
+            );
+            pose.rotation =
+                UnitQuaternion::from_euler_angles(0.2 * tk.sin(), 0.0, 0.1 * tk) * pose.rotation;
+            let mut stamp = now;
+            match k {
+                1000..=1001 => pose.translation.vector.x += 0.15,
+                1500..=1600 => pose.translation = Translation3::new(f64::NAN, 0.0, 0.5),
+                2000..=2100 => pose.translation = Translation3::new(2.0, 0.0, 0.5),
+                2500..=3200 => stamp = 2_500 * dt_ns,
+                _ => {}
+            }
+            let target = Some(TargetSample {
+                t_base_tcp: pose,
+                received_ns: stamp,
+                seq: k as u64,
+            });
+            let jstamp = if (3500..3800).contains(&k) {
+                3_500 * dt_ns
+            } else {
+                now
+            };
+            if let Some(q) = out.command_rad {
+                q_meas = q;
+            }
+            ros.set_target(target);
+            ros.set_joints(Some(JointSample {
+                q_rad: q_meas,
+                received_ns: jstamp,
+                seq: k as u64,
+            }));
+            let (input, tun) = rt.read_inputs(now);
+            ctrl.step(&robot, &grid, &tun, &input, &mut out);
+            rt.push_record(CycleRecord {
+                output: out,
+                now_ns: now,
+                compute_ns: 0,
+                period_error_ns: 0,
+                overruns: 0,
+                cycle: k as u64,
+                dropped_records: 0,
+            });
+            if k % 100 == 0 {
+                rt.publish_profile(&grid, ctrl.last_sweep(), &out, now, k as u64);
+            }
+            let s = match out.state {
+                ControlState::Tracking => 0,
+                ControlState::Holding(_) => 1,
+                ControlState::Waiting => 2,
+            };
+            states[s] += 1;
+        }
+    });
+    assert!(
+        states[0] > 3000 && states[1] > 500,
+        "both tracking and holding were exercised: {states:?}"
+    );
+    assert_eq!(
+        n, 0,
+        "Controller::step allocated {n} times in {cycles} cycles"
+    );
+}
