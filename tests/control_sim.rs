@@ -451,13 +451,15 @@ fn elbow_swing_keeps_the_end_effector_on_the_pose() {
 /// is derived from the elbow, so the elbow does not flip; the TCP tracks
 /// the moving target closely throughout.
 #[test]
-#[ignore = "pose search finds no line over the base axis with a non-empty admissible set on the standard branch yet (sets turn empty near x = -0.08 m); to be revisited"]
 fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
     let robot = robot();
     // A line of TCP positions whose wrist passes exactly over the base axis,
     // flange pointing down (turned by ψ about z), at a height z: search for
-    // one whose every pose has a non-empty admissible set on the standard branch.
+    // one whose every pose has a non-empty admissible set on `branch`.
     let grid = SweepGrid::one_degree();
+    // On the standard branch no arm angle is admissible with the wrist on the
+    // base axis (iiwa limits, 2° margin); the shoulder-flipped branch has them.
+    let branch = Branch::from_index(1);
     let d = robot.d_wt_m();
     let line = |z: f64, rot: UnitQuaternion<f64>| {
         // wrist = tcp − d·z_flange
@@ -481,7 +483,7 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
             let x = -0.12 + 0.004 * k as f64;
             let r = project(&robot, &at(x), 0.0)
                 .ok()
-                .and_then(|p| sweep_of(&robot, &p, Branch::STANDARD, &grid));
+                .and_then(|p| sweep_of(&robot, &p, branch, &grid));
             r.is_some()
         });
         if ok {
@@ -492,12 +494,15 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
     let (z, rot) = found.expect("no admissible line over the shoulder axis");
     let at = line(z, rot);
     let p0 = project(&robot, &at(-0.12), 0.0).unwrap();
-    let (set, res) = sweep_of(&robot, &p0, Branch::STANDARD, &grid).unwrap();
+    let (set, res) = sweep_of(&robot, &p0, branch, &grid).unwrap();
     let l_start = res
         .global_peak()
         .map(|g| g.lambda_rad)
         .unwrap_or(0.5 * (set.intervals()[0].lo_rad + set.intervals()[0].hi_rad));
-    let home = ik(&robot, &p0, l_start, Branch::STANDARD).unwrap();
+    let home = ik(&robot, &p0, l_start, branch).unwrap();
+    // the reference frame R really turns over: γ_ref jumps by π at x = 0
+    let g = |x: f64| project(&robot, &at(x), 0.0).unwrap().gamma_ref_rad;
+    assert!((wrap(g(0.001) - g(-0.001)).abs() - PI).abs() < 1e-6);
     let mut lp = Loop::new(home, 0.0, 0, 1);
     lp.run_static(&at(-0.12), 4.0);
     let (mut max_dp, mut max_da) = (0.0f64, 0.0f64);
@@ -505,8 +510,9 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
     let mut max_elbow_step = 0.0f64;
     let n = 4000;
     for k in 0..=n {
-        // 0.24 m in 4 s, passing x = 0 exactly at k = n/2
-        let x = -0.12 + 0.24 * k as f64 / n as f64;
+        // 0.24 m in 4 s with a smooth (cosine) start and stop, passing x = 0
+        // exactly at k = n/2
+        let x = -0.12 + 0.24 * 0.5 * (1.0 - (PI * k as f64 / n as f64).cos());
         lp.cycle(Some(at(x)), None, None);
         assert_eq!(lp.out.state, ControlState::Tracking, "k = {k}");
         let q = lp.arm.position();
@@ -518,7 +524,7 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
         elbow_prev = e;
     }
     assert!(
-        max_dp < 2e-3 && max_da < 0.5f64.to_radians(),
+        max_dp < 1e-3 && max_da < 0.1f64.to_radians(),
         "tracking error {max_dp} m, {} deg",
         max_da.to_degrees()
     );
