@@ -196,7 +196,12 @@ fn controller_step_is_allocation_free() {
     let (n, ()) = count_allocs(|| {
         for k in 0..cycles {
             now += dt_ns;
-            let tk = k as f64 * 1e-3;
+            // from cycle 4000 on the target is streamed at 100 Hz (held in between)
+            let tk = if k >= 4000 {
+                (k / 10 * 10) as f64 * 1e-3
+            } else {
+                k as f64 * 1e-3
+            };
             // a moving target (circle + rotation), with a jump, a NaN, an
             // unreachable and a stale phase, and a stale joint phase
             let mut pose = base;

@@ -642,9 +642,11 @@ fn seeded_stress_has_no_violations() {
                     lp.run_static(&current, cycles as f64 * DT_S);
                 }
                 3 => {
-                    // straight-line interpolation toward the next pose
+                    // straight-line interpolation toward the next pose,
+                    // streamed at 1 kHz or (held in between) at 100 Hz
+                    let every = if r.gen_bool(0.5) { 1 } else { 10 };
                     for k in 0..cycles {
-                        let s = k as f64 / cycles as f64;
+                        let s = (k / every * every) as f64 / cycles as f64;
                         let t = Translation3::from(
                             current.translation.vector.lerp(&next.translation.vector, s),
                         );

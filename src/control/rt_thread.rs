@@ -29,6 +29,7 @@ pub const SNAPSHOT_RATE_HZ: f64 = 10.0;
 /// Monotonic time [ns] (`CLOCK_MONOTONIC`), the clock of every `*_ns` stamp
 /// in [`super::TargetSample`], [`super::JointSample`] and
 /// [`super::CycleInput`]. No alloc, no locks.
+#[allow(clippy::unnecessary_cast)] // time_t / c_long are not i64 everywhere
 pub fn now_ns() -> i64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
@@ -369,7 +370,7 @@ impl Loop {
                 cycle: self.cycle,
                 dropped_records: 0,
             });
-            if self.cycle % snapshot_every == 0 {
+            if self.cycle.is_multiple_of(snapshot_every) {
                 self.rt.publish_profile(
                     &self.grid,
                     self.ctrl.last_sweep(),

@@ -246,9 +246,15 @@ impl Controller {
     /// else hold = brake smoothly; (3) current λ from the elbow of the last
     /// commanded IK solution, projected on the target's elbow circle; (4)
     /// peak of the interval containing λ, with hysteresis; (5) λ moved toward
-    /// it under rate/acceleration limits and the joint-speed cap; (6) IK on
-    /// the locked branch, jerk-limited filter with velocity feed-forward;
-    /// (7) last safety net: finite, |q_i| ≤ q_max_i − margin, |Δq_i| ≤ v_max_i·dt.
+    /// it by a jerk-limited, time-optimal follower under the tuning's rate and
+    /// acceleration limits, capped further so that the swing alone uses at
+    /// most fixed fractions of each joint's velocity, acceleration and jerk
+    /// limits (from dq/dλ, d²q/dλ², d³q/dλ³ by central differences of IK), and
+    /// kept inside the interval; (6) IK on the locked branch, then the
+    /// jerk-limited 7-DOF filter with velocity and acceleration feed-forward
+    /// (a feasible reference passes through exactly, so the TCP stays on the
+    /// pose during a swing); (7) last safety net: finite,
+    /// |q_i| ≤ q_max_i − margin, |Δq_i| ≤ v_max_i·dt.
     pub fn step(
         &mut self,
         robot: &RobotModel,
@@ -303,6 +309,7 @@ impl Controller {
     }
 
     /// The target to track, or why not.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // deliberate: NaN must count as stale
     fn check_inputs(
         &self,
         tuning: &TuningParams,
