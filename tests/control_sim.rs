@@ -428,8 +428,8 @@ fn elbow_swing_keeps_the_end_effector_on_the_pose() {
             swung.to_degrees()
         );
         assert!(
-            wrap(lp.out.lambda_rad - best.lambda_rad).abs() < 0.01,
-            "did not reach the best peak"
+            wrap(lp.out.lambda_rad - best.lambda_rad).abs() < 0.011,
+            "did not reach the best peak (goals stay GOAL_END_BUFFER_RAD inside the interval)"
         );
         assert!(
             max_dp < 1e-3,

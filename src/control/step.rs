@@ -34,6 +34,9 @@ pub const SWING_ACCELERATION_FRACTION: f64 = 0.5;
 /// Fraction of each joint's jerk limit the elbow swing may use (lower: the
 /// λ̇·λ̈ and λ̇³ terms of the joint jerk are not in the estimate).
 pub const SWING_JERK_FRACTION: f64 = 0.3;
+/// How far inside its interval [rad] the λ goal is kept (peaks at an interval
+/// end lie exactly on a joint limit less the margin).
+pub const GOAL_END_BUFFER_RAD: f64 = 0.01;
 /// Step [rad] of the central differences that estimate dq/dλ and its
 /// derivatives.
 const DQ_DLAMBDA_STEP_RAD: f64 = 1e-3;
@@ -448,9 +451,13 @@ impl Controller {
         let lambda_goal = if iv.is_full_circle() {
             lambda_now + wrap_angle(goal_raw - lambda_now)
         } else {
+            // Keep the goal a little inside the interval: a peak at an end
+            // sits exactly on a joint limit less the margin, and the end moves
+            // with the pose.
+            let b = GOAL_END_BUFFER_RAD.min(0.5 * iv.width_rad());
             iv.unwrap_into(goal_raw)
                 .unwrap_or(goal_raw)
-                .clamp(iv.lo_rad, iv.hi_rad)
+                .clamp(iv.lo_rad + b, iv.hi_rad - b)
         };
 
         let (rate_cap, accel_cap, jerk_cap) =

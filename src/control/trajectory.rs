@@ -99,8 +99,11 @@ impl JointFilter {
             .copy_from_slice(&limits.acceleration_rad_s2);
         input.max_jerk.copy_from_slice(&limits.jerk_rad_s3);
         input.synchronization = Synchronization::None;
-        input.max_position = Some(DataArrayOrVec::Stack(q_box_rad));
-        input.min_position = Some(DataArrayOrVec::Stack(q_box_rad.map(|q| -q)));
+        // No rsruckig position limits: when its repair of a limit-violating
+        // profile fails it formats the whole input (allocates) and errs. The
+        // box is kept instead by clamping the target into it with a velocity
+        // from which a stop inside it is possible; the controller's final
+        // clamp covers the rest.
         let mut f = JointFilter {
             tracker: Trackig::new(None, dt_s),
             track_input: input,
@@ -220,12 +223,6 @@ impl JointFilter {
             hi[i] = hi[i].max(q_now[i]);
             lo[i] = lo[i].min(q_now[i]);
         }
-        if let Some(m) = self.track_input.max_position.as_mut() {
-            m.copy_from_slice(&hi);
-        }
-        if let Some(m) = self.track_input.min_position.as_mut() {
-            m.copy_from_slice(&lo);
-        }
         self.track_input.current_position.copy_from_slice(&q_now);
         self.track_input
             .current_velocity
@@ -234,9 +231,23 @@ impl JointFilter {
             .current_acceleration
             .copy_from_slice(&to_arr(&self.state.a_rad_s2));
         for i in 0..N {
-            self.target.position[i] = fin(q_target_rad[i], q_now[i]).clamp(lo[i], hi[i]);
-            self.target.velocity[i] = fin(v_target_rad_s[i], 0.0);
-            self.target.acceleration[i] = fin(a_target_rad_s2[i], 0.0);
+            let q = fin(q_target_rad[i], q_now[i]).clamp(lo[i], hi[i]);
+            let (am, jm) = (
+                self.track_input.max_acceleration[i],
+                self.track_input.max_jerk[i],
+            );
+            // a target velocity from which the box can still be kept, either way
+            let cap = rsruckig::brake::velocity_cap_third_order(hi[i] - q, -am, jm)
+                .min(rsruckig::brake::velocity_cap_third_order(q - lo[i], am, jm));
+            let cap = if cap.is_finite() { cap.max(0.0) } else { 0.0 };
+            let v = fin(v_target_rad_s[i], 0.0).clamp(-cap, cap);
+            self.target.position[i] = q;
+            self.target.velocity[i] = v;
+            self.target.acceleration[i] = if v == 0.0 {
+                0.0
+            } else {
+                fin(a_target_rad_s2[i], 0.0)
+            };
         }
         if self.pass_through() {
             return FilterStatus::Working;
