@@ -191,13 +191,13 @@ fn controller_step_is_allocation_free() {
     );
     assert_eq!(out.state, ControlState::Tracking);
 
-    let cycles = 6000;
+    let cycles = 12_000;
     let mut states = [0u32; 3];
     let (n, ()) = count_allocs(|| {
         for k in 0..cycles {
             now += dt_ns;
-            // from cycle 4000 on the target is streamed at 100 Hz (held in between)
-            let tk = if k >= 4000 {
+            // from cycle 4000 to 6000 the target is streamed at 100 Hz (held in between)
+            let tk = if (4000..6000).contains(&k) {
                 (k / 10 * 10) as f64 * 1e-3
             } else {
                 k as f64 * 1e-3
