@@ -24,6 +24,7 @@ die() { log "ERROR: $*"; exit 1; }
 ros_env() {
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
     export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
+    export ROS_DISTRO="${ROS_DISTRO:-jazzy}"
     export RUST_LOG="${RUST_LOG:-info,rustdds=error,ros2_client=warn}"
 }
 

@@ -56,6 +56,7 @@ run_pytest() {
     # Inside the private namespace: loopback only, so DDS stays on the host.
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
     export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+    export ROS_DISTRO="${ROS_DISTRO:-jazzy}"
     export PYTHONDONTWRITEBYTECODE=1
     # Our own timeout so that a hung DDS test can never hang CI.
     # Default: the whole suite; a first argument naming tests replaces it.

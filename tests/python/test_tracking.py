@@ -55,7 +55,11 @@ def _worst(probe, motion, pose, t0, ep):
     r_t, p_t = pose(t - t0)
     c_err = kin.pose_error(cmds[-1][1], r_t, p_t)[0] if cmds else math.nan
     lam = probe.arm_angle.since(t - 0.2, t + 0.2)
-    lam_rate = (math.degrees(lam[-1][1] - lam[0][1]) / (lam[-1][0] - lam[0][0])) if len(lam) > 1 else math.nan
+    if len(lam) > 1:
+        lw = np.unwrap([v for _, v in lam])
+        lam_rate = math.degrees(lw[-1] - lw[0]) / (lam[-1][0] - lam[0][0])
+    else:
+        lam_rate = math.nan
     return (f"worst at t = {t - t0:.2f}s: joint-state error {ep.max()*1e3:.1f} mm, the command's own error "
             f"{c_err*1e3:.1f} mm, dλ/dt ≈ {lam_rate:.0f} deg/s; probe delay up to {probe.probe_delay(t0)*1e3:.0f} ms")
 
