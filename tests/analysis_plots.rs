@@ -202,7 +202,8 @@ fn stats_plots_are_not_blank() {
     plot::plot_local_optima(&dir.join("optima.png"), &d).unwrap();
     let (w, h, rgb) = read_png(&dir.join("cdf.png"));
     assert_eq!((w, h), (900, 600));
-    let lines: [(&str, fn(u8, u8, u8) -> bool); 3] = [
+    type IsLine = fn(u8, u8, u8) -> bool;
+    let lines: [(&str, IsLine); 3] = [
         ("joint", |r, g, b| r > 180 && g < 60 && b < 60),
         ("naive", |r, g, b| g > 120 && r < 60 && b < 60),
         ("uniform", |r, g, b| b > 200 && r < 60 && g < 90),

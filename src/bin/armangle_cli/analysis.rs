@@ -32,7 +32,7 @@ fn progress_line(enabled: bool) -> impl Fn(&str, usize, usize) + Sync {
         if !enabled {
             return;
         }
-        let pct = if total == 0 { 100 } else { 100 * done / total };
+        let pct = (100 * done).checked_div(total).unwrap_or(100);
         let mut l = last.lock().unwrap_or_else(|e| e.into_inner());
         if l.0 == stage && l.1 == pct {
             return;
@@ -87,11 +87,13 @@ fn pose_arg(what: &str, s: &str, robot: &RobotModel) -> Result<TaskParams, Strin
 }
 
 fn json_out<T: Serialize>(v: &T) -> Result<(), String> {
-    println!(
-        "{}",
-        serde_json::to_string_pretty(v).map_err(|e| e.to_string())?
-    );
-    Ok(())
+    use std::io::Write;
+    let text = serde_json::to_string_pretty(v).map_err(|e| e.to_string())?;
+    // A closed pipe (`| head`) is not an error worth a panic.
+    match writeln!(std::io::stdout().lock(), "{text}") {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(format!("stdout: {e}")),
+        _ => Ok(()),
+    }
 }
 
 // ------------------------------------------------------------ plot profile
