@@ -71,7 +71,7 @@ enum PlotCmd {
     /// The path interpolates p linearly (eq. 70 read as p(s) = (1−s)·p_start + s·p_end; the
     /// periodic angles along the shorter arc), piecewise through the poses of --poses.
     ///
-    /// Example: armangle plot path --robot kuka_lwr4plus --start 0.55,0,0.5,1.4,0.7,0 --end 0.6,0.8,1.6,-0.6,1.9,0.5 --out fig11.png
+    /// Example: armangle plot path --robot kuka_lwr4plus --start 0.47,-1.7,0.8,-2.64,1.62,0.49 --end 0.7,0.82,2.34,-3.11,1.0,0.92 --out fig11.png
     Path(PlotPathArgs),
 }
 
