@@ -323,7 +323,8 @@ fn draw_profile<DB: DrawingBackend>(
         chart
             .draw_series(std::iter::once(Text::new(
                 format!("λ* = {x:.1}°, μ = {y:.4}"),
-                (x + 3.0, y + mu_max * 0.03),
+                // left of the point when it sits in the right third, so the label stays inside
+                (if x > 60.0 { x - 75.0 } else { x + 3.0 }, y + mu_max * 0.03),
                 ("sans-serif", 15).into_font().color(&RED),
             )))
             .map_err(e2s)?;

@@ -550,6 +550,13 @@ fn profile(a: ProfileArgs) -> Result<(), String> {
 mod cli_plot;
 
 fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`armangle profile ... | head`) instead of
+    // panicking inside println!.
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
