@@ -8,3 +8,4 @@
     noise_rad: 0.0                                # Gaussian noise on published positions [rad], [0, 0.1] (read-only)
     rate_hz: 1000.0                               # /joint_states and simulation rate [Hz] (read-only)
     seed: 1                                       # noise seed (read-only)
+    realtime_priority: 70                         # SCHED_FIFO priority of the sim loop, 0 = normal scheduling (read-only)

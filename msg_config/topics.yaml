@@ -61,13 +61,13 @@ srs_sim:
     name: /forward_position_controller/commands
     qos:
       reliability: best_effort
-      history_depth: 100
-      reason: "best-effort matches any writer; depth 100 (0.1 s at 1 kHz) so every command reaches the limit checks, which compare consecutive commands, even when the sim loop wakes late"
+      history_depth: 1000
+      reason: "best-effort matches any writer; depth 1000 (1 s at 1 kHz) so every command reaches the limit checks, which compare consecutive commands, even when the sim loop wakes late"
   commands_joint_trajectory:
     name: /joint_trajectory_controller/joint_trajectory
     qos:
       reliability: best_effort
-      history_depth: 100
+      history_depth: 1000
       reason: "as above: every trajectory command is checked against the limits in order"
   joint_states:
     name: /joint_states

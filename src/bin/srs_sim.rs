@@ -29,8 +29,12 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 const NODE: &str = "srs_sim";
+/// Up to this much lateness the loop catches up cycle by cycle (so short
+/// hiccups, e.g. a slow publish, do not lower the 1 kHz rate); beyond it,
+/// it re-anchors [ns].
+const MAX_CATCH_UP_NS: i64 = 20_000_000;
 const USAGE: &str = "usage: srs_sim [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\
-parameters: robot, home_deg, latency_ms, noise_rad, rate_hz, seed (see msg_config/srs_sim.params.yaml)";
+parameters: robot, home_deg, latency_ms, noise_rad, rate_hz, seed, realtime_priority (see msg_config/srs_sim.params.yaml)";
 
 fn main() {
     let args = match RosArgs::parse(std::env::args().skip(1)) {
@@ -135,9 +139,17 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let names = settings.robot.joint_names.clone();
     let hw = settings.robot.name.clone();
     let rate = settings.rate_hz;
+    let prio = settings.realtime_priority;
     let sim = std::thread::Builder::new()
         .name("srs_sim-loop".into())
-        .spawn(move || sim_loop(arm, io, names, hw, rate, &stop_sim))?;
+        .spawn(move || {
+            let rt = set_fifo(prio);
+            match &rt {
+                Ok(s) => info!("simulation loop: {s}"),
+                Err(s) => warn!("simulation loop: {s}"),
+            }
+            sim_loop(arm, io, names, hw, rate, &stop_sim)
+        })?;
 
     rt.block_on(wait_for_signal());
     info!("shutting down");
@@ -166,11 +178,32 @@ async fn wait_for_signal() {
     }
 }
 
+/// Switches the calling thread to SCHED_FIFO `prio` (0: leave it alone).
+fn set_fifo(prio: i32) -> Result<String, String> {
+    if prio <= 0 {
+        return Ok("normal scheduling (realtime_priority 0)".into());
+    }
+    let param = libc::sched_param {
+        sched_priority: prio,
+    };
+    // SAFETY: plain syscall on the calling thread with a valid parameter.
+    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+    if rc == 0 {
+        Ok(format!("SCHED_FIFO {prio}"))
+    } else {
+        Err(format!(
+            "no SCHED_FIFO ({}): normal scheduling",
+            std::io::Error::from_raw_os_error(rc)
+        ))
+    }
+}
+
 /// Counters kept by the simulation loop besides [`SimArm::violations`].
 #[derive(Default)]
 struct LoopStats {
     malformed: u64,
     last_command: Option<Joints>,
+    published: u64,
     publish_failures: u64,
 }
 
@@ -257,13 +290,16 @@ fn sim_loop(
         arm.step(dt);
         let q: [f64; 7] = arm.measured().into();
         let v: [f64; 7] = arm.velocity().into();
-        if let Err(e) = io
+        match io
             .joint_states
             .publish(convert::joint_state(&names, &q, &v))
         {
-            stats.publish_failures += 1;
-            if let Some(n) = pub_throttle.ready() {
-                warn!("joint_states publish failed: {e:?} (+{n} suppressed)");
+            Ok(()) => stats.published += 1,
+            Err(e) => {
+                stats.publish_failures += 1;
+                if let Some(n) = pub_throttle.ready() {
+                    warn!("joint_states publish failed: {e:?} (+{n} suppressed)");
+                }
             }
         }
         let now = now_ns();
@@ -294,6 +330,7 @@ fn sim_loop(
                 ("nonfinite_commands", viol.non_finite.to_string()),
                 ("malformed_commands", stats.malformed.to_string()),
                 ("max_speed_ratio", format!("{:.4}", arm.max_speed_ratio())),
+                ("joint_states_published", stats.published.to_string()),
                 ("publish_failures", stats.publish_failures.to_string()),
                 ("rate_hz", format!("{rate_hz}")),
             ];
@@ -302,8 +339,8 @@ fn sim_loop(
             ));
         }
         deadline += period_ns;
-        if now > deadline {
-            // overrun: re-anchor instead of bursting to catch up
+        if now > deadline + MAX_CATCH_UP_NS {
+            // long stall (stopped, starved): re-anchor instead of a burst
             deadline = now + period_ns;
         }
     }

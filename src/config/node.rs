@@ -392,6 +392,11 @@ pub struct SimParams {
     pub rate_hz: f64,
     /// Seed of the noise generator. Read-only. Default 1.
     pub seed: i64,
+    /// SCHED_FIFO priority of the simulation loop thread, [0, 99]; 0 =
+    /// normal scheduling. Below the controller's 80 by default: the sim
+    /// stands in for hardware and must not starve the controller. Read-only.
+    /// Default 70.
+    pub realtime_priority: i64,
 }
 
 impl Default for SimParams {
@@ -403,6 +408,7 @@ impl Default for SimParams {
             noise_rad: 0.0,
             rate_hz: 1000.0,
             seed: 1,
+            realtime_priority: 70,
         }
     }
 }
@@ -424,6 +430,8 @@ pub struct SimSettings {
     pub rate_hz: f64,
     /// Noise seed.
     pub seed: u64,
+    /// SCHED_FIFO priority of the loop thread, 0 = none.
+    pub realtime_priority: i32,
 }
 
 impl SimParams {
@@ -454,6 +462,13 @@ impl SimParams {
         in_range("latency_ms", self.latency_ms, 0.0, 64.0, "[0, 64]")?;
         in_range("noise_rad", self.noise_rad, 0.0, 0.1, "[0, 0.1]")?;
         in_range("rate_hz", self.rate_hz, 1.0, 2000.0, "[1, 2000]")?;
+        int_in_range(
+            "realtime_priority",
+            self.realtime_priority,
+            0,
+            99,
+            "[0, 99]",
+        )?;
         Ok(())
     }
 
@@ -484,6 +499,7 @@ impl SimParams {
             noise_rad: self.noise_rad,
             rate_hz: self.rate_hz,
             seed: self.seed as u64,
+            realtime_priority: self.realtime_priority as i32,
         })
     }
 }
