@@ -57,6 +57,21 @@ fn topics_yaml_validates() {
     assert!(TopicsConfig::from_yaml(armangle::config::topics::BUILTIN_TOPICS, "builtin").is_ok());
 }
 
+/// Without the ROS loader: the `/**` section deserializes into the typed
+/// parameters (unknown names refused) and validates.
+#[test]
+fn params_files_parse_as_typed_config() {
+    fn section(f: &str) -> serde_yaml::Value {
+        let text = std::fs::read_to_string(config_dir().join(f)).unwrap();
+        let doc: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+        doc["/**"]["ros__parameters"].clone()
+    }
+    let p: NodeParams = serde_yaml::from_value(section("armangle_node.params.yaml")).unwrap();
+    p.validate().unwrap();
+    let s: SimParams = serde_yaml::from_value(section("srs_sim.params.yaml")).unwrap();
+    s.validate().unwrap();
+}
+
 #[cfg(feature = "ros")]
 mod params_files {
     use super::*;
