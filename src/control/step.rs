@@ -41,6 +41,10 @@ pub const GOAL_END_BUFFER_RAD: f64 = 0.01;
 /// derivatives.
 const DQ_DLAMBDA_STEP_RAD: f64 = 1e-3;
 
+/// After a joint-state gap, a measured joint farther than this [rad] from the
+/// command re-locks the controller onto the measured joints (as at start-up).
+pub const RESYNC_THRESHOLD_RAD: f64 = 0.5 * core::f64::consts::PI / 180.0;
+
 /// Counters of rare events, for diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct ControllerStats {
@@ -53,6 +57,8 @@ pub struct ControllerStats {
     pub clamped_position: u64,
     /// Of those, cycles in which some joint stepped faster than v_max.
     pub clamped_velocity: u64,
+    /// Re-locks onto the measured joints after a joint-state gap.
+    pub resyncs: u64,
     /// Cycles in which rsruckig failed and the fallback step was used.
     pub filter_fallbacks: u64,
     /// Cycles in which the current λ was inadmissible and moved to the
@@ -87,6 +93,8 @@ pub struct Controller {
     sweep: SweepResult,
     sweep_valid: bool,
     last_target_seq: u64,
+    /// The previous cycle had no fresh joint state.
+    joints_were_stale: bool,
     stats: ControllerStats,
 }
 
@@ -190,6 +198,7 @@ impl Controller {
             sweep: SweepResult::default(),
             sweep_valid: false,
             last_target_seq: 0,
+            joints_were_stale: false,
             stats: ControllerStats::default(),
         }
     }
@@ -271,6 +280,21 @@ impl Controller {
         if let Some(t) = &input.target {
             self.last_target_seq = t.seq;
         }
+        // After a joint-state gap (driver or simulator restart, cable, ...)
+        // the arm may be far from the last command: re-lock onto the measured
+        // joints as at start-up, so the next command starts where the arm is.
+        let fresh = input.joints.filter(|js| {
+            age_s(input.now_ns, js.received_ns) <= tuning.joint_state_timeout_s
+                && js.q_rad.iter().all(|v| v.is_finite())
+        });
+        if let (true, Some(js)) = (self.joints_were_stale && self.branch.is_some(), fresh) {
+            let q = self.filter.state().q_rad;
+            if (0..7).any(|i| (js.q_rad[i] - q[i]).abs() > RESYNC_THRESHOLD_RAD) {
+                self.branch = None;
+                self.stats.resyncs += 1;
+            }
+        }
+        self.joints_were_stale = fresh.is_none();
         let Some(branch) = self.branch.or_else(|| self.start_up(robot, input)) else {
             self.fill_waiting(out);
             return;

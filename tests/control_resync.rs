@@ -1,0 +1,89 @@
+//! After a joint-state gap (a driver or simulator restart) the controller
+//! re-locks onto the measured joints: the first command after the gap is
+//! where the arm is, not where the old command was.
+
+use armangle::control::step::Controller;
+use armangle::control::*;
+use armangle::kinematics::*;
+
+#[test]
+fn restart_of_the_arm_relocks_without_a_jump() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let tuning = TuningParams::default();
+    let mut c = Controller::new(&robot, SafetyParams::default());
+    let mut out = CycleOutput::default();
+    let q0 = Joints::from([0.3, 0.6, -0.2, -1.2, 0.4, 0.9, 0.1]);
+    let target = reference::chain(
+        &robot,
+        &Joints::from([0.35, 0.55, -0.2, -1.25, 0.4, 0.95, 0.1]),
+    )
+    .t_base_tcp;
+    let mut seq = 0;
+    let mut run = |c: &mut Controller, k: i64, q: Option<Joints>, out: &mut CycleOutput| {
+        seq += 1;
+        let now = k * 1_000_000;
+        let input = CycleInput {
+            now_ns: now,
+            target: Some(TargetSample {
+                t_base_tcp: target,
+                received_ns: now,
+                seq,
+            }),
+            joints: q.map(|q| JointSample {
+                q_rad: q,
+                received_ns: now,
+                seq,
+            }),
+        };
+        c.step(&robot, &grid, &tuning, &input, out);
+    };
+    for k in 0..500 {
+        run(&mut c, k, Some(q0), &mut out);
+    }
+    assert_eq!(out.state, ControlState::Tracking);
+    // the arm restarts at its home while no joint states arrive for 300 ms
+    for k in 500..800 {
+        run(&mut c, k, None, &mut out);
+    }
+    assert_eq!(
+        out.state,
+        ControlState::Holding(HoldReason::StaleJointState)
+    );
+    let home = Joints::from([
+        0.0,
+        30f64.to_radians(),
+        0.0,
+        -60f64.to_radians(),
+        0.0,
+        60f64.to_radians(),
+        0.0,
+    ]);
+    run(&mut c, 800, Some(home), &mut out);
+    let cmd = out.command_rad.unwrap();
+    // at most one cycle's motion away from the measured joints
+    for i in 0..7 {
+        assert!(
+            (cmd[i] - home[i]).abs() <= robot.limits.velocity_rad_s[i] * 1e-3,
+            "first command after the gap {cmd:?} is not at the measured {home:?}"
+        );
+    }
+    assert_eq!(c.stats().resyncs, 1);
+    // and it keeps going from there, smoothly
+    let mut prev = cmd;
+    for k in 801..3000 {
+        run(&mut c, k, Some(prev), &mut out);
+        let q = out.command_rad.unwrap();
+        for i in 0..7 {
+            assert!((q[i] - prev[i]).abs() <= robot.limits.velocity_rad_s[i] * 1e-3 * (1.0 + 1e-9));
+        }
+        prev = q;
+    }
+    assert_eq!(out.state, ControlState::Tracking);
+    // a short gap while the arm follows the (braking) commands does not re-lock
+    for k in 3000..3200 {
+        run(&mut c, k, None, &mut out);
+    }
+    run(&mut c, 3200, Some(out.command_rad.unwrap()), &mut out);
+    assert_eq!(c.stats().resyncs, 1);
+}
