@@ -40,7 +40,7 @@ pub mod analysis;
 pub mod config;
 pub mod control;
 pub mod kinematics;
-pub mod sim;
-pub mod viz;
 #[cfg(feature = "ros")]
 pub mod ros;
+pub mod sim;
+pub mod viz;

@@ -96,7 +96,10 @@ pub struct SafetyParams {
 
 impl Default for SafetyParams {
     fn default() -> Self {
-        SafetyParams { limit_margin_rad: 2f64.to_radians(), cycle_period_s: 0.001 }
+        SafetyParams {
+            limit_margin_rad: 2f64.to_radians(),
+            cycle_period_s: 0.001,
+        }
     }
 }
 
@@ -134,9 +137,13 @@ impl ControlState {
             ControlState::Tracking => "tracking",
             ControlState::Holding(HoldReason::NoTarget) => "holding: no target yet",
             ControlState::Holding(HoldReason::StaleTarget) => "holding: stale target",
-            ControlState::Holding(HoldReason::StaleJointState) => "holding: joint states missing or stale",
+            ControlState::Holding(HoldReason::StaleJointState) => {
+                "holding: joint states missing or stale"
+            }
             ControlState::Holding(HoldReason::Unreachable(_)) => "holding: target unreachable",
-            ControlState::Holding(HoldReason::NoAdmissibleArmAngle) => "holding: no admissible arm angle",
+            ControlState::Holding(HoldReason::NoAdmissibleArmAngle) => {
+                "holding: no admissible arm angle"
+            }
         }
     }
 }

@@ -150,7 +150,11 @@ impl ParamSchema for SimParams {
             Some((1.0, 2000.0)),
         ),
         ("seed", "noise seed", None),
-        ("realtime_priority", "SCHED_FIFO priority of the simulation loop, 0 = normal scheduling, [0, 99]", Some((0.0, 99.0))),
+        (
+            "realtime_priority",
+            "SCHED_FIFO priority of the simulation loop, 0 = normal scheduling, [0, 99]",
+            Some((0.0, 99.0)),
+        ),
     ];
     fn check(&self) -> Result<(), NodeConfigError> {
         SimParams::check(self)
