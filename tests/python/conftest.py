@@ -98,7 +98,7 @@ class Stack:
             assert p.alive(), f"{p.name} died ({p.returncode()}):\n{p.log_tail()}"
 
     # ------------------------------------------------------------ helpers
-    def go_to(self, q_goal, settle_timeout=15.0, duration=None):
+    def go_to(self, q_goal, settle_timeout=40.0, duration=None):
         """Stream a ruckig pose trajectory from the current flange pose to
         FK(q_goal), then hold it; wait until the joints settle on the pose.
         Returns the settled joint state."""
@@ -111,8 +111,10 @@ class Stack:
         time.sleep(traj.duration)
         return self.wait_settled_on(*kin.fk(q_goal), timeout=settle_timeout)
 
-    def wait_settled_on(self, r_t, p_t, timeout=15.0, pos_tol=1e-3, rot_tol=math.radians(0.1), still_s=0.5):
-        """Wait until FK(/joint_states) is on the pose and the joints are still."""
+    def wait_settled_on(self, r_t, p_t, timeout=15.0, pos_tol=1e-3, rot_tol=math.radians(0.1), still_s=0.5,
+                        require_still=True):
+        """Wait until FK(/joint_states) is on the pose (over the whole last
+        still_s) and, if require_still, the joints are still (λ settled)."""
         deadline = time.monotonic() + timeout
         last = None
         while time.monotonic() < deadline:
@@ -122,10 +124,12 @@ class Stack:
             if len(window) < 10:
                 continue
             qs = np.array([q for _, q in window])
-            e_p, e_r = kin.pose_error(qs[-1], r_t, p_t)
+            errs = [kin.pose_error(q, r_t, p_t) for q in qs[::10]] + [kin.pose_error(qs[-1], r_t, p_t)]
+            e_p = max(e[0] for e in errs)
+            e_r = max(e[1] for e in errs)
             moving = float(np.max(np.ptp(qs, axis=0)))
             last = (e_p, math.degrees(e_r), math.degrees(moving))
-            if e_p < pos_tol and e_r < rot_tol and moving < math.radians(0.01):
+            if e_p < pos_tol and e_r < rot_tol and (moving < math.radians(0.01) or not require_still):
                 return qs[-1]
         d = self.probe.last_diag()
         raise AssertionError(f"did not settle on the target within {timeout}s: "

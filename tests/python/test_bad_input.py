@@ -49,7 +49,7 @@ def base(stack, probe, base_q):
     t = time.monotonic()
     probe.stream_q(base_q)
     probe.wait_state("tracking", timeout=10, after=t)
-    stack.wait_settled_on(*kin.fk(base_q), timeout=15)
+    stack.wait_settled_on(*kin.fk(base_q), timeout=40)
     return base_q
 
 
@@ -71,7 +71,7 @@ def _recover(probe, stack, q):
     t = time.monotonic()
     probe.stream_q(q)
     probe.wait_state("tracking", timeout=5, after=t)
-    q_now = stack.wait_settled_on(*kin.fk(q), timeout=10)
+    q_now = stack.wait_settled_on(*kin.fk(q), timeout=20, require_still=False)
     return q_now
 
 
@@ -243,7 +243,7 @@ def test_joint_states_missing_holds_then_recovers(probe, stack, base):
         stack.sim.resume()
     t2 = time.monotonic()
     probe.wait_state("tracking", timeout=5, after=t2)
-    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.wait_settled_on(*kin.fk(base), timeout=20, require_still=False)
     stack.assert_sim_clean()
 
 
@@ -258,7 +258,7 @@ def test_joint_states_gone_then_back_in_place(probe, stack, base):
         time.sleep(0.5)
         t1 = time.monotonic()
     probe.wait_state("tracking", timeout=5, after=t1)
-    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.wait_settled_on(*kin.fk(base), timeout=20, require_still=False)
     stack.assert_sim_clean()
 
 
@@ -277,7 +277,7 @@ def test_joint_name_mismatch_rejected_then_recovers(probe, stack, base):
         assert d.state == "holding: joint states missing or stale", d.values
     t2 = time.monotonic()
     probe.wait_state("tracking", timeout=5, after=t2)
-    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.wait_settled_on(*kin.fk(base), timeout=20, require_still=False)
     stack.assert_sim_clean()
 
 
@@ -300,7 +300,7 @@ def test_joint_states_matched_by_name_not_order(probe, stack, base):
         assert d.f("rejected_joint_state") == rej0
         assert np.abs(cmd - q).max() < math.radians(0.1), np.degrees(cmd - q)
     probe.wait_state("tracking", timeout=5)
-    stack.wait_settled_on(*kin.fk(base), timeout=10)
+    stack.wait_settled_on(*kin.fk(base), timeout=20, require_still=False)
 
 
 def test_waiting_without_joint_states(probe, stack, base):

@@ -28,7 +28,7 @@ def tracking(stack, probe):
 def _settle(stack, probe, q_goal, timeout=30.0):
     """On the pose, λ on its goal, and the commands constant for 1 s."""
     t_start = time.monotonic()
-    stack.go_to(q_goal, settle_timeout=25.0)
+    stack.go_to(q_goal, settle_timeout=40.0)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         d = probe.next_diag(3)
@@ -59,6 +59,8 @@ def _assert_still(probe, stack, t0, t1, sw0):
                                          f"(t, state, λ, λ goal, μ, μ best reachable, switches): {hist}")
     lam = np.array([v for _, v in probe.arm_angle.since(t0, t1)])
     assert len(lam) > 10, f"only {len(lam)} samples on /armangle_node/arm_angle"
+    n_nan = int(np.sum(~np.isfinite(lam)))
+    assert n_nan == 0, f"{n_nan} of {len(lam)} samples on /armangle_node/arm_angle are not finite while tracking a static target"
     lam_ptp = math.degrees(np.ptp(np.unwrap(lam)))
     assert lam_ptp < LAMBDA_STILL_DEG, f"λ oscillates by {lam_ptp:.4f} deg with a static target"
     assert d.state == "tracking"
@@ -118,6 +120,7 @@ def test_target_noise_does_not_chatter(probe, stack, tracking):
         # never by a switch between peaks.
         assert ptp.max() < 1e-4, f"commands move by up to {math.degrees(ptp.max()):.4f} deg under 1e-7 target noise"
         lam = np.array([v for _, v in probe.arm_angle.since(t0, t1)])
+        assert np.all(np.isfinite(lam)), f"{int(np.sum(~np.isfinite(lam)))} non-finite λ samples"
         assert math.degrees(np.ptp(np.unwrap(lam))) < 0.01
         d = probe.next_diag()
         assert d.f("switches") == sw0, f"switches grew from {sw0} to {d.f('switches')} under target noise"

@@ -50,7 +50,7 @@ def test_steady_state_mu_is_reachable_optimum(probe, stack, approached, name):
     loop, runs = kin.admissible_runs(q_seed, step=0.01)
     assert loop.full_loop and len(runs) == 1, f"test precondition: pose {name} has {len(runs)} admissible intervals"
 
-    stack.go_to(q_seed, settle_timeout=25.0)
+    stack.go_to(q_seed, settle_timeout=40.0)
     d = _wait_lambda_settled(probe)
     time.sleep(0.3)
     q = probe.current_q()

@@ -32,7 +32,8 @@ def _track(probe, stack, segments, settle_s=3.0):
     # not count as the robot's lag.
     motion = probe.js_stamped.since(t0, t0 + total)
     r_end, p_end = pose(total)
-    q_final = stack.wait_settled_on(r_end, p_end, timeout=settle_s + 10.0)
+    # The pose must be reached; λ may still travel in the null space.
+    q_final = stack.wait_settled_on(r_end, p_end, timeout=settle_s + 10.0, require_still=False)
     return motion, pose, t0, total, q_final
 
 
@@ -122,7 +123,7 @@ def test_tracks_a_pure_rotation_and_a_pure_translation(probe, stack):
 
 def test_static_target_reached_exactly(probe, stack):
     q_goal = poses.rad(poses.TOUR_DEG[1])
-    q = stack.go_to(q_goal)
+    q = stack.go_to(q_goal)  # (waits for λ to settle too)
     e_p, e_r = kin.pose_error(q, *kin.fk(q_goal))
     assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG
     # The commands agree with the joint states once settled (srs_sim without
