@@ -127,6 +127,14 @@ impl SimArm {
     /// (counting violations) and queues it behind the latency. A non-finite
     /// command is counted and ignored. No alloc.
     pub fn command(&mut self, q_cmd_rad: &Joints) {
+        self.command_after(q_cmd_rad, 1)
+    }
+
+    /// As [`SimArm::command`] for a command sent `periods` (≥ 1) nominal
+    /// periods after the previous one received (the sender's cycle count:
+    /// commands lost in between do not make the next one look too fast).
+    pub fn command_after(&mut self, q_cmd_rad: &Joints, periods: u64) {
+        let periods = periods.max(1) as f64;
         self.commands += 1;
         if !q_cmd_rad.iter().all(|v| v.is_finite()) {
             self.violations.non_finite += 1;
@@ -138,7 +146,7 @@ impl SimArm {
         if let Some(prev) = self.last_received {
             let mut bad = false;
             for i in 0..7 {
-                let speed = (q_cmd_rad[i] - prev[i]).abs() / self.cfg.nominal_period_s;
+                let speed = (q_cmd_rad[i] - prev[i]).abs() / (self.cfg.nominal_period_s * periods);
                 let ratio = speed / self.v_max_rad_s[i];
                 self.max_speed_ratio = self.max_speed_ratio.max(ratio);
                 bad |= ratio > 1.0 + VELOCITY_TOLERANCE_REL;
@@ -277,6 +285,22 @@ mod tests {
         assert_eq!(s.violations().position, 1);
         s.command(&Joints::repeat(f64::NAN));
         assert_eq!(s.violations().non_finite, 1);
+    }
+
+    #[test]
+    fn lost_commands_do_not_count_as_fast_ones() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut s = SimArm::new(&robot, SimConfig::default());
+        let mut q = s.position();
+        s.command_after(&q, 1);
+        // two cycles' worth of motion, sent two cycles later (one lost)
+        q[2] += robot.limits.velocity_rad_s[2] * 0.001 * 1.9;
+        s.command_after(&q, 2);
+        assert_eq!(s.violations().total(), 0);
+        // the same step within one cycle is too fast
+        q[2] += robot.limits.velocity_rad_s[2] * 0.001 * 1.9;
+        s.command_after(&q, 1);
+        assert_eq!(s.violations().velocity, 1);
     }
 
     #[test]

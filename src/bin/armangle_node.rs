@@ -470,10 +470,16 @@ fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop
         }
         // every cycle's command, in order
         while let Ok(rec) = ring.records.pop() {
-            if let Some(q) = rec.output.command_rad {
+            // Without fresh joint states the arm (or its driver) may have
+            // restarted elsewhere: send nothing rather than a stale hold —
+            // a position controller keeps its last command anyway, and the
+            // controller re-locks onto the measured joints when they return.
+            let joints_stale =
+                rec.output.state == ControlState::Holding(HoldReason::StaleJointState);
+            if let (Some(q), false) = (rec.output.command_rad, joints_stale) {
                 let r = match (&out.commands_array, &out.commands_traj) {
                     (Some(p), _) => p
-                        .publish(convert::command_multi_array(&q))
+                        .publish(convert::command_multi_array(&q, rec.cycle))
                         .map_err(|e| format!("{e:?}")),
                     (None, Some(p)) => p
                         .publish(convert::command_trajectory(
@@ -514,10 +520,16 @@ fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop
         let Some(rec) = last else { continue };
         if now >= next_tel {
             next_tel = now + ctx.telemetry_period_ns;
-            let _ = out
-                .arm_angle
-                .publish(convert::float64(rec.output.lambda_rad));
-            let _ = out.manipulability.publish(convert::float64(rec.output.mu));
+            // λ is undefined while holding without a target frame: publish
+            // only defined values (the state says why on /diagnostics).
+            if rec.output.lambda_rad.is_finite() {
+                let _ = out
+                    .arm_angle
+                    .publish(convert::float64(rec.output.lambda_rad));
+            }
+            if rec.output.mu.is_finite() {
+                let _ = out.manipulability.publish(convert::float64(rec.output.mu));
+            }
         }
         if now >= next_prof {
             if let Some(m) = profile_pending.take() {

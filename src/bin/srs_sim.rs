@@ -202,6 +202,8 @@ fn set_fifo(prio: i32) -> Result<String, String> {
 #[derive(Default)]
 struct LoopStats {
     malformed: u64,
+    /// Control cycle of the last tagged command received.
+    last_cycle: Option<u64>,
     last_command: Option<Joints>,
     published: u64,
     publish_failures: u64,
@@ -210,9 +212,19 @@ struct LoopStats {
 fn feed(
     arm: &mut SimArm,
     r: Result<[f64; 7], CommandRejection>,
+    cycle: Option<u64>,
     stats: &mut LoopStats,
     throttle: &mut Throttle,
 ) {
+    // Sender cycles since the previous command received (1 when untagged):
+    // a lost message must not make the next one look too fast.
+    let periods = match (cycle, stats.last_cycle) {
+        (Some(c), Some(p)) if c > p => c - p,
+        _ => 1,
+    };
+    if cycle.is_some() {
+        stats.last_cycle = cycle;
+    }
     let before = arm.violations();
     let q = match r {
         Ok(q) => Joints::from(q),
@@ -230,7 +242,7 @@ fn feed(
         .last_command
         .replace(q)
         .unwrap_or_else(|| arm.position());
-    arm.command(&q);
+    arm.command_after(&q, periods);
     let after = arm.violations();
     if after != before {
         if let Some(n) = throttle.ready() {
@@ -275,6 +287,7 @@ fn sim_loop(
             feed(
                 &mut arm,
                 convert::joints_from_multi_array(&m),
+                convert::command_cycle(&m),
                 &mut stats,
                 &mut cmd_throttle,
             );
@@ -283,6 +296,7 @@ fn sim_loop(
             feed(
                 &mut arm,
                 convert::joints_from_trajectory(&m, &names),
+                None,
                 &mut stats,
                 &mut cmd_throttle,
             );

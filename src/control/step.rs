@@ -360,7 +360,10 @@ impl Controller {
         self.q_des_prev = None;
         self.v_des_prev = None;
         self.lambda_filter.reset();
-        self.selector.reset();
+        // The selector keeps its tracked peak: after a short hold (a late
+        // joint state, a stale target) the node goes on with the same peak
+        // instead of re-acquiring the best one and swinging the elbow
+        // without hysteresis.
         let q = self.filter.state().q_rad;
         let inside = (0..7).all(|i| q[i].abs() <= self.q_box_rad[i]);
         let st = if inside {

@@ -209,13 +209,38 @@ pub fn joint_state(names: &[String; 7], q: &[f64; 7], v: &[f64; 7]) -> JointStat
 
 // ---------------------------------------------------------------- commands
 
-/// Joint command → `std_msgs/Float64MultiArray` (7 values in A1..A7 order,
-/// empty layout, as forward_command_controller expects).
-pub fn command_multi_array(q: &Joints) -> Float64MultiArray {
+/// Joint command → `std_msgs/Float64MultiArray`: 7 values in A1..A7 order
+/// (what forward_command_controller reads; it ignores the layout), and one
+/// layout dimension `{label: "cycle=<n>", size: 7, stride: 7}` naming the
+/// control cycle it came from, so a receiver that misses messages (best-effort
+/// transport) can still judge the velocity between the ones it got.
+pub fn command_multi_array(q: &Joints, cycle: u64) -> Float64MultiArray {
     Float64MultiArray {
-        layout: MultiArrayLayout::default(),
+        layout: MultiArrayLayout {
+            dim: vec![MultiArrayDimension {
+                label: format!("{CYCLE_LABEL_PREFIX}{cycle}"),
+                size: 7,
+                stride: 7,
+            }],
+            data_offset: 0,
+        },
         data: q.iter().copied().collect(),
     }
+}
+
+/// Prefix of the command layout label that carries the control cycle.
+pub const CYCLE_LABEL_PREFIX: &str = "cycle=";
+
+/// The control cycle named by a command's layout (see
+/// [`command_multi_array`]), if any.
+pub fn command_cycle(msg: &Float64MultiArray) -> Option<u64> {
+    msg.layout
+        .dim
+        .first()?
+        .label
+        .strip_prefix(CYCLE_LABEL_PREFIX)?
+        .parse()
+        .ok()
 }
 
 /// Joint command → `trajectory_msgs/JointTrajectory` with one point reached
@@ -476,6 +501,22 @@ pub fn parameter_to_yaml(p: &ParameterValue) -> Option<Value> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn commands_carry_their_cycle() {
+        let q = Joints::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
+        let m = command_multi_array(&q, 123_456);
+        assert_eq!(m.data.len(), 7);
+        assert_eq!(command_cycle(&m), Some(123_456));
+        assert_eq!(joints_from_multi_array(&m).unwrap()[6], 0.7);
+        assert_eq!(
+            command_cycle(&Float64MultiArray {
+                layout: MultiArrayLayout::default(),
+                data: vec![]
+            }),
+            None
+        );
+    }
 
     fn pose(frame: &str, q: [f64; 4]) -> PoseStamped {
         PoseStamped {
