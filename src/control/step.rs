@@ -41,6 +41,13 @@ pub const GOAL_END_BUFFER_RAD: f64 = 0.01;
 /// derivatives.
 const DQ_DLAMBDA_STEP_RAD: f64 = 1e-3;
 
+/// Target samples further apart than this [ns] are not interpolated.
+pub const INTERP_MAX_PERIOD_NS: i64 = 100_000_000;
+/// Target steps longer than this [m] are jumps, not a stream.
+pub const INTERP_MAX_STEP_M: f64 = 0.05;
+/// Target rotations larger than this [rad] are jumps, not a stream.
+pub const INTERP_MAX_STEP_RAD: f64 = 0.2;
+
 /// After a joint-state gap, a measured joint farther than this [rad] from the
 /// command re-locks the controller onto the measured joints (as at start-up).
 pub const RESYNC_THRESHOLD_RAD: f64 = 0.5 * core::f64::consts::PI / 180.0;
@@ -95,6 +102,9 @@ pub struct Controller {
     last_target_seq: u64,
     /// The previous cycle had no fresh joint state.
     joints_were_stale: bool,
+    /// The newest target sample and the one before (for interpolation).
+    target_cur: Option<TargetSample>,
+    target_prev: Option<TargetSample>,
     stats: ControllerStats,
 }
 
@@ -199,6 +209,8 @@ impl Controller {
             sweep_valid: false,
             last_target_seq: 0,
             joints_were_stale: false,
+            target_cur: None,
+            target_prev: None,
             stats: ControllerStats::default(),
         }
     }
@@ -303,6 +315,7 @@ impl Controller {
 
         let result = self
             .check_inputs(&tuning, input)
+            .map(|t| self.interpolate_target(input.now_ns, t))
             .and_then(|t| self.track(robot, grid, &tuning, input.now_ns, &t, branch));
         let (state, plan) = match result {
             Ok(plan) => (ControlState::Tracking, Some(plan)),
@@ -352,6 +365,44 @@ impl Controller {
             return Err(HoldReason::StaleTarget);
         }
         Ok(t)
+    }
+
+    /// Targets arriving slower than the cycle (a planner at 100 Hz, say) are
+    /// a staircase in time; the filter would lag behind its steps. Between
+    /// two samples of a stream the target is therefore interpolated (lerp of
+    /// the position, slerp of the rotation) from the previous sample to the
+    /// newest over one sample period — a delay of one period (10 ms at
+    /// 100 Hz), exact at the end of a motion, and a no-op at 1 kHz. A jump
+    /// (over [`INTERP_MAX_STEP_M`] or [`INTERP_MAX_STEP_RAD`]) or a gap over
+    /// [`INTERP_MAX_PERIOD_NS`] is taken as it is. No alloc.
+    fn interpolate_target(&mut self, now_ns: i64, t: TargetSample) -> TargetSample {
+        if self.target_cur.is_none_or(|c| c.seq != t.seq) {
+            self.target_prev = self.target_cur;
+            self.target_cur = Some(t);
+        }
+        let Some(prev) = self.target_prev else {
+            return t;
+        };
+        let period_ns = t.received_ns - prev.received_ns;
+        let dp = (t.t_base_tcp.translation.vector - prev.t_base_tcp.translation.vector).norm();
+        let dr = prev.t_base_tcp.rotation.angle_to(&t.t_base_tcp.rotation);
+        if !(period_ns > 0
+            && period_ns <= INTERP_MAX_PERIOD_NS
+            && dp <= INTERP_MAX_STEP_M
+            && dr <= INTERP_MAX_STEP_RAD)
+        {
+            return t;
+        }
+        let alpha = ((now_ns - t.received_ns) as f64 / period_ns as f64).clamp(0.0, 1.0);
+        let (a, b) = (&prev.t_base_tcp, &t.t_base_tcp);
+        let Some(rot) = a.rotation.try_slerp(&b.rotation, alpha, 1e-12) else {
+            return t;
+        };
+        let pos = a.translation.vector.lerp(&b.translation.vector, alpha);
+        TargetSample {
+            t_base_tcp: nalgebra::Isometry3::from_parts(pos.into(), rot),
+            ..t
+        }
     }
 
     /// Holding: brake smoothly (or, if the command lies in the margin band,
