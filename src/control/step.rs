@@ -48,6 +48,10 @@ pub const INTERP_MAX_STEP_M: f64 = 0.05;
 /// Target rotations larger than this [rad] are jumps, not a stream.
 pub const INTERP_MAX_STEP_RAD: f64 = 0.2;
 
+/// A joint-state gap at least this long [ns] (a restart, not a late
+/// delivery) lets the controller re-lock onto the measured joints.
+pub const RESYNC_MIN_GAP_NS: i64 = 500_000_000;
+
 /// After a joint-state gap, a measured joint farther than this [rad] from the
 /// command re-locks the controller onto the measured joints (as at start-up).
 pub const RESYNC_THRESHOLD_RAD: f64 = 0.5 * core::f64::consts::PI / 180.0;
@@ -100,8 +104,8 @@ pub struct Controller {
     sweep: SweepResult,
     sweep_valid: bool,
     last_target_seq: u64,
-    /// The previous cycle had no fresh joint state.
-    joints_were_stale: bool,
+    /// Since when [ns] no fresh joint state has arrived (`None`: fresh now).
+    stale_since_ns: Option<i64>,
     /// The newest target sample and the one before (for interpolation).
     target_cur: Option<TargetSample>,
     target_prev: Option<TargetSample>,
@@ -208,7 +212,7 @@ impl Controller {
             sweep: SweepResult::default(),
             sweep_valid: false,
             last_target_seq: 0,
-            joints_were_stale: false,
+            stale_since_ns: None,
             target_cur: None,
             target_prev: None,
             stats: ControllerStats::default(),
@@ -299,14 +303,24 @@ impl Controller {
             age_s(input.now_ns, js.received_ns) <= tuning.joint_state_timeout_s
                 && js.q_rad.iter().all(|v| v.is_finite())
         });
-        if let (true, Some(js)) = (self.joints_were_stale && self.branch.is_some(), fresh) {
+        // Only a gap of restart length counts: after a brief late delivery the
+        // measured joints lag the commands, and re-locking there would step
+        // the command backwards.
+        let gap_ns = self
+            .stale_since_ns
+            .map_or(0, |t0| input.now_ns.saturating_sub(t0));
+        if let (true, Some(js)) = (gap_ns >= RESYNC_MIN_GAP_NS && self.branch.is_some(), fresh) {
             let q = self.filter.state().q_rad;
             if (0..7).any(|i| (js.q_rad[i] - q[i]).abs() > RESYNC_THRESHOLD_RAD) {
                 self.branch = None;
                 self.stats.resyncs += 1;
             }
         }
-        self.joints_were_stale = fresh.is_none();
+        self.stale_since_ns = match (fresh, self.stale_since_ns) {
+            (Some(_), _) => None,
+            (None, Some(t0)) => Some(t0),
+            (None, None) => Some(input.now_ns),
+        };
         let Some(branch) = self.branch.or_else(|| self.start_up(robot, input)) else {
             self.fill_waiting(out);
             return;
