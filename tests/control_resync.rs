@@ -42,8 +42,8 @@ fn restart_of_the_arm_relocks_without_a_jump() {
         run(&mut c, k, Some(q0), &mut out);
     }
     assert_eq!(out.state, ControlState::Tracking);
-    // the arm restarts at its home while no joint states arrive for 600 ms
-    for k in 500..1100 {
+    // the arm restarts at its home while no joint states arrive for 300 ms
+    for k in 500..800 {
         run(&mut c, k, None, &mut out);
     }
     assert_eq!(
@@ -59,7 +59,7 @@ fn restart_of_the_arm_relocks_without_a_jump() {
         60f64.to_radians(),
         0.0,
     ]);
-    run(&mut c, 1100, Some(home), &mut out);
+    run(&mut c, 800, Some(home), &mut out);
     let cmd = out.command_rad.unwrap();
     // at most one cycle's motion away from the measured joints
     for i in 0..7 {
@@ -71,7 +71,7 @@ fn restart_of_the_arm_relocks_without_a_jump() {
     assert_eq!(c.stats().resyncs, 1);
     // and it keeps going from there, smoothly
     let mut prev = cmd;
-    for k in 1101..3000 {
+    for k in 801..3000 {
         run(&mut c, k, Some(prev), &mut out);
         let q = out.command_rad.unwrap();
         for i in 0..7 {
@@ -81,9 +81,9 @@ fn restart_of_the_arm_relocks_without_a_jump() {
     }
     assert_eq!(out.state, ControlState::Tracking);
     // a short gap while the arm follows the (braking) commands does not re-lock
-    for k in 3000..3200 {
+    for k in 3000..3150 {
         run(&mut c, k, None, &mut out);
     }
-    run(&mut c, 3200, Some(out.command_rad.unwrap()), &mut out);
+    run(&mut c, 3150, Some(out.command_rad.unwrap()), &mut out);
     assert_eq!(c.stats().resyncs, 1);
 }

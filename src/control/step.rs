@@ -50,7 +50,7 @@ pub const INTERP_MAX_STEP_RAD: f64 = 0.2;
 
 /// A joint-state gap at least this long [ns] (a restart, not a late
 /// delivery) lets the controller re-lock onto the measured joints.
-pub const RESYNC_MIN_GAP_NS: i64 = 500_000_000;
+pub const RESYNC_MIN_GAP_NS: i64 = 200_000_000;
 
 /// After a joint-state gap, a measured joint farther than this [rad] from the
 /// command re-locks the controller onto the measured joints (as at start-up).
