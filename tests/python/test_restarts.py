@@ -26,11 +26,18 @@ def tracking(stack, probe):
     return True
 
 
-def _assert_smooth(cmds, what):
+def _assert_smooth(cmds, what, times=None):
+    """Consecutive commands within the velocity limits; with receive times,
+    over the time between them (the node sends nothing while joint states
+    are stale, and re-locks onto the measured joints afterwards)."""
     if len(cmds) < 2:
         return
     steps = np.abs(np.diff(cmds, axis=0))
-    worst = np.max(steps / STEP_TOL, axis=1)
+    tol = STEP_TOL
+    if times is not None:
+        dt = np.diff(np.asarray(times))[:, None]
+        tol = np.maximum(STEP_TOL, kin.VEL_LIMIT * (dt + 0.002) * 1.05)
+    worst = np.max(steps / tol, axis=1)
     k = int(np.argmax(worst))
     assert worst[k] <= 1.0, (f"{what}: command jump of {np.degrees(steps[k]).round(3).tolist()} deg "
                              f"between consecutive commands #{k} and #{k+1}")
@@ -73,7 +80,8 @@ def test_restart_sim_under_running_node(probe, stack, tracking):
                                      f"joint state: {np.degrees(cmd).round(2).tolist()} vs {np.degrees(q_then).round(2).tolist()}")
     probe.wait_state("tracking", timeout=5, after=t_js)
     stack.wait_settled_on(*kin.fk(q_away), timeout=20, require_still=False)
-    _assert_smooth(np.array([c for _, c in probe.commands.since(t_cmd)]), "after the srs_sim restart")
+    seen = probe.commands.since(t_cmd)
+    _assert_smooth(np.array([c for _, c in seen]), "after the srs_sim restart", times=[t for t, _ in seen])
     stack.assert_sim_clean()
 
 
