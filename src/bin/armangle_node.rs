@@ -264,7 +264,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
             io_loop(&mut ring, &outputs, &ctx_io, &io_counters, &io_stop)
         })?;
 
-    rt_tokio.block_on(wait_for_signal());
+    rt_tokio.block_on(ros::wait_for_signal());
     info!("shutting down: stopping the control thread");
     stop_rt.store(true, Ordering::Relaxed);
     match rt_join.join() {
@@ -286,22 +286,6 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     drop(node);
     rt_tokio.shutdown_timeout(Duration::from_millis(500));
     Ok(())
-}
-
-/// Resolves on SIGINT or SIGTERM.
-async fn wait_for_signal() {
-    use tokio::signal::unix::{signal, SignalKind};
-    match (
-        signal(SignalKind::interrupt()),
-        signal(SignalKind::terminate()),
-    ) {
-        (Ok(mut i), Ok(mut t)) => {
-            tokio::select! { _ = i.recv() => {}, _ = t.recv() => {} }
-        }
-        _ => {
-            let _ = tokio::signal::ctrl_c().await;
-        }
-    }
 }
 
 fn errno_name(e: i32) -> String {

@@ -151,7 +151,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
             sim_loop(arm, io, names, hw, rate, &stop_sim)
         })?;
 
-    rt.block_on(wait_for_signal());
+    rt.block_on(ros::wait_for_signal());
     info!("shutting down");
     stop.store(true, Ordering::Relaxed);
     if sim.join().is_err() {
@@ -160,22 +160,6 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     drop(node);
     rt.shutdown_timeout(Duration::from_millis(500));
     Ok(())
-}
-
-/// Resolves on SIGINT or SIGTERM.
-async fn wait_for_signal() {
-    use tokio::signal::unix::{signal, SignalKind};
-    match (
-        signal(SignalKind::interrupt()),
-        signal(SignalKind::terminate()),
-    ) {
-        (Ok(mut i), Ok(mut t)) => {
-            tokio::select! { _ = i.recv() => {}, _ = t.recv() => {} }
-        }
-        _ => {
-            let _ = tokio::signal::ctrl_c().await;
-        }
-    }
 }
 
 /// Switches the calling thread to SCHED_FIFO `prio` (0: leave it alone).

@@ -700,19 +700,9 @@ impl Controller {
 
     fn fill_waiting(&self, out: &mut CycleOutput) {
         *out = CycleOutput {
-            command_rad: None,
-            command_velocity_rad_s: Joints::zeros(),
-            state: ControlState::Waiting,
-            lambda_rad: f64::NAN,
-            lambda_goal_rad: f64::NAN,
-            mu: f64::NAN,
-            mu_best_reachable: f64::NAN,
-            mu_best_global: f64::NAN,
-            lambda_best_global_rad: f64::NAN,
-            branch: Branch::STANDARD,
-            intervals: AdmissibleSet::default(),
             switches: self.selector.switches(),
             target_seq: self.last_target_seq,
+            ..CycleOutput::default()
         };
     }
 
