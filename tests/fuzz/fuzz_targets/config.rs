@@ -1,0 +1,7 @@
+//! Fuzz target `config`: see the table in `tests/fuzz/harness/mod.rs`.
+#![no_main]
+
+#[path = "../harness/mod.rs"]
+mod harness;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::config(data));

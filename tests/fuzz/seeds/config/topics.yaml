@@ -1,0 +1,97 @@
+# Topic names and QoS of armangle_node, srs_sim and `armangle demo-targets`.
+#
+# Names: absolute (/x), relative to the node namespace (x) or private
+# (~/x = <namespace>/<node name>/x); `-r from:=to` remaps them.
+# QoS: `reliable` writers here never block: when the send window is full,
+# publish fails at once and the sample is counted (publish_failures). Every
+# entry says why it was chosen.
+
+armangle_node:
+  target_pose:
+    name: target_pose
+    qos:
+      reliability: best_effort
+      history_depth: 1
+      reason: "only the latest target matters; a best-effort keep-last-1 reader matches any writer and drops a 10 kHz burst in DDS instead of queueing it"
+  joint_states:
+    name: /joint_states
+    qos:
+      reliability: best_effort
+      history_depth: 1
+      reason: "1 kHz sensor stream, only the latest state is used; best-effort readers match reliable and best-effort joint_state_broadcaster writers"
+  commands_float64_multi_array:
+    name: /forward_position_controller/commands
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "ros2_control's forward_command_controller subscribes reliable (a best-effort writer would not match it); keep-last 1 because a newer command supersedes an older one"
+  commands_joint_trajectory:
+    name: /joint_trajectory_controller/joint_trajectory
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "joint_trajectory_controller subscribes reliable; each message replaces the previous trajectory, so only the newest matters"
+  diagnostics:
+    name: /diagnostics
+    qos:
+      reliability: reliable
+      history_depth: 10
+      reason: "1 Hz status for diagnostic_aggregator / rqt (reliable subscribers); keep 10 so a short stall loses no report"
+  arm_angle:
+    name: ~/arm_angle
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "telemetry for plots and tests; reliable so default-QoS subscribers (ros2 topic echo, rclpy depth 10) match; latest value only"
+  manipulability:
+    name: ~/manipulability
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "telemetry for plots and tests; reliable so default-QoS subscribers match; latest value only"
+  null_space_profile:
+    name: ~/null_space_profile
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "10 Hz profile of mu over the arm angle; reliable so default-QoS subscribers match; a newer profile supersedes"
+
+srs_sim:
+  commands_float64_multi_array:
+    name: /forward_position_controller/commands
+    qos:
+      reliability: best_effort
+      history_depth: 1000
+      reason: "best-effort matches any writer; depth 1000 (1 s at 1 kHz) so every command reaches the limit checks, which compare consecutive commands, even when the sim loop wakes late"
+  commands_joint_trajectory:
+    name: /joint_trajectory_controller/joint_trajectory
+    qos:
+      reliability: best_effort
+      history_depth: 1000
+      reason: "as above: every trajectory command is checked against the limits in order"
+  joint_states:
+    name: /joint_states
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "like joint_state_broadcaster: reliable writers match reliable (rclpy default) and best-effort readers; keep-last 1 at 1 kHz"
+  diagnostics:
+    name: /diagnostics
+    qos:
+      reliability: reliable
+      history_depth: 10
+      reason: "1 Hz status for diagnostic_aggregator / rqt; keep 10 so a short stall loses no report"
+  limit_violations:
+    name: ~/limit_violations
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "10 Hz counter for tests; reliable so default-QoS subscribers match; latest value only"
+
+demo_targets:
+  target_pose:
+    name: /target_pose
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "matches both reliable and best-effort target readers; only the newest target matters"
