@@ -242,6 +242,8 @@ fn controller_step_is_allocation_free() {
             let (input, tun) = rt.read_inputs(now);
             ctrl.step(&robot, &grid, &tun, &input, &mut out);
             rt.push_record(CycleRecord {
+                slots_lost_platform: 0,
+                slots_lost_own: 0,
                 output: out,
                 now_ns: now,
                 compute_ns: 0,

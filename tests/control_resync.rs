@@ -87,3 +87,67 @@ fn restart_of_the_arm_relocks_without_a_jump() {
     run(&mut c, 3150, Some(out.command_rad.unwrap()), &mut out);
     assert_eq!(c.stats().resyncs, 1);
 }
+
+/// A pause of the whole machine (the controller, the arm and the target
+/// sender all stopped for 300 ms, as when a VM is descheduled) is no
+/// evidence that a sender died: input ages count the controller's running
+/// time, so it keeps tracking after the pause. A sender that is really gone
+/// is still detected after the timeout of running time.
+#[test]
+fn machine_pause_is_not_staleness_but_a_dead_sender_is() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let tuning = TuningParams::default();
+    let mut c = Controller::new(&robot, SafetyParams::default());
+    let mut out = CycleOutput::default();
+    let q0 = Joints::from([0.3, 0.6, -0.2, -1.2, 0.4, 0.9, 0.1]);
+    let target = reference::chain(&robot, &q0).t_base_tcp;
+    // (wall time [ns], newest sample's sequence number and receive time)
+    let step = |c: &mut Controller, now: i64, seq: u64, stamp: i64, out: &mut CycleOutput| {
+        let input = CycleInput {
+            now_ns: now,
+            target: Some(TargetSample {
+                t_base_tcp: target,
+                received_ns: stamp,
+                seq,
+            }),
+            joints: Some(JointSample {
+                q_rad: out.command_rad.unwrap_or(q0),
+                received_ns: stamp,
+                seq,
+            }),
+        };
+        c.step(&robot, &grid, &tuning, &input, out);
+    };
+    let ms = 1_000_000i64;
+    for k in 0..300 {
+        step(&mut c, k * ms, k as u64, k * ms, &mut out);
+    }
+    assert_eq!(out.state, ControlState::Tracking);
+    // the pause: nothing runs from 300 ms to 600 ms; on waking the newest
+    // samples are still those of 299 ms (the senders resume a little later)
+    for k in 600..605 {
+        step(&mut c, k * ms, 299, 299 * ms, &mut out);
+        assert_eq!(out.state, ControlState::Tracking, "at {k} ms");
+    }
+    // fresh samples again, then the senders die while the controller runs
+    for k in 605..700 {
+        step(&mut c, k * ms, k as u64, k * ms, &mut out);
+    }
+    assert_eq!(out.state, ControlState::Tracking);
+    let timeout_ms = (tuning.joint_state_timeout_s * 1e3).round() as i64;
+    for k in 700..(700 + timeout_ms + 2) {
+        step(&mut c, k * ms, 699, 699 * ms, &mut out);
+    }
+    assert_eq!(
+        out.state,
+        ControlState::Holding(HoldReason::StaleJointState),
+        "a joint-state sender silent for {timeout_ms} ms of running time"
+    );
+    // a sample that arrives already old is judged by its wall age
+    step(&mut c, 900 * ms, 10_000, 100 * ms, &mut out);
+    assert_eq!(
+        out.state,
+        ControlState::Holding(HoldReason::StaleJointState)
+    );
+}

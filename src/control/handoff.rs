@@ -33,6 +33,12 @@ pub struct CycleRecord {
     pub cycle: u64,
     /// Records dropped so far because the ring was full.
     pub dropped_records: u64,
+    /// Period slots lost so far to the platform
+    /// ([`TimingStats::slots_lost_platform`]).
+    pub slots_lost_platform: u64,
+    /// Period slots lost so far to own overruns
+    /// ([`TimingStats::slots_lost_own`]).
+    pub slots_lost_own: u64,
 }
 
 /// The latest null-space profile: μ on the sweep grid, NaN where λ is
@@ -143,10 +149,21 @@ pub struct TimingStats {
     pub overruns: u64,
     /// Records dropped because the ring was full.
     pub dropped_records: u64,
-    /// Compute time per cycle.
+    /// Compute time per cycle (wall time: includes any time the thread was
+    /// preempted or its CPU was taken away).
     pub compute: TimingSummary,
+    /// CPU time per cycle (`CLOCK_THREAD_CPUTIME_ID`: the work itself).
+    pub compute_cpu: TimingSummary,
     /// |wake-up − deadline|.
     pub period_error: TimingSummary,
+    /// Period slots skipped because the thread was not running when it
+    /// should have been: it woke a period or more late, or it overran while
+    /// its cycle used less CPU time than one period (preempted, or its
+    /// virtual CPU descheduled). The platform's doing, not the cycle's.
+    pub slots_lost_platform: u64,
+    /// Period slots skipped because a cycle's own CPU time exceeded the
+    /// period (too much work per cycle).
+    pub slots_lost_own: u64,
     /// Cycles in which the controller's final clamp overrode the filter.
     pub clamped_cycles: u64,
     /// Cycles in which the jerk-limited filter fell back.
@@ -318,6 +335,8 @@ mod tests {
         assert_eq!(inp.now_ns, 5);
         let out = CycleOutput::default();
         let rec = CycleRecord {
+            slots_lost_platform: 0,
+            slots_lost_own: 0,
             output: out,
             now_ns: 0,
             compute_ns: 0,

@@ -68,7 +68,10 @@ pub struct TuningParams {
     pub lambda_accel_max_rad_s2: f64,
     /// A target older than this is stale → hold [s]. Default 0.5.
     pub target_timeout_s: f64,
-    /// A joint state older than this is stale → hold [s]. Default 0.1.
+    /// A joint state older than this (on the controller's running clock) is
+    /// stale → hold [s]. Default 0.25: 250 missed 1 kHz samples, well above
+    /// the pauses of 100-160 ms a virtual machine imposes, still a quarter
+    /// second to notice a dead driver.
     pub joint_state_timeout_s: f64,
 }
 
@@ -80,7 +83,7 @@ impl Default for TuningParams {
             lambda_rate_max_rad_s: 45f64.to_radians(),
             lambda_accel_max_rad_s2: 90f64.to_radians(),
             target_timeout_s: 0.5,
-            joint_state_timeout_s: 0.1,
+            joint_state_timeout_s: 0.25,
         }
     }
 }

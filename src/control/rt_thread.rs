@@ -44,6 +44,50 @@ pub fn now_ns() -> i64 {
         .saturating_add(ts.tv_nsec as i64)
 }
 
+/// CPU time [ns] the calling thread has consumed
+/// (`CLOCK_THREAD_CPUTIME_ID`). No alloc, no locks.
+#[allow(clippy::unnecessary_cast)] // time_t / c_long are not i64 everywhere
+pub fn thread_cpu_ns() -> i64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: ts is a valid, writable timespec; the thread CPU clock exists on Linux.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+    }
+    (ts.tv_sec as i64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec as i64)
+}
+
+/// Who lost the period slots a cycle skipped: `(platform, own)`.
+///
+/// A cycle scheduled at `deadline_ns` woke at `wake_ns`, finished at
+/// `done_ns` and used `cpu_ns` of CPU time. Slots passed before the wake-up
+/// were lost by the platform (the thread was not woken in time). Slots
+/// passed during the cycle are its own if its CPU time exceeded a period,
+/// else the platform's (it was preempted or its CPU was taken away). Pure.
+pub fn lost_slots(
+    deadline_ns: i64,
+    wake_ns: i64,
+    done_ns: i64,
+    cpu_ns: i64,
+    period_ns: i64,
+) -> (u64, u64) {
+    let p = period_ns.max(1);
+    let late_slots = (wake_ns - deadline_ns).max(0) / p;
+    // slots whose start passed while the cycle ran: (deadline + k·p) in
+    // (wake, done], beyond those already counted as late
+    let total_slots = (done_ns - deadline_ns).max(0) / p;
+    let during = (total_slots - late_slots).max(0);
+    if cpu_ns >= p {
+        (late_slots as u64, during as u64)
+    } else {
+        ((late_slots + during) as u64, 0)
+    }
+}
+
 /// Sleeps until the absolute monotonic time `deadline_ns` (retrying on
 /// signals). No alloc.
 pub fn sleep_until_ns(deadline_ns: i64) {
@@ -319,8 +363,11 @@ struct Loop {
     out: CycleOutput,
     rt: RtSide,
     compute: Histogram,
+    compute_cpu: Histogram,
     period_error: Histogram,
     overruns: u64,
+    slots_lost_platform: u64,
+    slots_lost_own: u64,
     cycle: u64,
 }
 
@@ -332,7 +379,10 @@ impl Loop {
             overruns: self.overruns,
             dropped_records: self.rt.dropped_records(),
             compute: self.compute.summary(),
+            compute_cpu: self.compute_cpu.summary(),
             period_error: self.period_error.summary(),
+            slots_lost_platform: self.slots_lost_platform,
+            slots_lost_own: self.slots_lost_own,
             clamped_cycles: st.clamped_cycles,
             filter_fallbacks: st.filter_fallbacks,
         }
@@ -347,6 +397,7 @@ impl Loop {
         while !stop.load(Ordering::Relaxed) {
             sleep_until_ns(deadline);
             let wake = now_ns();
+            let cpu0 = thread_cpu_ns();
             let period_error_ns = wake - deadline;
             let tuning: TuningParams;
             let input;
@@ -354,14 +405,21 @@ impl Loop {
             self.ctrl
                 .step(&self.robot, &self.grid, &tuning, &input, &mut self.out);
             let done = now_ns();
+            let cpu_ns = thread_cpu_ns() - cpu0;
             let compute_ns = done - wake;
             self.compute.record(compute_ns);
+            self.compute_cpu.record(cpu_ns);
             self.period_error.record(period_error_ns);
+            let (platform, own) = lost_slots(deadline, wake, done, cpu_ns, period_ns);
+            self.slots_lost_platform += platform;
+            self.slots_lost_own += own;
             let (next, overran) = next_deadline(deadline, done, period_ns);
             if overran {
                 self.overruns += 1;
             }
             self.rt.push_record(CycleRecord {
+                slots_lost_platform: self.slots_lost_platform,
+                slots_lost_own: self.slots_lost_own,
                 output: self.out,
                 now_ns: wake,
                 compute_ns,
@@ -416,8 +474,11 @@ pub fn spawn(
                 out: CycleOutput::default(),
                 rt,
                 compute: Histogram::default(),
+                compute_cpu: Histogram::default(),
                 period_error: Histogram::default(),
                 overruns: 0,
+                slots_lost_platform: 0,
+                slots_lost_own: 0,
                 cycle: 0,
             });
             prefault_stack();
@@ -465,6 +526,23 @@ mod tests {
         assert_eq!(wakes[5], 8_500_000);
         // no catch-up burst: no two wakes closer than one period
         assert!(wakes.windows(2).all(|w| w[1] - w[0] >= period));
+    }
+
+    #[test]
+    fn lost_slots_are_attributed() {
+        let p = 1_000_000;
+        // on time, fast: nothing lost
+        assert_eq!(lost_slots(0, 10_000, 50_000, 40_000, p), (0, 0));
+        // woke 3.2 periods late: 3 slots lost before the wake-up (platform)
+        assert_eq!(lost_slots(0, 3_200_000, 3_240_000, 40_000, p), (3, 0));
+        // woke on time, ran 5.5 ms of wall time on 40 µs of CPU: preempted
+        assert_eq!(lost_slots(0, 10_000, 5_510_000, 40_000, p), (5, 0));
+        // woke on time, used 2.5 ms of CPU: its own overrun
+        assert_eq!(lost_slots(0, 10_000, 2_510_000, 2_500_000, p), (0, 2));
+        // late by 2 periods, then its own 1.5 ms of CPU
+        assert_eq!(lost_slots(0, 2_100_000, 3_600_000, 1_500_000, p), (2, 1));
+        // a clock oddity (wake before the deadline) counts nothing
+        assert_eq!(lost_slots(1_000, 0, 500, 100, p), (0, 0));
     }
 
     #[test]

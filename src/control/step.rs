@@ -104,8 +104,14 @@ pub struct Controller {
     sweep: SweepResult,
     sweep_valid: bool,
     last_target_seq: u64,
-    /// Since when [ns] no fresh joint state has arrived (`None`: fresh now).
+    /// Since when [ns, running clock] no fresh joint state has arrived
+    /// (`None`: fresh now).
     stale_since_ns: Option<i64>,
+    /// The controller's running clock [ns]; see [`RunningClock`].
+    clock: RunningClock,
+    /// Ages of the latest joint and target samples on that clock.
+    joints_age: SampleAge,
+    target_age: SampleAge,
     /// The newest target sample and the one before (for interpolation).
     target_cur: Option<TargetSample>,
     target_prev: Option<TargetSample>,
@@ -159,10 +165,59 @@ fn sanitize(t: &TuningParams) -> TuningParams {
     }
 }
 
-/// Age [s] of a sample received at `received_ns`, at `now_ns`; never negative.
-#[inline]
-fn age_s(now_ns: i64, received_ns: i64) -> f64 {
-    (now_ns.saturating_sub(received_ns)).max(0) as f64 * 1e-9
+/// Most running time [cycle periods] one step may add to [`RunningClock`].
+const RUNNING_CLOCK_MAX_STEP_PERIODS: i64 = 2;
+
+/// The controller's own running time [ns]: wall time, except that a gap
+/// between two steps counts as at most
+/// [`RUNNING_CLOCK_MAX_STEP_PERIODS`] periods.
+///
+/// Why: input ages are judged on this clock. When the whole machine pauses
+/// (a VM descheduled for 100 ms, the node stopped with SIGSTOP), the
+/// publishers paused as well; on the wall clock every input would look stale
+/// on waking and the node would brake for nothing. Time the controller did
+/// not run is no evidence that a sender died. A sender that is really gone
+/// is still detected after `timeout` of running time. No alloc.
+#[derive(Clone, Copy, Debug, Default)]
+struct RunningClock {
+    running_ns: i64,
+    last_now_ns: Option<i64>,
+}
+
+impl RunningClock {
+    /// Advances to wall time `now_ns` and returns the running time [ns].
+    fn advance(&mut self, now_ns: i64, period_ns: i64) -> i64 {
+        if let Some(prev) = self.last_now_ns {
+            let max_step = period_ns.saturating_mul(RUNNING_CLOCK_MAX_STEP_PERIODS);
+            self.running_ns = self
+                .running_ns
+                .saturating_add(now_ns.saturating_sub(prev).clamp(0, max_step));
+        }
+        self.last_now_ns = Some(now_ns);
+        self.running_ns
+    }
+}
+
+/// Age of the latest sample of one input on the [`RunningClock`]: its wall
+/// age when the controller first saw it, plus the running time since.
+#[derive(Clone, Copy, Debug, Default)]
+struct SampleAge {
+    seq: Option<u64>,
+    /// Running-clock time [ns] at which the sample's age was zero.
+    origin_ns: i64,
+}
+
+impl SampleAge {
+    /// Age [s] of the sample (`seq`, `received_ns`) at wall time `now_ns`,
+    /// running time `running_ns`; never negative.
+    fn age_s(&mut self, seq: u64, received_ns: i64, now_ns: i64, running_ns: i64) -> f64 {
+        if self.seq != Some(seq) {
+            self.seq = Some(seq);
+            let wall_age_ns = now_ns.saturating_sub(received_ns).max(0);
+            self.origin_ns = running_ns.saturating_sub(wall_age_ns);
+        }
+        running_ns.saturating_sub(self.origin_ns).max(0) as f64 * 1e-9
+    }
 }
 
 impl Controller {
@@ -213,6 +268,9 @@ impl Controller {
             sweep_valid: false,
             last_target_seq: 0,
             stale_since_ns: None,
+            clock: RunningClock::default(),
+            joints_age: SampleAge::default(),
+            target_age: SampleAge::default(),
             target_cur: None,
             target_prev: None,
             stats: ControllerStats::default(),
@@ -299,16 +357,25 @@ impl Controller {
         // After a joint-state gap (driver or simulator restart, cable, ...)
         // the arm may be far from the last command: re-lock onto the measured
         // joints as at start-up, so the next command starts where the arm is.
+        let period_ns = ((self.safety.cycle_period_s * 1e9) as i64).max(1);
+        let running_ns = self.clock.advance(input.now_ns, period_ns);
+        let joints_age_s = input.joints.map_or(f64::INFINITY, |js| {
+            self.joints_age
+                .age_s(js.seq, js.received_ns, input.now_ns, running_ns)
+        });
+        let target_age_s = input.target.map_or(f64::INFINITY, |t| {
+            self.target_age
+                .age_s(t.seq, t.received_ns, input.now_ns, running_ns)
+        });
         let fresh = input.joints.filter(|js| {
-            age_s(input.now_ns, js.received_ns) <= tuning.joint_state_timeout_s
-                && js.q_rad.iter().all(|v| v.is_finite())
+            joints_age_s <= tuning.joint_state_timeout_s && js.q_rad.iter().all(|v| v.is_finite())
         });
         // Only a gap of restart length counts: after a brief late delivery the
         // measured joints lag the commands, and re-locking there would step
         // the command backwards.
         let gap_ns = self
             .stale_since_ns
-            .map_or(0, |t0| input.now_ns.saturating_sub(t0));
+            .map_or(0, |t0| running_ns.saturating_sub(t0));
         if let (true, Some(js)) = (gap_ns >= RESYNC_MIN_GAP_NS && self.branch.is_some(), fresh) {
             let q = self.filter.state().q_rad;
             if (0..7).any(|i| (js.q_rad[i] - q[i]).abs() > RESYNC_THRESHOLD_RAD) {
@@ -319,7 +386,7 @@ impl Controller {
         self.stale_since_ns = match (fresh, self.stale_since_ns) {
             (Some(_), _) => None,
             (None, Some(t0)) => Some(t0),
-            (None, None) => Some(input.now_ns),
+            (None, None) => Some(running_ns),
         };
         let Some(branch) = self.branch.or_else(|| self.start_up(robot, input)) else {
             self.fill_waiting(out);
@@ -328,7 +395,7 @@ impl Controller {
         self.stats.cycles += 1;
 
         let result = self
-            .check_inputs(&tuning, input)
+            .check_inputs(&tuning, input, joints_age_s, target_age_s)
             .map(|t| self.interpolate_target(input.now_ns, t))
             .and_then(|t| self.track(robot, grid, &tuning, input.now_ns, &t, branch));
         let (state, plan) = match result {
@@ -364,18 +431,21 @@ impl Controller {
 
     /// The target to track, or why not.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // deliberate: NaN must count as stale
+    /// The ages [s] are on the running clock ([`RunningClock`]).
     fn check_inputs(
         &self,
         tuning: &TuningParams,
         input: &CycleInput,
+        joints_age_s: f64,
+        target_age_s: f64,
     ) -> Result<TargetSample, HoldReason> {
         // `!(age <= timeout)` is also true for NaN: fail safe.
         match &input.joints {
-            Some(js) if age_s(input.now_ns, js.received_ns) <= tuning.joint_state_timeout_s => {}
+            Some(_) if joints_age_s <= tuning.joint_state_timeout_s => {}
             _ => return Err(HoldReason::StaleJointState),
         }
         let t = input.target.ok_or(HoldReason::NoTarget)?;
-        if !(age_s(input.now_ns, t.received_ns) <= tuning.target_timeout_s) {
+        if !(target_age_s <= tuning.target_timeout_s) {
             return Err(HoldReason::StaleTarget);
         }
         Ok(t)
@@ -397,7 +467,7 @@ impl Controller {
         let Some(prev) = self.target_prev else {
             return t;
         };
-        let period_ns = t.received_ns - prev.received_ns;
+        let period_ns = t.received_ns.saturating_sub(prev.received_ns);
         let dp = (t.t_base_tcp.translation.vector - prev.t_base_tcp.translation.vector).norm();
         let dr = prev.t_base_tcp.rotation.angle_to(&t.t_base_tcp.rotation);
         if !(period_ns > 0
@@ -407,7 +477,9 @@ impl Controller {
         {
             return t;
         }
-        let alpha = ((now_ns - t.received_ns) as f64 / period_ns as f64).clamp(0.0, 1.0);
+        // saturating: arbitrary receive times must not overflow (found by fuzzing)
+        let since_ns = now_ns.saturating_sub(t.received_ns);
+        let alpha = (since_ns as f64 / period_ns as f64).clamp(0.0, 1.0);
         let (a, b) = (&prev.t_base_tcp, &t.t_base_tcp);
         let Some(rot) = a.rotation.try_slerp(&b.rotation, alpha, 1e-12) else {
             return t;

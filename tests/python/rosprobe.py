@@ -156,19 +156,34 @@ def _cdr_max_align(b: bytes) -> int:
     return 8 if b[1] in (0, 1) else 4
 
 
-def decode_float64_multi_array(b: bytes) -> np.ndarray:
-    """std_msgs/Float64MultiArray.data from its serialized form."""
+def decode_float64_multi_array(b: bytes, labels=None) -> np.ndarray:
+    """std_msgs/Float64MultiArray.data from its serialized form; the
+    layout's dimension labels are appended to `labels` if given."""
     ma = _cdr_max_align(b)
     o = 4
     (ndim,) = struct.unpack_from("<I", b, o)
     o += 4
     for _ in range(ndim):
         (slen,) = struct.unpack_from("<I", b, o)
+        if labels is not None:
+            labels.append(b[o + 4:o + 3 + slen].decode(errors="replace"))
         o = _cdr_align(o + 4 + slen, 4, ma) + 8  # label, size, stride
     o += 4  # data_offset
     (n,) = struct.unpack_from("<I", b, o)
     o = _cdr_align(o + 4, 8, ma)
     return np.frombuffer(b, "<f8", n, o).copy()
+
+
+def command_cycle(labels) -> int:
+    """The node's cycle number from a command's layout label `cycle=<n>`
+    (-1 if absent)."""
+    for lab in labels:
+        if lab.startswith("cycle="):
+            try:
+                return int(lab[6:])
+            except ValueError:
+                return -1
+    return -1
 
 
 def decode_joint_state(b: bytes):
@@ -267,6 +282,8 @@ class Probe:
         deep_be = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
         rel10 = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         self.commands = Series(120_000)
+        # The node's cycle number of each command (same receive times).
+        self.command_cycles = Series(120_000)
         self.joint_states = Series(120_000)
         # The same joint states keyed by their header stamp (the simulator's
         # publish time) mapped onto time.monotonic(): immune to the probe's
@@ -342,7 +359,11 @@ class Probe:
                 time.sleep(0.002)
 
     def _on_cmd_raw(self, b):
-        self._on_cmd_values(time.monotonic(), decode_float64_multi_array(b))
+        t = time.monotonic()
+        labels = []
+        q = decode_float64_multi_array(b, labels)
+        self.command_cycles.add(t, command_cycle(labels))
+        self._on_cmd_values(t, q)
 
     def _on_js_raw(self, b):
         t = time.monotonic()

@@ -15,8 +15,6 @@ import poses
 from trajectories import PoseTrajectory
 
 FIRST_CMD_TOL_RAD = math.radians(0.5)
-# Consecutive commands 1 ms apart; allow one lost sample between two.
-STEP_TOL = kin.VEL_LIMIT * 0.002 * 1.05 + 1e-9
 
 
 @pytest.fixture(scope="module")
@@ -26,21 +24,31 @@ def tracking(stack, probe):
     return True
 
 
-def _assert_smooth(cmds, what, times=None):
-    """Consecutive commands within the velocity limits; with receive times,
-    over the time between them (the node sends nothing while joint states
-    are stale, and re-locks onto the measured joints afterwards)."""
+def _assert_smooth(cmds, what, cycles):
+    """Consecutive commands within the velocity limits over the node cycles
+    between them (`cycles`: the node's cycle number of each command; a
+    command lost on the way, or a cycle the node skipped, is no jump). Where
+    the cycle number goes back (a new node instance) the pair is not judged
+    here: the first command of a new instance is checked separately."""
     if len(cmds) < 2:
         return
+    cycles = np.asarray(cycles)
+    assert np.all(cycles >= 0), "commands without a cycle=<n> layout label"
     steps = np.abs(np.diff(cmds, axis=0))
-    tol = STEP_TOL
-    if times is not None:
-        dt = np.diff(np.asarray(times))[:, None]
-        tol = np.maximum(STEP_TOL, kin.VEL_LIMIT * (dt + 0.002) * 1.05)
+    dk = np.diff(cycles)[:, None].astype(float)
+    tol = kin.VEL_LIMIT * 0.001 * np.maximum(dk, 1.0) * (1 + 1e-6) + 1e-9
     worst = np.max(steps / tol, axis=1)
+    worst[dk[:, 0] <= 0] = 0.0
     k = int(np.argmax(worst))
     assert worst[k] <= 1.0, (f"{what}: command jump of {np.degrees(steps[k]).round(3).tolist()} deg "
-                             f"between consecutive commands #{k} and #{k+1}")
+                             f"between consecutive commands #{k} and #{k+1} (cycles {cycles[k]}, {cycles[k+1]})")
+
+
+def _smooth_since(probe, t0, what):
+    seen = probe.commands.since(t0)
+    cyc = [c for _, c in probe.command_cycles.since(t0)]
+    n = min(len(seen), len(cyc))
+    _assert_smooth(np.array([c for _, c in seen[:n]]), what, cyc[:n])
 
 
 def _first_command_after(probe, t):
@@ -53,6 +61,20 @@ def _first_command_after(probe, t):
     raise AssertionError("no command after the restart")
 
 
+def _first_command_after_gap(probe, t0, gap_cycles):
+    """(receive time, command) of the first command received after t0 whose
+    cycle number is at least gap_cycles past the previous command's."""
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        cmds = probe.commands.since(t0)
+        cyc = [c for _, c in probe.command_cycles.since(t0)]
+        for k in range(1, min(len(cmds), len(cyc))):
+            if cyc[k] - cyc[k - 1] >= gap_cycles:
+                return cmds[k]
+        time.sleep(0.01)
+    raise AssertionError(f"no command after a gap of {gap_cycles} cycles")
+
+
 def test_restart_sim_under_running_node(probe, stack, tracking):
     q_away = poses.rad(poses.TOUR_DEG[2])
     stack.go_to(q_away)
@@ -63,25 +85,26 @@ def test_restart_sim_under_running_node(probe, stack, tracking):
     probe.wait_quiet(probe.joint_states)
     t_start = time.monotonic()
     stack.start_sim()
-    # The first joint state of the new simulator instance (at home), and the
-    # first command processed after its 10th joint state: by then the node
-    # has had 10 ms of the new joint states.
-    # (by stamp: published after the start; the old instance's last ones may
-    # still be in flight to this probe)
+    # The node sends nothing while joint states are stale, so its first
+    # command after the restart is the one computed from the new simulator
+    # instance's joint states: it must start where that instance stands (its
+    # home; it does not move before it is commanded), not where the old one
+    # was. That command is found by its cycle number: the first after a gap
+    # of >= 300 cycles without commands. (Receive times are not used: this
+    # probe may still be processing the old instance's last messages after
+    # the restart, and it may miss the new instance's first joint states
+    # while DDS discovery matches it.)
     new_js = probe.js_stamped.since(t_start)
     assert new_js, "no joint state stamped after the restart"
-    js = probe.joint_states.since(t_start)
-    t_js, q_js = js[0]
-    t_js10 = js[min(9, len(js) - 1)][0]
-    t_cmd, cmd = _first_command_after(probe, t_js10)
-    q_then = [q for t, q in probe.joint_states.since(t_js) if t <= t_cmd][-1]
-    err = np.abs(cmd - q_then).max()
+    t_js = new_js[0][0]
+    t_cmd, cmd = _first_command_after_gap(probe, t_stop, gap_cycles=300)
+    err = np.abs(cmd - kin.HOME).max()
     assert err < FIRST_CMD_TOL_RAD, (f"first command after the srs_sim restart is {math.degrees(err):.2f} deg from the "
-                                     f"joint state: {np.degrees(cmd).round(2).tolist()} vs {np.degrees(q_then).round(2).tolist()}")
+                                     f"new instance's home: {np.degrees(cmd).round(2).tolist()} vs "
+                                     f"{np.degrees(kin.HOME).round(2).tolist()}")
     probe.wait_state("tracking", timeout=5, after=t_js)
     stack.wait_settled_on(*kin.fk(q_away), timeout=20, require_still=False)
-    seen = probe.commands.since(t_cmd)
-    _assert_smooth(np.array([c for _, c in seen]), "after the srs_sim restart", times=[t for t, _ in seen])
+    _smooth_since(probe, t_cmd, "after the srs_sim restart")
     stack.assert_sim_clean()
 
 
@@ -112,7 +135,7 @@ def test_restart_node_mid_motion(probe, stack, tracking, how):
                                      f"from the joint state")
     time.sleep(max(0.0, t0 + traj.duration - time.monotonic()))
     stack.wait_settled_on(*kin.fk(q_b), timeout=20, require_still=False)
-    _assert_smooth(np.array([c for _, c in probe.commands.since(t_start)]), f"after the node restart ({how})")
+    _smooth_since(probe, t_start, f"after the node restart ({how})")
     stack.assert_sim_clean()
 
 
