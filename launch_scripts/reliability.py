@@ -19,7 +19,7 @@ import argparse
 import math
 import os
 import random
-import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -36,7 +36,35 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 import kin  # noqa: E402
-from rosprobe import NODE_STATUS, SIM_STATUS, Probe, node_proc, sim_proc, wait_until  # noqa: E402
+import rosprobe  # noqa: E402
+from rosprobe import NODE_STATUS, SIM_STATUS, Series, node_proc, sim_proc, wait_until  # noqa: E402
+
+
+def command_cycle(b: bytes):
+    """The control cycle of a serialized command (layout label `cycle=<n>`), or None."""
+    try:
+        (ndim,) = struct.unpack_from("<I", b, 4)
+        if ndim < 1:
+            return None
+        (slen,) = struct.unpack_from("<I", b, 8)
+        label = b[12:12 + slen - 1].decode()
+        return int(label[6:]) if label.startswith("cycle=") else None
+    except (ValueError, UnicodeDecodeError, struct.error):
+        return None
+
+
+class Probe(rosprobe.Probe):
+    """The test probe, also recording each command's control cycle."""
+
+    def __init__(self, name):
+        self.cycles = Series(400_000)
+        super().__init__(name)
+
+    def _on_cmd_raw(self, b):
+        t = time.monotonic()
+        q = rosprobe.decode_float64_multi_array(b)
+        self._on_cmd_values(t, q)
+        self.cycles.add(t, (command_cycle(b), q))
 
 STARTUP_S = 20.0
 # Consecutive commands: the velocity limits over their time gap (+1 ms of
@@ -116,15 +144,28 @@ class Stack:
         return self.probe.wait_diag(lambda d: True, timeout, NODE_STATUS, after=fresh_after)
 
 
+CYCLE_S = 0.001  # the node's default cycle_period_us
+
+
 def commands_smooth(probe, t0, t1):
     """(ok, detail): consecutive commands received in [t0, t1) within the
-    velocity limits over their time gap."""
-    cmds = probe.commands.since(t0, t1)
-    for (ta, qa), (tb, qb) in zip(cmds, cmds[1:]):
-        if qa.shape == (7,) and qb.shape == (7,) and not step_ok(qa, qb, tb - ta):
-            return False, (f"command jump {np.degrees(np.abs(qb - qa)).round(3).tolist()} deg "
-                           f"in {1e3 * (tb - ta):.1f} ms at t={tb - t0:.3f}s")
-    return True, f"{len(cmds)} commands smooth"
+    velocity limits over the control cycles between them (each command names
+    its cycle, so lost or batched messages do not matter). A cycle count that
+    goes backwards is a node restart: not judged here (the scenarios check
+    the first command after a restart against the arm)."""
+    cmds = probe.cycles.since(t0, t1)
+    restarts = 0
+    for (ta, (ca, qa)), (tb, (cb, qb)) in zip(cmds, cmds[1:]):
+        if qa.shape != (7,) or qb.shape != (7,) or ca is None or cb is None:
+            continue
+        if cb <= ca:
+            restarts += 1
+            continue
+        lim = kin.VEL_LIMIT * (cb - ca) * CYCLE_S * (1 + 1e-6) + 1e-9
+        if np.any(np.abs(qb - qa) > lim):
+            return False, (f"command jump {np.degrees(np.abs(qb - qa)).round(4).tolist()} deg over "
+                           f"{cb - ca} cycle(s) at t={tb - t0:.3f}s (cycle {cb})")
+    return True, f"{len(cmds)} commands within v_max per cycle" + (f" ({restarts} restart)" if restarts else "")
 
 
 # ----------------------------------------------------------- soak targets
@@ -261,15 +302,22 @@ def soak(minutes: float, seed: int) -> int:
         gen.start()
         t_start = time.monotonic()
         total_s = minutes * 60.0
-        warm_s = min(60.0, 0.1 * total_s)
+        warm_s = min(120.0, 0.2 * total_s)
         rss0 = rss_kib(node_pid)
         rss_sim0 = rss_kib(sim_pid)
         rss_warm = rss_sim_warm = None
         samples = []  # (t, rss, diag values)
         last_report = t_start
+        jumps, first_jump, t_checked = 0, None, t_start
         while time.monotonic() - t_start < total_s:
             time.sleep(1.0)
             now = time.monotonic()
+            # consecutive commands within v_max per cycle (overlapping windows)
+            ok_s, det = commands_smooth(probe, t_checked - 0.05, now)
+            t_checked = now
+            if not ok_s:
+                jumps += 1
+                first_jump = first_jump or det
             if not (st.node.alive() and st.sim.alive()):
                 break
             if rss_warm is None and now - t_start >= warm_s:
@@ -290,10 +338,10 @@ def soak(minutes: float, seed: int) -> int:
         probe.stream_q(q_end)
         t_rec = time.monotonic()
         try:
-            probe.wait_state("tracking", timeout=10, after=t_rec)
+            d_rec = probe.wait_state("tracking", timeout=10, after=t_rec)
             recovered = True
         except AssertionError:
-            recovered = False
+            d_rec, recovered = None, False
         time.sleep(2.0)
         probe.stop_stream()
         rss1, rss_sim1 = rss_kib(node_pid), rss_kib(sim_pid)
@@ -329,13 +377,20 @@ def soak(minutes: float, seed: int) -> int:
               f"velocity {sim_d.values.get('velocity_violations') if sim_d else '?'}, non-finite {sim_d.values.get('nonfinite_commands') if sim_d else '?'})")
         print(f"NaN commands             {nan_cmds}")
         print(f"commands beyond limits   {limit_cmds} (probe check: limits less margin)")
+        print(f"velocity-limit jumps     {jumps} one-second windows with a step > v_max per cycle (probe check){'; first: ' + first_jump if first_jump else ''}")
         print(f"cycles                   {v.get('cycles')}, overruns {v.get('overruns')}, records dropped {v.get('records_dropped')}")
         print(f"period error [us]        p50 {v.get('period_error_us_p50')}  p99 {v.get('period_error_us_p99')}  max {v.get('period_error_us_max')}")
         print(f"cycle compute [us]       p50 {v.get('cycle_compute_us_p50')}  p99 {v.get('cycle_compute_us_p99')}  max {v.get('cycle_compute_us_max')}")
         print("overruns per minute      " + " ".join(f"{m}:{int(n)}" for m, n in hist))
         print(f"node RSS [KiB]           start {rss0}, after warm-up {rss_warm}, end {rss1}, growth after warm-up {growth:+.0f} KiB")
         print(f"srs_sim RSS [KiB]        start {rss_sim0}, after warm-up {rss_sim_warm}, end {rss_sim1}")
-        print(f"final state              {d.message if d else None} (recovered to tracking: {recovered}); "
+        rss_min = {}
+        for t, r, _ in samples:
+            rss_min[int(t // 60)] = r
+        print("node RSS per minute      " + " ".join(f"{m}:{r}" for m, r in sorted(rss_min.items())))
+        print(f"final state              after the soak, a valid target: "
+              f"{'tracking after %.1f s' % (d_rec.t - t_rec) if d_rec else 'NOT tracking within 10 s'}; "
+              f"2 s after the target stream stopped: {d.message if d else None}; "
               f"processes alive: {alive}; realtime: {v.get('realtime')}")
         verdicts = [
             ("ran the full duration", elapsed >= total_s - 2.0),
@@ -343,6 +398,7 @@ def soak(minutes: float, seed: int) -> int:
             ("srs_sim limit violations == 0", sim_viol == 0),
             ("NaN commands == 0", nan_cmds == 0),
             ("commands within limits less margin", limit_cmds == 0),
+            ("commands within the velocity limits (probe)", jumps == 0),
             ("node RSS growth after warm-up <= 1 MiB", bool(growth <= 1024)),
             ("tracking again after the soak", recovered),
         ]
@@ -372,10 +428,21 @@ class Fault:
         return fn
 
 
-def _track_here(st, probe):
-    """Stream the current pose as the target, wait for tracking."""
+def _track_here(st, probe, settle=True, timeout=20.0):
+    """Stream the current pose as the target, wait for tracking and (settle)
+    until the elbow has stopped moving toward the best arm angle (commands
+    still over 0.5 s), so that a fault starts from rest."""
     probe.stream_q(probe.current_q())
     probe.wait_state("tracking", timeout=5, after=time.monotonic())
+    if not settle:
+        return
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        time.sleep(0.1)
+        qs = [q for _, q in probe.commands.since(time.monotonic() - 0.5)]
+        if len(qs) > 100 and float(np.max(np.ptp(np.array(qs), axis=0))) < math.radians(0.01):
+            return
+    raise AssertionError(f"commands did not come to rest within {timeout}s of tracking a fixed pose")
 
 
 def _first_command_after(probe, t, timeout=10.0):
@@ -440,18 +507,24 @@ def f_js_drop(st, probe):
     time.sleep(0.5)
     st.sim.resume()
     t1 = time.monotonic()
-    gap = max((b - a for (a, _), (b, _) in zip(probe.joint_states.since(t0 - 0.1), probe.joint_states.since(t0 - 0.1)[1:])),
-              default=math.nan)
+    time.sleep(0.3)
+    # by the header stamps (the probe itself may lag behind under load)
+    js = probe.js_stamped.since(t0 - 1.0)
+    gap = max((b - a for (a, _), (b, _) in zip(js, js[1:])), default=math.nan)
     d = probe.wait_diag(lambda d: True, timeout=3, after=t1)
     probe.wait_state("tracking", timeout=5, after=t1)
     time.sleep(1.0)
     held = [d for _, d in probe.diags[NODE_STATUS].since(t0) if d.state.startswith("holding")]
     ok_s, det = commands_smooth(probe, t0 - 0.5, time.monotonic())
+    # no commands while the joint states are stale: a gap in the command cycles
+    cyc = [c for _, (c, _) in probe.cycles.since(t0 - 0.5) if c is not None]
+    cmd_gap = max((b - a for a, b in zip(cyc, cyc[1:])), default=0) * CYCLE_S
     # The target pose stayed fixed: the TCP must still be on it (the elbow
     # may swing toward the best arm angle meanwhile).
     moved = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q_before)[1]))
-    ok = ok_s and st.sim.alive() and st.node.alive() and moved < 2e-3
-    return ok, (f"joint-state gap {1e3 * gap:.0f} ms; node {'reported holding' if held else 'held between diagnostics'}; "
+    ok = ok_s and st.sim.alive() and st.node.alive() and moved < 5e-4 and gap >= 0.45 and cmd_gap >= 0.2
+    return ok, (f"joint-state gap {1e3 * gap:.0f} ms; no commands for {1e3 * cmd_gap:.0f} ms of cycles meanwhile; "
+                f"node {'reported holding' if held else 'held between diagnostics'}; "
                 f"back to tracking; TCP moved {1e3 * moved:.2f} mm; {det}")
 
 
@@ -637,7 +710,8 @@ def f_wrong_frame(st, probe):
     q_off = np.clip(q + np.radians(20), -(kin.POS_LIMIT - 0.2), kin.POS_LIMIT - 0.2)
     p, qv = kin.pose_msg_fields(q_off)  # a different pose: it must not be followed
     frames = ["base_link", "tool0", "", "map", "World", "world "]
-    cmd_before = probe.commands.last()[1]
+    probe.stop_stream()
+    tcp_before = kin.fk(probe.commands.last()[1])[1]
     t0 = time.monotonic()
     k = 0
     while time.monotonic() - t0 < 2.0:
@@ -645,14 +719,14 @@ def f_wrong_frame(st, probe):
         k += 1
         time.sleep(0.01)
     d = probe.wait_diag(lambda d: True, timeout=3, after=time.monotonic())
-    cmds = [c for _, c in probe.commands.since(t0)]
-    moved = float(np.max(np.abs(np.array(cmds) - cmd_before))) if cmds else math.nan
+    # the TCP of every command stayed where it was (the other-frame pose is not followed)
+    moved = max((float(np.linalg.norm(kin.fk(c)[1] - tcp_before)) for _, c in probe.commands.since(t0)), default=math.nan)
     _track_here(st, probe)
     ok_s, det = commands_smooth(probe, t0, time.monotonic())
     rej = d.f("rejected_frame") - rej0
-    ok = ok_s and rej >= 0.9 * k and moved < math.radians(0.5)
-    return ok, (f"{k} targets in other frames, {rej:.0f} rejected; state '{d.message}'; commands moved "
-                f"{math.degrees(moved):.4f} deg; {det}")
+    ok = ok_s and rej >= 0.9 * k and moved < 5e-4 and d.state == "holding: stale target"
+    return ok, (f"{k} targets in other frames, {rej:.0f} rejected; state '{d.message}'; TCP of the commands moved "
+                f"{1e3 * moved:.3f} mm; {det}")
 
 
 def faults(names: list[str], ci_only: bool) -> int:

@@ -76,5 +76,12 @@ else
         ${PYTEST_ARGS[@]+"${PYTEST_ARGS[@]}"}
 fi
 
+# Fault injection, the short subset not covered by tests/python (flood,
+# 500 ms joint-state drop, frozen target publisher, bad joint states); its
+# own private namespace. The fuzz regression seeds are replayed by
+# `cargo test` (tests/fuzz_regressions.rs); the long runs are
+# launch_scripts/{fuzz,soak,faults}.sh.
+step "fault injection (faults.sh --ci)" env ARMANGLE_SKIP_BUILD=1 launch_scripts/faults.sh --ci
+
 log "=== all tests passed in $((SECONDS - T0))s"
 for s in "${SUMMARY[@]}"; do log "    $s"; done

@@ -33,7 +33,11 @@ fn replay(target: &str, f: fn(&[u8])) -> usize {
         for p in inputs(kind, target) {
             let data = std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             let r = std::panic::catch_unwind(|| f(&data));
-            assert!(r.is_ok(), "fuzz input {} breaks an invariant (see the panic above)", p.display());
+            assert!(
+                r.is_ok(),
+                "fuzz input {} breaks an invariant (see the panic above)",
+                p.display()
+            );
             n += 1;
         }
     }
@@ -41,7 +45,10 @@ fn replay(target: &str, f: fn(&[u8])) -> usize {
 }
 
 fn known(target: &str) -> Option<fn(&[u8])> {
-    harness::TARGETS.iter().find(|(n, _)| *n == target).map(|(_, f)| *f)
+    harness::TARGETS
+        .iter()
+        .find(|(n, _)| *n == target)
+        .map(|(_, f)| *f)
 }
 
 #[test]
@@ -49,7 +56,10 @@ fn every_committed_fuzz_input_holds_the_invariants() {
     let mut total = 0;
     for (name, f) in harness::TARGETS {
         let n = replay(name, *f);
-        assert!(n > 0, "fuzz target {name} has no committed seed or regression input");
+        assert!(
+            n > 0,
+            "fuzz target {name} has no committed seed or regression input"
+        );
         eprintln!("{name}: {n} inputs replayed");
         total += n;
     }
@@ -59,8 +69,12 @@ fn every_committed_fuzz_input_holds_the_invariants() {
 #[test]
 fn every_input_directory_names_a_target() {
     for kind in ["regressions", "seeds"] {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz").join(kind);
-        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fuzz")
+            .join(kind);
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             // ros_args/params_file exist only with the ros feature
@@ -83,4 +97,29 @@ fn the_harness_detects_a_broken_model() {
     let r = std::panic::catch_unwind(|| harness::check_robot(&robot));
     assert!(r.is_err(), "check_robot accepted a NaN limit");
     harness::check_robot(&armangle::kinematics::RobotModel::kuka_iiwa14_r820());
+}
+
+/// The bugs the fuzzers found, as plain tests (their inputs are in
+/// tests/fuzz/regressions/ too).
+#[test]
+fn fuzz_findings_stay_fixed() {
+    use armangle::kinematics::admissible::admissible_set;
+    use armangle::kinematics::*;
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let q0 = Joints::from([0.3, 0.5, -0.2, -1.0, 0.4, 0.6, 0.1]);
+    let p = fk(&robot, &q0, 0.0).unwrap().params;
+    // IK at a huge (finite) arm angle gave NaN joints: the fast sin/cos
+    // was used outside its range.
+    for l in [-4.98e190, 1e300, f64::MAX, 1e17] {
+        let q = ik(&robot, &p, l, Branch::STANDARD).unwrap();
+        assert!(q.iter().all(|v| v.is_finite()), "λ={l:e}: {q:?}");
+        assert!(NullSpaceCoeffs::new(&robot, &p)
+            .unwrap()
+            .mu_at(l)
+            .is_finite());
+    }
+    // A huge margin overflowed an integer inside sin/cos (debug builds) and
+    // gave garbage limits: now simply nothing is admissible.
+    let set = admissible_set(&robot, &p, Branch::STANDARD, 1e300);
+    assert!(set.map_or(true, |s| s.is_empty()));
 }

@@ -237,20 +237,20 @@ impl JointFunctions {
         margin_rad: f64,
     ) -> Self {
         let [cs, ss, cw, sw] = tri.cs_sn;
-        let (sb, cb) = super::trig::sin_cos(p.beta_ref_rad);
-        let (sbe, cbe) = super::trig::sin_cos(p.beta_ee_rad);
-        let (sg, cg) = super::trig::sin_cos(p.gamma_ee_rad);
+        let (sb, cb) = super::trig::sin_cos_any(p.beta_ref_rad);
+        let (sbe, cbe) = super::trig::sin_cos_any(p.beta_ee_rad);
+        let (sg, cg) = super::trig::sin_cos_any(p.gamma_ee_rad);
         let off = branch.offsets_rad();
         let lim = |j: usize| robot.limits.position_rad[j] - margin_rad;
         let unlimited: [bool; 7] = core::array::from_fn(|j| robot.limits.position_rad[j] >= PI);
         // sin/cos of each offset: γ_ref or ψ_EE (or 0) plus 0 or π, so two
         // sin_cos calls serve all four joints (a π flips both signs).
-        let (s_gr, c_gr) = super::trig::sin_cos(p.gamma_ref_rad);
-        let (s_ps, c_ps) = super::trig::sin_cos(p.psi_ee_rad);
+        let (s_gr, c_gr) = super::trig::sin_cos_any(p.gamma_ref_rad);
+        let (s_ps, c_ps) = super::trig::sin_cos_any(p.psi_ee_rad);
         let flip = |o: f64| if o != 0.0 { -1.0 } else { 1.0 };
         let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64, so: f64, co: f64| {
             let l = lim(joint as usize - 1);
-            let (sl, cl) = super::trig::sin_cos(l);
+            let (sl, cl) = super::trig::sin_cos_any(l);
             AtanJoint {
                 y,
                 x,

@@ -82,9 +82,9 @@ impl NullSpaceCoeffs {
 
     /// As [`NullSpaceCoeffs::new`] with a precomputed triangle.
     pub fn with_triangle(robot: &RobotModel, p: &TaskParams, tri: ElbowTriangle) -> Self {
-        let (sb, cb) = super::trig::sin_cos(p.beta_ref_rad);
-        let (sbe, cbe) = super::trig::sin_cos(p.beta_ee_rad);
-        let (sge, cge) = super::trig::sin_cos(p.gamma_ee_rad);
+        let (sb, cb) = super::trig::sin_cos_any(p.beta_ref_rad);
+        let (sbe, cbe) = super::trig::sin_cos_any(p.beta_ee_rad);
+        let (sge, cge) = super::trig::sin_cos_any(p.gamma_ee_rad);
         let mut c = Self::from_cos_sin(robot, tri.cs_sn, [cb, sb, cbe, sbe, cge, sge]);
         c.triangle = tri;
         c
@@ -159,7 +159,7 @@ impl NullSpaceCoeffs {
     /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
     #[inline]
     pub fn mu_at(&self, lambda_rad: f64) -> f64 {
-        let (s, c) = super::trig::sin_cos(lambda_rad);
+        let (s, c) = super::trig::sin_cos_any(lambda_rad);
         self.mu_squared(c, s).max(0.0).sqrt()
     }
 

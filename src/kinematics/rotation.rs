@@ -9,14 +9,14 @@ use nalgebra::{Matrix3, Rotation3};
 /// Active rotation about z by `a` [rad].
 #[inline]
 pub fn rot_z(a: f64) -> Matrix3<f64> {
-    let (s, c) = super::trig::sin_cos(a);
+    let (s, c) = super::trig::sin_cos_any(a);
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
 /// Active rotation about y by `a` [rad].
 #[inline]
 pub fn rot_y(a: f64) -> Matrix3<f64> {
-    let (s, c) = super::trig::sin_cos(a);
+    let (s, c) = super::trig::sin_cos_any(a);
     Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 }
 

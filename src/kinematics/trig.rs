@@ -38,12 +38,48 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
     (
         if qi & 2 != 0 { -s0 } else { s0 },
-        if (qi + 1) & 2 != 0 { -c0 } else { c0 },
+        if qi.wrapping_add(1) & 2 != 0 { -c0 } else { c0 },
     )
+}
+
+/// Beyond this |x| [rad] [`sin_cos`] is not accurate (and for huge x it
+/// returns NaN): [`sin_cos_any`] reduces such arguments first.
+pub const FAST_RANGE_RAD: f64 = 1e5;
+
+/// (sin x, cos x) for any finite x: [`sin_cos`] after reducing arguments
+/// beyond [`FAST_RANGE_RAD`] by `x % TAU` (exact fmod by the f64 2π; the
+/// angle error, |x|·4e-17, is below x's own resolution of |x|·2.2e-16). For the scalar entry
+/// points that take caller-supplied angles (IK's λ, the elementary
+/// rotations, μ(λ)); the hot loops keep the branch-free [`sin_cos`]. No alloc.
+#[inline(always)]
+pub fn sin_cos_any(x: f64) -> (f64, f64) {
+    if x.abs() <= FAST_RANGE_RAD {
+        sin_cos(x)
+    } else {
+        sin_cos(x % core::f64::consts::TAU)
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn any_argument_gives_a_point_on_the_unit_circle() {
+        // found by the kinematics fuzz target: IK at λ ≈ -5e190 gave NaN joints
+        for x in [-4.98e190, 1e300, f64::MAX, -f64::MAX, 1e17, -1e16] {
+            let (s, c) = super::sin_cos_any(x);
+            assert!((s * s + c * c - 1.0).abs() < 1e-12, "x={x:e}: ({s}, {c})");
+        }
+        for x in [123456.789, -1e5 - 0.5, 3.3e7, -9.9e8] {
+            let (s, c) = super::sin_cos_any(x);
+            let (s0, c0) = x.sin_cos();
+            assert!(
+                (s - s0).abs() < 1e-6 && (c - c0).abs() < 1e-6,
+                "x={x:e}: ({s}, {c}) vs ({s0}, {c0})"
+            );
+        }
+        assert!(super::sin_cos_any(f64::NAN).0.is_nan());
+    }
+
     #[test]
     fn agrees_with_std() {
         let mut worst = 0.0f64;

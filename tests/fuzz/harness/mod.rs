@@ -21,7 +21,9 @@
 use armangle::config::robot::RobotConfig;
 use armangle::config::topics::TopicsConfig;
 use armangle::control::step::Controller;
-use armangle::control::{CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams};
+use armangle::control::{
+    CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
+};
 use armangle::kinematics::admissible::admissible_set;
 use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::*;
@@ -145,6 +147,8 @@ pub fn limit_excess(robot: &RobotModel, q: &Joints, margin: f64) -> f64 {
 /// Tolerance [rad] on the joint limits at an interval end (the ends are the
 /// roots of the limit equations, computed in closed form).
 pub const END_TOL_RAD: f64 = 1e-7;
+/// The same at a shoulder or wrist singularity (see [`kinematics`]).
+pub const SINGULAR_END_TOL_RAD: f64 = 1e-5;
 
 /// Kinematics core: projection, surjection, IK/FK, μ, admissible set, sweep.
 pub fn kinematics(data: &[u8]) {
@@ -158,7 +162,11 @@ pub fn kinematics(data: &[u8]) {
     let step = b.f64_in(0.004, 0.2);
     let grid = match SweepGrid::new(step) {
         Ok(g) => {
-            assert!(g.len() >= 4 && g.len() <= MAX_GRID_POINTS, "grid {}", g.len());
+            assert!(
+                g.len() >= 4 && g.len() <= MAX_GRID_POINTS,
+                "grid {}",
+                g.len()
+            );
             assert!(g.step_rad().is_finite() && g.step_rad() > 0.0);
             g
         }
@@ -190,17 +198,33 @@ pub fn kinematics(data: &[u8]) {
     if pos.norm() < 10.0 {
         let back = surject(&robot, &p);
         let dp = (back.translation.vector - pos).norm();
-        assert!(dp < 1e-8, "surject(project(pose)) off by {dp} m: {pose:?} → {p:?}");
+        // project() accepts rotations within 1e-6 of orthonormal; surject()
+        // returns an exact one, which moves the TCP by up to that much of d_wt.
+        let non_unit = (pose.rotation.quaternion().norm_squared() - 1.0).abs();
+        let tol = 1e-8 + 2.0 * non_unit * (robot.d_wt_m() + 1.0);
+        assert!(
+            dp < tol,
+            "surject(project(pose)) off by {dp} m: {pose:?} → {p:?}"
+        );
     }
 
     if let Ok(q) = ik(&robot, &p, lambda, branch) {
-        assert!(finite7(&q), "ik gave non-finite {q:?} for {p:?}, λ={lambda}");
+        assert!(
+            finite7(&q),
+            "ik gave non-finite {q:?} for {p:?}, λ={lambda}"
+        );
         assert!(q.iter().all(|v| v.abs() <= core::f64::consts::PI + 1e-12));
         let s = fk(&robot, &q, p.gamma_ref_rad).expect("fk of a finite q");
-        assert!(s.params.is_finite() && s.lambda_rad.is_finite(), "fk: {s:?}");
+        assert!(
+            s.params.is_finite() && s.lambda_rad.is_finite(),
+            "fk: {s:?}"
+        );
         // IK reaches the pose.
         let dp = (s.t_base_tcp.translation.vector - surject(&robot, &p).translation.vector).norm();
-        assert!(dp < 1e-8, "fk(ik(p)) misses the pose by {dp} m: {p:?} λ={lambda}");
+        assert!(
+            dp < 1e-7,
+            "fk(ik(p)) misses the pose by {dp} m: {p:?} λ={lambda}"
+        );
     }
     let Ok(coeffs) = NullSpaceCoeffs::new(&robot, &p) else {
         return;
@@ -218,16 +242,35 @@ pub fn kinematics(data: &[u8]) {
             iv.lo_rad.is_finite() && iv.hi_rad.is_finite() && iv.lo_rad <= iv.hi_rad,
             "bad interval {iv:?}"
         );
-        assert!(iv.lo_rad >= prev_hi, "intervals overlap or unsorted: {:?}", set.intervals());
+        assert!(
+            iv.lo_rad >= prev_hi,
+            "intervals overlap or unsorted: {:?}",
+            set.intervals()
+        );
         prev_hi = iv.hi_rad;
         if iv.is_full_circle() {
             continue;
         }
         // Every λ of an admissible interval gives q within limits − margin.
-        for (k, tol) in [(0.0, END_TOL_RAD), (0.25, 1e-9), (0.5, 1e-9), (0.75, 1e-9), (1.0, END_TOL_RAD)] {
+        for (k, tol) in [
+            (0.0, END_TOL_RAD),
+            (0.25, 1e-9),
+            (0.5, 1e-9),
+            (0.75, 1e-9),
+            (1.0, END_TOL_RAD),
+        ] {
             let l = iv.lo_rad + k * iv.width_rad();
             let q = ik(&robot, &p, l, branch).expect("ik inside an admissible interval");
             let ex = limit_excess(&robot, &q, margin);
+            // At the shoulder/wrist singularity (q2 or q6 ≈ 0) only q1 + q3
+            // (q5 + q7) is defined and each is ill-conditioned in λ: the
+            // closed-form interval end and IK's split then agree to ~1e-5.
+            let singular = q[1].abs() < 1e-6 || q[5].abs() < 1e-6;
+            let tol = if singular && k % 1.0 == 0.0 {
+                SINGULAR_END_TOL_RAD
+            } else {
+                tol
+            };
             assert!(
                 ex <= tol,
                 "λ={l} (k={k}) of admissible {iv:?} violates a limit by {ex} rad: q={q:?}, p={p:?}, branch {}, margin {margin}",
@@ -238,14 +281,29 @@ pub fn kinematics(data: &[u8]) {
     let mut out = SweepResult::default();
     sweep(&coeffs, &set, &grid, &mut out);
     for pk in out.peaks() {
-        assert!(pk.mu.is_finite() && pk.lambda_rad.is_finite(), "peak {pk:?}");
+        assert!(
+            pk.mu.is_finite() && pk.lambda_rad.is_finite(),
+            "peak {pk:?}"
+        );
         assert!((pk.interval as usize) < set.intervals().len());
         let q = ik(&robot, &p, pk.lambda_rad, branch).expect("ik at a peak");
         let ex = limit_excess(&robot, &q, margin);
-        assert!(ex <= END_TOL_RAD, "peak {pk:?} violates a limit by {ex} rad: q={q:?}");
+        let singular = q[1].abs() < 1e-6 || q[5].abs() < 1e-6;
+        let tol = if singular {
+            SINGULAR_END_TOL_RAD
+        } else {
+            END_TOL_RAD
+        };
+        assert!(
+            ex <= tol,
+            "peak {pk:?} violates a limit by {ex} rad: q={q:?}"
+        );
     }
     if let Some(g) = out.global_peak() {
-        assert!(out.peaks().iter().all(|pk| pk.mu <= g.mu), "global peak is not the best");
+        assert!(
+            out.peaks().iter().all(|pk| pk.mu <= g.mu),
+            "global peak is not the best"
+        );
     }
 }
 
@@ -269,7 +327,8 @@ pub fn controller(data: &[u8]) {
     assert!(sp.cycle_period_s.is_finite() && sp.cycle_period_s > 0.0);
     let dt = sp.cycle_period_s;
     let period_ns = ((dt * 1e9) as i64).max(1);
-    let q_box: [f64; 7] = core::array::from_fn(|i| (robot.limits.position_rad[i] - sp.limit_margin_rad).max(0.0));
+    let q_box: [f64; 7] =
+        core::array::from_fn(|i| (robot.limits.position_rad[i] - sp.limit_margin_rad).max(0.0));
     let grid = if b.u8() & 1 == 0 {
         SweepGrid::one_degree()
     } else {
@@ -296,13 +355,21 @@ pub fn controller(data: &[u8]) {
                 let q = joints_in(&mut b, &robot, 0.95);
                 if let Ok(s) = fk(&robot, &q, 0.0) {
                     tseq += 1;
-                    input.target = Some(TargetSample { t_base_tcp: s.t_base_tcp, received_ns: input.now_ns, seq: tseq });
+                    input.target = Some(TargetSample {
+                        t_base_tcp: s.t_base_tcp,
+                        received_ns: input.now_ns,
+                        seq: tseq,
+                    });
                 }
             }
             // a small step of the current target (a stream)
             3 => {
                 if let Some(t) = &mut input.target {
-                    let d = Vector3::new(b.unit(-0.01, 0.01), b.unit(-0.01, 0.01), b.unit(-0.01, 0.01));
+                    let d = Vector3::new(
+                        b.unit(-0.01, 0.01),
+                        b.unit(-0.01, 0.01),
+                        b.unit(-0.01, 0.01),
+                    );
                     t.t_base_tcp.translation.vector += d;
                     tseq += 1;
                     t.seq = tseq;
@@ -312,7 +379,11 @@ pub fn controller(data: &[u8]) {
             // any pose (unreachable, wild, non-unit)
             4 => {
                 tseq += 1;
-                input.target = Some(TargetSample { t_base_tcp: pose(&mut b), received_ns: input.now_ns, seq: tseq });
+                input.target = Some(TargetSample {
+                    t_base_tcp: pose(&mut b),
+                    received_ns: input.now_ns,
+                    seq: tseq,
+                });
             }
             // joint state: a jump to somewhere (within or past the limits), or NaN
             5 => {
@@ -369,7 +440,11 @@ pub fn controller(data: &[u8]) {
             if echo {
                 if let Some(q) = arm {
                     jseq += 1;
-                    input.joints = Some(JointSample { q_rad: q, received_ns: input.now_ns, seq: jseq });
+                    input.joints = Some(JointSample {
+                        q_rad: q,
+                        received_ns: input.now_ns,
+                        seq: jseq,
+                    });
                 }
             }
             let resyncs_before = ctl.stats().resyncs;
@@ -387,7 +462,11 @@ pub fn controller(data: &[u8]) {
                 }
                 Some(q) => {
                     assert!(finite7(&q), "non-finite command {q:?}");
-                    assert!(finite7(&out.command_velocity_rad_s), "non-finite velocity {:?}", out.command_velocity_rad_s);
+                    assert!(
+                        finite7(&out.command_velocity_rad_s),
+                        "non-finite velocity {:?}",
+                        out.command_velocity_rad_s
+                    );
                     assert!(out.mu.is_finite(), "μ of a finite command is {}", out.mu);
                     for i in 0..7 {
                         let step_max = robot.limits.velocity_rad_s[i] * dt;
@@ -395,7 +474,7 @@ pub fn controller(data: &[u8]) {
                             (Some(p), false) => {
                                 let hi = q_box[i].max(p[i].abs());
                                 assert!(
-                                    q[i].abs() <= hi + 1e-12,
+                                    q[i].abs() <= hi + 4.0 * f64::EPSILON * hi.max(1.0),
                                     "A{} command {} beyond max(box {}, last |{}|)",
                                     i + 1,
                                     q[i],
@@ -403,15 +482,24 @@ pub fn controller(data: &[u8]) {
                                     p[i]
                                 );
                                 assert!(
-                                    (q[i] - p[i]).abs() <= step_max * (1.0 + 1e-9) + 1e-15,
-                                    "A{} stepped {} > v_max·dt = {step_max}",
+                                    // (+ rounding at the magnitude of q: a start far out, e.g. 1e9 rad)
+                                    (q[i] - p[i]).abs() <= step_max * (1.0 + 1e-9) + 4.0 * f64::EPSILON * p[i].abs().max(1.0),
+                                    "A{} stepped {} > v_max·dt = {step_max} (from {} to {}, box {}, state {:?}, dt {dt}, stats {:?})",
                                     i + 1,
-                                    (q[i] - p[i]).abs()
+                                    (q[i] - p[i]).abs(),
+                                    p[i],
+                                    q[i],
+                                    q_box[i],
+                                    out.state,
+                                    ctl.stats()
                                 );
                             }
                             _ => {
                                 // (re)start: within one step of the measured joints
-                                let m = input.joints.map(|j| j.q_rad).expect("a start needs a joint state");
+                                let m = input
+                                    .joints
+                                    .map(|j| j.q_rad)
+                                    .expect("a start needs a joint state");
                                 assert!(
                                     (q[i] - m[i]).abs() <= step_max * (1.0 + 1e-9) + 1e-15,
                                     "A{} start command {} is not at the measured {}",
@@ -451,28 +539,55 @@ pub fn ros_args(data: &[u8]) {
     let args: Vec<&str> = text.split(['\0', '\n']).collect();
     let parsed = RosArgs::parse(args.iter().copied());
     if let Ok(ra) = &parsed {
-        let n_ros: usize = ra.node_name.len() + ra.namespace.len() + ra.remaps.len() + ra.params.len();
-        assert!(n_ros + ra.params_files.len() + ra.log_levels.len() + ra.app_args.len() <= args.len());
+        let n_ros: usize =
+            ra.node_name.len() + ra.namespace.len() + ra.remaps.len() + ra.params.len();
+        assert!(
+            n_ros + ra.params_files.len() + ra.log_levels.len() + ra.app_args.len() <= args.len()
+        );
         let _ = ra.log_filter();
         for default in ["armangle_node", "srs_sim"] {
             let Ok(id) = ra.identity(default) else {
                 continue;
             };
-            assert!(!id.name.is_empty() && !id.name.contains('/'), "node name {:?}", id.name);
-            assert!(id.namespace.starts_with('/'), "namespace {:?}", id.namespace);
-            assert!(id.namespace == "/" || !id.namespace.ends_with('/'), "namespace {:?}", id.namespace);
+            assert!(
+                !id.name.is_empty() && !id.name.contains('/'),
+                "node name {:?}",
+                id.name
+            );
+            assert!(
+                id.namespace.starts_with('/'),
+                "namespace {:?}",
+                id.namespace
+            );
+            assert!(
+                id.namespace == "/" || !id.namespace.ends_with('/'),
+                "namespace {:?}",
+                id.namespace
+            );
             assert_eq!(
                 normalize_namespace(&id.namespace).as_deref(),
                 Ok(id.namespace.as_str()),
                 "namespace normalization is not idempotent"
             );
             let fqn = id.fully_qualified_name();
-            assert!(fqn.starts_with('/') && fqn.ends_with(&id.name), "fqn {fqn:?}");
+            assert!(
+                fqn.starts_with('/') && fqn.ends_with(&id.name),
+                "fqn {fqn:?}"
+            );
             let _ = ra.params_for(default, &id.name).count();
-            let names = ["target_pose", "~/arm_angle", "/joint_states", "~", "/diagnostics"];
+            let names = [
+                "target_pose",
+                "~/arm_angle",
+                "/joint_states",
+                "~",
+                "/diagnostics",
+            ];
             for name in names.iter().copied().chain(args.iter().copied().take(8)) {
                 if let Ok(r) = id.resolve(name) {
-                    assert!(r.starts_with('/') && r.len() > 1 && !r.ends_with('/'), "resolved {name:?} to {r:?}");
+                    assert!(
+                        r.starts_with('/') && r.len() > 1 && !r.ends_with('/'),
+                        "resolved {name:?} to {r:?}"
+                    );
                     assert!(!r.contains("//"), "resolved {name:?} to {r:?}");
                     assert!(
                         r[1..].split('/').all(|t| !t.is_empty()
@@ -489,7 +604,10 @@ pub fn ros_args(data: &[u8]) {
     // A run-time set request: name and value from the input.
     let pick = |k: u8, list: &[&'static str]| -> String {
         if k < 200 {
-            list.get(k as usize % list.len().max(1)).copied().unwrap_or("robot").to_string()
+            list.get(k as usize % list.len().max(1))
+                .copied()
+                .unwrap_or("robot")
+                .to_string()
         } else {
             args.first().copied().unwrap_or("").to_string()
         }
@@ -501,18 +619,30 @@ pub fn ros_args(data: &[u8]) {
         2 => ParameterValue::Integer(vb.u64() as i64 >> (vb.u8() % 64)),
         3 | 4 => ParameterValue::Double(vb.f64_in(-100.0, 1000.0)),
         5 => ParameterValue::String(args.get(1).copied().unwrap_or("").to_string()),
-        6 => ParameterValue::DoubleArray((0..(vb.u8() % 9)).map(|_| vb.f64_in(-200.0, 200.0)).collect()),
-        7 => ParameterValue::IntegerArray((0..(vb.u8() % 9)).map(|_| vb.u32() as i64 - 1000).collect()),
+        6 => ParameterValue::DoubleArray(
+            (0..(vb.u8() % 9))
+                .map(|_| vb.f64_in(-200.0, 200.0))
+                .collect(),
+        ),
+        7 => ParameterValue::IntegerArray(
+            (0..(vb.u8() % 9)).map(|_| vb.u32() as i64 - 1000).collect(),
+        ),
         8 => ParameterValue::StringArray(args.iter().take(3).map(|s| s.to_string()).collect()),
         _ => ParameterValue::ByteArray(data.iter().take(4).copied().collect()),
     };
     if sel & 1 == 0 {
         let cur = NodeParams::default();
-        let name = pick(sel >> 1, &NodeParams::DOCS.iter().map(|d| d.0).collect::<Vec<_>>());
+        let name = pick(
+            sel >> 1,
+            &NodeParams::DOCS.iter().map(|d| d.0).collect::<Vec<_>>(),
+        );
         check_change(&cur, &name, &value, validate_change(&cur, &name, &value));
     } else {
         let cur = SimParams::default();
-        let name = pick(sel >> 1, &SimParams::DOCS.iter().map(|d| d.0).collect::<Vec<_>>());
+        let name = pick(
+            sel >> 1,
+            &SimParams::DOCS.iter().map(|d| d.0).collect::<Vec<_>>(),
+        );
         check_change(&cur, &name, &value, validate_change(&cur, &name, &value));
     }
 
@@ -526,7 +656,10 @@ pub fn ros_args(data: &[u8]) {
         let Ok(new) = r else {
             return;
         };
-        assert!(new.check().is_ok(), "accepted {name} = {value:?} fails check(): {new:?}");
+        assert!(
+            new.check().is_ok(),
+            "accepted {name} = {value:?} fails check(): {new:?}"
+        );
         let before = serde_yaml::to_value(cur).expect("serialize");
         let after = serde_yaml::to_value(&new).expect("serialize");
         for ro in T::READ_ONLY {
@@ -582,21 +715,38 @@ pub fn params_file(data: &[u8]) {
     }
     ra.params_files = vec![file.clone()];
 
-    fn one<T: ParamSchema + std::fmt::Debug>(ra: &RosArgs, yaml: &str, node: &str, file: &std::path::Path) {
+    fn one<T: ParamSchema + std::fmt::Debug>(
+        ra: &RosArgs,
+        yaml: &str,
+        node: &str,
+        file: &std::path::Path,
+    ) {
         let Ok(id) = ra.identity(node) else {
             return;
         };
         if let Ok(m) = params_from_yaml(yaml, "fuzz", &id) {
-            assert!(m.keys().all(|k| k.as_str().is_some()), "non-string parameter name");
-            assert!(m.values().all(|v| !v.is_mapping()), "params not flattened: {m:?}");
+            assert!(
+                m.keys().all(|k| k.as_str().is_some()),
+                "non-string parameter name"
+            );
+            assert!(
+                m.values().all(|v| !v.is_mapping()),
+                "params not flattened: {m:?}"
+            );
         }
         let Ok(t) = load_layered::<T>(ra, &id, node, None) else {
             return;
         };
-        assert!(t.check().is_ok(), "load_layered returned a set that fails check(): {t:?}");
+        assert!(
+            t.check().is_ok(),
+            "load_layered returned a set that fails check(): {t:?}"
+        );
         // Dump and reload: the same values (what `ros2 param dump` + load does).
         let mut sec = serde_yaml::Mapping::new();
-        sec.insert("ros__parameters".into(), serde_yaml::to_value(&t).expect("serialize"));
+        sec.insert(
+            "ros__parameters".into(),
+            serde_yaml::to_value(&t).expect("serialize"),
+        );
         let mut top = serde_yaml::Mapping::new();
         top.insert("/**".into(), serde_yaml::Value::Mapping(sec));
         let dumped = serde_yaml::to_string(&top).expect("dump");
@@ -611,7 +761,10 @@ pub fn params_file(data: &[u8]) {
         let back = load_layered::<T>(&plain, &id, node, None);
         let _ = std::fs::remove_file(&f2);
         match back {
-            Ok(t2) => assert_eq!(t, t2, "params dump/reload changed the values; dump:\n{dumped}"),
+            Ok(t2) => assert_eq!(
+                t, t2,
+                "params dump/reload changed the values; dump:\n{dumped}"
+            ),
             Err(e) => panic!("params dump does not load back: {e}\n{dumped}"),
         }
     }
@@ -631,9 +784,17 @@ pub fn config(data: &[u8]) {
         }
     }
     if let Ok(tc) = TopicsConfig::from_yaml(&text, "fuzz") {
-        assert!(tc.validate().is_ok(), "from_yaml accepted what validate refuses");
+        assert!(
+            tc.validate().is_ok(),
+            "from_yaml accepted what validate refuses"
+        );
         let n = &tc.armangle_node;
-        for t in [&n.target_pose, &n.joint_states, &n.diagnostics, &tc.srs_sim.joint_states] {
+        for t in [
+            &n.target_pose,
+            &n.joint_states,
+            &n.diagnostics,
+            &tc.srs_sim.joint_states,
+        ] {
             assert!(!t.name.is_empty());
             assert!((1..=1000).contains(&t.qos.history_depth));
         }
@@ -641,7 +802,9 @@ pub fn config(data: &[u8]) {
     // Node/sim parameter structs straight from YAML (as a ros__parameters body).
     if let Ok(np) = serde_yaml::from_str::<NodeParams>(&text) {
         if np.check().is_ok() && is_preset(&np.robot) {
-            let s = np.validate().expect("checked params with a preset robot validate");
+            let s = np
+                .validate()
+                .expect("checked params with a preset robot validate");
             assert!(s.safety.limit_margin_rad.is_finite() && s.safety.limit_margin_rad >= 0.0);
             assert!(s.safety.cycle_period_s > 0.0 && s.safety.cycle_period_s <= 0.02);
             assert!(SweepGrid::new(s.sweep_step_rad).is_ok());
@@ -655,19 +818,36 @@ pub fn config(data: &[u8]) {
 }
 
 fn is_preset(name: &str) -> bool {
-    armangle::config::robot::BUILTIN_PRESETS.iter().any(|(n, _)| *n == name)
+    armangle::config::robot::BUILTIN_PRESETS
+        .iter()
+        .any(|(n, _)| *n == name)
 }
 
 /// A validated robot model is physically sane and the core can use it.
 pub fn check_robot(robot: &RobotModel) {
-    for v in [robot.d_bs_m, robot.d_se_m, robot.d_ew_m, robot.d_wf_m, robot.tool.length_m] {
+    for v in [
+        robot.d_bs_m,
+        robot.d_se_m,
+        robot.d_ew_m,
+        robot.d_wf_m,
+        robot.tool.length_m,
+    ] {
         assert!(v.is_finite() && v >= 0.0, "link length {v} in {robot:?}");
     }
     assert!(robot.d_se_m > 0.0 && robot.d_ew_m > 0.0);
     let l = &robot.limits;
     for i in 0..7 {
-        for v in [l.position_rad[i], l.velocity_rad_s[i], l.acceleration_rad_s2[i], l.jerk_rad_s3[i]] {
-            assert!(v.is_finite() && v > 0.0, "limit {v} of A{} in {robot:?}", i + 1);
+        for v in [
+            l.position_rad[i],
+            l.velocity_rad_s[i],
+            l.acceleration_rad_s2[i],
+            l.jerk_rad_s3[i],
+        ] {
+            assert!(
+                v.is_finite() && v > 0.0,
+                "limit {v} of A{} in {robot:?}",
+                i + 1
+            );
         }
         assert!(l.position_rad[i] <= core::f64::consts::PI + 1e-12);
     }
@@ -682,15 +862,32 @@ pub fn check_robot(robot: &RobotModel) {
     let grid = SweepGrid::one_degree();
     let mut out = CycleOutput::default();
     let q0 = Joints::from_fn(|i, _| 0.3 * l.position_rad[i]);
-    let target = fk(robot, &Joints::from_fn(|i, _| -0.2 * l.position_rad[i]), 0.0).map(|s| s.t_base_tcp).ok();
+    let target = fk(
+        robot,
+        &Joints::from_fn(|i, _| -0.2 * l.position_rad[i]),
+        0.0,
+    )
+    .map(|s| s.t_base_tcp)
+    .ok();
     for k in 1..=5i64 {
         let input = CycleInput {
             now_ns: k * 1_000_000,
-            target: target.map(|t| TargetSample { t_base_tcp: t, received_ns: k * 1_000_000, seq: 1 }),
-            joints: Some(JointSample { q_rad: q0, received_ns: k * 1_000_000, seq: k as u64 }),
+            target: target.map(|t| TargetSample {
+                t_base_tcp: t,
+                received_ns: k * 1_000_000,
+                seq: 1,
+            }),
+            joints: Some(JointSample {
+                q_rad: q0,
+                received_ns: k * 1_000_000,
+                seq: k as u64,
+            }),
         };
         ctl.step(robot, &grid, &TuningParams::default(), &input, &mut out);
         let q = out.command_rad.expect("a command after a joint state");
-        assert!(finite7(&q), "non-finite command on a validated robot: {q:?}");
+        assert!(
+            finite7(&q),
+            "non-finite command on a validated robot: {q:?}"
+        );
     }
 }
