@@ -29,10 +29,6 @@ use nalgebra::{Matrix3, Vector3};
 /// alone) may use, so the jerk-limited filter keeps headroom and the end
 /// effector stays on the pose while the elbow moves.
 pub const SWING_VELOCITY_FRACTION: f64 = 0.5;
-/// Fraction of each joint's velocity limit that the task motion (following a
-/// moving target at a fixed λ) and the elbow swing may use together: the
-/// swing gets only what the task leaves.
-pub const TOTAL_VELOCITY_FRACTION: f64 = 0.9;
 /// Fraction of each joint's acceleration limit the elbow swing may use.
 pub const SWING_ACCELERATION_FRACTION: f64 = 0.5;
 /// Fraction of each joint's jerk limit the elbow swing may use (lower: the
@@ -630,14 +626,8 @@ impl Controller {
             iv.unwrap_into(goal_raw).unwrap_or(goal_raw).clamp(lo, hi)
         };
 
-        let (rate_cap, accel_cap, jerk_cap) = self.swing_caps(
-            robot,
-            &p,
-            lambda_now,
-            lambda_goal - lambda_now,
-            branch,
-            tuning,
-        );
+        let (rate_cap, accel_cap, jerk_cap) =
+            self.swing_caps(robot, &p, lambda_now, branch, tuning);
         let mut lambda_next =
             self.lambda_filter
                 .step(lambda_now, lambda_goal, rate_cap, accel_cap, jerk_cap);
@@ -684,18 +674,12 @@ impl Controller {
     /// differences), `|q′|λ̇ ≤ fv·v_max`, `|q′|λ̈ + |q″|λ̇² ≤ fa·a_max` and
     /// `|q′|λ⃛ + 3|q″|λ̇λ̈ + |q‴|λ̇³ ≤ fj·j_max`, each budget split between its
     /// terms. The filter's pass-through then follows the swing exactly, so the
-    /// TCP stays on the pose.
-    ///
-    /// While the target moves, the joints already move at
-    /// `v_task = (IK(p, λ) − q_prev)/dt` to follow it at a fixed λ; the swing
-    /// (in the direction of `toward_rad`) then gets only what that leaves:
-    /// `|v_task + q′λ̇| ≤ TOTAL_VELOCITY_FRACTION·v_max` per joint. No alloc.
+    /// TCP stays on the pose. No alloc.
     fn swing_caps(
         &self,
         robot: &RobotModel,
         p: &TaskParams,
         lambda_rad: f64,
-        toward_rad: f64,
         branch: Branch,
         tuning: &TuningParams,
     ) -> (f64, f64, f64) {
@@ -710,22 +694,9 @@ impl Controller {
             return (rate, accel, jerk);
         };
         let tiny = 1e-9;
-        let dt = self.safety.cycle_period_s;
-        let dir = if toward_rad < 0.0 { -1.0 } else { 1.0 };
         for i in 0..7 {
             let d = |a: &Joints, b: &Joints| wrap_angle(a[i] - b[i]);
-            let d1_signed = d(&qp1, &qm1) / (2.0 * h);
-            if let Some(prev) = self.q_des_prev {
-                let v_task = wrap_angle(q0[i] - prev[i]) / dt;
-                let f = TOTAL_VELOCITY_FRACTION * self.v_max_rad_s[i];
-                // λ̇ = dir·r, r ≥ 0: |v_task + g·r| ≤ f with g = dir·q′
-                let g = dir * d1_signed;
-                if v_task.is_finite() && g.abs() > tiny {
-                    let room = if g > 0.0 { f - v_task } else { f + v_task };
-                    rate = rate.min((room / g.abs()).max(0.0));
-                }
-            }
-            let d1 = d1_signed.abs();
+            let d1 = (d(&qp1, &qm1) / (2.0 * h)).abs();
             let d2 = ((d(&qp1, &q0) - d(&q0, &qm1)) / (h * h)).abs();
             let d3 = ((d(&qp2, &qp1) - 2.0 * d(&qp1, &q0) + 2.0 * d(&q0, &qm1) - d(&qm1, &qm2))
                 / (2.0 * h * h * h))
