@@ -21,3 +21,4 @@
     telemetry_rate_hz: 100.0         # ~/arm_angle, ~/manipulability [Hz] (read-only)
     profile_rate_hz: 10.0            # ~/null_space_profile [Hz] (read-only)
     diagnostics_rate_hz: 1.0         # /diagnostics [Hz] (read-only)
+    markers_rate_hz: 20.0            # ~/markers (RViz MarkerArray) [Hz], (0, 100] (read-only)

@@ -75,6 +75,19 @@ pub fn elbow_at(
     Ok(robot.shoulder_base_m() + dir * robot.d_se_m)
 }
 
+/// Base, shoulder, elbow, wrist and flange of joints `q` [m], base frame
+/// (the arm's links as a polyline; the base is the origin).
+pub fn arm_points(robot: &RobotModel, q: &Joints) -> [Vector3<f64>; 5] {
+    let ch = chain(robot, q);
+    [
+        Vector3::zeros(),
+        ch.p_shoulder_m,
+        ch.p_elbow_m,
+        ch.p_wrist_m,
+        ch.p_flange_m,
+    ]
+}
+
 /// One picture of the null space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NullSpaceScene {
@@ -124,7 +137,7 @@ pub fn build_scene(
         circle_m.push(c0);
         circle_colors.push(k0);
     }
-    let ch = chain(robot, q_cmd);
+    let arm_m = arm_points(robot, q_cmd);
     let wrist = robot.shoulder_base_m() + p.r_base_ref().column(2) * p.r_ref_m;
     let goal = lambda_goal_rad.map(|l| elbow_at(robot, p, l)).transpose()?;
     let global = match (lambda_global_rad, lambda_goal_rad) {
@@ -136,16 +149,10 @@ pub fn build_scene(
         circle_m,
         circle_colors,
         axis_m: [robot.shoulder_base_m(), wrist],
-        elbow_current_m: ch.p_elbow_m,
+        elbow_current_m: arm_m[2],
         elbow_goal_m: goal,
         elbow_global_m: global,
-        arm_m: [
-            Vector3::zeros(),
-            ch.p_shoulder_m,
-            ch.p_elbow_m,
-            ch.p_wrist_m,
-            ch.p_flange_m,
-        ],
+        arm_m,
         label,
     })
 }

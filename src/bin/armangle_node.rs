@@ -5,7 +5,8 @@
 //!  target_pose, /joint_states ──latest──►  control::step()
 //!  parameter services ────────tuning────►
 //!  armangle-io thread  ◄──────SPSC ring──  CycleRecord (every cycle)
-//!    publishes commands (1 kHz), telemetry, profile, /diagnostics
+//!    publishes commands (1 kHz), telemetry, profile, /diagnostics,
+//!    ~/markers (built here from the telemetry and the latest target)
 //! ```
 //! The real-time thread ([`armangle::control::rt_thread`]) never publishes,
 //! awaits, logs or locks; subscriptions validate and hand over the latest
@@ -20,14 +21,15 @@ use armangle::control::rt_thread::{
     self, now_ns, sleep_until_ns, RtOptions, RtSetupReport, SetupOutcome,
 };
 use armangle::control::{ControlState, HoldReason, JointSample, TargetSample, TuningParams};
-use armangle::kinematics::SweepGrid;
+use armangle::kinematics::{project, RobotModel, SweepGrid};
 use armangle::ros::args::RosArgs;
 use armangle::ros::convert::{self, TargetRejection};
 use armangle::ros::messages::{
     DiagnosticArray, DiagnosticStatus, Float64, Float64MultiArray, JointState, JointTrajectory,
-    PoseStamped,
+    MarkerArray, PoseStamped,
 };
 use armangle::ros::{self as ros, params, RosError, Throttle};
+use armangle::viz;
 use futures::StreamExt;
 use log::{error, info, warn};
 use ros2_client::{NodeName, Publisher, Subscription};
@@ -43,6 +45,9 @@ parameters: see msg_config/armangle_node.params.yaml";
 const IO_POLL_NS: i64 = 500_000;
 /// No cycle record for this long → the control thread is reported stalled [ns].
 const STALL_NS: i64 = 200_000_000;
+/// Lifetime of the `~/markers` markers, in publish periods: they vanish that
+/// long after the last message (node stopped), and never flicker in between.
+const MARKER_LIFETIME_PERIODS: f64 = 10.0;
 
 fn main() {
     let args = match RosArgs::parse(std::env::args().skip(1)) {
@@ -94,6 +99,7 @@ struct Outputs {
     arm_angle: Publisher<Float64>,
     manipulability: Publisher<Float64>,
     profile: Publisher<Float64MultiArray>,
+    markers: Publisher<MarkerArray>,
 }
 
 /// Static facts the I/O thread reports.
@@ -107,7 +113,10 @@ struct IoContext {
     telemetry_period_ns: i64,
     profile_period_ns: i64,
     diagnostics_period_ns: i64,
+    markers_period_ns: i64,
     realtime: String,
+    robot: Arc<RobotModel>,
+    base_frame: String,
 }
 
 fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -200,7 +209,10 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (manipulability, n_mu) = ros::publisher::<Float64>(&mut node, &id, &t.manipulability)?;
     let (profile, n_prof) =
         ros::publisher::<Float64MultiArray>(&mut node, &id, &t.null_space_profile)?;
-    info!("sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_prof}");
+    let (markers, n_markers) = ros::publisher::<MarkerArray>(&mut node, &id, &t.markers)?;
+    info!(
+        "sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_prof}, {n_markers}"
+    );
 
     let rt_tokio = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
@@ -216,9 +228,12 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     });
     rt_tokio.spawn(param_services.serve(Arc::clone(&node)));
     let counters = Arc::new(Counters::default());
+    // The I/O thread's own copy of the latest target (for ~/markers).
+    let (target_io_in, target_io_out) = triple_buffer::triple_buffer(&None);
     rt_tokio.spawn(target_task(
         target_sub,
         target_in,
+        target_io_in,
         settings.base_frame.clone(),
         Arc::clone(&counters),
     ));
@@ -241,7 +256,10 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         telemetry_period_ns: (1e9 / settings.telemetry_rate_hz) as i64,
         profile_period_ns: (1e9 / settings.profile_rate_hz) as i64,
         diagnostics_period_ns: (1e9 / settings.diagnostics_rate_hz) as i64,
+        markers_period_ns: (1e9 / settings.markers_rate_hz) as i64,
         realtime,
+        robot: Arc::new(settings.robot.clone()),
+        base_frame: settings.base_frame.clone(),
     };
     let outputs = Outputs {
         commands_array,
@@ -250,6 +268,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         arm_angle,
         manipulability,
         profile,
+        markers,
     };
     let io_stop = Arc::clone(&stop_io);
     let io_counters = Arc::clone(&counters);
@@ -260,6 +279,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
                 records,
                 profile: profile_out,
                 timing: timing_out,
+                target: target_io_out,
             };
             io_loop(&mut ring, &outputs, &ctx_io, &io_counters, &io_stop)
         })?;
@@ -325,6 +345,7 @@ fn realtime_text(s: &RtSetupReport, prio: i32, cpu: Option<usize>) -> String {
 async fn target_task(
     sub: Subscription<PoseStamped>,
     mut input: triple_buffer::Input<Option<TargetSample>>,
+    mut input_io: triple_buffer::Input<Option<TargetSample>>,
     base_frame: String,
     c: Arc<Counters>,
 ) {
@@ -343,11 +364,13 @@ async fn target_task(
         match convert::target_from_pose_stamped(&msg, &base_frame) {
             Ok(t_base_tcp) => {
                 seq += 1;
-                input.write(Some(TargetSample {
+                let sample = Some(TargetSample {
                     t_base_tcp,
                     received_ns: now_ns(),
                     seq,
-                }));
+                });
+                input.write(sample);
+                input_io.write(sample);
                 bump(&c.targets_received);
             }
             Err(e) => {
@@ -408,6 +431,8 @@ struct IoRing {
     records: rtrb::Consumer<CycleRecord>,
     profile: triple_buffer::Output<ProfileSnapshot>,
     timing: triple_buffer::Output<TimingStats>,
+    /// The latest valid target (a copy of what the control thread gets).
+    target: triple_buffer::Output<Option<TargetSample>>,
 }
 
 fn hold_reason_text(s: &ControlState) -> String {
@@ -433,6 +458,55 @@ fn deg(x: f64) -> String {
     format!("{:.3}", x.to_degrees())
 }
 
+/// Draws the null space of `target` for `~/markers`: the scene of
+/// [`viz::build_scene`] (circle coloured by the latest `profile`, λ goal and
+/// global optimum of `rec`) while tracking, else just the commanded arm. The
+/// target is projected with `gamma_hint` (the last γ_ref, used only with the
+/// wrist on the base axis), which is updated. `None` without a command.
+fn markers_message(
+    ctx: &IoContext,
+    rec: &CycleRecord,
+    target: Option<&TargetSample>,
+    profile: &[(f64, f64)],
+    gamma_hint: &mut f64,
+) -> Option<MarkerArray> {
+    let o = &rec.output;
+    let q = o.command_rad?;
+    let f = convert::MarkerFrame {
+        frame_id: ctx.base_frame.clone(),
+        stamp: convert::stamp_now(),
+        lifetime: convert::duration_from_secs(
+            MARKER_LIFETIME_PERIODS * ctx.markers_period_ns as f64 * 1e-9,
+        ),
+    };
+    let label = convert::marker_label(o.lambda_rad, o.mu, o.state.describe());
+    let finite = |x: f64| x.is_finite().then_some(x);
+    let scene = match (o.state, target) {
+        (ControlState::Tracking, Some(t)) if !profile.is_empty() => {
+            project(&ctx.robot, &t.t_base_tcp, *gamma_hint)
+                .ok()
+                .and_then(|p| {
+                    *gamma_hint = p.gamma_ref_rad;
+                    viz::build_scene(
+                        &ctx.robot,
+                        &p,
+                        &q,
+                        profile,
+                        finite(o.lambda_goal_rad),
+                        finite(o.lambda_best_global_rad),
+                        label.clone(),
+                    )
+                    .ok()
+                })
+        }
+        _ => None,
+    };
+    Some(match scene {
+        Some(s) => convert::scene_marker_array(&s, &f),
+        None => convert::arm_marker_array(&viz::arm_points(&ctx.robot, &q), &label, &f),
+    })
+}
+
 fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop: &AtomicBool) {
     let mut last: Option<CycleRecord> = None;
     let mut last_record_ns = now_ns();
@@ -440,8 +514,11 @@ fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop
     let mut publish_failures = 0u64;
     let mut fail_throttle = Throttle::new(Duration::from_secs(5));
     let start = now_ns();
-    let (mut next_tel, mut next_prof, mut next_diag) =
-        (start, start, start + ctx.diagnostics_period_ns);
+    let (mut next_tel, mut next_prof, mut next_diag, mut next_markers) =
+        (start, start, start + ctx.diagnostics_period_ns, start);
+    // ~/markers: the latest profile as (λ, μ) pairs (empty = none valid).
+    let mut marker_profile: Vec<(f64, f64)> = Vec::new();
+    let mut gamma_hint = 0.0;
     let mut deadline = start;
     let nan_profile = vec![f64::NAN; ctx.grid_len];
     let mut profile_pending: Option<Float64MultiArray> = None;
@@ -500,6 +577,10 @@ fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop
                 ctx.grid_start_rad
             };
             profile_pending = Some(convert::profile_multi_array(start, ctx.grid_step_rad, data));
+            marker_profile.clear();
+            if snap.valid {
+                marker_profile.extend(snap.points());
+            }
         }
         let Some(rec) = last else { continue };
         if now >= next_tel {
@@ -519,6 +600,19 @@ fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop
             if let Some(m) = profile_pending.take() {
                 next_prof = now + ctx.profile_period_ns;
                 let _ = out.profile.publish(m);
+            }
+        }
+        if now >= next_markers {
+            // on a fixed grid (no drift below the rate); after a stall, restart
+            next_markers += ctx.markers_period_ns;
+            if next_markers <= now {
+                next_markers = now + ctx.markers_period_ns;
+            }
+            let target = *ring.target.read();
+            if let Some(m) =
+                markers_message(ctx, &rec, target.as_ref(), &marker_profile, &mut gamma_hint)
+            {
+                let _ = out.markers.publish(m);
             }
         }
         if now >= next_diag {

@@ -142,6 +142,8 @@ pub struct NodeParams {
     pub profile_rate_hz: f64,
     /// Rate of `/diagnostics` [Hz], (0, 100]. Read-only. Default 1.
     pub diagnostics_rate_hz: f64,
+    /// Rate of `~/markers` [Hz], (0, 100]. Read-only. Default 20.
+    pub markers_rate_hz: f64,
 }
 
 impl Default for NodeParams {
@@ -165,6 +167,7 @@ impl Default for NodeParams {
             telemetry_rate_hz: 100.0,
             profile_rate_hz: 10.0,
             diagnostics_rate_hz: 1.0,
+            markers_rate_hz: 20.0,
         }
     }
 }
@@ -196,6 +199,8 @@ pub struct NodeSettings {
     pub profile_rate_hz: f64,
     /// Diagnostics rate [Hz].
     pub diagnostics_rate_hz: f64,
+    /// `~/markers` rate [Hz].
+    pub markers_rate_hz: f64,
 }
 
 impl NodeParams {
@@ -213,6 +218,7 @@ impl NodeParams {
         "telemetry_rate_hz",
         "profile_rate_hz",
         "diagnostics_rate_hz",
+        "markers_rate_hz",
     ];
 
     /// Range checks of every field; no file access. The error names the
@@ -305,6 +311,7 @@ impl NodeParams {
             100.0,
             "(0, 100]",
         )?;
+        positive("markers_rate_hz", self.markers_rate_hz, 100.0, "(0, 100]")?;
         Ok(())
     }
 
@@ -349,6 +356,7 @@ impl NodeParams {
             telemetry_rate_hz: self.telemetry_rate_hz,
             profile_rate_hz: self.profile_rate_hz,
             diagnostics_rate_hz: self.diagnostics_rate_hz,
+            markers_rate_hz: self.markers_rate_hz,
             robot,
         })
     }

@@ -81,6 +81,8 @@ pub struct NodeTopics {
     pub manipulability: TopicConfig,
     /// Pub: μ on the λ grid (`std_msgs/Float64MultiArray`).
     pub null_space_profile: TopicConfig,
+    /// Pub: the null space for RViz (`visualization_msgs/MarkerArray`).
+    pub markers: TopicConfig,
 }
 
 /// `srs_sim`'s topics.
@@ -218,6 +220,7 @@ impl TopicsConfig {
             ("armangle_node.arm_angle", &n.arm_angle),
             ("armangle_node.manipulability", &n.manipulability),
             ("armangle_node.null_space_profile", &n.null_space_profile),
+            ("armangle_node.markers", &n.markers),
             (
                 "srs_sim.commands_float64_multi_array",
                 &s.commands_float64_multi_array,

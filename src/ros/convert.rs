@@ -8,6 +8,7 @@
 use super::messages::*;
 use crate::config::topics::{DurabilityConfig, QosConfig, ReliabilityConfig};
 use crate::kinematics::{AdmissibleSet, Joints, LimitSide};
+use crate::viz::{NullSpaceScene, Rgba};
 use nalgebra::{Isometry3, Quaternion as NaQuaternion, Translation3, UnitQuaternion};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{ParameterValue, QosProfile};
@@ -416,6 +417,247 @@ pub fn diagnostic_array(
     }
 }
 
+// ---------------------------------------------------------------- markers
+
+/// Namespaces and ids of the `~/markers` array. Each element has its own
+/// namespace (so RViz can toggle it) and a fixed id; (ns, id) pairs are
+/// unique and stable from message to message.
+pub mod marker_ns {
+    /// Elbow circle, `LINE_STRIP`, per-point μ colours (id 1).
+    pub const ELBOW_CIRCLE: (&str, i32) = ("elbow_circle", 1);
+    /// Shoulder–wrist axis, `LINE_STRIP` of 2 points (id 2).
+    pub const AXIS: (&str, i32) = ("shoulder_wrist_axis", 2);
+    /// Elbow of the commanded joints, `SPHERE` (id 3).
+    pub const ELBOW_CURRENT: (&str, i32) = ("elbow_current", 3);
+    /// Elbow at the λ the controller moves toward, `SPHERE` (id 4).
+    pub const ELBOW_GOAL: (&str, i32) = ("elbow_goal", 4);
+    /// Elbow at the global optimum when it differs from the goal, `SPHERE` (id 5).
+    pub const ELBOW_GLOBAL: (&str, i32) = ("elbow_global_optimum", 5);
+    /// λ, μ and the state, `TEXT_VIEW_FACING` (id 6).
+    pub const LABEL: (&str, i32) = ("label", 6);
+    /// Base–shoulder–elbow–wrist–flange, `LINE_STRIP` of 5 points (id 7).
+    pub const ARM: (&str, i32) = ("arm", 7);
+}
+
+/// Where and how long the markers of one `~/markers` message live.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkerFrame {
+    /// Frame of every marker (the robot's base frame).
+    pub frame_id: String,
+    /// Header stamp of every marker.
+    pub stamp: Time,
+    /// Lifetime of every added marker: they vanish this long after the last
+    /// message (e.g. when the node stops).
+    pub lifetime: Duration,
+}
+
+fn color(c: Rgba) -> ColorRGBA {
+    ColorRGBA {
+        r: c.r,
+        g: c.g,
+        b: c.b,
+        a: c.a,
+    }
+}
+
+fn point(v: &nalgebra::Vector3<f64>) -> Point {
+    Point {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
+}
+
+fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
+    ColorRGBA { r, g, b, a }
+}
+
+/// Width [m] of the elbow-circle line.
+const CIRCLE_WIDTH_M: f64 = 0.01;
+/// Width [m] of the arm's link line.
+const ARM_WIDTH_M: f64 = 0.02;
+/// Width [m] of the shoulder–wrist axis line.
+const AXIS_WIDTH_M: f64 = 0.006;
+/// Diameter [m] of the current-elbow sphere.
+const ELBOW_DIAMETER_M: f64 = 0.05;
+/// Diameter [m] of the optimum spheres.
+const OPTIMUM_DIAMETER_M: f64 = 0.04;
+/// Text height [m] of the label.
+const LABEL_HEIGHT_M: f64 = 0.04;
+/// Height [m] of the label above the current elbow.
+const LABEL_OFFSET_M: f64 = 0.12;
+
+fn marker(f: &MarkerFrame, (ns, id): (&str, i32), type_: i32) -> Marker {
+    Marker {
+        header: Header {
+            stamp: f.stamp,
+            frame_id: f.frame_id.clone(),
+        },
+        ns: ns.to_string(),
+        id,
+        type_,
+        action: Marker::ADD,
+        lifetime: f.lifetime,
+        ..Default::default()
+    }
+}
+
+fn line_strip(
+    f: &MarkerFrame,
+    key: (&str, i32),
+    pts: &[nalgebra::Vector3<f64>],
+    width_m: f64,
+    c: ColorRGBA,
+) -> Marker {
+    Marker {
+        points: pts.iter().map(point).collect(),
+        scale: Vector3 {
+            x: width_m,
+            y: 0.0,
+            z: 0.0,
+        },
+        color: c,
+        ..marker(f, key, Marker::LINE_STRIP)
+    }
+}
+
+fn sphere(
+    f: &MarkerFrame,
+    key: (&str, i32),
+    at: &nalgebra::Vector3<f64>,
+    d_m: f64,
+    c: ColorRGBA,
+) -> Marker {
+    Marker {
+        pose: Pose {
+            position: point(at),
+            orientation: Quaternion::default(),
+        },
+        scale: Vector3 {
+            x: d_m,
+            y: d_m,
+            z: d_m,
+        },
+        color: c,
+        ..marker(f, key, Marker::SPHERE)
+    }
+}
+
+/// The `DELETEALL` that opens every `~/markers` array: whatever the previous
+/// message drew and this one does not (an optimum that now coincides with the
+/// goal, the circle of a withdrawn target) disappears.
+fn delete_all(f: &MarkerFrame) -> Marker {
+    Marker {
+        action: Marker::DELETEALL,
+        ..marker(f, ("", 0), Marker::ARROW)
+    }
+}
+
+/// The arm, the current elbow and the label (markers shared by both arrays).
+fn arm_markers(f: &MarkerFrame, arm_m: &[nalgebra::Vector3<f64>; 5], label: &str) -> [Marker; 3] {
+    let elbow = arm_m[2];
+    let mut text = marker(f, marker_ns::LABEL, Marker::TEXT_VIEW_FACING);
+    text.pose.position = point(&(elbow + nalgebra::Vector3::new(0.0, 0.0, LABEL_OFFSET_M)));
+    text.scale.z = LABEL_HEIGHT_M;
+    text.color = rgba(1.0, 1.0, 1.0, 1.0);
+    text.text = label.to_string();
+    [
+        line_strip(
+            f,
+            marker_ns::ARM,
+            arm_m,
+            ARM_WIDTH_M,
+            rgba(0.8, 0.8, 0.85, 1.0),
+        ),
+        sphere(
+            f,
+            marker_ns::ELBOW_CURRENT,
+            &elbow,
+            ELBOW_DIAMETER_M,
+            rgba(1.0, 1.0, 1.0, 1.0),
+        ),
+        text,
+    ]
+}
+
+/// A [`NullSpaceScene`] → `visualization_msgs/MarkerArray` in `f.frame_id`
+/// (the base frame; the scene is in it already): a `DELETEALL` first, then
+/// the elbow circle (`LINE_STRIP`, one colour per point: `colors.len() ==
+/// points.len()`), the shoulder–wrist axis, the arm's links, the current
+/// elbow, the goal elbow and (if present) the global optimum as spheres, and
+/// the label — namespaces and ids per [`marker_ns`].
+pub fn scene_marker_array(scene: &NullSpaceScene, f: &MarkerFrame) -> MarkerArray {
+    let mut markers = Vec::with_capacity(8);
+    markers.push(delete_all(f));
+    let mut circle = line_strip(
+        f,
+        marker_ns::ELBOW_CIRCLE,
+        &scene.circle_m,
+        CIRCLE_WIDTH_M,
+        rgba(1.0, 1.0, 1.0, 1.0),
+    );
+    circle.colors = scene.circle_colors.iter().copied().map(color).collect();
+    markers.push(circle);
+    markers.push(line_strip(
+        f,
+        marker_ns::AXIS,
+        &scene.axis_m,
+        AXIS_WIDTH_M,
+        rgba(0.0, 0.6, 1.0, 1.0),
+    ));
+    markers.extend(arm_markers(f, &scene.arm_m, &scene.label));
+    if let Some(g) = &scene.elbow_goal_m {
+        markers.push(sphere(
+            f,
+            marker_ns::ELBOW_GOAL,
+            g,
+            OPTIMUM_DIAMETER_M,
+            rgba(0.1, 0.3, 1.0, 1.0),
+        ));
+    }
+    if let Some(g) = &scene.elbow_global_m {
+        markers.push(sphere(
+            f,
+            marker_ns::ELBOW_GLOBAL,
+            g,
+            OPTIMUM_DIAMETER_M,
+            rgba(1.0, 0.0, 1.0, 1.0),
+        ));
+    }
+    MarkerArray { markers }
+}
+
+/// When there is no null space to draw (no valid target or profile): a
+/// `DELETEALL`, then only the arm's links `arm_m` (base, shoulder, elbow,
+/// wrist, flange [m], e.g. [`crate::viz::arm_points`]), the current elbow and
+/// the label.
+pub fn arm_marker_array(
+    arm_m: &[nalgebra::Vector3<f64>; 5],
+    label: &str,
+    f: &MarkerFrame,
+) -> MarkerArray {
+    let mut markers = Vec::with_capacity(4);
+    markers.push(delete_all(f));
+    markers.extend(arm_markers(f, arm_m, label));
+    MarkerArray { markers }
+}
+
+/// The `~/markers` label: `lambda = <λ> deg`, `mu = <μ>` and the state, one
+/// per line (λ with two decimals, μ with five; `n/a` when undefined).
+pub fn marker_label(lambda_rad: f64, mu: f64, state: &str) -> String {
+    let lam = if lambda_rad.is_finite() {
+        format!("{:.2}", lambda_rad.to_degrees())
+    } else {
+        "n/a".into()
+    };
+    let mu = if mu.is_finite() {
+        format!("{mu:.5}")
+    } else {
+        "n/a".into()
+    };
+    format!("lambda = {lam} deg\nmu = {mu}\n{state}")
+}
+
 // ---------------------------------------------------------------- QoS
 
 /// Topic QoS config → ros2-client profile. Reliable writers fail at once when
@@ -604,5 +846,128 @@ mod tests {
                 nanosec: 250_000_000
             }
         );
+    }
+
+    fn marker_frame() -> MarkerFrame {
+        MarkerFrame {
+            frame_id: "world".into(),
+            stamp: Time { sec: 5, nanosec: 7 },
+            lifetime: duration_from_secs(0.5),
+        }
+    }
+
+    fn all_finite(m: &Marker) -> bool {
+        let p = &m.pose.position;
+        let o = &m.pose.orientation;
+        let s = &m.scale;
+        let c = &m.color;
+        [p.x, p.y, p.z, o.x, o.y, o.z, o.w, s.x, s.y, s.z]
+            .iter()
+            .all(|v| v.is_finite())
+            && [c.r, c.g, c.b, c.a].iter().all(|v| v.is_finite())
+            && m.points
+                .iter()
+                .all(|p| p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
+            && m.colors
+                .iter()
+                .all(|c| [c.r, c.g, c.b, c.a].iter().all(|v| (0.0..=1.0).contains(v)))
+    }
+
+    #[test]
+    fn scene_markers() {
+        use crate::kinematics::{ik, Branch, RobotModel, TaskParams};
+        use crate::viz::{arm_points, build_scene, INADMISSIBLE};
+        let robot = RobotModel::kuka_lwr4plus();
+        let p = TaskParams::from_reduced([0.6, 0.7, 1.4, 0.7]);
+        let q = ik(&robot, &p, 0.3, Branch::STANDARD).unwrap();
+        // 72 samples, a third inadmissible
+        let profile: Vec<(f64, f64)> = (0..72)
+            .map(|k| {
+                let l = -std::f64::consts::PI + k as f64 * 5f64.to_radians();
+                (
+                    l,
+                    if k % 3 == 0 {
+                        f64::NAN
+                    } else {
+                        0.1 + 0.001 * k as f64
+                    },
+                )
+            })
+            .collect();
+        let label = marker_label(0.3, 0.12, "tracking");
+        let scene = build_scene(&robot, &p, &q, &profile, Some(0.3), Some(2.0), label).unwrap();
+        let f = marker_frame();
+        let a = scene_marker_array(&scene, &f);
+        assert_eq!(a.markers[0].action, Marker::DELETEALL);
+        assert_eq!(
+            a.markers.len(),
+            8,
+            "delete-all + 7 elements with a distinct global optimum"
+        );
+        let mut keys: Vec<(String, i32)> = a.markers[1..]
+            .iter()
+            .map(|m| (m.ns.clone(), m.id))
+            .collect();
+        keys.sort();
+        keys.dedup();
+        assert_eq!(keys.len(), a.markers.len() - 1, "(ns, id) unique");
+        let mut ids: Vec<i32> = a.markers[1..].iter().map(|m| m.id).collect();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), a.markers.len() - 1, "ids unique");
+        for m in &a.markers {
+            assert_eq!(m.header.frame_id, "world");
+            assert_eq!(m.header.stamp, f.stamp);
+            assert!(all_finite(m), "non-finite values in {}", m.ns);
+            assert!(m.colors.is_empty() || m.colors.len() == m.points.len());
+        }
+        let by = |key: (&str, i32)| {
+            a.markers
+                .iter()
+                .find(|m| m.ns == key.0 && m.id == key.1)
+                .unwrap()
+        };
+        let circle = by(marker_ns::ELBOW_CIRCLE);
+        assert_eq!(circle.type_, Marker::LINE_STRIP);
+        assert_eq!(circle.points.len(), profile.len() + 1);
+        assert_eq!(circle.colors.len(), circle.points.len());
+        assert_eq!(circle.lifetime, f.lifetime);
+        for (k, c) in circle.colors.iter().take(profile.len()).enumerate() {
+            assert_eq!(
+                *c == color(INADMISSIBLE),
+                profile[k].1.is_nan(),
+                "grey exactly where inadmissible (sample {k})"
+            );
+        }
+        let arm = by(marker_ns::ARM);
+        assert_eq!(arm.points.len(), 5);
+        let pts = arm_points(&robot, &q);
+        assert!((arm.points[2].x - pts[2].x).abs() < 1e-15);
+        let e = by(marker_ns::ELBOW_CURRENT);
+        assert_eq!(e.type_, Marker::SPHERE);
+        assert_eq!(e.pose.position, point(&scene.elbow_current_m));
+        assert_eq!(by(marker_ns::AXIS).points.len(), 2);
+        let text = by(marker_ns::LABEL);
+        assert_eq!(text.type_, Marker::TEXT_VIEW_FACING);
+        assert!(text.text.contains("lambda = 17.19 deg") && text.text.contains("tracking"));
+        assert_eq!(
+            by(marker_ns::ELBOW_GOAL).pose.position,
+            point(&scene.elbow_goal_m.unwrap())
+        );
+        by(marker_ns::ELBOW_GLOBAL);
+
+        // goal = global optimum: no separate global marker
+        let scene2 =
+            build_scene(&robot, &p, &q, &profile, Some(0.3), Some(0.3), "x".into()).unwrap();
+        let a2 = scene_marker_array(&scene2, &f);
+        assert_eq!(a2.markers.len(), 7);
+        assert!(!a2.markers.iter().any(|m| m.ns == marker_ns::ELBOW_GLOBAL.0));
+
+        // no null space: arm, elbow and label only
+        let a3 = arm_marker_array(&pts, &marker_label(f64::NAN, f64::NAN, "waiting"), &f);
+        assert_eq!(a3.markers.len(), 4);
+        assert_eq!(a3.markers[0].action, Marker::DELETEALL);
+        assert!(a3.markers.iter().all(all_finite));
+        assert!(a3.markers[3].text.contains("lambda = n/a deg"));
     }
 }

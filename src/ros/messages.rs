@@ -250,3 +250,137 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 message!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray");
+
+/// `std_msgs/ColorRGBA`: `float32 r, g, b, a`, each in [0, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ColorRGBA {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity (0 = invisible).
+    pub a: f32,
+}
+
+/// `sensor_msgs/CompressedImage`: `std_msgs/Header header`, `string format`,
+/// `uint8[] data`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Stamp and frame.
+    pub header: Header,
+    /// Encoding, e.g. `jpeg` or `png`.
+    pub format: String,
+    /// The compressed image.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/UVCoordinate`: `float32 u, v`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UVCoordinate {
+    /// Horizontal texture coordinate, [0, 1].
+    pub u: f32,
+    /// Vertical texture coordinate, [0, 1].
+    pub v: f32,
+}
+
+/// `visualization_msgs/MeshFile`: `string filename`, `uint8[] data`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeshFile {
+    /// File name (its extension tells the format).
+    pub filename: String,
+    /// The file's bytes.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/Marker` as of ROS 2 Jazzy, fields in `.msg` order:
+/// `header`, `ns`, `id`, `type`, `action`, `pose`, `scale`, `color`,
+/// `lifetime`, `frame_locked`, `points`, `colors`, `texture_resource`,
+/// `texture`, `uv_coordinates`, `text`, `mesh_resource`, `mesh_file`,
+/// `mesh_use_embedded_materials`. (Humble and older lack the texture and
+/// mesh-file fields; this struct is the Jazzy layout.)
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// Stamp and the frame the marker is drawn in.
+    pub header: Header,
+    /// Namespace; (`ns`, `id`) names the marker.
+    pub ns: String,
+    /// Id within the namespace.
+    pub id: i32,
+    /// Shape: [`Marker::ARROW`] … [`Marker::TRIANGLE_LIST`].
+    #[serde(rename = "type")]
+    pub type_: i32,
+    /// [`Marker::ADD`], [`Marker::DELETE`] or [`Marker::DELETEALL`].
+    pub action: i32,
+    /// Pose of the marker in `header.frame_id`.
+    pub pose: Pose,
+    /// Size [m]; meaning per type (line width in `x` for lines, text height
+    /// in `z` for text).
+    pub scale: Vector3,
+    /// Colour (of the whole marker unless `colors` is given).
+    pub color: ColorRGBA,
+    /// Automatic deletion after this long; zero = never.
+    pub lifetime: Duration,
+    /// Re-transform into its frame every frame.
+    pub frame_locked: bool,
+    /// Points of list and strip types [m], in the marker's pose.
+    pub points: Vec<Point>,
+    /// Per-point colours: empty or as many as `points`.
+    pub colors: Vec<ColorRGBA>,
+    /// Texture URI (`embedded://name` for `texture`).
+    pub texture_resource: String,
+    /// Embedded texture.
+    pub texture: CompressedImage,
+    /// Texture coordinates per vertex.
+    pub uv_coordinates: Vec<UVCoordinate>,
+    /// Text of [`Marker::TEXT_VIEW_FACING`].
+    pub text: String,
+    /// Mesh URI of [`Marker::MESH_RESOURCE`].
+    pub mesh_resource: String,
+    /// Embedded mesh file.
+    pub mesh_file: MeshFile,
+    /// Use the mesh's own materials.
+    pub mesh_use_embedded_materials: bool,
+}
+
+impl Marker {
+    /// `int32 ARROW=0`.
+    pub const ARROW: i32 = 0;
+    /// `int32 CUBE=1`.
+    pub const CUBE: i32 = 1;
+    /// `int32 SPHERE=2`.
+    pub const SPHERE: i32 = 2;
+    /// `int32 CYLINDER=3`.
+    pub const CYLINDER: i32 = 3;
+    /// `int32 LINE_STRIP=4`.
+    pub const LINE_STRIP: i32 = 4;
+    /// `int32 LINE_LIST=5`.
+    pub const LINE_LIST: i32 = 5;
+    /// `int32 CUBE_LIST=6`.
+    pub const CUBE_LIST: i32 = 6;
+    /// `int32 SPHERE_LIST=7`.
+    pub const SPHERE_LIST: i32 = 7;
+    /// `int32 POINTS=8`.
+    pub const POINTS: i32 = 8;
+    /// `int32 TEXT_VIEW_FACING=9`.
+    pub const TEXT_VIEW_FACING: i32 = 9;
+    /// `int32 MESH_RESOURCE=10`.
+    pub const MESH_RESOURCE: i32 = 10;
+    /// `int32 TRIANGLE_LIST=11`.
+    pub const TRIANGLE_LIST: i32 = 11;
+    /// `int32 ADD=0` (also `MODIFY`).
+    pub const ADD: i32 = 0;
+    /// `int32 DELETE=2`.
+    pub const DELETE: i32 = 2;
+    /// `int32 DELETEALL=3`.
+    pub const DELETEALL: i32 = 3;
+}
+
+/// `visualization_msgs/MarkerArray`: `Marker[] markers`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarkerArray {
+    /// The markers, processed in order.
+    pub markers: Vec<Marker>,
+}
+message!(MarkerArray, "visualization_msgs", "MarkerArray");

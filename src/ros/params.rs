@@ -123,6 +123,11 @@ impl ParamSchema for NodeParams {
             "rate of /diagnostics [Hz], (0, 100]",
             Some((0.0, 100.0)),
         ),
+        (
+            "markers_rate_hz",
+            "rate of ~/markers (visualization_msgs/MarkerArray for RViz) [Hz], (0, 100]",
+            Some((0.0, 100.0)),
+        ),
     ];
     fn check(&self) -> Result<(), NodeConfigError> {
         NodeParams::check(self)
