@@ -16,7 +16,8 @@ pose of its start configuration (whose self-motion has inadmissible arcs):
   from the boundaries of the admissible arcs);
 - the current-elbow sphere and the arm's link strip are FK (numpy) of the
   latest command; the label carries λ (as on /diagnostics), μ and the state;
-- the array rate is markers_rate_hz (20 Hz, read-only);
+- the arrays are stamped markers_rate_hz apart (20 Hz, read-only), and at
+  least half of them reach the probe;
 - without a valid target the circle vanishes and only the arm remains.
 """
 
@@ -37,8 +38,13 @@ MARKERS_TOPIC = "/armangle_node/markers"
 PROFILE_TOPIC = "/armangle_node/null_space_profile"
 BASE_FRAME = "world"
 RATE_HZ = 20.0
-# Measured rate (receive side) within this fraction of markers_rate_hz.
-RATE_TOL = 0.15
+# The node's rate is judged by the header stamps of the arrays received (the
+# node's publish times): their median spacing. What reaches this probe is
+# judged only against gross loss: the writer is keep-last 1, so a newer array
+# supersedes one not yet acknowledged, and on a loaded 2-core machine
+# (measured: load average 13, 13-16 of 20 arrays/s received, stamp median
+# 50.0 ms) the rclpy probe lags behind.
+MIN_RECEIVED_FRACTION = 0.5
 # Header stamps of consecutive arrays: median period within this of 1/rate [s].
 STAMP_PERIOD_TOL_S = 0.003
 # Current elbow / arm links vs numpy FK of the latest command [m]. The arm is
@@ -126,7 +132,9 @@ def test_markers_follow_mu_and_kinematics(probe, stack, feeds, settled):
     # a marker array with any profile of the window).
     for _, p in profs:
         assert p.shape == prof.shape and np.allclose(p, prof, rtol=1e-9, equal_nan=True), \
-            f"profile changed while still: NaN {np.isnan(p).sum()} vs {np.isnan(prof).sum()}, max diff {np.nanmax(np.abs(p - prof))}"
+            (f"profile changed while still: NaN {np.isnan(p).sum()} vs {np.isnan(prof).sum()}, "
+             f"differing samples {np.where(~np.isclose(p, prof, rtol=1e-9, equal_nan=True))[0].tolist()[:20]}, "
+             f"max diff {np.nanmax(np.abs(p - prof))}")
     t_m, arr = arrays[-1]
 
     # ---- structure
@@ -222,9 +230,13 @@ def test_markers_follow_mu_and_kinematics(probe, stack, feeds, settled):
 def test_markers_rate(probe, stack, feeds, settled):
     arrays, _ = _window(feeds, 3.0)
     rate = len(arrays) / 3.0
-    assert abs(rate - RATE_HZ) < RATE_TOL * RATE_HZ, f"{rate:.1f} MarkerArrays/s, expected {RATE_HZ}"
     stamps = np.array([m.markers[0].header.stamp.sec + 1e-9 * m.markers[0].header.stamp.nanosec for _, m in arrays])
-    per = float(np.median(np.diff(stamps)))
+    dst = np.diff(stamps)
+    per = float(np.median(dst))
+    print(f"markers: received {rate:.1f}/s; stamp period median {per*1e3:.1f} ms, max {dst.max()*1e3:.1f} ms, "
+          f"{int(np.sum(dst > 1.5 / RATE_HZ))} gaps > 1.5 periods; span {stamps[-1]-stamps[0]:.2f} s")
+    assert rate >= MIN_RECEIVED_FRACTION * RATE_HZ, f"only {rate:.1f} MarkerArrays/s received, expected {RATE_HZ}"
+    assert len(set(stamps.tolist())) == len(stamps), "the same array received twice"
     assert abs(per - 1.0 / RATE_HZ) < STAMP_PERIOD_TOL_S, f"median stamp period {per*1e3:.1f} ms"
     # Lifetime: long enough not to flicker between messages.
     life = [m.lifetime.sec + 1e-9 * m.lifetime.nanosec for m in arrays[-1][1].markers[1:]]
