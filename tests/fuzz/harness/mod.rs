@@ -30,13 +30,20 @@ use armangle::kinematics::*;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// The fuzz targets: name and entry point.
+#[cfg(feature = "ros")]
 pub const TARGETS: &[(&str, fn(&[u8]))] = &[
     ("kinematics", kinematics),
     ("controller", controller),
-    #[cfg(feature = "ros")]
     ("ros_args", ros_args),
-    #[cfg(feature = "ros")]
     ("params_file", params_file),
+    ("config", config),
+];
+
+/// The fuzz targets: name and entry point (without the ROS adapter).
+#[cfg(not(feature = "ros"))]
+pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+    ("kinematics", kinematics),
+    ("controller", controller),
     ("config", config),
 ];
 
