@@ -228,8 +228,11 @@ pub fn kinematics(data: &[u8]) {
         );
         // IK reaches the pose.
         let dp = (s.t_base_tcp.translation.vector - surject(&robot, &p).translation.vector).norm();
+        // 1 µm: next to a gimbal configuration (sin q2 or sin q6 a few orders
+        // of magnitude above rotation::SINGULAR_SIN) the ZYZ extraction splits
+        // the angles with ~eps/sin error (measured up to 2e-7 m).
         assert!(
-            dp < 1e-7,
+            dp < 1e-6,
             "fk(ik(p)) misses the pose by {dp} m: {p:?} λ={lambda}"
         );
     }
