@@ -13,7 +13,7 @@
     lambda_rate_max_deg_s: 45.0      # max |d lambda/dt| [deg/s], (0, 720]
     lambda_accel_max_deg_s2: 90.0    # max |d2 lambda/dt2| [deg/s^2], (0, 7200]
     target_timeout_s: 0.5            # hold when the target is older [s], (0, 3600]
-    joint_state_timeout_s: 0.1       # hold when joint states are older [s], (0, 10]
+    joint_state_timeout_s: 0.25      # hold when joint states are older [s], (0, 10]
     command_interface: float64_multi_array   # or joint_trajectory (read-only)
     realtime_priority: 80            # SCHED_FIFO priority, 0 = normal scheduling (read-only)
     lock_memory: true                # mlockall at start-up (read-only)

@@ -225,7 +225,7 @@ fn controller_step_is_allocation_free() {
                 received_ns: stamp,
                 seq: k as u64,
             });
-            let jstamp = if (3500..3800).contains(&k) {
+            let jstamp = if (3500..3900).contains(&k) {
                 3_500 * dt_ns
             } else {
                 now

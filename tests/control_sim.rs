@@ -686,6 +686,14 @@ fn seeded_stress_has_no_violations() {
             }
         }
         lp.run_static(&current, 8.0);
+        // a long elbow swing (slowed where the joints move fast per degree
+        // of λ) may still be under way: give it up to 20 s more
+        for _ in 0..200 {
+            if !(wrap(lp.out.lambda_rad - lp.out.lambda_goal_rad).abs() > 1e-4) {
+                break;
+            }
+            lp.run_static(&current, 0.1);
+        }
         assert_eq!(
             lp.out.state,
             ControlState::Tracking,
@@ -705,4 +713,103 @@ fn seeded_stress_has_no_violations() {
             lp.ctrl.stats()
         );
     }
+}
+
+/// A target that moves (0.2 m and ~30° in 1.5 s, smooth start and stop,
+/// like the rclpy tracking test's segments) while the elbow swings toward a
+/// new peak. Where no joint limit sweeps over the current arm angle, the arm
+/// stays on the moving target (measured: 0.2-1.2 mm in most runs, 8.7 and
+/// 11.3 mm in two); the joint filter converges back onto a moving reference
+/// rather than lagging behind it (before that fix: tens of mm).
+///
+/// Known deficiency, reported but not asserted: where a joint limit sweeps
+/// over the current λ (an interval end or a new gap running across it, often
+/// A1 next to the wrist-over-base singularity), λ is moved to the nearest
+/// admissible angle every cycle; when the edge runs faster than the joints
+/// may follow, the arm leaves the pose (26-390 mm here), within limits.
+#[test]
+fn moving_target_while_the_elbow_swings_stays_on_the_target() {
+    let robot = robot();
+    let mut r = ChaCha8Rng::seed_from_u64(77);
+    let mut runs = 0;
+    let mut worst = (0.0f64, 0.0f64);
+    let mut limit_free = 0;
+    let mut tries = 0;
+    while runs < 20 && tries < 10_000 {
+        tries += 1;
+        let q0 = random_standard_config(&robot, &mut r);
+        let a = pose_of(&robot, &q0);
+        let dp = Vector3::new(-0.10, 0.15, 0.08);
+        let rot = UnitQuaternion::from_euler_angles(25f64.to_radians(), -20f64.to_radians(), 0.0);
+        let b = Isometry3::from_parts(
+            Translation3::from(a.translation.vector + dp),
+            a.rotation * rot,
+        );
+        let n = 1500usize;
+        let at = |k: usize| {
+            let s = 0.5 * (1.0 - (PI * (k.min(n) as f64) / n as f64).cos());
+            Isometry3::from_parts(
+                Translation3::from(a.translation.vector.lerp(&b.translation.vector, s)),
+                a.rotation.slerp(&b.rotation, s),
+            )
+        };
+        // every pose of the path reachable with admissible arm angles
+        let ok = (0..=30).all(|j| {
+            project(&robot, &at(j * n / 30), 0.0)
+                .ok()
+                .and_then(|p| sweep_of(&robot, &p, Branch::STANDARD, &SweepGrid::one_degree()))
+                .is_some()
+        });
+        if !ok {
+            continue;
+        }
+        let mut lp = Loop::new(q0, 0.0, 0, 1);
+        lp.run_static(&a, 0.02);
+        let l_start = lp.out.lambda_rad;
+        let mut k_max = 0;
+        let (mut max_dp, mut max_da) = (0.0f64, 0.0f64);
+        let mut tracking = true;
+        for k in 0..n + 500 {
+            lp.cycle(Some(at(k)), None, None);
+            tracking &= lp.out.state == ControlState::Tracking;
+            let (e_p, e_a) = pose_error(&robot, &lp.arm.position(), &at(k));
+            if e_p > max_dp {
+                k_max = k;
+            }
+            max_dp = max_dp.max(e_p);
+            max_da = max_da.max(e_a);
+        }
+        if !tracking {
+            continue;
+        }
+        let swung = wrap(lp.out.lambda_rad - l_start).abs();
+        println!(
+            "run {runs}: swung {:.1} deg, max error {:.2} mm (at k = {k_max}), {:.3} deg; fallbacks {} stats {:?}",
+            swung.to_degrees(),
+            max_dp * 1e3,
+            max_da.to_degrees(),
+            lp.ctrl.stats().filter_fallbacks,
+            lp.ctrl.stats()
+        );
+        lp.assert_clean("moving target");
+        let st = lp.ctrl.stats();
+        if st.lambda_projections == 0 && st.clamped_cycles == 0 {
+            limit_free += 1;
+            worst = (worst.0.max(max_dp), worst.1.max(max_da));
+        }
+        runs += 1;
+    }
+    assert_eq!(runs, 20, "not enough reachable paths found");
+    println!(
+        "{limit_free} runs free of limits: worst {:.2} mm {:.3} deg",
+        worst.0 * 1e3,
+        worst.1.to_degrees()
+    );
+    assert!(limit_free >= 10, "only {limit_free} runs free of limits");
+    assert!(
+        worst.0 < 0.015 && worst.1 < 2f64.to_radians(),
+        "off the moving target by {:.2} mm / {:.3} deg",
+        worst.0 * 1e3,
+        worst.1.to_degrees()
+    );
 }

@@ -289,12 +289,17 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     stop_rt.store(true, Ordering::Relaxed);
     match rt_join.join() {
         Ok(exit) => info!(
-            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us, {} overruns, {} records dropped",
+            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us (CPU time {}/{}/{} us), {} overruns, period slots lost {} to the platform and {} to own overruns, {} records dropped",
             exit.timing.cycles,
             exit.timing.compute.p50_ns / 1000,
             exit.timing.compute.p99_ns / 1000,
             exit.timing.compute.max_ns / 1000,
+            exit.timing.compute_cpu.p50_ns / 1000,
+            exit.timing.compute_cpu.p99_ns / 1000,
+            exit.timing.compute_cpu.max_ns / 1000,
             exit.timing.overruns,
+            exit.timing.slots_lost_platform,
+            exit.timing.slots_lost_own,
             exit.timing.dropped_records
         ),
         Err(_) => error!("control thread panicked"),
@@ -648,10 +653,18 @@ fn io_loop(ring: &mut IoRing, out: &Outputs, ctx: &IoContext, c: &Counters, stop
                 ("cycle_compute_us_p50", us(timing.compute.p50_ns)),
                 ("cycle_compute_us_p99", us(timing.compute.p99_ns)),
                 ("cycle_compute_us_max", us(timing.compute.max_ns)),
+                ("cycle_cpu_us_p50", us(timing.compute_cpu.p50_ns)),
+                ("cycle_cpu_us_p99", us(timing.compute_cpu.p99_ns)),
+                ("cycle_cpu_us_max", us(timing.compute_cpu.max_ns)),
                 ("period_error_us_p50", us(timing.period_error.p50_ns)),
                 ("period_error_us_p99", us(timing.period_error.p99_ns)),
                 ("period_error_us_max", us(timing.period_error.max_ns)),
                 ("overruns", rec.overruns.to_string()),
+                // (from the record: consistent with `cycle` and
+                // `commands_published` at this instant)
+                ("slots_lost_platform", rec.slots_lost_platform.to_string()),
+                ("slots_lost_own", rec.slots_lost_own.to_string()),
+                ("cycle", (rec.cycle + 1).to_string()),
                 ("commands_published", commands_published.to_string()),
                 ("records_dropped", rec.dropped_records.to_string()),
                 ("rejected_frame", get(&c.rejected_frame).to_string()),

@@ -159,7 +159,7 @@ impl Default for NodeParams {
             lambda_rate_max_deg_s: 45.0,
             lambda_accel_max_deg_s2: 90.0,
             target_timeout_s: 0.5,
-            joint_state_timeout_s: 0.1,
+            joint_state_timeout_s: 0.25,
             command_interface: CommandInterface::Float64MultiArray,
             realtime_priority: 80,
             lock_memory: true,

@@ -75,6 +75,10 @@ pub struct ControllerStats {
     /// Cycles in which the current λ was inadmissible and moved to the
     /// nearest admissible arm angle.
     pub lambda_projections: u64,
+    /// Cycles in which the IK solution at the planned λ lay outside the
+    /// limits less margin and was clamped into them (the command then leaves
+    /// the pose: a limit the target motion drives into).
+    pub ik_clamped_cycles: u64,
 }
 
 /// The redundancy-resolution controller. Construct once; then call
@@ -637,7 +641,12 @@ impl Controller {
         }
 
         let q_des = ik(robot, &p, lambda_next, branch).map_err(HoldReason::Unreachable)?;
-        let q_des = Joints::from_fn(|i, _| q_des[i].clamp(-self.q_box_rad[i], self.q_box_rad[i]));
+        let q_clamped =
+            Joints::from_fn(|i, _| q_des[i].clamp(-self.q_box_rad[i], self.q_box_rad[i]));
+        if (0..7).any(|i| q_clamped[i] != q_des[i]) {
+            self.stats.ik_clamped_cycles += 1;
+        }
+        let q_des = q_clamped;
         // Feed-forward velocity and acceleration by backward differences; a
         // jump (faster than the velocity limits) carries none.
         let (v_ff, a_ff) = match self.q_des_prev {

@@ -49,7 +49,7 @@ PARAM_DEFAULTS = {
     "lambda_rate_max_deg_s": 45.0,
     "lambda_accel_max_deg_s2": 90.0,
     "target_timeout_s": 0.5,
-    "joint_state_timeout_s": 0.1,
+    "joint_state_timeout_s": 0.25,
 }
 PARAM_NAMES = ["robot", "base_frame", "limit_margin_deg", "cycle_period_us", "sweep_step_deg", "hysteresis_ratio",
                "dwell_time_s", "lambda_rate_max_deg_s", "lambda_accel_max_deg_s2", "target_timeout_s",
