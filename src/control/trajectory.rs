@@ -240,142 +240,30 @@ impl JointFilter {
             let cap = rsruckig::brake::velocity_cap_third_order(hi[i] - q, -am, jm)
                 .min(rsruckig::brake::velocity_cap_third_order(q - lo[i], am, jm));
             let cap = if cap.is_finite() { cap.max(0.0) } else { 0.0 };
-            let cap = cap.min(self.track_input.max_velocity[i]);
             let v = fin(v_target_rad_s[i], 0.0).clamp(-cap, cap);
             self.target.position[i] = q;
             self.target.velocity[i] = v;
-            // (a feed-forward from backward differences can exceed a_max
-            // where a motion starts; the offset filter needs |a_ref| ≤ a_max)
             self.target.acceleration[i] = if v == 0.0 {
                 0.0
             } else {
-                fin(a_target_rad_s2[i], 0.0).clamp(-am, am)
+                fin(a_target_rad_s2[i], 0.0)
             };
         }
         if self.pass_through() {
             return FilterStatus::Working;
         }
-        // A static reference (a jump, a stop): a plain time-optimal approach;
-        // a moving one: converge onto it (see `track_offset`).
-        let saved = self.state;
-        let offset_ok = !self.target.velocity.iter().all(|v| *v == 0.0) && {
-            let st = self.track_offset();
-            // rejected if it leaves the position box (the offset knows
-            // nothing of it; the plain approach below keeps it)
-            st != FilterStatus::Fallback
-                && (0..N).all(|i| (lo[i]..=hi[i]).contains(&self.state.q_rad[i]))
-        };
-        let st = if offset_ok {
-            FilterStatus::Working
-        } else {
-            self.state = saved;
-            match self
-                .tracker
-                .update(&self.target, &self.track_input, &mut self.output)
-            {
-                Ok(RuckigResult::Working) => self.take_output(FilterStatus::Working),
-                Ok(RuckigResult::Finished) => self.take_output(FilterStatus::Finished),
-                _ => FilterStatus::Fallback,
-            }
+        let st = match self
+            .tracker
+            .update(&self.target, &self.track_input, &mut self.output)
+        {
+            Ok(RuckigResult::Working) => self.take_output(FilterStatus::Working),
+            Ok(RuckigResult::Finished) => self.take_output(FilterStatus::Finished),
+            _ => FilterStatus::Fallback,
         };
         if st == FilterStatus::Fallback {
             self.fallbacks += 1;
             self.tracker.reset();
             self.fallback_step(Some(q_target_rad));
-        }
-        st
-    }
-
-    /// Off the reference: the reference moves on, so chasing its current
-    /// state time-optimally (what a plain re-plan toward it does) lags ever
-    /// further behind. Instead the *offset* from the reference,
-    /// e = state − reference (position, velocity, acceleration; the
-    /// reference taken one cycle back by its own velocity and acceleration),
-    /// is driven to zero time-optimally with the limits the reference
-    /// leaves (v_max − |v_ref|, a_max − |a_ref| but at least 10 % of a_max,
-    /// half the jerk), and the new state is reference + offset. A static
-    /// reference (a jump, a stop) is a plain time-optimal approach with the
-    /// full limits. No alloc.
-    fn track_offset(&mut self) -> FilterStatus {
-        let dt = self.dt_s;
-        let ti = &self.track_input;
-        let limits: ([f64; N], [f64; N], [f64; N]) = (
-            core::array::from_fn(|i| ti.max_velocity[i]),
-            core::array::from_fn(|i| ti.max_acceleration[i]),
-            core::array::from_fn(|i| ti.max_jerk[i]),
-        );
-        let reference: [(f64, f64, f64); N] = core::array::from_fn(|i| {
-            (
-                self.target.position[i],
-                self.target.velocity[i],
-                self.target.acceleration[i],
-            )
-        });
-        for (i, &(q, v, a)) in reference.iter().enumerate() {
-            let (q_prev, v_prev) = (q - v * dt + 0.5 * a * dt * dt, v - a * dt);
-            self.track_input.current_position[i] = self.state.q_rad[i] - q_prev;
-            self.track_input.current_velocity[i] = self.state.v_rad_s[i] - v_prev;
-            self.track_input.current_acceleration[i] = self.state.a_rad_s2[i] - a;
-            self.target.position[i] = 0.0;
-            self.target.velocity[i] = 0.0;
-            self.target.acceleration[i] = 0.0;
-            let (vm, am, jm) = (limits.0[i], limits.1[i], limits.2[i]);
-            // |v_ref| ≤ v_max (the target velocity is capped to it), so the
-            // state's velocity stays within v_max; 1 % is left for the
-            // rounding of the sum (measured: up to 4e-4·v_max over), and the
-            // floor only keeps the limit positive for rsruckig.
-            self.track_input.max_velocity[i] = (0.99 * vm - v.abs()).max(1e-6 * vm);
-            self.track_input.max_acceleration[i] = (am - a.abs()).max(0.1 * am);
-            self.track_input.max_jerk[i] = 0.5 * jm;
-        }
-        let r = self
-            .tracker
-            .update(&self.target, &self.track_input, &mut self.output);
-        for i in 0..N {
-            self.track_input.max_velocity[i] = limits.0[i];
-            self.track_input.max_acceleration[i] = limits.1[i];
-            self.track_input.max_jerk[i] = limits.2[i];
-        }
-        for (i, &(q, v, a)) in reference.iter().enumerate() {
-            self.target.position[i] = q;
-            self.target.velocity[i] = v;
-            self.target.acceleration[i] = a;
-        }
-        let st = match r {
-            Ok(RuckigResult::Working) => FilterStatus::Working,
-            Ok(RuckigResult::Finished) => FilterStatus::Finished,
-            _ => return FilterStatus::Fallback,
-        };
-        let finite = self
-            .output
-            .new_position
-            .iter()
-            .chain(self.output.new_velocity.iter())
-            .chain(self.output.new_acceleration.iter())
-            .all(|v| v.is_finite());
-        if !finite {
-            return FilterStatus::Fallback;
-        }
-        for (i, &(q, v, a)) in reference.iter().enumerate() {
-            let q_new = q + self.output.new_position[i];
-            // The sum can still run over v_max where the reference
-            // accelerates faster than the offset may brake (its limit is
-            // what the reference leaves): cap the step there, with the
-            // velocity and acceleration that make the step exact; the next
-            // cycle re-plans from that state.
-            let q_old = self.state.q_rad[i];
-            let step_max = limits.0[i] * dt;
-            if (q_new - q_old).abs() > step_max {
-                let q_capped = q_old + (q_new - q_old).clamp(-step_max, step_max);
-                let v_new = (q_capped - q_old) / dt;
-                self.state.a_rad_s2[i] = (v_new - self.state.v_rad_s[i]) / dt;
-                self.state.v_rad_s[i] = v_new;
-                self.state.q_rad[i] = q_capped;
-            } else {
-                self.state.q_rad[i] = q_new;
-                self.state.v_rad_s[i] = v + self.output.new_velocity[i];
-                self.state.a_rad_s2[i] = a + self.output.new_acceleration[i];
-            }
         }
         st
     }
