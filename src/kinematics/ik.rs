@@ -212,7 +212,34 @@ pub fn ik(
     let r_4_7 = r_base_4.transpose() * r_base_ref * r_ref_7; // eq. 41
     let (q5, q6, q7) = zyz_from_matrix(&r_4_7, 0.0); // eq. 42
     let q = Joints::from([q1, q2, q3, -tri.q4_abs_rad, q5, q6, q7]);
-    Ok(apply_branch(&q, branch))
+    let mut q = apply_branch(&q, branch);
+    // Degenerate q2 = 0 (shoulder) or q6 = 0 (wrist): only q1 + q3, resp.
+    // q5 + q7, is defined (see `zyz_from_matrix`); keep the hinted split
+    // if it is within the limits, else split within them (found by fuzzing).
+    let lim = &robot.limits.position_rad;
+    for (a, b, c) in [(0, 1, 2), (4, 5, 6)] {
+        if q[b].sin().abs() <= super::rotation::SINGULAR_SIN {
+            (q[a], q[c]) = split_within_limits(q[a], q[c], lim[a], lim[c]);
+        }
+    }
+    Ok(q)
+}
+
+/// `(x, y)` with the same sum `x + y` modulo 2π, within `|x| ≤ lim_x`,
+/// `|y| ≤ lim_y`: unchanged if already within, else the sum wrapped to
+/// (−π, π] and split in proportion to the limits, which is as far from both
+/// limits as possible (both need `lim_x + lim_y ≥ π`, true of every preset).
+fn split_within_limits(x: f64, y: f64, lim_x: f64, lim_y: f64) -> (f64, f64) {
+    if x.abs() <= lim_x && y.abs() <= lim_y {
+        return (x, y);
+    }
+    let sum = wrap_angle(x + y);
+    let w = lim_x / (lim_x + lim_y);
+    if w.is_finite() {
+        (sum * w, sum - sum * w)
+    } else {
+        (x, y)
+    }
 }
 
 /// Maps a standard-branch solution to `branch` by the equivalences of eq. 29.
