@@ -9,6 +9,7 @@ use armangle::kinematics::{
 };
 use common::*;
 use nalgebra::Matrix6;
+use std::f64::consts::PI;
 
 const N: usize = 100_000;
 
@@ -40,7 +41,7 @@ fn fk_of_ik_is_identity_on_every_branch() {
         let mut r = rng(2);
         for i in 0..N {
             let p = random_params(&robot, &mut r);
-            let lambda = r.gen_range(-3.14159..3.14159);
+            let lambda = r.gen_range(-PI..PI);
             let b = armangle::kinematics::Branch::ALL[i % 8];
             let q = ik(&robot, &p, lambda, b).unwrap();
             let s = fk(&robot, &q, p.gamma_ref_rad).unwrap();
@@ -71,7 +72,7 @@ fn ik_then_chained_fk_reaches_the_target_pose() {
         for i in 0..N {
             let p = random_params(&robot, &mut r);
             let target = surject(&robot, &p);
-            let lambda = r.gen_range(-3.14159..3.14159);
+            let lambda = r.gen_range(-PI..PI);
             let q = ik(&robot, &p, lambda, armangle::kinematics::Branch::ALL[i % 8]).unwrap();
             let got = chain(&robot, &q).t_base_tcp;
             let dp = (got.translation.vector - target.translation.vector).norm();
@@ -125,7 +126,7 @@ fn null_space_coefficients_match_mu_of_ik() {
         let mut r = rng(6);
         for i in 0..N {
             let p = random_params(&robot, &mut r);
-            let lambda = r.gen_range(-3.14159..3.14159);
+            let lambda = r.gen_range(-PI..PI);
             let q = ik(&robot, &p, lambda, armangle::kinematics::Branch::ALL[i % 8]).unwrap();
             let a = NullSpaceCoeffs::new(&robot, &p).unwrap().mu_at(lambda);
             let b = mu_reference(&robot, &q);

@@ -157,6 +157,15 @@ pub const END_TOL_RAD: f64 = 1e-7;
 /// The same at a shoulder or wrist singularity (see [`kinematics`]).
 pub const SINGULAR_END_TOL_RAD: f64 = 1e-5;
 
+/// Tolerance [rad] on q1/q3 (q5/q7) next to a singular shoulder (wrist):
+/// from a rotation matrix with entries rounded to ε, q1 and q3 are separable
+/// only to about ε/|sin q2| (a fuzz input had |q6| = 2.5e-12, so 9e-5), and
+/// never better than [`SINGULAR_END_TOL_RAD`].
+pub fn singular_tol_rad(q: &armangle::kinematics::Joints) -> f64 {
+    let s = q[1].sin().abs().min(q[5].sin().abs());
+    SINGULAR_END_TOL_RAD.max(4.0 * f64::EPSILON / s)
+}
+
 /// Kinematics core: projection, surjection, IK/FK, μ, admissible set, sweep.
 pub fn kinematics(data: &[u8]) {
     let mut b = Bytes::new(data);
@@ -277,7 +286,7 @@ pub fn kinematics(data: &[u8]) {
             // closed-form interval end and IK's split then agree to ~1e-5.
             let singular = q[1].abs() < 1e-6 || q[5].abs() < 1e-6;
             let tol = if singular && k % 1.0 == 0.0 {
-                SINGULAR_END_TOL_RAD
+                singular_tol_rad(&q)
             } else {
                 tol
             };
@@ -300,7 +309,7 @@ pub fn kinematics(data: &[u8]) {
         let ex = limit_excess(&robot, &q, margin);
         let singular = q[1].abs() < 1e-6 || q[5].abs() < 1e-6;
         let tol = if singular {
-            SINGULAR_END_TOL_RAD
+            singular_tol_rad(&q)
         } else {
             END_TOL_RAD
         };
