@@ -144,6 +144,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         fifo_priority: (settings.realtime_priority > 0).then_some(settings.realtime_priority),
         lock_memory: settings.lock_memory,
         cpu: settings.cpu_affinity,
+        inject_slow_cycle: None,
     };
     let rt = rt_thread::spawn(
         Arc::new(settings.robot.clone()),

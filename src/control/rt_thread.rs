@@ -198,6 +198,10 @@ pub struct RtOptions {
     pub lock_memory: bool,
     /// Pin the thread to this CPU.
     pub cpu: Option<usize>,
+    /// Fault injection (tests, `faults.sh`): `(cycle, ns)` makes that cycle
+    /// busy-wait `ns` after its step, an overrun on purpose. `None` in
+    /// production.
+    pub inject_slow_cycle: Option<(u64, i64)>,
 }
 
 /// How one real-time setup step went. `Copy`.
@@ -369,6 +373,7 @@ struct Loop {
     slots_lost_platform: u64,
     slots_lost_own: u64,
     cycle: u64,
+    inject_slow_cycle: Option<(u64, i64)>,
 }
 
 impl Loop {
@@ -404,6 +409,13 @@ impl Loop {
             (input, tuning) = self.rt.read_inputs(wake);
             self.ctrl
                 .step(&self.robot, &self.grid, &tuning, &input, &mut self.out);
+            if let Some((c, ns)) = self.inject_slow_cycle {
+                if c == self.cycle {
+                    while now_ns() < wake.saturating_add(ns) {
+                        core::hint::spin_loop();
+                    }
+                }
+            }
             let done = now_ns();
             let cpu_ns = thread_cpu_ns() - cpu0;
             let compute_ns = done - wake;
@@ -480,6 +492,7 @@ pub fn spawn(
                 slots_lost_platform: 0,
                 slots_lost_own: 0,
                 cycle: 0,
+                inject_slow_cycle: opts.inject_slow_cycle,
             });
             prefault_stack();
             let _ = tx.send(setup);
@@ -578,6 +591,7 @@ mod tests {
                 fifo_priority: Some(80),
                 lock_memory: false,
                 cpu: None,
+                inject_slow_cycle: None,
             },
         )
         .unwrap();

@@ -1,0 +1,69 @@
+//! The real control thread's deadline policy under an injected slow cycle:
+//! the overrun is counted, the next deadline is re-anchored to the end of
+//! the slow cycle plus one period, and the missed slots are skipped — no
+//! burst of catch-up cycles. (The pure policy is unit-tested in
+//! `rt_thread::tests`; this runs the thread itself, under normal
+//! scheduling, so it holds without real-time privileges.)
+
+use armangle::control::rt_thread::{spawn, RtOptions};
+use armangle::control::{SafetyParams, TuningParams};
+use armangle::kinematics::{RobotModel, SweepGrid};
+use std::sync::Arc;
+
+#[test]
+fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
+    const SLOW_CYCLE: u64 = 200;
+    const SLOW_NS: i64 = 5_500_000;
+    let period_ns = (SafetyParams::default().cycle_period_s * 1e9).round() as i64;
+    let mut h = spawn(
+        Arc::new(RobotModel::kuka_iiwa14_r820()),
+        SweepGrid::one_degree(),
+        SafetyParams::default(),
+        TuningParams::default(),
+        RtOptions {
+            fifo_priority: None,
+            lock_memory: false,
+            cpu: None,
+            inject_slow_cycle: Some((SLOW_CYCLE, SLOW_NS)),
+        },
+    )
+    .expect("spawn");
+    let mut recs = Vec::new();
+    let t_end = std::time::Instant::now() + std::time::Duration::from_millis(600);
+    while std::time::Instant::now() < t_end {
+        while let Some(r) = h.io.pop_record() {
+            recs.push(r);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = h.stop_and_join();
+    let i = recs
+        .iter()
+        .position(|r| r.cycle == SLOW_CYCLE)
+        .expect("the slow cycle ran");
+    let (slow, next) = (&recs[i], recs.get(i + 1).expect("a cycle after it"));
+    assert!(slow.compute_ns >= SLOW_NS, "the injected cycle was not slow");
+    assert!(
+        slow.overruns > recs[i - 1].overruns,
+        "the overrun was not counted: {} -> {}",
+        recs[i - 1].overruns,
+        slow.overruns
+    );
+    assert_eq!(next.cycle, SLOW_CYCLE + 1, "records are consecutive");
+    // re-anchored: the next wake-up is a full period after the slow cycle
+    // ended (a catch-up policy would wake at once, several times)
+    let done = slow.now_ns + slow.compute_ns;
+    assert!(
+        next.now_ns - done >= period_ns - 50_000,
+        "woke {} us after the slow cycle ended (period {} us)",
+        (next.now_ns - done) / 1000,
+        period_ns / 1000
+    );
+    // and no burst: within the 5.5 ms after the slow cycle ended at most
+    // 5.5 cycles' worth of wake-ups (plus one for a late sleep)
+    let burst = recs
+        .iter()
+        .filter(|r| r.now_ns > done && r.now_ns <= done + SLOW_NS)
+        .count();
+    assert!(burst <= 6, "{burst} cycles in the {} ms after it", SLOW_NS / 1_000_000);
+}
