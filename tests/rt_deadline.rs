@@ -42,7 +42,10 @@ fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
         .position(|r| r.cycle == SLOW_CYCLE)
         .expect("the slow cycle ran");
     let (slow, next) = (&recs[i], recs.get(i + 1).expect("a cycle after it"));
-    assert!(slow.compute_ns >= SLOW_NS, "the injected cycle was not slow");
+    assert!(
+        slow.compute_ns >= SLOW_NS,
+        "the injected cycle was not slow"
+    );
     assert!(
         slow.overruns > recs[i - 1].overruns,
         "the overrun was not counted: {} -> {}",
@@ -65,5 +68,9 @@ fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
         .iter()
         .filter(|r| r.now_ns > done && r.now_ns <= done + SLOW_NS)
         .count();
-    assert!(burst <= 6, "{burst} cycles in the {} ms after it", SLOW_NS / 1_000_000);
+    assert!(
+        burst <= 6,
+        "{burst} cycles in the {} ms after it",
+        SLOW_NS / 1_000_000
+    );
 }

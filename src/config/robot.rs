@@ -96,6 +96,11 @@ pub enum RobotConfigError {
     Unknown(String),
 }
 
+/// Largest accepted link (and tool) length [m].
+pub const LINK_MAX_M: f64 = 10.0;
+/// Smallest accepted upper-arm / forearm length [m].
+pub const LINK_MIN_M: f64 = 1e-3;
+
 impl RobotConfig {
     /// Parses YAML text (`origin` names it in errors).
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, RobotConfigError> {
@@ -112,14 +117,21 @@ impl RobotConfig {
             what,
         };
         let l = &self.links;
+        // Bounded so that the closed forms stay well conditioned (a fuzzed
+        // 1e57 m link made FK fail on a "validated" robot); any real arm is
+        // far inside.
         for (n, v) in [("d_bs_m", l.d_bs_m), ("d_wf_m", l.d_wf_m)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(format!("links.{n} = {v} must be finite and >= 0")));
+            if !(v.is_finite() && (0.0..=LINK_MAX_M).contains(&v)) {
+                return Err(bad(format!(
+                    "links.{n} = {v} must be in [0, {LINK_MAX_M}] m"
+                )));
             }
         }
         for (n, v) in [("d_se_m", l.d_se_m), ("d_ew_m", l.d_ew_m)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(format!("links.{n} = {v} must be finite and > 0")));
+            if !(v.is_finite() && (LINK_MIN_M..=LINK_MAX_M).contains(&v)) {
+                return Err(bad(format!(
+                    "links.{n} = {v} must be in [{LINK_MIN_M}, {LINK_MAX_M}] m"
+                )));
             }
         }
         if self.name.is_empty() || self.base_frame.is_empty() {
@@ -169,11 +181,11 @@ impl RobotConfig {
         let tool = match &self.tool {
             None => Tool::default(),
             Some(t) => {
-                if !(t.length_m.is_finite() && t.length_m >= 0.0)
+                if !(t.length_m.is_finite() && (0.0..=LINK_MAX_M).contains(&t.length_m))
                     || !t.rpy_deg.iter().all(|v| v.is_finite())
                 {
                     return Err(bad(
-                        "tool.length_m must be >= 0 and tool.rpy_deg finite".into()
+                        "tool.length_m must be in [0, 10] m and tool.rpy_deg finite".into(),
                     ));
                 }
                 let [r, p, y] = t.rpy_deg.map(f64::to_radians);
