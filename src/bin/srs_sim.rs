@@ -206,6 +206,7 @@ fn feed(
         (Some(c), Some(p)) if c > p => c - p,
         _ => 1,
     };
+    let last_cycle = stats.last_cycle;
     if cycle.is_some() {
         stats.last_cycle = cycle;
     }
@@ -242,7 +243,7 @@ fn feed(
                 .iter()
                 .map(|x| format!("{:.3}", x.to_degrees()))
                 .collect();
-            warn!("limit violation ({what}): command [{}] deg after [{}] deg, total {} (+{n} suppressed messages)", deg.join(", "), prev.join(", "), after.total());
+            warn!("limit violation ({what}): command [{}] deg (cycle {cycle:?}) after [{}] deg (cycle {last_cycle:?}), judged over {periods} period(s), total {} (+{n} suppressed messages)", deg.join(", "), prev.join(", "), after.total());
         }
     }
 }
