@@ -356,6 +356,7 @@ async fn target_task(
     c: Arc<Counters>,
 ) {
     let mut throttle = Throttle::new(Duration::from_secs(1));
+    let mut read_err_throttle = Throttle::new(Duration::from_secs(1));
     let mut seq = 0u64;
     let stream = sub.async_stream();
     futures::pin_mut!(stream);
@@ -363,7 +364,10 @@ async fn target_task(
         let msg = match r {
             Ok((m, _)) => m,
             Err(e) => {
-                warn!("target_pose read error: {e:?}");
+                // (corrupted samples can arrive at the sender's rate)
+                if let Some(s) = read_err_throttle.ready() {
+                    warn!("target_pose read error: {e:?} (+{s} suppressed messages)");
+                }
                 continue;
             }
         };
