@@ -56,7 +56,13 @@ pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
 }
 
 /// Below this sin(b), ZYZ angles a and c are not separable (gimbal lock).
-pub const SINGULAR_SIN: f64 = 1e-12;
+///
+/// Why √ε and not smaller: from entries rounded to ε, a and c separately
+/// carry an error of about ε/sin b, while taking the singular path (a from
+/// the hint, b kept) changes R by about sin b. Both are ~1.5e-8 here; with
+/// 1e-12 a fuzz input at sin q2 = 1.3e-12 put the IK's TCP 3 µm off the
+/// pose.
+pub const SINGULAR_SIN: f64 = 1.5e-8;
 
 /// `rot_z(a) · rot_y(b) · rot_z(c)` (eq. 23, active form).
 #[inline]
