@@ -45,13 +45,16 @@ pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
         let c = r[(2, 1)].atan2(-r[(2, 0)]);
         (a, b, c)
     } else if r[(2, 2)] > 0.0 {
-        // R ≈ rot_z(a + c)
+        // R ≈ rot_z(a + c). The hint wrapped first: a huge one would leave
+        // c = sum − a with no precision (found by fuzzing).
+        let a = wrap_angle(a_hint);
         let sum = r[(1, 0)].atan2(r[(0, 0)]);
-        (a_hint, b, wrap_angle(sum - a_hint))
+        (a, b, wrap_angle(sum - a))
     } else {
         // R ≈ rot_z(a) rot_y(π) rot_z(c) = [[-cos(a-c), ., .], [-sin(a-c)...]]
+        let a = wrap_angle(a_hint);
         let diff = (-r[(1, 0)]).atan2(-r[(0, 0)]);
-        (a_hint, b, wrap_angle(a_hint - diff))
+        (a, b, wrap_angle(a - diff))
     }
 }
 
