@@ -60,12 +60,13 @@ pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
 
 /// Below this sin(b), ZYZ angles a and c are not separable (gimbal lock).
 ///
-/// Why √ε and not smaller: from entries rounded to ε, a and c separately
-/// carry an error of about ε/sin b, while taking the singular path (a from
-/// the hint, b kept) changes R by about sin b. Both are ~1.5e-8 here; with
-/// 1e-12 a fuzz input at sin q2 = 1.3e-12 put the IK's TCP 3 µm off the
-/// pose.
-pub const SINGULAR_SIN: f64 = 1.5e-8;
+/// Just above it, a and c each carry an error of about ε/sin b (from entries
+/// rounded to ε), so a TCP computed from them can be off by ~ε/sin b · link
+/// (3 µm measured at sin q2 = 1.3e-12). A larger threshold (√ε was tried)
+/// instead breaks the agreement between IK's split and the closed-form
+/// admissible intervals there (a fuzz input put q1 0.025 rad past its limit
+/// at sin q2 = 4.8e-10), which matters more.
+pub const SINGULAR_SIN: f64 = 1e-12;
 
 /// `rot_z(a) · rot_y(b) · rot_z(c)` (eq. 23, active form).
 #[inline]

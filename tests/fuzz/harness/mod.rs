@@ -237,11 +237,14 @@ pub fn kinematics(data: &[u8]) {
         );
         // IK reaches the pose.
         let dp = (s.t_base_tcp.translation.vector - surject(&robot, &p).translation.vector).norm();
-        // 1 µm: next to a gimbal configuration (sin q2 or sin q6 a few orders
-        // of magnitude above rotation::SINGULAR_SIN) the ZYZ extraction splits
-        // the angles with ~eps/sin error (measured up to 2e-7 m).
+        // 1 µm, or more next to a gimbal configuration (sin q2 or sin q6 a few
+        // orders of magnitude above rotation::SINGULAR_SIN): the ZYZ
+        // extraction splits the angles with ~eps/sin error, times the arm's
+        // reach (measured: 2e-7 m; 3e-6 m at sin q2 = 1.3e-12).
+        let reach_m = robot.d_bs_m + robot.d_se_m + robot.d_ew_m + robot.d_wt_m();
+        let tol_m = 1e-6f64.max(singular_tol_rad(&q) * reach_m);
         assert!(
-            dp < 1e-6,
+            dp < tol_m,
             "fk(ik(p)) misses the pose by {dp} m: {p:?} λ={lambda}"
         );
     }
