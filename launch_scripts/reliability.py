@@ -586,8 +586,10 @@ def f_flood(st, probe):
             time.sleep(0.0005)
         return k
 
-    # Warm-up flood (buffers that a 10 kHz stream needs once), then the measured one.
-    flood(2.0)
+    # Warm-up flood (buffers that a 10 kHz stream needs once: after a 2 s
+    # warm-up one run of the full suite still grew 1.4 MiB in the next 5 s,
+    # others 76-104 KiB), then the measured one.
+    flood(5.0)
     rss_warm = rss_kib(st.node.pid)
     d0 = st.node_diag(fresh_after=time.monotonic())
     recv0 = d0.f("targets_received")
@@ -610,7 +612,7 @@ def f_flood(st, probe):
     return ok, (f"sent {n} targets at {rate_sent:.0f}/s, node accepted {got:.0f}; node cycles/s before "
                 f"{cyc_before:.0f}, during {cyc_during:.0f}; commands received {cmd_rate:.0f}/s; overruns "
                 f"{d0.f('overruns'):.0f} -> {d1.f('overruns'):.0f}; node RSS {rss_before} KiB before, {rss_warm} "
-                f"after a 2 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}")
+                f"after a 5 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}")
 
 
 def _hog(n=2):
