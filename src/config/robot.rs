@@ -184,9 +184,9 @@ impl RobotConfig {
                 if !(t.length_m.is_finite() && (0.0..=LINK_MAX_M).contains(&t.length_m))
                     || !t.rpy_deg.iter().all(|v| v.is_finite())
                 {
-                    return Err(bad(
-                        "tool.length_m must be in [0, 10] m and tool.rpy_deg finite".into(),
-                    ));
+                    return Err(bad(format!(
+                        "tool.length_m must be in [0, {LINK_MAX_M}] m and tool.rpy_deg finite"
+                    )));
                 }
                 let [r, p, y] = t.rpy_deg.map(f64::to_radians);
                 let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), y)

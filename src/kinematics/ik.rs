@@ -217,8 +217,14 @@ pub fn ik(
     // q5 + q7, is defined (see `zyz_from_matrix`); keep the hinted split
     // if it is within the limits, else split within them (found by fuzzing).
     let lim = &robot.limits.position_rad;
+    // (|q| or π − |q| below the threshold is sin q below it, without a sin
+    // on the hot path; q2, q6 ∈ [−π, π])
+    let singular = |v: f64| {
+        let t = super::rotation::SINGULAR_SIN;
+        v.abs() <= t || PI - v.abs() <= t
+    };
     for (a, b, c) in [(0, 1, 2), (4, 5, 6)] {
-        if q[b].sin().abs() <= super::rotation::SINGULAR_SIN {
+        if singular(q[b]) {
             (q[a], q[c]) = split_within_limits(q[a], q[c], lim[a], lim[c]);
         }
     }
