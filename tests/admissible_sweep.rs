@@ -113,6 +113,138 @@ fn intervals_agree_with_brute_force_sampling() {
     assert!(cut > 100, "the sample should exercise limits");
 }
 
+/// Poses made at (or next to) the shoulder or wrist singularity: the
+/// self-motion then passes through q2 = 0 or q6 = 0, where a fixed branch's
+/// q1, q3 (q5, q7) jump by π, possibly from inside to beyond a limit without
+/// crossing it (found by fuzzing: tests/fuzz/regressions/kinematics/
+/// q7-limit-missed-near-wrist-singularity-909a050e). Checked against brute
+/// force as above, at distances to the singularity from 0 to 1e-6 rad, so
+/// both the jump and the fast but continuous swing next to it are covered.
+#[test]
+fn intervals_agree_with_brute_force_through_singular_passes() {
+    let mut r = rng(23);
+    let mut ends_at_jump = 0usize;
+    for robot in robots() {
+        for &eps in &[0.0, 1e-14, 1e-12, 1e-10, 1e-9, 1e-8, 1e-6] {
+            for k in 0..16 {
+                // β_EE = θ_W + ε (β_ref = θ_S + ε): min |q6| (|q2|) = ε exactly.
+                let mut p = random_reachable(&robot, &mut r);
+                let tri = armangle::kinematics::elbow_triangle(&robot, p.r_ref_m).unwrap();
+                if k % 2 == 0 {
+                    p.beta_ee_rad = tri.theta_w_rad + eps;
+                } else {
+                    p.beta_ref_rad = tri.theta_s_rad + eps;
+                }
+                for b in [
+                    Branch::ALL[r.gen_range(0..8)],
+                    Branch::ALL[r.gen_range(0..8)],
+                ] {
+                    let Ok(set) = admissible_set(&robot, &p, b, MARGIN) else {
+                        continue;
+                    };
+                    let step = 2.0 * PI / 36_000.0;
+                    for lam in fine_grid() {
+                        let q = ik(&robot, &p, lam, b).unwrap();
+                        let ok = within_limits(&robot, &q, MARGIN, 1e-9);
+                        let inside = set.intervals().iter().any(|iv| {
+                            iv.is_full_circle()
+                                || iv
+                                    .unwrap_into(lam)
+                                    .is_some_and(|l| l > iv.lo_rad + 1e-9 && l < iv.hi_rad - 1e-9)
+                        });
+                        assert!(
+                            !inside || ok,
+                            "{} ε={eps}: λ={lam} inside {:?} but q={q:?} violates limits",
+                            robot.name,
+                            set.intervals()
+                        );
+                        let near = set
+                            .intervals()
+                            .iter()
+                            .any(|iv| iv.nearest(lam).0 <= step + 1e-12);
+                        assert!(
+                            !ok || near,
+                            "{} ε={eps}: admissible λ={lam} not in {:?}, p={p:?} b={b:?}",
+                            robot.name,
+                            set.intervals()
+                        );
+                    }
+                    // An end at a jump is labelled with the joint the jump puts
+                    // beyond its limit: that joint is out just outside the end.
+                    for iv in set.intervals().iter().filter(|iv| !iv.is_full_circle()) {
+                        for (lam, dir, bound) in [
+                            (iv.lo_rad, -1.0, iv.lo_bound),
+                            (iv.hi_rad, 1.0, iv.hi_bound),
+                        ] {
+                            let bound = bound.unwrap();
+                            let qe = ik(&robot, &p, lam, b).unwrap();
+                            let j = bound.joint as usize - 1;
+                            let lim = robot.limits.position_rad[j] - MARGIN;
+                            let want = if bound.side == LimitSide::Upper {
+                                lim
+                            } else {
+                                -lim
+                            };
+                            if (qe[j] - want).abs() < 1e-6 {
+                                continue;
+                            }
+                            // For 0 < ε ≪ 1 the gaps the fast swing cuts are
+                            // about ε wide, inside the band where IK itself
+                            // splits q5 + q7 at the singularity (|q6| ≤ 1e-12),
+                            // so IK cannot see them; only brute force above.
+                            if eps != 0.0 {
+                                continue;
+                            }
+                            // With ε = 0 the pass is singular only up to the
+                            // rounding of FK and projection (~1e-11 rad): the
+                            // limit may be hit inside the swing by the named
+                            // joint or by its partner (q1 ↔ q3, q5 ↔ q7).
+                            let partner = match j {
+                                0 => 2,
+                                2 => 0,
+                                4 => 6,
+                                6 => 4,
+                                _ => j,
+                            };
+                            // (only at offsets that stay in the gap, since a
+                            // swing can leave intervals ~1e-12 wide, and where
+                            // IK does not split at the singularity itself)
+                            let outside: Vec<Joints> = (0..=8)
+                                .map(|e| lam + dir * 1e-15 * 10f64.powi(e))
+                                .filter(|&l| set.containing(l).is_none())
+                                .map(|l| ik(&robot, &p, l, b).unwrap())
+                                .filter(|qo| qo[1].abs() > 1e-11 && qo[5].abs() > 1e-11)
+                                .collect();
+                            if outside.is_empty() {
+                                continue;
+                            }
+                            ends_at_jump += 1;
+                            let beyond = outside.iter().any(|qo| {
+                                [j, partner]
+                                    .iter()
+                                    .any(|&k| qo[k].abs() > robot.limits.position_rad[k] - MARGIN)
+                            });
+                            assert!(
+                                beyond,
+                                "{} ε={eps}: end λ={lam} says A{} {:?}; q there {}, never beyond just outside",
+                                robot.name,
+                                bound.joint,
+                                bound.side,
+                                qe[j],
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{ends_at_jump} interval ends at a singular jump checked");
+    assert!(
+        ends_at_jump > 0,
+        "the sample should reach a jump that bounds an interval"
+    );
+}
+
 #[test]
 fn empty_set_and_elbow_limit_are_reported() {
     let robot = RobotModel::kuka_iiwa14_r820();

@@ -11,7 +11,11 @@
 //! Setting q = ±q^max turns either form into one equation
 //! `a·sin λ + b·cos λ = d`, solved in closed form for its (at most) two
 //! roots, which are the candidates λ_i^lim of eq. 56 (≤ 4 per atan joint,
-//! 2 per acos joint, 20 in all). Appendix D's printed expressions are partly
+//! 2 per acos joint, 20 in all). Two more candidates, not in the paper, are
+//! the arm angles where the self-motion passes exactly through the shoulder
+//! or wrist singularity (min |q2| = |β_ref − θ_S| or min |q6| = |β_EE − θ_W|
+//! is 0): there a fixed branch's q1, q3 (q5, q7) jump by π, which can take
+//! a joint beyond its limit without any root (found by fuzzing). Appendix D's printed expressions are partly
 //! unreadable; these are re-derived from Appendix B and tested against
 //! dense brute-force sampling. Instead of the derivative-sign test of
 //! eq. 57, each arc between consecutive candidates is classified by
@@ -28,9 +32,17 @@ use super::robot::RobotModel;
 use super::tsp::TaskParams;
 use core::f64::consts::PI;
 
-/// Most intervals an admissible set can hold (20 candidates bound ≤ 10 arcs).
-pub const MAX_INTERVALS: usize = 10;
-const MAX_EVENTS: usize = 20;
+/// Most intervals an admissible set can hold (22 candidates bound ≤ 11 arcs).
+pub const MAX_INTERVALS: usize = 11;
+const MAX_EVENTS: usize = 22;
+
+/// |β_ref − θ_S| (|β_EE − θ_W|) [rad] below which the self-motion passes
+/// through the shoulder (wrist) singularity q2 = 0 (q6 = 0), where the
+/// branch's q1, q3 (q5, q7) jump by π; the jump is then an arc end. Above
+/// it, they swing continuously (however fast) and their limit roots are
+/// found as usual: the root test `x cos c0 + y sin c0 > 0` needs |(x, y)|
+/// well above rounding, which holds down to ~1e-12 rad.
+const SINGULAR_PASS_RAD: f64 = 1e-9;
 
 /// Which limit of a joint bounds an interval end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -224,6 +236,9 @@ pub struct JointFunctions {
     atan: [AtanJoint; 4],
     acos: [AcosJoint; 2],
     unlimited: [bool; 7],
+    /// (cos λ, sin λ) where the self-motion passes through q2 = 0, resp.
+    /// q6 = 0 (within [`SINGULAR_PASS_RAD`]).
+    singular_pass: [Option<(f64, f64)>; 2],
 }
 
 impl JointFunctions {
@@ -328,11 +343,58 @@ impl JointFunctions {
                 side: side(branch.wrist_flipped()),
             }, // A14
         ];
+        // On the self-motion cos q2 = cos β_ref cos θ_S + sin β_ref sin θ_S cos λ
+        // (A10), so min |q2| = |β_ref − θ_S|, reached at λ = 0; likewise
+        // min |q6| = |β_EE − θ_W| at λ = γ_EE (A14). If the minimum is 0
+        // (a pose made at a singular configuration), q1/q3 (q5/q7) of a
+        // fixed branch jump by π there without crossing a limit root.
+        let pass = |beta: f64, theta: f64, r: f64, c: f64, s: f64| {
+            ((beta - theta).abs() < SINGULAR_PASS_RAD && r > 1e-12).then_some((c, s))
+        };
+        let singular_pass = [
+            pass(p.beta_ref_rad, tri.theta_s_rad, sb * ss, 1.0, 0.0),
+            pass(p.beta_ee_rad, tri.theta_w_rad, sbe * sw, cg, sg),
+        ];
         JointFunctions {
             atan,
             acos,
             unlimited,
+            singular_pass,
         }
+    }
+
+    /// The first joint found beyond its limit at the arm angle (c, s), with
+    /// the side it exceeds; `None` if all are within. Used only to label an
+    /// interval end at a singular pass.
+    fn first_violation(&self, c: f64, s: f64) -> Option<JointBound> {
+        for j in &self.atan {
+            if self.unlimited[j.joint as usize - 1] {
+                continue;
+            }
+            let y = j.y[0] * s + j.y[1] * c + j.y[2];
+            let x = j.x[0] * s + j.x[1] * c + j.x[2];
+            let q = super::rotation::wrap_angle(j.off + y.atan2(x));
+            if q.abs() > j.lim {
+                let side = if q > 0.0 {
+                    LimitSide::Upper
+                } else {
+                    LimitSide::Lower
+                };
+                return Some(JointBound {
+                    joint: j.joint,
+                    side,
+                });
+            }
+        }
+        for j in &self.acos {
+            if !self.unlimited[j.joint as usize - 1] && j.a + j.bc * c + j.bs * s < j.cos_lim {
+                return Some(JointBound {
+                    joint: j.joint,
+                    side: j.side,
+                });
+            }
+        }
+        None
     }
 
     /// True if every joint is within its limit at the arm angle with cosine
@@ -378,6 +440,7 @@ impl JointFunctions {
                     c,
                     s,
                     bound,
+                    singular: false,
                 };
                 n += 1;
             }
@@ -431,17 +494,38 @@ impl JointFunctions {
                 );
             }
         }
+        for (k, sp) in self.singular_pass.iter().enumerate() {
+            let pair = if k == 0 { [1u8, 3] } else { [5, 7] };
+            if let Some((c, s)) = *sp {
+                if n < MAX_EVENTS && pair.iter().any(|&j| !self.unlimited[j as usize - 1]) {
+                    out[n] = Event {
+                        lam: s.atan2(c),
+                        c,
+                        s,
+                        // relabelled from the adjacent inadmissible arc
+                        bound: JointBound {
+                            joint: pair[1],
+                            side: LimitSide::Upper,
+                        },
+                        singular: true,
+                    };
+                    n += 1;
+                }
+            }
+        }
         n
     }
 }
 
-/// A candidate λ where one joint reaches one of its limits.
+/// A candidate λ where one joint reaches one of its limits, or where a
+/// branch's q1, q3 or q5, q7 jump by π at a singular pass (`singular`).
 #[derive(Clone, Copy, Debug)]
 struct Event {
     lam: f64,
     c: f64,
     s: f64,
     bound: JointBound,
+    singular: bool,
 }
 
 /// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d`: none, or two (equal at tangency).
@@ -505,6 +589,7 @@ pub fn admissible_set_with(
             joint: 0,
             side: LimitSide::Lower,
         },
+        singular: false,
     }; MAX_EVENTS];
     let n = jf.events(&mut ev);
     let ev = &mut ev[..n];
@@ -526,6 +611,7 @@ pub fn admissible_set_with(
     // Arcs between consecutive candidates (cyclic); arc i runs ev[i] → ev[i+1].
     let mut adm = [false; MAX_EVENTS];
     let mut width = [0.0; MAX_EVENTS];
+    let mut mid = [(1.0, 0.0); MAX_EVENTS];
     for i in 0..n {
         let a = ev[i];
         let b = if i + 1 < n { ev[i + 1] } else { ev[0] };
@@ -547,6 +633,7 @@ pub fn admissible_set_with(
             (c, s)
         };
         adm[i] = jf.admissible_at(c, s);
+        mid[i] = (c, s);
     }
     // Zero-width arcs (coincident candidates) neither split nor extend an interval.
     const ZERO_WIDTH: f64 = 1e-14;
@@ -556,7 +643,18 @@ pub fn admissible_set_with(
     };
     // Walk once around from the first inadmissible arc; the walk ends on that
     // arc again, which closes the last open run.
+    // An end at a singular pass takes the label of the joint that the
+    // jump puts beyond its limit, seen at the adjacent inadmissible arc.
+    let label = |e: &Event, bad_arc: usize| {
+        if e.singular {
+            let (c, s) = mid[bad_arc];
+            jf.first_violation(c, s).unwrap_or(e.bound)
+        } else {
+            e.bound
+        }
+    };
     let mut run_lo: Option<(f64, JointBound)> = None;
+    let mut last_bad = start;
     for step in 1..=n {
         let idx = start + step;
         let i = idx % n;
@@ -566,10 +664,13 @@ pub fn admissible_set_with(
         let lam = ev[i].lam + if idx >= n { 2.0 * PI } else { 0.0 };
         if adm[i] {
             if run_lo.is_none() {
-                run_lo = Some((lam, ev[i].bound));
+                run_lo = Some((lam, label(&ev[i], last_bad)));
             }
-        } else if let Some((lo, lo_b)) = run_lo.take() {
-            set.push(make_interval(lo, lo_b, lam, ev[i].bound));
+        } else {
+            last_bad = i;
+            if let Some((lo, lo_b)) = run_lo.take() {
+                set.push(make_interval(lo, lo_b, lam, label(&ev[i], i)));
+            }
         }
     }
     let k = set.len as usize;
