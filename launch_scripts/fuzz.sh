@@ -8,6 +8,7 @@
 #   launch_scripts/fuzz.sh                         # every target, 60 s each
 #   launch_scripts/fuzz.sh --seconds 600 kinematics config
 #   launch_scripts/fuzz.sh --parallel 2            # two targets at a time
+#   launch_scripts/fuzz.sh --runs 10000000 --seconds 3600 config  # stop at 1e7 runs
 #   launch_scripts/fuzz.sh --build-only            # just build (CI)
 #
 # Toolchain: the stable one with RUSTC_BOOTSTRAP=1 (libFuzzer needs -Z
@@ -23,6 +24,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$ARMANGLE_ROOT"
 
 SECONDS_PER_TARGET=60
+RUNS=-1
 PARALLEL=1
 BUILD_ONLY=0
 TARGETS=()
@@ -30,8 +32,9 @@ while [[ $# -gt 0 ]]; do
     case "$1" in
         --seconds) SECONDS_PER_TARGET="$2"; shift 2 ;;
         --parallel) PARALLEL="$2"; shift 2 ;;
+        --runs) RUNS="$2"; shift 2 ;;
         --build-only) BUILD_ONLY=1; shift ;;
-        -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
         -*) die "unknown option $1" ;;
         *) TARGETS+=("$1"); shift ;;
     esac
@@ -70,7 +73,7 @@ run_target() {
     done
     # -rss_limit_mb: a leak or a runaway allocation is a failure too.
     "$BIN_DIR/$t" "$corpus" ${extra[@]+"${extra[@]}"} \
-        -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
+        -max_total_time="$SECONDS_PER_TARGET" -runs="$RUNS" -print_final_stats=1 \
         -artifact_prefix="$art" -rss_limit_mb=2048 -timeout=10 -max_len=4096 \
         >"$LOG_DIR/$t.log" 2>&1
 }

@@ -294,6 +294,26 @@ impl RtHandles {
     }
 }
 
+/// Caps glibc's malloc at two arenas (call first in `main`, before any
+/// thread starts). glibc gives each contending thread its own arena, up to
+/// 8 per core; RustDDS and tokio run a dozen threads, and each arena keeps
+/// its own high-water mark of freed but retained memory. Measured
+/// (2026-12-16, 10 kHz target flood, `malloc_stats`): the heap in use stays
+/// at 8–11 MB while RSS creeps up by the arenas' retained fragments, which
+/// `mlockall` keeps resident. Fewer arenas bound that retention. Returns
+/// false where the platform refuses (or is not glibc); harmless either way.
+pub fn bound_malloc_arenas() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: mallopt only sets an allocator parameter.
+        unsafe { libc::mallopt(libc::M_ARENA_MAX, 2) == 1 }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        false
+    }
+}
+
 fn errno() -> i32 {
     std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
 }
