@@ -160,10 +160,14 @@ pub const SINGULAR_END_TOL_RAD: f64 = 1e-5;
 /// Tolerance [rad] on q1/q3 (q5/q7) next to a singular shoulder (wrist):
 /// from a rotation matrix with entries rounded to ε, q1 and q3 are separable
 /// only to about ε/|sin q2| (a fuzz input had |q6| = 2.5e-12, so 9e-5), and
-/// never better than [`SINGULAR_END_TOL_RAD`].
+/// never better than [`SINGULAR_END_TOL_RAD`]. The interval end's λ itself
+/// carries a few ε of absolute error, and q1 (q7) moves at up to about
+/// 1/|sin q2| per radian of λ there: a fuzz input (an A6 end inside the q1
+/// swing of a shoulder pass, |q2| = 4.9e-10) was off by 23 ε/|sin q2|. So
+/// 64 ε/|sin q2|.
 pub fn singular_tol_rad(q: &armangle::kinematics::Joints) -> f64 {
     let s = q[1].sin().abs().min(q[5].sin().abs());
-    SINGULAR_END_TOL_RAD.max(4.0 * f64::EPSILON / s)
+    SINGULAR_END_TOL_RAD.max(64.0 * f64::EPSILON / s)
 }
 
 /// Kinematics core: projection, surjection, IK/FK, μ, admissible set, sweep.
