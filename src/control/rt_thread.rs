@@ -17,7 +17,7 @@ use super::handoff::{
 use super::step::Controller;
 use super::{CycleOutput, SafetyParams, TuningParams};
 use crate::kinematics::{RobotModel, SweepGrid};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
@@ -280,6 +280,10 @@ pub struct RtHandles {
     pub io: RosSide,
     /// Set to true to stop the loop (checked once per cycle).
     pub stop: Arc<AtomicBool>,
+    /// The absolute deadline [ns, CLOCK_MONOTONIC] of the loop's next cycle,
+    /// stored when a cycle ends (0 before the first): lets the I/O thread
+    /// wake just after each cycle's record is pushed, instead of polling.
+    pub next_deadline_ns: Arc<AtomicI64>,
     /// The thread; joins with the final statistics.
     pub join: JoinHandle<RtExit>,
     /// How the real-time setup went.
@@ -394,6 +398,7 @@ struct Loop {
     slots_lost_own: u64,
     cycle: u64,
     inject_slow_cycle: Option<(u64, i64)>,
+    next_deadline_ns: Arc<AtomicI64>,
 }
 
 impl Loop {
@@ -473,6 +478,8 @@ impl Loop {
             }
             self.cycle += 1;
             deadline = next;
+            // after the push: a reader that sees this deadline finds the record
+            self.next_deadline_ns.store(deadline, Ordering::Release);
         }
     }
 }
@@ -491,6 +498,8 @@ pub fn spawn(
     let (io, rt) = channels(tuning, DEFAULT_RECORD_CAPACITY);
     let stop = Arc::new(AtomicBool::new(false));
     let stop_rt = Arc::clone(&stop);
+    let next_deadline_ns = Arc::new(AtomicI64::new(0));
+    let next_deadline_rt = Arc::clone(&next_deadline_ns);
     let (tx, rx) = std::sync::mpsc::sync_channel::<RtSetupReport>(1);
     let join = std::thread::Builder::new()
         .name(THREAD_NAME.to_string())
@@ -513,6 +522,7 @@ pub fn spawn(
                 slots_lost_own: 0,
                 cycle: 0,
                 inject_slow_cycle: opts.inject_slow_cycle,
+                next_deadline_ns: next_deadline_rt,
             });
             prefault_stack();
             let _ = tx.send(setup);
@@ -526,6 +536,7 @@ pub fn spawn(
     Ok(RtHandles {
         io,
         stop,
+        next_deadline_ns,
         join,
         setup,
     })
