@@ -10,7 +10,7 @@
 #   launch_scripts/faults.sh --ci            # the short subset run by test.sh
 #   launch_scripts/faults.sh --list
 #
-# Scenarios: sim_restart, node_restart, js_drop, target_freeze, flood,
+# Scenarios: sim_restart, node_restart, js_drop, sim_stall, target_freeze, flood,
 # cpu_hog, bad_joint_states, wrong_frame. Exit status: 0 = all PASS.
 # Logs: out/test-logs/faults-*.log.
 set -euo pipefail

@@ -528,6 +528,37 @@ def f_js_drop(st, probe):
                 f"back to tracking; TCP moved {1e3 * moved:.2f} mm; {det}")
 
 
+@Fault("sim_stall", ci=True)
+def f_sim_stall(st, probe):
+    """srs_sim starved for 600 ms (SIGSTOP/SIGCONT) while the arm moves."""
+    _track_here(st, probe)
+    q0 = probe.current_q()
+    # a target 25 deg away on A1 and A2: the arm moves for about a second
+    q1 = q0 + np.radians([25.0, 25.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    probe.stream_q(q1)
+    t_move = time.monotonic()
+    wait_until(lambda: len(probe.commands.since(t_move)) > 150, 3.0, what="commands toward the new target")
+    st.sim.pause()
+    t0 = time.monotonic()
+    # longer than joint_state_timeout + the node's re-lock gap (0.25 + 0.2 s)
+    time.sleep(0.6)
+    st.sim.resume()
+    t1 = time.monotonic()
+    probe.wait_state("tracking", timeout=5, after=t1)
+    # settled on the new target
+    deadline = time.monotonic() + 10.0
+    err = math.inf
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
+        if err < 1e-3:
+            break
+    ok_s, det = commands_smooth(probe, t_move - 0.5, time.monotonic())
+    ok = ok_s and err < 1e-3 and st.sim.alive() and st.node.alive()
+    return ok, (f"sim stopped {1e3 * (t1 - t0):.0f} ms, {1e3 * (t0 - t_move):.0f} ms into a move; tracking again; "
+                f"TCP {1e3 * err:.2f} mm from the new target; {det}")
+
+
 @Fault("target_freeze", ci=True)
 def f_target_freeze(st, probe):
     """The target publisher stops for 2 s, then goes on."""

@@ -33,6 +33,10 @@ const NODE: &str = "srs_sim";
 /// hiccups, e.g. a slow publish, do not lower the 1 kHz rate); beyond it,
 /// it re-anchors [ns].
 const MAX_CATCH_UP_NS: i64 = 20_000_000;
+/// After a longer stall the arm is moved through the lost time in cycle
+/// steps, up to this long [s] (enough to cross any joint's range at its
+/// limits), as a real arm keeps moving while its driver process is starved.
+const MAX_STALL_CATCH_UP_S: f64 = 10.0;
 const USAGE: &str = "usage: srs_sim [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\
 parameters: robot, home_deg, latency_ms, noise_rad, rate_hz, seed, realtime_priority (see msg_config/srs_sim.params.yaml)";
 
@@ -339,7 +343,16 @@ fn sim_loop(
         }
         deadline += period_ns;
         if now > deadline + MAX_CATCH_UP_NS {
-            // long stall (stopped, starved): re-anchor instead of a burst
+            // Long stall (stopped, starved): re-anchor instead of a burst of
+            // joint states, but let the arm's own time run on, without
+            // publishing. Freezing it instead left it, after a 0.3 s stall
+            // during an elbow swing, tens of degrees behind the commands it
+            // had already received (soak, 2026-12-16).
+            let lost = (now - deadline) / period_ns;
+            let max_steps = (MAX_STALL_CATCH_UP_S * rate_hz) as i64;
+            for _ in 0..lost.clamp(0, max_steps) {
+                arm.step(dt);
+            }
             deadline = now + period_ns;
         }
     }
