@@ -291,9 +291,11 @@ pub fn kinematics(data: &[u8]) {
             // At the shoulder/wrist singularity (q2 or q6 ≈ 0) only q1 + q3
             // (q5 + q7) is defined and each is ill-conditioned in λ: the
             // closed-form interval end and IK's split then agree to ~1e-5.
+            // Inside the swing itself (intervals there can be ~1e-11 wide, a
+            // fuzz input) the same holds at interior points.
             let singular = q[1].abs() < 1e-6 || q[5].abs() < 1e-6;
-            let tol = if singular && k % 1.0 == 0.0 {
-                singular_tol_rad(&q)
+            let tol = if singular {
+                singular_tol_rad(&q).max(tol)
             } else {
                 tol
             };
