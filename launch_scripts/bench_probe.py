@@ -35,6 +35,21 @@ def cpu_ticks(pid):
     return int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
 
 
+def thread_ticks(pid):
+    """utime + stime per thread name (threads of the same name summed)."""
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                head, tail = f.read().rsplit(")", 1)
+            name = head.split("(", 1)[1]
+            fields = tail.split()
+            out[name] = out.get(name, 0) + int(fields[11]) + int(fields[12])
+        except (OSError, IndexError, ValueError):
+            pass  # the thread ended meanwhile
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--node-pid", type=int, required=True)
@@ -105,6 +120,7 @@ def main():
 
     settle(0.0, 30.0)  # first acquisition: the elbow may swing to its peak
     ticks0, wall0 = cpu_ticks(args.node_pid), time.monotonic()
+    threads0 = thread_ticks(args.node_pid)
     lat = []
     skipped = 0
     for i in range(args.steps):
@@ -122,6 +138,7 @@ def main():
         else:
             skipped += 1
     ticks1, wall1 = cpu_ticks(args.node_pid), time.monotonic()
+    threads1 = thread_ticks(args.node_pid)
     spin_for(1.5)
     hz = os.sysconf("SC_CLK_TCK")
     lat_ms = np.array(lat) * 1e3
@@ -133,6 +150,12 @@ def main():
         "latency_ms_max": float(np.max(lat_ms)) if len(lat) else math.nan,
         "node_cpu_percent_of_one_core": 100.0 * (ticks1 - ticks0) / hz / (wall1 - wall0),
         "window_s": wall1 - wall0,
+        # where the CPU goes, per thread name (percent of one core)
+        "node_cpu_percent_by_thread": {
+            k: round(100.0 * (v - threads0.get(k, 0)) / hz / (wall1 - wall0), 2)
+            for k, v in sorted(threads1.items(), key=lambda kv: -(kv[1] - threads0.get(kv[0], 0)))
+            if v - threads0.get(k, 0) > 0
+        },
         "diagnostics": state["diag"],
     }
     print(json.dumps(out, indent=1))
