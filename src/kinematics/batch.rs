@@ -71,8 +71,9 @@ fn one(robot: &RobotModel, inp: &BatchInput, i: usize, branch: Option<Branch>) -
 }
 
 /// μ of one sample without branches (NaN when r_ref has no elbow triangle),
-/// written so that a loop over it vectorizes: the elbow triangle by the law
-/// of cosines without inverse trigonometry, four branch-free sin/cos.
+/// written so that a loop over it vectorizes: the elbow triangle by the laws
+/// of cosines and sines (eqs. 33–38) without inverse trigonometry, four
+/// branch-free sin/cos.
 #[inline(always)]
 fn mu_kernel(
     robot: &RobotModel,
@@ -86,16 +87,20 @@ fn mu_kernel(
     let reach = r <= a + b + super::ik::REACH_TOL_M
         && r >= (a - b).abs() - super::ik::REACH_TOL_M
         && r > 0.0;
-    let cs = ((r * r + a * a - b * b) / (2.0 * r * a)).clamp(-1.0, 1.0);
-    let cw = ((r * r + b * b - a * a) / (2.0 * r * b)).clamp(-1.0, 1.0);
+    // Divisions and square roots bound this loop's throughput: a shared
+    // 1/r serves both cosines, and the law of sines (sin θ_W / r_SE =
+    // sin θ_S / r_EW, the sides opposite) gives sin θ_W without a root.
+    let inv_r = 1.0 / r;
+    let cs = ((r * r + a * a - b * b) * inv_r * (0.5 / a)).clamp(-1.0, 1.0);
+    let cw = ((r * r + b * b - a * a) * inv_r * (0.5 / b)).clamp(-1.0, 1.0);
     let ss = (1.0 - cs * cs).max(0.0).sqrt();
-    let sw = (1.0 - cw * cw).max(0.0).sqrt();
-    let (sb, cb) = super::trig::sin_cos(beta_ref);
-    let (sbe, cbe) = super::trig::sin_cos(beta_ee);
-    let (sge, cge) = super::trig::sin_cos(gamma_ee);
-    let (sl, cl) = super::trig::sin_cos(lambda);
+    let sw = ss * (a / b);
+    let (sb, cb) = super::trig::sin_cos_fma(beta_ref);
+    let (sbe, cbe) = super::trig::sin_cos_fma(beta_ee);
+    let (sge, cge) = super::trig::sin_cos_fma(gamma_ee);
+    let (sl, cl) = super::trig::sin_cos_fma(lambda);
     let c = NullSpaceCoeffs::from_cos_sin(robot, [cs, ss, cw, sw], [cb, sb, cbe, sbe, cge, sge]);
-    let mu = c.mu_squared(cl, sl).max(0.0).sqrt();
+    let mu = c.mu_squared_fma(cl, sl).max(0.0).sqrt();
     if reach {
         mu
     } else {
@@ -103,6 +108,9 @@ fn mu_kernel(
     }
 }
 
+// The kernel's fused multiply-adds make every path give the same bits; the
+// cost is that this portable path is slow on x86-64 CPUs without FMA (a
+// libm call each), which only pre-2013 parts are.
 #[inline(always)]
 fn mu_chunk_portable(
     robot: &RobotModel,
@@ -243,4 +251,61 @@ pub fn evaluate_mu_admissible(
             }
         });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Random inputs, some out of reach, over wide angle ranges.
+    fn inputs(n: usize) -> [Vec<f64>; 5] {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut v: [Vec<f64>; 5] = Default::default();
+        for _ in 0..n {
+            v[0].push(rng.gen_range(-0.05..0.9));
+            for a in &mut v[1..] {
+                a.push(rng.gen_range(-20.0..20.0));
+            }
+        }
+        v
+    }
+
+    fn same(a: &[f64], b: &[f64]) -> bool {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    }
+
+    #[test]
+    fn simd_paths_equal_the_portable_one_bit_for_bit() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let n = 20_011; // not a multiple of any vector width
+        let [r, br, ge, be, l] = inputs(n);
+        let mut want = vec![0.0; n];
+        mu_chunk_portable(&robot, &r, &br, &ge, &be, &l, &mut want);
+        assert!(want.iter().any(|v| v.is_nan()) && want.iter().any(|v| *v > 0.0));
+        let mut got = vec![0.0; n];
+        mu_chunk(&robot, &r, &br, &ge, &be, &l, &mut got);
+        assert!(same(&got, &want), "dispatched path");
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+            {
+                got.fill(0.0);
+                // SAFETY: the features were detected at run time.
+                unsafe { mu_chunk_avx512(&robot, &r, &br, &ge, &be, &l, &mut got) };
+                assert!(same(&got, &want), "avx512 path");
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                got.fill(0.0);
+                // SAFETY: the features were detected at run time.
+                unsafe { mu_chunk_avx2(&robot, &r, &br, &ge, &be, &l, &mut got) };
+                assert!(same(&got, &want), "avx2 path");
+            }
+        }
+    }
 }

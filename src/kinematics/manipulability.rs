@@ -156,6 +156,29 @@ impl NullSpaceCoeffs {
         ratio + (k[2] + k[5]) * s2s * s6s + k[3] * a + k[4] * b
     }
 
+    /// [`NullSpaceCoeffs::mu_squared`] with its products and sums fused
+    /// (`f64::mul_add`): fewer operations for the throughput-bound SIMD
+    /// loops, and the same bits on every target (a fused multiply-add rounds
+    /// once wherever it runs). Differs from `mu_squared` by rounding only.
+    /// Fast only where FMA is in hardware, so scalar code keeps
+    /// `mu_squared`. No alloc.
+    #[inline(always)]
+    pub fn mu_squared_fma(&self, cl: f64, sl: f64) -> f64 {
+        let c2 = self.b2.mul_add(cl, self.a2);
+        let s2c3 = self.p3.mul_add(cl, self.q3);
+        let cg = self.cos_gamma_ee.mul_add(cl, self.sin_gamma_ee * sl);
+        let c6 = self.b6.mul_add(cg, self.a6);
+        let s6c5 = self.p5.mul_add(cg, self.q5);
+        let s2s = (-c2).mul_add(c2, 1.0).max(0.0);
+        let s6s = (-c6).mul_add(c6, 1.0).max(0.0);
+        let k = &self.k;
+        let a = s6c5 * c6 * s2s;
+        let b = c2 * s2c3 * s6s;
+        let d = s2s * s6s;
+        let ratio = (k[0] * a).mul_add(a, k[1] * b * b) / d.max(TINY);
+        k[4].mul_add(b, k[3].mul_add(a, (k[2] + k[5]).mul_add(d, ratio)))
+    }
+
     /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
     #[inline]
     pub fn mu_at(&self, lambda_rad: f64) -> f64 {

@@ -13,7 +13,13 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     const P1: f64 = 1.570_796_310_901_641_845_703_125;
     const P2: f64 = 1.589_325_471_229_585_673_428e-8;
     const P3: f64 = 6.123_233_995_736_766e-17;
-    let q = (x * core::f64::consts::FRAC_2_PI).round();
+    // Adding 1.5·2^52 rounds to an integer (ties to even) and leaves it, as
+    // 2^51 + q, in the low mantissa bits: the quadrant without a float→int
+    // conversion, which does not vectorize (and `round` is a libm call on
+    // baseline x86-64).
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let t = x * core::f64::consts::FRAC_2_PI + SHIFT;
+    let q = t - SHIFT;
     let r = ((x - q * P1) - q * P2) - q * P3;
     let r2 = r * r;
     let s = r + r
@@ -34,16 +40,62 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
                             + r2 * (2.087_675_698_786_81e-9
                                 + r2 * (-1.147_074_559_772_972_5e-11
                                     + r2 * 4.779_477_332_387_385e-14)))))));
-    let qi = q as i64;
+    // 2^51 is a multiple of 4, so the low two bits are q mod 4.
+    let qi = t.to_bits();
     let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
+    // sign flips as bit operations (branch-free, vectorizable)
+    let s_sign = (qi & 2) << 62;
+    let c_sign = (qi.wrapping_add(1) & 2) << 62;
     (
-        if qi & 2 != 0 { -s0 } else { s0 },
-        if qi.wrapping_add(1) & 2 != 0 { -c0 } else { c0 },
+        f64::from_bits(s0.to_bits() ^ s_sign),
+        f64::from_bits(c0.to_bits() ^ c_sign),
     )
 }
 
-/// Beyond this |x| [rad] [`sin_cos`] is not accurate (and for huge x it
-/// returns NaN): [`sin_cos_any`] reduces such arguments first.
+/// (sin x, cos x) as [`sin_cos`] (same reduction, same accuracy bound),
+/// but with Cephes' minimax polynomials (degree 13 / 14) evaluated by fused
+/// multiply-adds: about half the operations, for the batch kernels that
+/// are throughput bound. `f64::mul_add` rounds once wherever it runs, so
+/// the result is the same bit for bit on every target; it is only fast
+/// where FMA is in hardware (the batch kernels' AVX2/AVX-512 paths), so
+/// the scalar hot paths keep [`sin_cos`]. No alloc.
+#[inline(always)]
+pub fn sin_cos_fma(x: f64) -> (f64, f64) {
+    const P1: f64 = 1.570_796_310_901_641_845_703_125;
+    const P2: f64 = 1.589_325_471_229_585_673_428e-8;
+    const P3: f64 = 6.123_233_995_736_766e-17;
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let t = x.mul_add(core::f64::consts::FRAC_2_PI, SHIFT);
+    let q = t - SHIFT;
+    let r = (-q).mul_add(P3, (-q).mul_add(P2, (-q).mul_add(P1, x)));
+    let z = r * r;
+    let sp = z
+        .mul_add(1.589_623_015_765_465_7e-10, -2.505_074_776_285_780_7e-8)
+        .mul_add(z, 2.755_731_362_138_572_4e-6)
+        .mul_add(z, -1.984_126_982_958_954e-4)
+        .mul_add(z, 8.333_333_333_322_118e-3)
+        .mul_add(z, -1.666_666_666_666_663_1e-1);
+    let cp = z
+        .mul_add(-1.135_853_652_138_768_2e-11, 2.087_570_084_197_473_2e-9)
+        .mul_add(z, -2.755_731_417_929_674e-7)
+        .mul_add(z, 2.480_158_728_885_170_5e-5)
+        .mul_add(z, -1.388_888_888_887_305_6e-3)
+        .mul_add(z, 4.166_666_666_666_659_3e-2);
+    let s = (r * z).mul_add(sp, r);
+    let c = (z * z).mul_add(cp, (-0.5f64).mul_add(z, 1.0));
+    let qi = t.to_bits();
+    let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
+    let s_sign = (qi & 2) << 62;
+    let c_sign = (qi.wrapping_add(1) & 2) << 62;
+    (
+        f64::from_bits(s0.to_bits() ^ s_sign),
+        f64::from_bits(c0.to_bits() ^ c_sign),
+    )
+}
+
+/// Beyond this |x| [rad] [`sin_cos`] is not accurate (and for huge x its
+/// result is not even on the unit circle): [`sin_cos_any`] reduces such
+/// arguments first.
 pub const FAST_RANGE_RAD: f64 = 1e5;
 
 /// (sin x, cos x) for any finite x: [`sin_cos`] after reducing arguments
@@ -100,6 +152,35 @@ mod tests {
         }
         assert!(worst < 2e-15, "worst {worst:e}");
         let (s, c) = super::sin_cos(0.0);
+        assert_eq!((s, c), (0.0, 1.0));
+    }
+
+    #[test]
+    fn fma_variant_agrees_with_std() {
+        let mut worst = 0.0f64;
+        let mut x = -1e5;
+        while x < 1e5 {
+            let (s, c) = super::sin_cos_fma(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+            x += 0.012_345_678_9;
+        }
+        for k in -2000..2000 {
+            for d in [-1e-12, 0.0, 1e-12] {
+                let x = k as f64 * core::f64::consts::FRAC_PI_4 + d;
+                let (s, c) = super::sin_cos_fma(x);
+                worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+            }
+        }
+        // relative accuracy near zero, where the batch kernels' small angles are
+        let mut rel = 0.0f64;
+        let mut x = 1e-300;
+        while x < 1.0 {
+            rel = rel.max(((super::sin_cos_fma(x).0 - x.sin()) / x.sin()).abs());
+            x *= 1.1;
+        }
+        assert!(worst < 2e-15 && rel < 4e-16, "worst {worst:e}, rel {rel:e}");
+        let (s, c) = super::sin_cos_fma(0.0);
         assert_eq!((s, c), (0.0, 1.0));
     }
 }
