@@ -374,7 +374,7 @@ impl JointFunctions {
         let mut push = |c: f64, s: f64, bound: JointBound| {
             if n < MAX_EVENTS {
                 out[n] = Event {
-                    lam: s.atan2(c),
+                    lam: super::trig::atan2(s, c),
                     c,
                     s,
                     bound,

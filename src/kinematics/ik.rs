@@ -175,8 +175,8 @@ pub fn elbow_triangle(robot: &RobotModel, r_ref_m: f64) -> Result<ElbowTriangle,
     let cw = ((r * r + b * b - a * a) / (2.0 * r * b)).clamp(-1.0, 1.0);
     let ss = (1.0 - cs * cs).max(0.0).sqrt();
     let sw = (1.0 - cw * cw).max(0.0).sqrt();
-    let theta_s_rad = ss.atan2(cs);
-    let theta_w_rad = sw.atan2(cw);
+    let theta_s_rad = super::trig::atan2(ss, cs);
+    let theta_w_rad = super::trig::atan2(sw, cw);
     Ok(ElbowTriangle {
         theta_s_rad,
         theta_w_rad,

@@ -4,6 +4,7 @@
 //! here every matrix is *active*: `R_b_x` maps coordinates in frame x to frame
 //! b, so `R_b_x = A_xb^T`. The paper's `A_z(a)` is our `rot_z(a)^T`.
 
+use super::trig::atan2;
 use nalgebra::{Matrix3, Rotation3};
 
 /// Active rotation about z by `a` [rad].
@@ -39,21 +40,21 @@ pub fn wrap_angle(a: f64) -> f64 {
 #[inline]
 pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
     let sb = (r[(0, 2)] * r[(0, 2)] + r[(1, 2)] * r[(1, 2)]).sqrt();
-    let b = sb.atan2(r[(2, 2)]);
+    let b = atan2(sb, r[(2, 2)]);
     if sb > SINGULAR_SIN {
-        let a = r[(1, 2)].atan2(r[(0, 2)]);
-        let c = r[(2, 1)].atan2(-r[(2, 0)]);
+        let a = atan2(r[(1, 2)], r[(0, 2)]);
+        let c = atan2(r[(2, 1)], -r[(2, 0)]);
         (a, b, c)
     } else if r[(2, 2)] > 0.0 {
         // R ≈ rot_z(a + c). The hint wrapped first: a huge one would leave
         // c = sum − a with no precision (found by fuzzing).
         let a = wrap_angle(a_hint);
-        let sum = r[(1, 0)].atan2(r[(0, 0)]);
+        let sum = atan2(r[(1, 0)], r[(0, 0)]);
         (a, b, wrap_angle(sum - a))
     } else {
         // R ≈ rot_z(a) rot_y(π) rot_z(c) = [[-cos(a-c), ., .], [-sin(a-c)...]]
         let a = wrap_angle(a_hint);
-        let diff = (-r[(1, 0)]).atan2(-r[(0, 0)]);
+        let diff = atan2(-r[(1, 0)], -r[(0, 0)]);
         (a, b, wrap_angle(a - diff))
     }
 }

@@ -70,17 +70,17 @@ pub fn sin_cos_fma(x: f64) -> (f64, f64) {
     let r = (-q).mul_add(P3, (-q).mul_add(P2, (-q).mul_add(P1, x)));
     let z = r * r;
     let sp = z
-        .mul_add(1.589_623_015_765_465_7e-10, -2.505_074_776_285_780_7e-8)
-        .mul_add(z, 2.755_731_362_138_572_4e-6)
+        .mul_add(1.589_623_015_765_465_6e-10, -2.505_074_776_285_780_7e-8)
+        .mul_add(z, 2.755_731_362_138_572_2e-6)
         .mul_add(z, -1.984_126_982_958_954e-4)
         .mul_add(z, 8.333_333_333_322_118e-3)
-        .mul_add(z, -1.666_666_666_666_663_1e-1);
+        .mul_add(z, -0.166_666_666_666_666_3);
     let cp = z
-        .mul_add(-1.135_853_652_138_768_2e-11, 2.087_570_084_197_473_2e-9)
+        .mul_add(-1.135_853_652_138_768_2e-11, 2.087_570_084_197_473e-9)
         .mul_add(z, -2.755_731_417_929_674e-7)
-        .mul_add(z, 2.480_158_728_885_170_5e-5)
+        .mul_add(z, 2.480_158_728_885_170_4e-5)
         .mul_add(z, -1.388_888_888_887_305_6e-3)
-        .mul_add(z, 4.166_666_666_666_659_3e-2);
+        .mul_add(z, 4.166_666_666_666_659_5e-2);
     let s = (r * z).mul_add(sp, r);
     let c = (z * z).mul_add(cp, (-0.5f64).mul_add(z, 1.0));
     let qi = t.to_bits();
@@ -91,6 +91,54 @@ pub fn sin_cos_fma(x: f64) -> (f64, f64) {
         f64::from_bits(s0.to_bits() ^ s_sign),
         f64::from_bits(c0.to_bits() ^ c_sign),
     )
+}
+
+/// atan2(y, x) ∈ [−π, π], within 2 ulp of `f64::atan2` (tested) and
+/// several times faster than libm's correctly rounded one: Cephes' rational
+/// approximation of atan (relative error 2.6e-18 on [0, 0.66]) applied to
+/// t = min(|x|, |y|) / max(|x|, |y|), or above 0.66 to (t − 1)/(t + 1) with
+/// π/4 added, in one division; then folded into the octant by the signs and
+/// which of |x|, |y| is larger. Zeros and non-finite arguments go to
+/// `f64::atan2`, so those match it exactly. No alloc.
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    const PIO2: f64 = core::f64::consts::FRAC_PI_2;
+    const PIO4: f64 = core::f64::consts::FRAC_PI_4;
+    const PI: f64 = core::f64::consts::PI;
+    // π/2 − PIO2 and π − PI: the low parts that the f64 constants lack
+    const PIO2_LO: f64 = 6.123_233_995_736_766e-17;
+    const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
+    let (ay, ax) = (y.abs(), x.abs());
+    let swap = ay > ax;
+    let (mn, mx) = if swap { (ax, ay) } else { (ay, ax) };
+    if !(mx > 0.0 && mx < f64::INFINITY) {
+        return y.atan2(x);
+    }
+    let big = mn > 0.66 * mx;
+    let (num, den) = if big { (mn - mx, mn + mx) } else { (mn, mx) };
+    let u = num / den;
+    let z = u * u;
+    let p = (((-0.875_060_860_003_190_4 * z - 16.157_537_187_333_652) * z
+        - 75.008_557_923_147_05)
+        * z
+        - 122.886_668_449_013_61)
+        * z
+        - 64.850_219_049_420_25;
+    let q = ((((z + 24.858_464_901_423_062) * z + 165.027_009_831_698_85) * z
+        + 432.881_060_491_290_27)
+        * z
+        + 485.390_399_635_913_7)
+        * z
+        + 194.550_657_148_261_4;
+    let at = u + u * z * (p / q);
+    let mut a = if big { PIO4 + (at + 0.5 * PIO2_LO) } else { at };
+    if swap {
+        a = (PIO2 - a) + PIO2_LO;
+    }
+    if x.is_sign_negative() {
+        a = (PI - a) + PI_LO;
+    }
+    a.copysign(y)
 }
 
 /// Beyond this |x| [rad] [`sin_cos`] is not accurate (and for huge x its
@@ -153,6 +201,47 @@ mod tests {
         assert!(worst < 2e-15, "worst {worst:e}");
         let (s, c) = super::sin_cos(0.0);
         assert_eq!((s, c), (0.0, 1.0));
+    }
+
+    #[test]
+    fn atan2_agrees_with_std() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut worst_ulps = 0.0f64;
+        let mut check = |y: f64, x: f64| {
+            let (a, b) = (super::atan2(y, x), y.atan2(x));
+            if b == 0.0 || !b.is_finite() {
+                assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{y:e} {x:e}");
+                return;
+            }
+            let ulp = f64::EPSILON * b.abs();
+            worst_ulps = worst_ulps.max((a - b).abs() / ulp);
+        };
+        for _ in 0..1_000_000 {
+            let (y, x): (f64, f64) = (rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+            check(y, x);
+            // wide magnitudes and near-axis directions
+            let e = rng.gen_range(-300..300);
+            check(y * 10f64.powi(e), x);
+            check(y, x * 10f64.powi(e));
+        }
+        // octant boundaries and the 0.66 switch
+        for k in 0..64 {
+            let t = k as f64 * core::f64::consts::FRAC_PI_8 / 4.0;
+            for d in [-1e-15, 0.0, 1e-15] {
+                let (s, c) = (t + d).sin_cos();
+                for (sy, sx) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
+                    check(sy * s, sx * c);
+                    check(sy * c, sx * s);
+                }
+            }
+            check(0.66 * (1.0 + k as f64 * 1e-16), 1.0);
+        }
+        for (y, x) in [(0.0, 0.0), (-0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (0.0, -1.0), (-0.0, -1.0),
+            (1.0, 0.0), (1.0, -0.0), (f64::INFINITY, 1.0), (1.0, f64::NEG_INFINITY), (f64::NAN, 1.0), (1.0, f64::NAN)] {
+            check(y, x);
+        }
+        assert!(worst_ulps <= 2.0, "worst {worst_ulps} ulp");
     }
 
     #[test]

@@ -127,9 +127,9 @@ pub fn project_parts(
         return Err(KinError::OutOfReach);
     }
     let horiz = r_sw_base.x.hypot(r_sw_base.y);
-    let beta_ref_rad = horiz.atan2(r_sw_base.z); // eq. 25c (polar angle)
+    let beta_ref_rad = super::trig::atan2(horiz, r_sw_base.z); // eq. 25c (polar angle)
     let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M {
-        r_sw_base.y.atan2(r_sw_base.x)
+        super::trig::atan2(r_sw_base.y, r_sw_base.x)
     } else {
         gamma_ref_hint_rad
     }; // eq. 25d
