@@ -209,8 +209,10 @@ impl NullSpaceCoeffs {
         self.mu_slice_portable(cos_tab, sin_tab, out)
     }
 
+    /// The portable loop of [`NullSpaceCoeffs::mu_slice`], for callers that
+    /// are compiled per target themselves (the sweep).
     #[inline(always)]
-    fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+    pub(crate) fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
         for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
             *o = self.mu_squared(c, s).max(0.0);
         }

@@ -216,7 +216,7 @@ impl SweepResult {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn mu2_at(c: &NullSpaceCoeffs, lambda_rad: f64) -> f64 {
     let (s, co) = super::trig::sin_cos(lambda_rad);
     c.mu_squared(co, s).max(0.0)
@@ -232,8 +232,57 @@ struct Sample {
 /// Sweeps μ over the admissible set on `grid`, writes the profile, finds every
 /// local maximum (interior ones refined by two steps of successive parabolic
 /// interpolation, so the chosen λ* moves continuously with the pose) and the
-/// global maximum. Nothing outside the intervals is evaluated. No alloc.
+/// global maximum. Nothing outside the intervals is evaluated. Runs as
+/// AVX-512 or AVX2 code when the CPU has it (detected at run time), else
+/// portable code, with the same results bit for bit (no fused operations).
+/// No alloc.
 pub fn sweep(
+    coeffs: &NullSpaceCoeffs,
+    set: &AdmissibleSet,
+    grid: &SweepGrid,
+    out: &mut SweepResult,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { sweep_avx512(coeffs, set, grid, out) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { sweep_avx2(coeffs, set, grid, out) };
+        }
+    }
+    sweep_portable(coeffs, set, grid, out)
+}
+
+// The whole sweep, not only its μ loop, is compiled per target: the profile
+// fill, the peak scan and the endpoint/refinement arithmetic (whose
+// rounding to grid indices is a libm call on baseline x86-64) all gain.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn sweep_avx512(
+    coeffs: &NullSpaceCoeffs,
+    set: &AdmissibleSet,
+    grid: &SweepGrid,
+    out: &mut SweepResult,
+) {
+    sweep_portable(coeffs, set, grid, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sweep_avx2(
+    coeffs: &NullSpaceCoeffs,
+    set: &AdmissibleSet,
+    grid: &SweepGrid,
+    out: &mut SweepResult,
+) {
+    sweep_portable(coeffs, set, grid, out)
+}
+
+#[inline(always)]
+fn sweep_portable(
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
     grid: &SweepGrid,
@@ -260,6 +309,7 @@ pub fn sweep(
 
 /// Grid indices strictly inside (lo, hi), as an unwrapped range k0..k1
 /// (k may exceed n for an arc across +π; use k mod n).
+#[inline(always)]
 fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
     let n = grid.n as f64;
     let eps = 1e-12;
@@ -278,6 +328,7 @@ fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
     (k0 as usize, k1 as usize)
 }
 
+#[inline(always)]
 fn sweep_interval(
     coeffs: &NullSpaceCoeffs,
     iv: &ArmAngleInterval,
@@ -294,7 +345,7 @@ fn sweep_interval(
         let start = k % n;
         let len = (k1 - k).min(n - start);
         let (c, s) = (&grid.cos[start..start + len], &grid.sin[start..start + len]);
-        coeffs.mu_slice(c, s, &mut out.profile_mu_sq[start..start + len]);
+        coeffs.mu_slice_portable(c, s, &mut out.profile_mu_sq[start..start + len]);
         k += len;
     }
     out.evaluations += (k1 - k0) as u32;
@@ -471,7 +522,7 @@ fn sweep_interval(
 
 /// Vertex of the parabola through three points (λ ascending), clamped to
 /// the outer two.
-#[inline]
+#[inline(always)]
 fn parabola_vertex(a: Sample, b: Sample, c: Sample) -> f64 {
     let (x1, x2, x3) = (a.lambda, b.lambda, c.lambda);
     let (f1, f2, f3) = (a.mu, b.mu, c.mu);
@@ -486,6 +537,7 @@ fn parabola_vertex(a: Sample, b: Sample, c: Sample) -> f64 {
 /// Two steps of successive parabolic interpolation on μ² over a bracketing
 /// triple (a < b < c, μ²(b) ≥ μ²(a), μ²(c)); returns the best point seen. Bounded: 2
 /// evaluations.
+#[inline(always)]
 fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f64, u32) {
     let (mut a, mut b, mut c) = (a, b, c);
     let mut best = b;
@@ -517,4 +569,75 @@ fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f6
         }
     }
     (best.lambda, best.mu, 2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::admissible::admissible_set;
+    use crate::kinematics::{Branch, RobotModel, TaskParams};
+    use rand::{Rng, SeedableRng};
+
+    fn same(a: &SweepResult, b: &SweepResult) -> bool {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        a.n_grid == b.n_grid
+            && bits(&a.profile_mu_sq[..a.n_grid]) == bits(&b.profile_mu_sq[..b.n_grid])
+            && a.peaks() == b.peaks()
+            && a.global == b.global
+            && a.evaluations == b.evaluations
+            && a.truncated == b.truncated
+    }
+
+    #[test]
+    fn simd_paths_equal_the_portable_one_bit_for_bit() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let (lo, hi) = crate::kinematics::sampling::r_ref_range_m(&robot);
+        let mut checked = 0;
+        for k in 0..3000 {
+            let p = TaskParams {
+                r_ref_m: rng.gen_range(lo..hi),
+                gamma_ref_rad: rng.gen_range(-3.2..3.2),
+                beta_ref_rad: rng.gen_range(0.0..3.2),
+                gamma_ee_rad: rng.gen_range(-3.2..3.2),
+                beta_ee_rad: rng.gen_range(0.0..3.2),
+                psi_ee_rad: rng.gen_range(-3.2..3.2),
+            };
+            let Ok(c) = NullSpaceCoeffs::new(&robot, &p) else {
+                continue;
+            };
+            // joint limits on and off (full-circle intervals), three grids
+            let set = if k % 4 == 0 {
+                AdmissibleSet::full_circle()
+            } else {
+                match admissible_set(&robot, &p, Branch::ALL[k % 8], 0.0) {
+                    Ok(s) => s,
+                    Err(_) => continue,
+                }
+            };
+            let grid = SweepGrid::new([1.0f64, 0.25, 7.0][k % 3].to_radians()).unwrap();
+            let mut want = SweepResult::default();
+            sweep_portable(&c, &set, &grid, &mut want);
+            let mut got = SweepResult::default();
+            sweep(&c, &set, &grid, &mut got);
+            assert!(same(&got, &want), "dispatched path, case {k}");
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    let mut got = SweepResult::default();
+                    // SAFETY: the feature was detected at run time.
+                    unsafe { sweep_avx512(&c, &set, &grid, &mut got) };
+                    assert!(same(&got, &want), "avx512 path, case {k}");
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let mut got = SweepResult::default();
+                    // SAFETY: the feature was detected at run time.
+                    unsafe { sweep_avx2(&c, &set, &grid, &mut got) };
+                    assert!(same(&got, &want), "avx2 path, case {k}");
+                }
+            }
+            checked += !set.is_empty() as usize;
+        }
+        assert!(checked > 1000, "{checked}");
+    }
 }
