@@ -204,6 +204,10 @@ struct AtanJoint {
     lim: f64,
     cos_lim: f64,
     sin_lim: f64,
+    /// |wrap(off)| ≤ lim: the verdict where (x, y) = 0 and the angle is off.
+    off_inside: bool,
+    /// Position limit ≥ π: never bounds.
+    unlimited: bool,
     joint: u8,
 }
 
@@ -214,6 +218,8 @@ struct AcosJoint {
     bc: f64,
     bs: f64,
     cos_lim: f64,
+    /// Position limit ≥ π: never bounds.
+    unlimited: bool,
     joint: u8,
     side: LimitSide,
 }
@@ -229,6 +235,7 @@ pub struct JointFunctions {
 impl JointFunctions {
     /// Builds the closed forms (App. B) of q1, q2, q3, q5, q6, q7 as functions
     /// of λ for pose p on `branch`, with limits q^max − `margin_rad`. No alloc.
+    #[inline(always)]
     pub fn new(
         robot: &RobotModel,
         p: &TaskParams,
@@ -260,6 +267,8 @@ impl JointFunctions {
                 lim: l,
                 cos_lim: cl,
                 sin_lim: sl,
+                off_inside: super::rotation::wrap_angle(off).abs() <= l,
+                unlimited: unlimited[joint as usize - 1],
                 joint,
             }
         };
@@ -316,6 +325,7 @@ impl JointFunctions {
                 bc: sb * ss,
                 bs: 0.0,
                 cos_lim: lim(1).cos(),
+                unlimited: unlimited[1],
                 joint: 2,
                 side: side(branch.shoulder_flipped()),
             }, // A10
@@ -324,6 +334,7 @@ impl JointFunctions {
                 bc: sbe * sw * cg,
                 bs: sbe * sw * sg,
                 cos_lim: lim(5).cos(),
+                unlimited: unlimited[5],
                 joint: 6,
                 side: side(branch.wrist_flipped()),
             }, // A14
@@ -369,12 +380,41 @@ impl JointFunctions {
         true
     }
 
+    /// `out[i] = admissible_at(c[i], s[i])` over the shortest slice, the same
+    /// verdicts, branch-free so that the loop vectorizes.
+    #[inline(always)]
+    fn admissible_many(&self, c: &[f64], s: &[f64], out: &mut [bool]) {
+        for ((o, &c), &s) in out.iter_mut().zip(c).zip(s) {
+            let mut ok = true;
+            for j in &self.atan {
+                let y = j.y[0] * s + j.y[1] * c + j.y[2];
+                let x = j.x[0] * s + j.x[1] * c + j.x[2];
+                let xr = x * j.cos_off - y * j.sin_off;
+                let yr = x * j.sin_off + y * j.cos_off;
+                let rho = (xr * xr + yr * yr).sqrt();
+                let inside = if rho > 0.0 {
+                    xr >= rho * j.cos_lim
+                } else {
+                    j.off_inside
+                };
+                ok &= inside | j.unlimited;
+            }
+            for j in &self.acos {
+                // `!(v < lim)`, not `v >= lim`: NaN counts as inside, as in admissible_at
+                ok &= !(j.a + j.bc * c + j.bs * s < j.cos_lim) | j.unlimited;
+            }
+            *o = ok;
+        }
+    }
+
+    /// The candidates into `out`, λ not yet filled in (see `fill_lambdas`).
+    #[inline(always)]
     fn events(&self, out: &mut [Event; MAX_EVENTS]) -> usize {
         let mut n = 0;
         let mut push = |c: f64, s: f64, bound: JointBound| {
             if n < MAX_EVENTS {
                 out[n] = Event {
-                    lam: super::trig::atan2(s, c),
+                    lam: 0.0,
                     c,
                     s,
                     bound,
@@ -444,8 +484,18 @@ struct Event {
     bound: JointBound,
 }
 
+/// λ of each candidate, in a loop of its own: the candidates' directions
+/// are unit vectors, so the branch-free atan2 applies and the iterations
+/// overlap instead of waiting on each other.
+#[inline(always)]
+fn fill_lambdas(ev: &mut [Event]) {
+    for e in ev {
+        e.lam = super::trig::atan2_nonzero(e.s, e.c);
+    }
+}
+
 /// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d`: none, or two (equal at tangency).
-#[inline]
+#[inline(always)]
 fn solve_linear_trig(a: f64, b: f64, d: f64) -> [Option<(f64, f64)>; 2] {
     let r2 = a * a + b * b;
     if r2 < 1e-24 {
@@ -483,8 +533,58 @@ pub fn admissible_set(
 }
 
 /// As [`admissible_set`] with a precomputed triangle; also returns the joint
-/// functions for reuse.
+/// functions for reuse. Runs as AVX-512 or AVX2 code when the CPU has it
+/// (detected at run time), else portable code, with the same results bit
+/// for bit (no fused operations).
 pub fn admissible_set_with(
+    robot: &RobotModel,
+    p: &TaskParams,
+    tri: &ElbowTriangle,
+    branch: Branch,
+    margin_rad: f64,
+) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { admissible_set_avx512(robot, p, tri, branch, margin_rad) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { admissible_set_avx2(robot, p, tri, branch, margin_rad) };
+        }
+    }
+    admissible_set_portable(robot, p, tri, branch, margin_rad)
+}
+
+// Compiled per target so that the per-arc classification (admissible_many)
+// and the candidates' atan2 run as vector code.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn admissible_set_avx512(
+    robot: &RobotModel,
+    p: &TaskParams,
+    tri: &ElbowTriangle,
+    branch: Branch,
+    margin_rad: f64,
+) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    admissible_set_portable(robot, p, tri, branch, margin_rad)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn admissible_set_avx2(
+    robot: &RobotModel,
+    p: &TaskParams,
+    tri: &ElbowTriangle,
+    branch: Branch,
+    margin_rad: f64,
+) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    admissible_set_portable(robot, p, tri, branch, margin_rad)
+}
+
+#[inline(always)]
+fn admissible_set_portable(
     robot: &RobotModel,
     p: &TaskParams,
     tri: &ElbowTriangle,
@@ -508,6 +608,7 @@ pub fn admissible_set_with(
     }; MAX_EVENTS];
     let n = jf.events(&mut ev);
     let ev = &mut ev[..n];
+    fill_lambdas(ev);
     // insertion sort: n ≤ 20
     for i in 1..ev.len() {
         let mut k = i;
@@ -526,6 +627,7 @@ pub fn admissible_set_with(
     // Arcs between consecutive candidates (cyclic); arc i runs ev[i] → ev[i+1].
     let mut adm = [false; MAX_EVENTS];
     let mut width = [0.0; MAX_EVENTS];
+    let (mut mid_c, mut mid_s) = ([0.0; MAX_EVENTS], [0.0; MAX_EVENTS]);
     for i in 0..n {
         let a = ev[i];
         let b = if i + 1 < n { ev[i + 1] } else { ev[0] };
@@ -546,8 +648,9 @@ pub fn admissible_set_with(
             let (s, c) = super::trig::sin_cos(a.lam + 0.5 * w);
             (c, s)
         };
-        adm[i] = jf.admissible_at(c, s);
+        (mid_c[i], mid_s[i]) = (c, s);
     }
+    jf.admissible_many(&mid_c[..n], &mid_s[..n], &mut adm[..n]);
     // Zero-width arcs (coincident candidates) neither split nor extend an interval.
     const ZERO_WIDTH: f64 = 1e-14;
     let real = |i: usize| width[i] > ZERO_WIDTH;
@@ -599,5 +702,89 @@ fn make_interval(lo: f64, lo_b: JointBound, hi: f64, hi_b: JointBound) -> ArmAng
         hi_rad: l + w,
         lo_bound: Some(lo_b),
         hi_bound: Some(hi_b),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn random_pose(rng: &mut impl Rng, robot: &RobotModel) -> TaskParams {
+        let (lo, hi) = super::super::sampling::r_ref_range_m(robot);
+        TaskParams {
+            r_ref_m: rng.gen_range(lo..hi),
+            gamma_ref_rad: rng.gen_range(-3.2..3.2),
+            beta_ref_rad: rng.gen_range(0.0..3.2),
+            gamma_ee_rad: rng.gen_range(-3.2..3.2),
+            beta_ee_rad: rng.gen_range(0.0..3.2),
+            psi_ee_rad: rng.gen_range(-3.2..3.2),
+        }
+    }
+
+    #[test]
+    fn vector_classification_equals_admissible_at() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let limited = RobotModel::kuka_iiwa14_r820();
+        let mut partly = limited.clone();
+        partly.limits.position_rad[2] = PI; // q3 unlimited
+        partly.limits.position_rad[5] = PI; // q6 unlimited
+        let (mut ins, mut outs) = (0, 0);
+        for k in 0..4000 {
+            let robot = if k % 2 == 0 { &limited } else { &partly };
+            let p = random_pose(&mut rng, robot);
+            let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
+                continue;
+            };
+            let jf = JointFunctions::new(robot, &p, &tri, Branch::ALL[k % 8], 0.01);
+            let mut c = [0.0; 13];
+            let mut s = [0.0; 13];
+            for i in 0..13 {
+                (s[i], c[i]) = rng.gen_range(-PI..PI).sin_cos();
+            }
+            let mut got = [false; 13];
+            jf.admissible_many(&c, &s, &mut got);
+            for i in 0..13 {
+                assert_eq!(got[i], jf.admissible_at(c[i], s[i]), "case {k}, {i}");
+                if got[i] {
+                    ins += 1;
+                } else {
+                    outs += 1;
+                }
+            }
+        }
+        assert!(ins > 1000 && outs > 1000, "{ins} {outs}");
+    }
+
+    #[test]
+    fn simd_paths_equal_the_portable_one_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut nonempty = 0;
+        for k in 0..4000 {
+            let p = random_pose(&mut rng, &robot);
+            let Ok(tri) = elbow_triangle(&robot, p.r_ref_m) else {
+                continue;
+            };
+            let (b, m) = (Branch::ALL[k % 8], [0.0, 0.05][k % 2]);
+            let want = admissible_set_portable(&robot, &p, &tri, b, m).map(|r| r.0);
+            let got = admissible_set_with(&robot, &p, &tri, b, m).map(|r| r.0);
+            assert_eq!(got, want, "dispatched, case {k}");
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the feature was detected at run time.
+                    let got = unsafe { admissible_set_avx512(&robot, &p, &tri, b, m) }.map(|r| r.0);
+                    assert_eq!(got, want, "avx512, case {k}");
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the feature was detected at run time.
+                    let got = unsafe { admissible_set_avx2(&robot, &p, &tri, b, m) }.map(|r| r.0);
+                    assert_eq!(got, want, "avx2, case {k}");
+                }
+            }
+            nonempty += want.is_ok_and(|s| !s.is_empty()) as usize;
+        }
+        assert!(nonempty > 500, "{nonempty}");
     }
 }

@@ -102,6 +102,18 @@ pub fn sin_cos_fma(x: f64) -> (f64, f64) {
 /// `f64::atan2`, so those match it exactly. No alloc.
 #[inline]
 pub fn atan2(y: f64, x: f64) -> f64 {
+    let mx = y.abs().max(x.abs());
+    if !(mx > 0.0 && mx < f64::INFINITY) {
+        return y.atan2(x);
+    }
+    atan2_nonzero(y, x)
+}
+
+/// [`atan2`] without its checks, for finite (y, x) ≠ (0, 0) (e.g. unit
+/// vectors), where it gives the same bits; branch-free, so a loop over it
+/// vectorizes. Zeros give NaN, infinities garbage. No alloc.
+#[inline(always)]
+pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
     const PIO2: f64 = core::f64::consts::FRAC_PI_2;
     const PIO4: f64 = core::f64::consts::FRAC_PI_4;
     const PI: f64 = core::f64::consts::PI;
@@ -111,9 +123,6 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     let (ay, ax) = (y.abs(), x.abs());
     let swap = ay > ax;
     let (mn, mx) = if swap { (ax, ay) } else { (ay, ax) };
-    if !(mx > 0.0 && mx < f64::INFINITY) {
-        return y.atan2(x);
-    }
     let big = mn > 0.66 * mx;
     let (num, den) = if big { (mn - mx, mn + mx) } else { (mn, mx) };
     let u = num / den;
