@@ -188,9 +188,12 @@ impl NullSpaceCoeffs {
 
     /// Fills `out[i] = μ²(cos_tab[i], sin_tab[i])` (μ², not μ: the sweep
     /// compares μ², which orders like μ and saves a square root) over the
-    /// shortest of the three slices. Uses AVX-512 or AVX2+FMA when the CPU
-    /// has them (detected at run time), else portable code; results agree
-    /// to rounding. No alloc.
+    /// shortest of the three slices, by [`NullSpaceCoeffs::mu_squared_fma`]
+    /// (the loop is bound by its arithmetic, which fusing cuts by a third).
+    /// Uses AVX-512 or AVX2+FMA when the CPU has them (detected at run
+    /// time), else portable code, with the same results bit for bit; the
+    /// portable code is slow on x86-64 CPUs without FMA (pre-2013), where
+    /// each fused operation is a libm call. No alloc.
     #[inline]
     pub fn mu_slice(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
@@ -213,8 +216,38 @@ impl NullSpaceCoeffs {
     /// are compiled per target themselves (the sweep).
     #[inline(always)]
     pub(crate) fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
-            *o = self.mu_squared(c, s).max(0.0);
+        let n = out.len().min(cos_tab.len()).min(sin_tab.len());
+        let (c, s, o) = (&cos_tab[..n], &sin_tab[..n], &mut out[..n]);
+        // Whole blocks of 8 (one AVX-512 vector); the remainder as one more
+        // block overlapping the last, recomputing a few values (to the same
+        // bits), instead of a scalar loop: the sweep's slices are short.
+        const B: usize = 8;
+        let blocks = n / B;
+        for k in 0..blocks {
+            let r = k * B..k * B + B;
+            Self::mu_block(self, &c[r.clone()], &s[r.clone()], &mut o[r]);
+        }
+        if n % B != 0 {
+            if n >= B {
+                let r = n - B..n;
+                Self::mu_block(self, &c[r.clone()], &s[r.clone()], &mut o[r]);
+            } else {
+                for i in 0..n {
+                    o[i] = self.mu_squared_fma(c[i], s[i]).max(0.0);
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn mu_block(&self, c: &[f64], s: &[f64], o: &mut [f64]) {
+        let (c, s, o): (&[f64; 8], &[f64; 8], &mut [f64; 8]) =
+            match (c.try_into(), s.try_into(), o.try_into()) {
+                (Ok(c), Ok(s), Ok(o)) => (c, s, o),
+                _ => return,
+            };
+        for i in 0..8 {
+            o[i] = self.mu_squared_fma(c[i], s[i]).max(0.0);
         }
     }
 
@@ -232,3 +265,62 @@ impl NullSpaceCoeffs {
 }
 
 const TINY: f64 = 1e-300;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn simd_paths_equal_the_portable_one_bit_for_bit() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let (lo, hi) = super::super::sampling::r_ref_range_m(&robot);
+        for k in 0..500 {
+            let p = TaskParams {
+                r_ref_m: rng.gen_range(lo..hi),
+                beta_ref_rad: rng.gen_range(0.0..3.2),
+                gamma_ee_rad: rng.gen_range(-3.2..3.2),
+                beta_ee_rad: rng.gen_range(0.0..3.2),
+                ..Default::default()
+            };
+            let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+            // lengths around the vector width, and the singular cos λ = ±1
+            let n = 1 + k % 37;
+            let (cs, sn): (Vec<f64>, Vec<f64>) = (0..n)
+                .map(|i| {
+                    let l = if i == 0 { 0.0 } else { rng.gen_range(-3.2..3.2) };
+                    let (s, c) = f64::sin_cos(l);
+                    (c, s)
+                })
+                .unzip();
+            let mut want = vec![0.0; n];
+            c.mu_slice_portable(&cs, &sn, &mut want);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let mut got = vec![0.0; n];
+            c.mu_slice(&cs, &sn, &mut got);
+            assert_eq!(bits(&got), bits(&want), "dispatched, case {k}");
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the feature was detected at run time.
+                    unsafe { c.mu_slice_avx512(&cs, &sn, &mut got) };
+                    assert_eq!(bits(&got), bits(&want), "avx512, case {k}");
+                }
+                if std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: the features were detected at run time.
+                    unsafe { c.mu_slice_avx2(&cs, &sn, &mut got) };
+                    assert_eq!(bits(&got), bits(&want), "avx2, case {k}");
+                }
+            }
+            // fused and unfused μ² agree to rounding of A1's terms (~1e-2 m⁴
+            // on this arm), which cancel where μ is small
+            for i in 0..n {
+                let u = c.mu_squared(cs[i], sn[i]).max(0.0);
+                assert!((want[i] - u).abs() <= 1e-13 + 1e-12 * u, "{} vs {u}", want[i]);
+            }
+        }
+    }
+}

@@ -218,8 +218,9 @@ impl SweepResult {
 
 #[inline(always)]
 fn mu2_at(c: &NullSpaceCoeffs, lambda_rad: f64) -> f64 {
-    let (s, co) = super::trig::sin_cos(lambda_rad);
-    c.mu_squared(co, s).max(0.0)
+    // fused, as the profile (mu_slice): one formula along the whole sweep
+    let (s, co) = super::trig::sin_cos_fma(lambda_rad);
+    c.mu_squared_fma(co, s).max(0.0)
 }
 
 /// One sample of μ² along an interval.
@@ -233,9 +234,9 @@ struct Sample {
 /// local maximum (interior ones refined by two steps of successive parabolic
 /// interpolation, so the chosen λ* moves continuously with the pose) and the
 /// global maximum. Nothing outside the intervals is evaluated. Runs as
-/// AVX-512 or AVX2 code when the CPU has it (detected at run time), else
-/// portable code, with the same results bit for bit (no fused operations).
-/// No alloc.
+/// AVX-512 or AVX2+FMA code when the CPU has it (detected at run time),
+/// else portable code, with the same results bit for bit (see
+/// [`NullSpaceCoeffs::mu_slice`] on the cost of the portable code). No alloc.
 pub fn sweep(
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
@@ -248,8 +249,10 @@ pub fn sweep(
             // SAFETY: the feature was detected at run time.
             return unsafe { sweep_avx512(coeffs, set, grid, out) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the feature was detected at run time.
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the features were detected at run time.
             return unsafe { sweep_avx2(coeffs, set, grid, out) };
         }
     }
@@ -271,7 +274,7 @@ unsafe fn sweep_avx512(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn sweep_avx2(
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
@@ -629,7 +632,9 @@ mod tests {
                     unsafe { sweep_avx512(&c, &set, &grid, &mut got) };
                     assert!(same(&got, &want), "avx512 path, case {k}");
                 }
-                if std::arch::is_x86_feature_detected!("avx2") {
+                if std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
                     let mut got = SweepResult::default();
                     // SAFETY: the feature was detected at run time.
                     unsafe { sweep_avx2(&c, &set, &grid, &mut got) };

@@ -126,7 +126,8 @@ pub fn project_parts(
         // finite inputs so large that the distance overflows
         return Err(KinError::OutOfReach);
     }
-    let horiz = r_sw_base.x.hypot(r_sw_base.y);
+    // (x² + y² ≤ r_ref², which did not overflow: no need for libm's hypot)
+    let horiz = (r_sw_base.x * r_sw_base.x + r_sw_base.y * r_sw_base.y).sqrt();
     let beta_ref_rad = super::trig::atan2(horiz, r_sw_base.z); // eq. 25c (polar angle)
     let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M {
         super::trig::atan2(r_sw_base.y, r_sw_base.x)
@@ -138,8 +139,12 @@ pub fn project_parts(
     let (gamma_ee_rad, beta_ee_rad, psi_ee_rad) = zyz_from_matrix(&r_ref_flange, 0.0);
     // In the gimbal case zyz_from_matrix returned (0, b, γ+ψ); give the
     // rotation to γ_EE instead, so ψ_EE = 0 (documented above).
+    // The same sin β_EE as `zyz_from_matrix` computes, so both take the same branch.
+    let sb_ee = (r_ref_flange[(0, 2)] * r_ref_flange[(0, 2)]
+        + r_ref_flange[(1, 2)] * r_ref_flange[(1, 2)])
+        .sqrt();
     let (gamma_ee_rad, psi_ee_rad) =
-        if r_ref_flange[(0, 2)].hypot(r_ref_flange[(1, 2)]) > SINGULAR_SIN {
+        if sb_ee > SINGULAR_SIN {
             (gamma_ee_rad, psi_ee_rad)
         } else if r_ref_flange[(2, 2)] > 0.0 {
             (psi_ee_rad, 0.0)
