@@ -289,7 +289,11 @@ mod tests {
             let n = 1 + k % 37;
             let (cs, sn): (Vec<f64>, Vec<f64>) = (0..n)
                 .map(|i| {
-                    let l = if i == 0 { 0.0 } else { rng.gen_range(-3.2..3.2) };
+                    let l = if i == 0 {
+                        0.0
+                    } else {
+                        rng.gen_range(-3.2..3.2)
+                    };
                     let (s, c) = f64::sin_cos(l);
                     (c, s)
                 })
@@ -319,7 +323,11 @@ mod tests {
             // on this arm), which cancel where μ is small
             for i in 0..n {
                 let u = c.mu_squared(cs[i], sn[i]).max(0.0);
-                assert!((want[i] - u).abs() <= 1e-13 + 1e-12 * u, "{} vs {u}", want[i]);
+                assert!(
+                    (want[i] - u).abs() <= 1e-13 + 1e-12 * u,
+                    "{} vs {u}",
+                    want[i]
+                );
             }
         }
     }

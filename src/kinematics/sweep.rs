@@ -249,8 +249,7 @@ pub fn sweep(
             // SAFETY: the feature was detected at run time.
             return unsafe { sweep_avx512(coeffs, set, grid, out) };
         }
-        if std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma")
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
             // SAFETY: the features were detected at run time.
             return unsafe { sweep_avx2(coeffs, set, grid, out) };

@@ -127,8 +127,7 @@ pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
     let (num, den) = if big { (mn - mx, mn + mx) } else { (mn, mx) };
     let u = num / den;
     let z = u * u;
-    let p = (((-0.875_060_860_003_190_4 * z - 16.157_537_187_333_652) * z
-        - 75.008_557_923_147_05)
+    let p = (((-0.875_060_860_003_190_4 * z - 16.157_537_187_333_652) * z - 75.008_557_923_147_05)
         * z
         - 122.886_668_449_013_61)
         * z
@@ -220,7 +219,10 @@ mod tests {
         let mut check = |y: f64, x: f64| {
             let (a, b) = (super::atan2(y, x), y.atan2(x));
             if b == 0.0 || !b.is_finite() {
-                assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{y:e} {x:e}");
+                assert!(
+                    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                    "{y:e} {x:e}"
+                );
                 return;
             }
             let ulp = f64::EPSILON * b.abs();
@@ -246,8 +248,20 @@ mod tests {
             }
             check(0.66 * (1.0 + k as f64 * 1e-16), 1.0);
         }
-        for (y, x) in [(0.0, 0.0), (-0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (0.0, -1.0), (-0.0, -1.0),
-            (1.0, 0.0), (1.0, -0.0), (f64::INFINITY, 1.0), (1.0, f64::NEG_INFINITY), (f64::NAN, 1.0), (1.0, f64::NAN)] {
+        for (y, x) in [
+            (0.0, 0.0),
+            (-0.0, 0.0),
+            (0.0, -0.0),
+            (-0.0, -0.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (1.0, 0.0),
+            (1.0, -0.0),
+            (f64::INFINITY, 1.0),
+            (1.0, f64::NEG_INFINITY),
+            (f64::NAN, 1.0),
+            (1.0, f64::NAN),
+        ] {
             check(y, x);
         }
         assert!(worst_ulps <= 2.0, "worst {worst_ulps} ulp");

@@ -143,14 +143,13 @@ pub fn project_parts(
     let sb_ee = (r_ref_flange[(0, 2)] * r_ref_flange[(0, 2)]
         + r_ref_flange[(1, 2)] * r_ref_flange[(1, 2)])
         .sqrt();
-    let (gamma_ee_rad, psi_ee_rad) =
-        if sb_ee > SINGULAR_SIN {
-            (gamma_ee_rad, psi_ee_rad)
-        } else if r_ref_flange[(2, 2)] > 0.0 {
-            (psi_ee_rad, 0.0)
-        } else {
-            (-psi_ee_rad, 0.0)
-        };
+    let (gamma_ee_rad, psi_ee_rad) = if sb_ee > SINGULAR_SIN {
+        (gamma_ee_rad, psi_ee_rad)
+    } else if r_ref_flange[(2, 2)] > 0.0 {
+        (psi_ee_rad, 0.0)
+    } else {
+        (-psi_ee_rad, 0.0)
+    };
     Ok(TaskParams {
         r_ref_m,
         gamma_ref_rad,
