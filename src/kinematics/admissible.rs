@@ -400,8 +400,9 @@ impl JointFunctions {
                 ok &= inside | j.unlimited;
             }
             for j in &self.acos {
-                // `!(v < lim)`, not `v >= lim`: NaN counts as inside, as in admissible_at
-                ok &= !(j.a + j.bc * c + j.bs * s < j.cos_lim) | j.unlimited;
+                // NaN counts as inside, as in admissible_at
+                let v = j.a + j.bc * c + j.bs * s;
+                ok &= (v >= j.cos_lim) | v.is_nan() | j.unlimited;
             }
             *o = ok;
         }

@@ -227,7 +227,7 @@ impl NullSpaceCoeffs {
             let r = k * B..k * B + B;
             Self::mu_block(self, &c[r.clone()], &s[r.clone()], &mut o[r]);
         }
-        if n % B != 0 {
+        if !n.is_multiple_of(B) {
             if n >= B {
                 let r = n - B..n;
                 Self::mu_block(self, &c[r.clone()], &s[r.clone()], &mut o[r]);

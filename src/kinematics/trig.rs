@@ -5,14 +5,18 @@
 //! degree 15 / 16 on [−π/4, π/4], whose truncation error is below 2e-17.
 //! Agrees with `f64::sin_cos` to ~1e-16 for |x| ≤ 1e5 (tested); the
 //! kinematics only feeds it angles of a few turns. Being branch-free, loops
-//! over it vectorize.
+//! over it vectorize. [`sin_cos_fma`] is the same with minimax polynomials
+//! and fused operations, for the FMA-compiled kernels; [`atan2`] replaces
+//! libm's (correctly rounded, several times slower) one on the hot paths.
+
+// π/2 in three parts (Cody–Waite), the first with 24 significant bits.
+const P1: f64 = 1.570_796_310_901_641_845_703_125;
+const P2: f64 = 1.589_325_471_229_585_673_428e-8;
+const P3: f64 = 6.123_233_995_736_766e-17;
 
 /// (sin x, cos x), absolute error ≤ 2e-15 for |x| ≤ 1e5 (tested). No alloc.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    const P1: f64 = 1.570_796_310_901_641_845_703_125;
-    const P2: f64 = 1.589_325_471_229_585_673_428e-8;
-    const P3: f64 = 6.123_233_995_736_766e-17;
     // Adding 1.5·2^52 rounds to an integer (ties to even) and leaves it, as
     // 2^51 + q, in the low mantissa bits: the quadrant without a float→int
     // conversion, which does not vectorize (and `round` is a libm call on
@@ -61,9 +65,6 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// the scalar hot paths keep [`sin_cos`]. No alloc.
 #[inline(always)]
 pub fn sin_cos_fma(x: f64) -> (f64, f64) {
-    const P1: f64 = 1.570_796_310_901_641_845_703_125;
-    const P2: f64 = 1.589_325_471_229_585_673_428e-8;
-    const P3: f64 = 6.123_233_995_736_766e-17;
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     let t = x.mul_add(core::f64::consts::FRAC_2_PI, SHIFT);
     let q = t - SHIFT;
