@@ -58,7 +58,7 @@ const STALL_NS: i64 = 200_000_000;
 const MARKER_LIFETIME_PERIODS: f64 = 10.0;
 
 fn main() {
-    let arenas_bounded = armangle::control::rt_thread::bound_malloc_arenas();
+    let malloc_tuned = armangle::control::rt_thread::tune_malloc();
     let args = match RosArgs::parse(std::env::args().skip(1)) {
         Ok(a) => a,
         Err(e) => {
@@ -75,8 +75,8 @@ fn main() {
         std::process::exit(2);
     }
     ros::init_logging(args.log_filter());
-    if !arenas_bounded {
-        warn!("malloc arenas not bounded (mallopt refused or not glibc): RSS may creep under load");
+    if !malloc_tuned {
+        warn!("malloc not tuned (mallopt refused or not glibc): RSS may creep under load");
     }
     if let Err(e) = run(&args) {
         error!("armangle_node: {e}");

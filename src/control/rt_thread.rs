@@ -298,19 +298,28 @@ impl RtHandles {
     }
 }
 
-/// Caps glibc's malloc at two arenas (call first in `main`, before any
-/// thread starts). glibc gives each contending thread its own arena, up to
-/// 8 per core; RustDDS and tokio run a dozen threads, and each arena keeps
-/// its own high-water mark of freed but retained memory. Measured
-/// (2026-12-16, 10 kHz target flood, `malloc_stats`): the heap in use stays
-/// at 8–11 MB while RSS creeps up by the arenas' retained fragments, which
-/// `mlockall` keeps resident. Fewer arenas bound that retention. Returns
-/// false where the platform refuses (or is not glibc); harmless either way.
-pub fn bound_malloc_arenas() -> bool {
+/// Tunes glibc's malloc for a long-running process with `mlockall` (call
+/// first in `main`, before any thread starts); returns false where the
+/// platform refuses (or is not glibc), harmless either way.
+///
+/// - A fixed mmap threshold of 128 KiB (glibc's default value, but fixed).
+///   RustDDS receives into 256 KiB chunks that live until the samples
+///   carved from them are dropped. glibc's *dynamic* threshold rises to
+///   the size of the first such chunk freed, after which all of them come
+///   from the heap, between small long-lived allocations, and the heap's
+///   footprint ratchets up (RSS +2.2 MiB over a 30-minute soak while the
+///   heap in use, by `malloc_stats`, stayed at 8–11 MB). Fixed, every chunk
+///   is mmapped and unmapped as a whole (also under `mlockall`).
+/// - At most two arenas: glibc gives each contending thread its own, up to
+///   8 per core, each with its own retained free memory.
+pub fn tune_malloc() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
-        // SAFETY: mallopt only sets an allocator parameter.
-        unsafe { libc::mallopt(libc::M_ARENA_MAX, 2) == 1 }
+        // SAFETY: mallopt only sets allocator parameters.
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024) == 1
+                && libc::mallopt(libc::M_ARENA_MAX, 2) == 1
+        }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {

@@ -749,7 +749,8 @@ fn admissible_set_portable(
     // jump puts beyond its limit, seen at the adjacent inadmissible arc.
     let label = |e: &Event, bad_arc: usize| {
         if e.singular {
-            jf.first_violation(mid_c[bad_arc], mid_s[bad_arc]).unwrap_or(e.bound)
+            jf.first_violation(mid_c[bad_arc], mid_s[bad_arc])
+                .unwrap_or(e.bound)
         } else {
             e.bound
         }
