@@ -309,7 +309,9 @@ impl RtHandles {
 ///   from the heap, between small long-lived allocations, and the heap's
 ///   footprint ratchets up (RSS +2.2 MiB over a 30-minute soak while the
 ///   heap in use, by `malloc_stats`, stayed at 8–11 MB). Fixed, every chunk
-///   is mmapped and unmapped as a whole (also under `mlockall`).
+///   is mmapped and unmapped as a whole (also under `mlockall`): a 10 kHz
+///   flood no longer grows RSS, though the 30-minute soak's varied traffic
+///   still does, by about 35 KiB per minute (2026-12-16, not yet localized).
 /// - At most two arenas: glibc gives each contending thread its own, up to
 ///   8 per core, each with its own retained free memory.
 pub fn tune_malloc() -> bool {
