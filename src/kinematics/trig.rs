@@ -191,25 +191,30 @@ mod tests {
 
     #[test]
     fn agrees_with_std() {
+        let worst = worst_abs_error(super::sin_cos);
+        assert!(worst < 2e-15, "worst {worst:e}");
+        assert_eq!(super::sin_cos(0.0), (0.0, 1.0));
+    }
+
+    /// Worst absolute error of `f` against `f64::sin_cos` over [−1e5, 1e5]
+    /// and next to the quadrant boundaries.
+    fn worst_abs_error(f: fn(f64) -> (f64, f64)) -> f64 {
         let mut worst = 0.0f64;
         let mut x = -1e5;
         while x < 1e5 {
-            let (s, c) = super::sin_cos(x);
+            let (s, c) = f(x);
             let (s0, c0) = x.sin_cos();
             worst = worst.max((s - s0).abs()).max((c - c0).abs());
             x += 0.012_345_678_9;
         }
         for k in -2000..2000 {
-            // near the quadrant boundaries
             for d in [-1e-12, 0.0, 1e-12] {
                 let x = k as f64 * core::f64::consts::FRAC_PI_4 + d;
-                let (s, c) = super::sin_cos(x);
+                let (s, c) = f(x);
                 worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
             }
         }
-        assert!(worst < 2e-15, "worst {worst:e}");
-        let (s, c) = super::sin_cos(0.0);
-        assert_eq!((s, c), (0.0, 1.0));
+        worst
     }
 
     #[test]
@@ -270,21 +275,7 @@ mod tests {
 
     #[test]
     fn fma_variant_agrees_with_std() {
-        let mut worst = 0.0f64;
-        let mut x = -1e5;
-        while x < 1e5 {
-            let (s, c) = super::sin_cos_fma(x);
-            let (s0, c0) = x.sin_cos();
-            worst = worst.max((s - s0).abs()).max((c - c0).abs());
-            x += 0.012_345_678_9;
-        }
-        for k in -2000..2000 {
-            for d in [-1e-12, 0.0, 1e-12] {
-                let x = k as f64 * core::f64::consts::FRAC_PI_4 + d;
-                let (s, c) = super::sin_cos_fma(x);
-                worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
-            }
-        }
+        let worst = worst_abs_error(super::sin_cos_fma);
         // relative accuracy near zero, where the batch kernels' small angles are
         let mut rel = 0.0f64;
         let mut x = 1e-300;
