@@ -717,12 +717,13 @@ fn seeded_stress_has_no_violations() {
 
 /// A target that moves (0.2 m and ~30° in 1.5 s, smooth start and stop,
 /// like the rclpy tracking test's segments) while the elbow swings toward a
-/// new peak. Where no joint limit sweeps over the current arm angle, the arm
-/// stays near the moving target: measured 2-22 mm and up to 4.3° (worst near
-/// the end of the motion, where the joint filter's re-plan toward the
-/// decelerating reference lags). A filter that drives the offset from the
-/// moving reference to zero got 0.2-11 mm here but failed the rclpy
-/// tracking and noise tests; it is not in.
+/// new peak. Where no joint limit sweeps over the current arm angle and the
+/// IK reference stays within the joints' acceleration limits, the arm stays
+/// near the moving target: measured 0.2-10.3 mm and up to 4.8° (the joint
+/// filter plans in the reference's moving frame and hands back to its exact
+/// pass-through; the worst runs are those where a joint nears its
+/// acceleration limit and is planned in the fixed frame, which lags; before
+/// the moving frame, 1-22 mm and 3.1°).
 ///
 /// Known deficiency, reported but not asserted: where a joint limit sweeps
 /// over the current λ (an interval end or a new gap running across it, often
@@ -771,9 +772,20 @@ fn moving_target_while_the_elbow_swings_stays_on_the_target() {
         let mut k_max = 0;
         let (mut max_dp, mut max_da) = (0.0f64, 0.0f64);
         let mut tracking = true;
+        // The most the IK reference asks of any joint's acceleration limit
+        // (backward differences): above 1 no filter can follow it exactly.
+        let mut demand = 0.0f64;
+        let mut hist: [Option<Joints>; 2] = [None, None];
         for k in 0..n + 500 {
             lp.cycle(Some(at(k)), None, None);
             tracking &= lp.out.state == ControlState::Tracking;
+            if let (Some(q), [Some(q1), Some(q2)]) = (lp.ctrl.last_ik_solution(), hist) {
+                for i in 0..7 {
+                    let a = (q[i] - 2.0 * q1[i] + q2[i]) / (DT_S * DT_S);
+                    demand = demand.max(a.abs() / robot.limits.acceleration_rad_s2[i]);
+                }
+            }
+            hist = [lp.ctrl.last_ik_solution(), hist[0]];
             let (e_p, e_a) = pose_error(&robot, &lp.arm.position(), &at(k));
             if e_p > max_dp {
                 k_max = k;
@@ -786,16 +798,16 @@ fn moving_target_while_the_elbow_swings_stays_on_the_target() {
         }
         let swung = wrap(lp.out.lambda_rad - l_start).abs();
         println!(
-            "run {runs}: swung {:.1} deg, max error {:.2} mm (at k = {k_max}), {:.3} deg; fallbacks {} stats {:?}",
+            "run {runs}: swung {:.1} deg, max error {:.2} mm (at k = {k_max}), {:.3} deg; reference asks {:.2} of a_max; stats {:?}",
             swung.to_degrees(),
             max_dp * 1e3,
             max_da.to_degrees(),
-            lp.ctrl.stats().filter_fallbacks,
+            demand,
             lp.ctrl.stats()
         );
         lp.assert_clean("moving target");
         let st = lp.ctrl.stats();
-        if st.lambda_projections == 0 && st.clamped_cycles == 0 {
+        if st.lambda_projections == 0 && st.clamped_cycles == 0 && demand <= 1.0 {
             limit_free += 1;
             worst = (worst.0.max(max_dp), worst.1.max(max_da));
         }
@@ -809,7 +821,7 @@ fn moving_target_while_the_elbow_swings_stays_on_the_target() {
     );
     assert!(limit_free >= 10, "only {limit_free} runs free of limits");
     assert!(
-        worst.0 < 0.03 && worst.1 < 6f64.to_radians(),
+        worst.0 < 0.02 && worst.1 < 6f64.to_radians(),
         "off the moving target by {:.2} mm / {:.3} deg",
         worst.0 * 1e3,
         worst.1.to_degrees()

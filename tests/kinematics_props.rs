@@ -139,3 +139,91 @@ fn null_space_coefficients_match_mu_of_ik() {
 }
 
 use rand::Rng;
+
+/// The closed-form λ-derivatives of the joints (`JointFunctions::
+/// lambda_derivatives`) against central differences of IK, away from the
+/// shoulder and wrist singularities (where they grow without bound).
+#[test]
+fn lambda_derivatives_match_central_differences_of_ik() {
+    use armangle::kinematics::admissible::admissible_set_with;
+    use armangle::kinematics::{elbow_triangle, Branch};
+    let h = 1e-3;
+    let mut checked = 0usize;
+    let mut worst = [0.0f64; 3];
+    for robot in robots() {
+        let mut r = rng(11);
+        for i in 0..N {
+            let p = random_params(&robot, &mut r);
+            let lambda = r.gen_range(-PI..PI);
+            let b = Branch::ALL[i % 8];
+            let tri = elbow_triangle(&robot, p.r_ref_m).unwrap();
+            // unlimited margin: the joint functions exist whatever the limits
+            let Ok((_, jf)) = admissible_set_with(&robot, &p, &tri, b, 0.0) else {
+                continue;
+            };
+            let q0 = ik(&robot, &p, lambda, b).unwrap();
+            if q0[1].sin().abs() < 0.1 || q0[5].sin().abs() < 0.1 {
+                continue;
+            }
+            // central differences at step hh, per joint: [q', q'', q''']
+            let fd = |hh: f64| {
+                let q = |k: f64| ik(&robot, &p, lambda + k * hh, b).unwrap();
+                let (qp1, qm1, qp2, qm2) = (q(1.0), q(-1.0), q(2.0), q(-2.0));
+                let df = |a: f64, c: f64| armangle::kinematics::rotation::wrap_angle(a - c);
+                core::array::from_fn::<[f64; 3], 7, _>(|j| {
+                    [
+                        df(qp1[j], qm1[j]) / (2.0 * hh),
+                        (df(qp1[j], q0[j]) - df(q0[j], qm1[j])) / (hh * hh),
+                        // (q(2h) − 2q(h) + 2q(−h) − q(−2h)) / 2h³, in wrapped steps
+                        (df(qp2[j], qp1[j]) - df(qp1[j], q0[j]) - df(q0[j], qm1[j])
+                            + df(qm1[j], qm2[j]))
+                            / (2.0 * hh * hh * hh),
+                    ]
+                })
+            };
+            // Richardson: truncation O(h⁴) instead of O(h²)
+            let (fa, fb) = (fd(h), fd(0.5 * h));
+            let d = jf.lambda_derivatives(lambda);
+            for j in 0..7 {
+                // A2 and A6 are given for |q|
+                let sign = if j == 1 || j == 5 {
+                    q0[j].signum()
+                } else {
+                    1.0
+                };
+                for k in 0..3 {
+                    let fd = (4.0 * fb[j][k] - fa[j][k]) / 3.0;
+                    let e = (sign * d[k][j] - fd).abs() / (1.0 + fd.abs());
+                    worst[k] = worst[k].max(e);
+                    assert!(
+                        e < [1e-8, 1e-6, 2e-4][k],
+                        "d{}q{}/dλ: closed form {} vs central difference {fd} at {p:?} λ={lambda} {b:?}",
+                        k + 1,
+                        j + 1,
+                        sign * d[k][j]
+                    );
+                }
+            }
+            checked += 1;
+        }
+    }
+    eprintln!("λ-derivatives: {checked} samples, worst relative error {worst:?}");
+    assert!(
+        checked > 100_000,
+        "too few samples away from the singularities: {checked}"
+    );
+}
+
+/// The two-joint elbow position equals the chained-transform elbow.
+#[test]
+fn elbow_position_equals_chain_elbow() {
+    for robot in robots() {
+        let mut r = rng(12);
+        for _ in 0..N {
+            let q = random_joints(&mut r);
+            let a = armangle::kinematics::fk::elbow_position_base_m(&robot, &q);
+            let b = chain(&robot, &q).p_elbow_m;
+            assert!((a - b).norm() < 1e-14, "{a:?} vs {b:?} at {q:?}");
+        }
+    }
+}

@@ -14,9 +14,8 @@ use super::trajectory::{
 use super::{
     ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TuningParams,
 };
-use crate::kinematics::admissible::admissible_set;
-use crate::kinematics::fk::{arm_angle_of_elbow, fk};
-use crate::kinematics::reference::chain;
+use crate::kinematics::admissible::{admissible_set_with, JointFunctions};
+use crate::kinematics::fk::{arm_angle_of_elbow, elbow_position_base_m, fk};
 use crate::kinematics::rotation::wrap_angle;
 use crate::kinematics::sweep::sweep;
 use crate::kinematics::{
@@ -37,9 +36,6 @@ pub const SWING_JERK_FRACTION: f64 = 0.3;
 /// How far inside its interval [rad] the λ goal is kept (peaks at an interval
 /// end lie exactly on a joint limit less the margin).
 pub const GOAL_END_BUFFER_RAD: f64 = 0.01;
-/// Step [rad] of the central differences that estimate dq/dλ and its
-/// derivatives.
-const DQ_DLAMBDA_STEP_RAD: f64 = 1e-3;
 
 /// Target samples further apart than this [ns] are not interpolated.
 pub const INTERP_MAX_PERIOD_NS: i64 = 100_000_000;
@@ -72,6 +68,9 @@ pub struct ControllerStats {
     pub resyncs: u64,
     /// Cycles in which rsruckig failed and the fallback step was used.
     pub filter_fallbacks: u64,
+    /// Filter updates that ran rsruckig (the others passed a feasible
+    /// reference through unchanged).
+    pub filter_replans: u64,
     /// Cycles in which the current λ was inadmissible and moved to the
     /// nearest admissible arm angle.
     pub lambda_projections: u64,
@@ -143,7 +142,7 @@ struct Plan {
 /// The elbow position E [m] of a joint vector, in the base frame.
 #[inline]
 fn elbow_position_of(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
-    chain(robot, q).p_elbow_m
+    elbow_position_base_m(robot, q)
 }
 
 /// Replaces out-of-range tuning values with the defaults (the ROS side
@@ -317,7 +316,10 @@ impl Controller {
     /// Rare-event counters.
     #[inline]
     pub fn stats(&self) -> ControllerStats {
-        self.stats
+        ControllerStats {
+            filter_replans: self.filter.replans(),
+            ..self.stats
+        }
     }
 
     /// The filter's current kinematic state (command position, velocity,
@@ -339,7 +341,7 @@ impl Controller {
     /// it by a jerk-limited, time-optimal follower under the tuning's rate and
     /// acceleration limits, capped further so that the swing alone uses at
     /// most fixed fractions of each joint's velocity, acceleration and jerk
-    /// limits (from dq/dλ, d²q/dλ², d³q/dλ³ by central differences of IK), and
+    /// limits (from dq/dλ, d²q/dλ², d³q/dλ³ in closed form), and
     /// kept inside the interval; (6) IK on the locked branch, then the
     /// jerk-limited 7-DOF filter with velocity and acceleration feed-forward
     /// (a feasible reference passes through exactly, so the TCP stays on the
@@ -533,11 +535,12 @@ impl Controller {
         let margin = self.safety.limit_margin_rad;
         let p = project(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
             .map_err(HoldReason::Unreachable)?;
-        let set = admissible_set(robot, &p, branch, margin).map_err(HoldReason::Unreachable)?;
+        let coeffs = NullSpaceCoeffs::new(robot, &p).map_err(HoldReason::Unreachable)?;
+        let (set, joint_fns) = admissible_set_with(robot, &p, &coeffs.triangle, branch, margin)
+            .map_err(HoldReason::Unreachable)?;
         if set.is_empty() {
             return Err(HoldReason::NoAdmissibleArmAngle);
         }
-        let coeffs = NullSpaceCoeffs::new(robot, &p).map_err(HoldReason::Unreachable)?;
         sweep(&coeffs, &set, grid, &mut self.sweep);
         self.sweep_valid = true;
 
@@ -630,8 +633,7 @@ impl Controller {
             iv.unwrap_into(goal_raw).unwrap_or(goal_raw).clamp(lo, hi)
         };
 
-        let (rate_cap, accel_cap, jerk_cap) =
-            self.swing_caps(robot, &p, lambda_now, branch, tuning);
+        let (rate_cap, accel_cap, jerk_cap) = self.swing_caps(&joint_fns, lambda_now, tuning);
         let mut lambda_next =
             self.lambda_filter
                 .step(lambda_now, lambda_goal, rate_cap, accel_cap, jerk_cap);
@@ -679,37 +681,25 @@ impl Controller {
 
     /// Limits of λ̇ [rad/s], λ̈ [rad/s²] and λ⃛ [rad/s³] such that the joint
     /// motion of the swing alone stays within fractions of the joint limits:
-    /// with q′, q″, q‴ the λ-derivatives of the IK solution (central
-    /// differences), `|q′|λ̇ ≤ fv·v_max`, `|q′|λ̈ + |q″|λ̇² ≤ fa·a_max` and
+    /// with q′, q″, q‴ the λ-derivatives of the joints along the self-motion
+    /// (closed form, [`JointFunctions::lambda_derivatives`]),
+    /// `|q′|λ̇ ≤ fv·v_max`, `|q′|λ̈ + |q″|λ̇² ≤ fa·a_max` and
     /// `|q′|λ⃛ + 3|q″|λ̇λ̈ + |q‴|λ̇³ ≤ fj·j_max`, each budget split between its
     /// terms. The filter's pass-through then follows the swing exactly, so the
     /// TCP stays on the pose. No alloc.
     fn swing_caps(
         &self,
-        robot: &RobotModel,
-        p: &TaskParams,
+        joint_fns: &JointFunctions,
         lambda_rad: f64,
-        branch: Branch,
         tuning: &TuningParams,
     ) -> (f64, f64, f64) {
         let mut rate = tuning.lambda_rate_max_rad_s;
         let mut accel = tuning.lambda_accel_max_rad_s2;
         let mut jerk = LAMBDA_JERK_PER_ACCEL * tuning.lambda_accel_max_rad_s2;
-        let h = DQ_DLAMBDA_STEP_RAD;
-        let q = |k: f64| ik(robot, p, lambda_rad + k * h, branch);
-        let (Ok(q0), Ok(qp1), Ok(qm1), Ok(qp2), Ok(qm2)) =
-            (q(0.0), q(1.0), q(-1.0), q(2.0), q(-2.0))
-        else {
-            return (rate, accel, jerk);
-        };
+        let [q1, q2, q3] = joint_fns.lambda_derivatives(lambda_rad);
         let tiny = 1e-9;
         for i in 0..7 {
-            let d = |a: &Joints, b: &Joints| wrap_angle(a[i] - b[i]);
-            let d1 = (d(&qp1, &qm1) / (2.0 * h)).abs();
-            let d2 = ((d(&qp1, &q0) - d(&q0, &qm1)) / (h * h)).abs();
-            let d3 = ((d(&qp2, &qp1) - 2.0 * d(&qp1, &q0) + 2.0 * d(&q0, &qm1) - d(&qm1, &qm2))
-                / (2.0 * h * h * h))
-                .abs();
+            let (d1, d2, d3) = (q1[i].abs(), q2[i].abs(), q3[i].abs());
             let (v, a, j) = (
                 SWING_VELOCITY_FRACTION * self.v_max_rad_s[i],
                 SWING_ACCELERATION_FRACTION * self.a_max_rad_s2[i],

@@ -30,6 +30,7 @@ use super::error::KinError;
 use super::ik::{elbow_triangle, Branch, ElbowTriangle};
 use super::robot::RobotModel;
 use super::tsp::TaskParams;
+use super::Joints;
 use core::f64::consts::PI;
 
 /// Most intervals an admissible set can hold (22 candidates bound ≤ 11 arcs).
@@ -43,6 +44,11 @@ const MAX_EVENTS: usize = 22;
 /// found as usual: the root test `x cos c0 + y sin c0 > 0` needs |(x, y)|
 /// well above rounding, which holds down to ~1e-12 rad.
 const SINGULAR_PASS_RAD: f64 = 1e-9;
+
+/// Magnitude that [`JointFunctions::lambda_derivatives`] reports for a
+/// derivative that is infinite or undefined (a joint function through its
+/// singularity): large enough to stop any λ motion that divides by it.
+pub const SINGULAR_DERIVATIVE: f64 = 1e12;
 
 /// Which limit of a joint bounds an interval end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -372,6 +378,85 @@ impl JointFunctions {
             unlimited,
             singular_pass,
         }
+    }
+
+    /// The λ-derivatives of the joints along the self-motion at arm angle
+    /// `lambda_rad`: `[dq/dλ, d²q/dλ², d³q/dλ³]`, per joint (q4, constant
+    /// on the self-motion, is 0), differentiated from the closed forms of
+    /// App. B: `q = off + atan2(u, v)` with u, v affine in (sin λ, cos λ)
+    /// for A1, A3, A5, A7, and `|q| = acos(w)`, w likewise, for A2, A6 (eqs.
+    /// A10, A14). For A2 and A6 they are those of |q| (callers use
+    /// magnitudes). Where a joint function is singular (q2 = 0 or q6 = 0,
+    /// where the self-motion turns q1, q3, resp. q5, q7 by π at once) the
+    /// affected entries are [`SINGULAR_DERIVATIVE`], large and finite.
+    /// Tested against central differences of [`super::ik::ik`]. No alloc.
+    pub fn lambda_derivatives(&self, lambda_rad: f64) -> [Joints; 3] {
+        let (s, c) = super::trig::sin_cos_any(lambda_rad);
+        let mut d = [Joints::zeros(); 3];
+        let big = SINGULAR_DERIVATIVE;
+        let clip = |v: f64| {
+            if v.is_finite() {
+                v.clamp(-big, big)
+            } else {
+                big
+            }
+        };
+        for j in &self.atan {
+            let i = j.joint as usize - 1;
+            // u = y·(s, c, 1), v = x·(s, c, 1); then u2 = −(u − y2), u3 = −u1.
+            let u = j.y[0] * s + j.y[1] * c + j.y[2];
+            let v = j.x[0] * s + j.x[1] * c + j.x[2];
+            let u1 = j.y[0] * c - j.y[1] * s;
+            let v1 = j.x[0] * c - j.x[1] * s;
+            let (u2, v2) = (j.y[2] - u, j.x[2] - v);
+            let (u3, v3) = (-u1, -v1);
+            // q' = N/D with N = u'v − uv', D = u² + v²; n_k, d_k: k-th derivatives
+            let n0 = u1 * v - u * v1;
+            let n1 = u2 * v - u * v2;
+            let n2 = u3 * v + u2 * v1 - u1 * v2 - u * v3;
+            let d0 = u * u + v * v;
+            let d1 = 2.0 * (u * u1 + v * v1);
+            let d2 = 2.0 * (u1 * u1 + u * u2 + v1 * v1 + v * v2);
+            if d0 <= f64::MIN_POSITIVE {
+                d[0][i] = big;
+                d[1][i] = big;
+                d[2][i] = big;
+                continue;
+            }
+            let inv = 1.0 / d0;
+            d[0][i] = clip(n0 * inv);
+            d[1][i] = clip((n1 - n0 * d1 * inv) * inv);
+            d[2][i] = clip(
+                (n2 - 2.0 * n1 * d1 * inv - n0 * d2 * inv + 2.0 * n0 * d1 * d1 * inv * inv) * inv,
+            );
+        }
+        for j in &self.acos {
+            let i = j.joint as usize - 1;
+            let w = j.a + j.bc * c + j.bs * s;
+            let w1 = j.bs * c - j.bc * s;
+            let w2 = j.a - w;
+            let w3 = -w1;
+            let g = 1.0 - w * w;
+            if g <= f64::MIN_POSITIVE {
+                d[0][i] = big;
+                d[1][i] = big;
+                d[2][i] = big;
+                continue;
+            }
+            // q = acos(w), g = 1 − w²: q' = −w1·g^(−1/2),
+            // q'' = −w2·g^(−1/2) − w·w1²·g^(−3/2),
+            // q''' = −w3·g^(−1/2) − (w1³ + 3·w·w1·w2)·g^(−3/2) − 3·w²·w1³·g^(−5/2)
+            let r = 1.0 / g.sqrt();
+            let r3 = r * r * r;
+            d[0][i] = clip(-w1 * r);
+            d[1][i] = clip(-w2 * r - w * w1 * w1 * r3);
+            d[2][i] = clip(
+                -w3 * r
+                    - (w1 * w1 * w1 + 3.0 * w * w1 * w2) * r3
+                    - 3.0 * w * w * w1 * w1 * w1 * r3 * r * r,
+            );
+        }
+        d
     }
 
     /// The first joint found beyond its limit at the arm angle (c, s), with

@@ -54,6 +54,18 @@ pub fn fk(robot: &RobotModel, q: &Joints, gamma_ref_hint_rad: f64) -> Result<Arm
     })
 }
 
+/// The elbow position E [m] of joint vector q, in the base frame: only A1
+/// and A2 move it (A3 turns about the upper arm), so
+/// `E = S + d_SE·(cos q1 sin q2, sin q1 sin q2, cos q2)` with S on the base
+/// axis at d_BS (eq. 45's chain up to the elbow, without its matrices).
+/// Equals [`chain`]'s elbow (tested). No alloc.
+#[inline]
+pub fn elbow_position_base_m(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
+    let (s1, c1) = q[0].sin_cos();
+    let (s2, c2) = q[1].sin_cos();
+    robot.shoulder_base_m() + robot.d_se_m * Vector3::new(c1 * s2, s1 * s2, c2)
+}
+
 /// The arm angle λ [rad] at which the elbow of target `p` comes closest to a
 /// given elbow position [m] (both in the base frame): the angle of the elbow's
 /// projection on the circle of `p`. Lets a controller keep the physical elbow

@@ -1,0 +1,166 @@
+//! Benchmark of one node cycle's computation, `Controller::step`, in a hot
+//! closed loop (controller + `SimArm`, injected 1 ms clock, no DDS) on
+//! `kuka_iiwa14_r820`, with a moving target: smooth joint-space segments
+//! between seeded random configurations, through FK, so the pose, the elbow
+//! and the chosen peak all move. Baseline run alongside: the kinematics
+//! cycle alone (projection + coefficients + admissible set + 1° sweep) on the
+//! same targets.
+//!
+//! Prints the per-step time distribution (p50 / p99 / max) and the ratio to
+//! the baseline. The node's own figure (`bench_node.sh`) adds what a hot loop
+//! hides: wake-up on a cold cache, preemption, hand-offs.
+//!
+//! Run: `cargo bench --bench controller`.
+
+use armangle::control::step::Controller;
+use armangle::control::{
+    CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
+};
+use armangle::kinematics::admissible::admissible_set_with;
+use armangle::kinematics::sweep::sweep;
+use armangle::kinematics::{
+    fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
+};
+use armangle::sim::{SimArm, SimConfig};
+use criterion::black_box;
+use nalgebra::Isometry3;
+use rand::{Rng, SeedableRng};
+use std::time::Instant;
+
+const DT_NS: i64 = 1_000_000;
+const SEGMENT_CYCLES: usize = 8000;
+const SEGMENTS: usize = 8;
+
+/// A seeded random configuration on the standard branch, well inside the limits.
+fn random_config(robot: &RobotModel, r: &mut rand_chacha::ChaCha8Rng) -> Joints {
+    let lim = |i: usize| robot.limits.position_rad[i] - 0.35;
+    Joints::from_fn(|i, _| match i {
+        1 | 5 => r.gen_range(0.25..lim(i)),
+        3 => -r.gen_range(0.4..lim(i)),
+        _ => r.gen_range(-lim(i)..lim(i)),
+    })
+}
+
+/// The target stream: cosine-blended joint-space segments through FK.
+fn targets(robot: &RobotModel) -> Vec<Isometry3<f64>> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut a = SimConfig::default().home_rad;
+    let mut out = Vec::with_capacity(SEGMENTS * SEGMENT_CYCLES);
+    for _ in 0..SEGMENTS {
+        let b = random_config(robot, &mut rng);
+        for k in 0..SEGMENT_CYCLES {
+            let s = 0.5 - 0.5 * (std::f64::consts::PI * k as f64 / SEGMENT_CYCLES as f64).cos();
+            let q = a + (b - a) * s;
+            out.push(fk(robot, &q, 0.0).unwrap().t_base_tcp);
+        }
+        a = b;
+    }
+    out
+}
+
+fn quantile(sorted: &[u64], q: f64) -> u64 {
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn main() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let tuning = TuningParams::default();
+    let targets = targets(&robot);
+
+    let mut times = Vec::with_capacity(targets.len());
+    let mut tracking = 0usize;
+    let mut replans = 0u64;
+    for round in 0..2 {
+        times.clear();
+        tracking = 0;
+        let mut ctrl = Controller::new(&robot, SafetyParams::default());
+        let mut arm = SimArm::new(&robot, SimConfig::default());
+        let mut out = CycleOutput::default();
+        for (k, t) in targets.iter().enumerate() {
+            let now_ns = k as i64 * DT_NS;
+            let input = CycleInput {
+                now_ns,
+                target: Some(TargetSample {
+                    t_base_tcp: *t,
+                    received_ns: now_ns,
+                    seq: k as u64,
+                }),
+                joints: Some(JointSample {
+                    q_rad: arm.measured(),
+                    received_ns: now_ns,
+                    seq: k as u64,
+                }),
+            };
+            let t0 = Instant::now();
+            ctrl.step(&robot, &grid, &tuning, black_box(&input), &mut out);
+            let dt = t0.elapsed().as_nanos() as u64;
+            if round == 1 {
+                times.push(dt);
+            }
+            tracking += usize::from(out.state == armangle::control::ControlState::Tracking);
+            if let Some(q) = out.command_rad {
+                arm.command(&q);
+            }
+            arm.step(1e-3);
+        }
+        assert_eq!(
+            arm.violations().total(),
+            0,
+            "the benchmark loop must be clean"
+        );
+        replans = ctrl.stats().filter_replans;
+    }
+    times.sort_unstable();
+
+    // Baseline: the kinematics cycle alone on the same targets.
+    let mut res = SweepResult::default();
+    let mut base = Vec::with_capacity(targets.len());
+    for _ in 0..2 {
+        base.clear();
+        let mut hint = 0.0;
+        for t in &targets {
+            let t0 = Instant::now();
+            if let Ok(p) = project(&robot, black_box(t), hint) {
+                hint = p.gamma_ref_rad;
+                if let Ok(c) = NullSpaceCoeffs::new(&robot, &p) {
+                    if let Ok((set, _)) =
+                        admissible_set_with(&robot, &p, &c.triangle, Branch::STANDARD, 0.0)
+                    {
+                        sweep(&c, &set, &grid, &mut res);
+                        black_box(res.global_peak());
+                    }
+                }
+            }
+            base.push(t0.elapsed().as_nanos() as u64);
+        }
+    }
+    base.sort_unstable();
+
+    let f = |v: &[u64], q: f64| quantile(v, q) as f64 / 1e3;
+    println!(
+        "=== controller step, {} cycles ({} tracking), hot loop ===",
+        times.len(),
+        tracking
+    );
+    println!(
+        "Controller::step   p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (node goal: p99 ≤ 20 µs incl. wake-up)",
+        f(&times, 0.5),
+        f(&times, 0.99),
+        f(&times, 1.0)
+    );
+    println!(
+        "kinematics cycle   p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (baseline)",
+        f(&base, 0.5),
+        f(&base, 0.99),
+        f(&base, 1.0)
+    );
+    println!(
+        "rsruckig ran in {:.1} % of the cycles (the others passed the reference through)",
+        100.0 * replans as f64 / times.len() as f64
+    );
+    println!(
+        "ratio step / kinematics at p50: {:.1} ×",
+        f(&times, 0.5) / f(&base, 0.5)
+    );
+}
