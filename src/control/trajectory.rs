@@ -833,6 +833,37 @@ mod tests {
         assert!(f.state().v_rad_s.norm() < 1e-9);
     }
 
+    /// A reference moving at constant speed, started 10 mrad away: planned
+    /// in the reference's moving frame the filter reaches it in finite time
+    /// and then passes it through exactly (planned toward the moving
+    /// reference itself, it still lagged by 7 mrad after 0.5 s).
+    #[test]
+    fn moving_reference_is_caught_exactly_then_passed_through() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut f = JointFilter::new(
+            &robot.limits,
+            robot.limits.position_rad,
+            0.001,
+            &Joints::repeat(-0.01),
+        );
+        let v = 0.5;
+        let mut replans_at_half = 0;
+        for k in 0..1000 {
+            let t = k as f64 * 0.001;
+            let q = Joints::repeat(v * t);
+            f.track(&q, &Joints::repeat(v), &Joints::zeros());
+            if k == 500 {
+                replans_at_half = f.replans();
+            }
+            if k >= 500 {
+                let lag = (f.state().q_rad - q).amax();
+                assert_eq!(lag, 0.0, "lag {lag} rad after {t} s");
+            }
+        }
+        assert!(replans_at_half > 0, "the start needs a plan");
+        assert_eq!(f.replans(), replans_at_half, "rsruckig ran again after the catch");
+    }
+
     #[test]
     fn feasible_reference_passes_through_exactly() {
         let robot = RobotModel::kuka_iiwa14_r820();
