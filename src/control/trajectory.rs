@@ -463,10 +463,14 @@ impl JointFilter {
         let a_now = a_bd_rad_s2 + jr * dt;
         let v_now = v_bd_rad_s + 0.5 * a_bd_rad_s2 * dt + jr * dt * dt / 3.0;
         // strictly inside the limits, so that 0 stays inside the shifted ones
+        // (`max(0.0)` also maps a NaN bound to 0: `clamp` panics on NaN
+        // bounds, found by fuzzing with overflowing differences)
         let slack_a = jr.abs() * dt;
-        let ar = a_now.clamp(-(0.999 * al - slack_a), 0.999 * al - slack_a);
+        let a_cap = (0.999 * al - slack_a).max(0.0);
+        let ar = a_now.clamp(-a_cap, a_cap);
         let slack_v = ar.abs() * dt + 0.5 * jr.abs() * dt * dt;
-        let vr = v_now.clamp(-(0.999 * vl - slack_v), 0.999 * vl - slack_v);
+        let v_cap = (0.999 * vl - slack_v).max(0.0);
+        let vr = v_now.clamp(-v_cap, v_cap);
         // the frame one cycle ago (τ = −dt)
         let q_then =
             self.target.position[i] - vr * dt + 0.5 * ar * dt * dt - jr * dt * dt * dt / 6.0;
