@@ -817,11 +817,17 @@ mod tests {
     use super::*;
     use crate::kinematics::RobotModel;
 
+    /// A 1 kHz filter with the iiwa 14's limits and box, at rest at `q0`.
+    fn iiwa14_filter(q0: &Joints) -> JointFilter {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        JointFilter::new(&robot.limits, robot.limits.position_rad, 0.001, q0)
+    }
+
     #[test]
     fn reaches_target_within_limits() {
         let robot = RobotModel::kuka_iiwa14_r820();
         let q0 = Joints::zeros();
-        let mut f = JointFilter::new(&robot.limits, robot.limits.position_rad, 0.001, &q0);
+        let mut f = iiwa14_filter(&q0);
         let target = Joints::from([0.5, -0.3, 0.2, -1.0, 0.1, 0.7, -0.4]);
         let mut prev = q0;
         for _ in 0..5000 {
@@ -843,13 +849,7 @@ mod tests {
     /// reference itself, it still lagged by 7 mrad after 0.5 s).
     #[test]
     fn moving_reference_is_caught_exactly_then_passed_through() {
-        let robot = RobotModel::kuka_iiwa14_r820();
-        let mut f = JointFilter::new(
-            &robot.limits,
-            robot.limits.position_rad,
-            0.001,
-            &Joints::repeat(-0.01),
-        );
+        let mut f = iiwa14_filter(&Joints::repeat(-0.01));
         let v = 0.5;
         let mut replans_at_half = 0;
         for k in 0..1000 {
@@ -865,18 +865,16 @@ mod tests {
             }
         }
         assert!(replans_at_half > 0, "the start needs a plan");
-        assert_eq!(f.replans(), replans_at_half, "rsruckig ran again after the catch");
+        assert_eq!(
+            f.replans(),
+            replans_at_half,
+            "rsruckig ran again after the catch"
+        );
     }
 
     #[test]
     fn feasible_reference_passes_through_exactly() {
-        let robot = RobotModel::kuka_iiwa14_r820();
-        let mut f = JointFilter::new(
-            &robot.limits,
-            robot.limits.position_rad,
-            0.001,
-            &Joints::zeros(),
-        );
+        let mut f = iiwa14_filter(&Joints::zeros());
         // a smooth, slow reference: q = 0.1·(1 − cos t)
         for k in 1..3000 {
             let t = k as f64 * 0.001;
@@ -892,13 +890,7 @@ mod tests {
 
     #[test]
     fn brakes_to_a_stop() {
-        let robot = RobotModel::kuka_iiwa14_r820();
-        let mut f = JointFilter::new(
-            &robot.limits,
-            robot.limits.position_rad,
-            0.001,
-            &Joints::zeros(),
-        );
+        let mut f = iiwa14_filter(&Joints::zeros());
         let mut s = *f.state();
         s.v_rad_s = Joints::repeat(0.5);
         f.set_state(&s);
@@ -910,13 +902,7 @@ mod tests {
 
     #[test]
     fn non_finite_target_holds() {
-        let robot = RobotModel::kuka_iiwa14_r820();
-        let mut f = JointFilter::new(
-            &robot.limits,
-            robot.limits.position_rad,
-            0.001,
-            &Joints::zeros(),
-        );
+        let mut f = iiwa14_filter(&Joints::zeros());
         let t = Joints::repeat(f64::NAN);
         f.track(
             &t,
