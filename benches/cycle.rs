@@ -8,13 +8,14 @@
 //!
 //! Run: `cargo bench --bench cycle` (add `-- --quick` for a short run).
 
-use armangle::kinematics::admissible::admissible_set_with;
+use armangle::kinematics::admissible::{admissible_set_prepared, admissible_set_with};
 use armangle::kinematics::batch::{evaluate_mu, BatchInput};
 use armangle::kinematics::reference::mu_reference;
 use armangle::kinematics::sampling::uniform_parameter;
 use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::{
-    ik, project, surject, Branch, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams,
+    elbow_triangle, ik, project, project_with_trig, surject, Branch, NullSpaceCoeffs,
+    PositionLimits, RobotModel, SweepGrid, SweepResult, TaskParams,
 };
 use criterion::{black_box, Criterion};
 use nalgebra::Isometry3;
@@ -49,20 +50,23 @@ fn realistic_poses(robot: &RobotModel) -> Vec<Isometry3<f64>> {
 }
 
 /// The closed-form cycle for one pose; returns the chosen μ.
+/// The limits are prepared once, as a controller does.
 #[inline]
 fn cycle(
     robot: &RobotModel,
+    limits: &PositionLimits,
     grid: &SweepGrid,
     pose: &Isometry3<f64>,
     out: &mut SweepResult,
 ) -> f64 {
-    let Ok(p) = project(robot, pose, 0.0) else {
+    let Ok((p, trig)) = project_with_trig(robot, pose, 0.0) else {
         return 0.0;
     };
-    let Ok(c) = NullSpaceCoeffs::new(robot, &p) else {
+    let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
         return 0.0;
     };
-    let Ok((set, _)) = admissible_set_with(robot, &p, &c.triangle, Branch::STANDARD, 0.0) else {
+    let c = NullSpaceCoeffs::with_trig(robot, &trig, tri);
+    let Ok((set, _)) = admissible_set_prepared(limits, &p, &trig, &tri, Branch::STANDARD) else {
         return 0.0;
     };
     sweep(&c, &set, grid, out);
@@ -105,15 +109,106 @@ fn main() {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(3));
     let mut out = SweepResult::default();
+    let limits = PositionLimits::new(&robot, 0.0);
     crit.bench_function("cycle_1000_poses", |b| {
         b.iter(|| {
             let mut s = 0.0;
             for t in &poses {
-                s += cycle(&robot, &grid, black_box(t), &mut out);
+                s += cycle(&robot, &limits, &grid, black_box(t), &mut out);
             }
             s
         })
     });
+    // The cycle's stages, each over the same 1000 poses (inputs precomputed).
+    let coeffs: Vec<NullSpaceCoeffs> = params
+        .iter()
+        .map(|p| NullSpaceCoeffs::new(&robot, p).unwrap())
+        .collect();
+    let sets: Vec<_> = params
+        .iter()
+        .zip(&coeffs)
+        .map(|(p, c)| {
+            admissible_set_with(&robot, p, &c.triangle, Branch::STANDARD, 0.0)
+                .unwrap()
+                .0
+        })
+        .collect();
+    let (mut evals, mut ivs, mut peaks) = (0u64, 0usize, 0usize);
+    for (c, set) in coeffs.iter().zip(&sets) {
+        sweep(c, set, &grid, &mut out);
+        evals += out.evaluations as u64;
+        ivs += set.intervals().len();
+        peaks += out.peaks().len();
+    }
+    println!(
+        "poses: {:.1} μ evaluations, {:.2} intervals, {:.2} peaks per sweep on average",
+        evals as f64 / 1000.0,
+        ivs as f64 / 1000.0,
+        peaks as f64 / 1000.0
+    );
+    let mut st = crit.benchmark_group("stages_1000_poses");
+    let trigs: Vec<_> = params.iter().map(|p| p.trig()).collect();
+    st.bench_function("projection", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for t in &poses {
+                s += project_with_trig(&robot, black_box(t), 0.0).map_or(0.0, |p| p.0.r_ref_m);
+            }
+            s
+        })
+    });
+    st.bench_function("coefficients", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for (p, t) in params.iter().zip(&trigs) {
+                if let Ok(tri) = elbow_triangle(&robot, black_box(p).r_ref_m) {
+                    s += NullSpaceCoeffs::with_trig(&robot, t, tri).a2;
+                }
+            }
+            s
+        })
+    });
+    st.bench_function("admissible", |b| {
+        b.iter(|| {
+            let mut s = 0usize;
+            for ((p, c), t) in params.iter().zip(&coeffs).zip(&trigs) {
+                s += admissible_set_prepared(
+                    &limits,
+                    black_box(p),
+                    t,
+                    &c.triangle,
+                    Branch::STANDARD,
+                )
+                .map_or(0, |r| r.0.intervals().len());
+            }
+            s
+        })
+    });
+    st.bench_function("sweep", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for (c, set) in coeffs.iter().zip(&sets) {
+                sweep(black_box(c), set, &grid, &mut out);
+                s += out.global_peak().map_or(0.0, |g| g.mu);
+            }
+            s
+        })
+    });
+    // The bare μ² loop over the full 361-point grid: the sweep's floor.
+    let mut prof = [0.0; 361];
+    let cos_tab: Vec<f64> = (0..361).map(|k| grid.lambda(k).cos()).collect();
+    let sin_tab: Vec<f64> = (0..361).map(|k| grid.lambda(k).sin()).collect();
+    st.bench_function("mu_slice_361", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for c in &coeffs {
+                black_box(c).mu_slice(&cos_tab, &sin_tab, &mut prof);
+                s += prof[7];
+            }
+            s
+        })
+    });
+    st.finish();
     crit.bench_function("generic_sweep_10_poses", |b| {
         b.iter(|| {
             let mut s = 0.0;
@@ -153,6 +248,13 @@ fn main() {
         println!(
             "(1) closed-form cycle per pose:          {:>10.3} µs   (goal ≤ 1 µs)",
             c / 1e3
+        );
+    }
+    let stages = ["projection", "coefficients", "admissible", "sweep"]
+        .map(|k| median_ns(&format!("stages_1000_poses/{k}")).map(|v| v / 1000.0));
+    if let [Some(a), Some(b), Some(c), Some(d)] = stages {
+        println!(
+            "    stages per pose: projection {a:.0} ns, coefficients {b:.0} ns, admissible {c:.0} ns, sweep {d:.0} ns"
         );
     }
     if let Some(g) = gsw {

@@ -331,6 +331,64 @@ fn sweep_global_maximum_matches_brute_force() {
     assert!(checked > 150);
 }
 
+/// The published profile: at every grid point, μ where λ_k lies strictly
+/// inside an interval (equal to the closed form evaluated there), NaN
+/// elsewhere, with one result buffer reused across poses, grids and
+/// branches (so nothing of an earlier sweep may survive).
+#[test]
+fn profile_is_mu_inside_the_intervals_and_nan_outside() {
+    let mut out = SweepResult::default();
+    let mut checked = [0usize; 2];
+    for robot in robots() {
+        let mut r = rng(21);
+        for i in 0..300 {
+            let grid = SweepGrid::new([1.0f64, 0.25, 5.0][i % 3].to_radians()).unwrap();
+            let p = random_reachable(&robot, &mut r);
+            let b = Branch::ALL[i % 8];
+            let set = if i % 7 == 0 {
+                AdmissibleSet::full_circle()
+            } else {
+                admissible_set(&robot, &p, b, MARGIN).unwrap()
+            };
+            let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+            sweep(&c, &set, &grid, &mut out);
+            assert_eq!(out.n_grid, grid.len());
+            for k in 0..grid.len() {
+                let lam = grid.lambda(k);
+                let inside = set.intervals().iter().any(|iv| {
+                    iv.is_full_circle()
+                        || iv
+                            .unwrap_into(lam)
+                            .is_some_and(|l| l - iv.lo_rad > 1e-9 && iv.hi_rad - l > 1e-9)
+                });
+                let on_end = set.intervals().iter().any(|iv| {
+                    !iv.is_full_circle()
+                        && [iv.lo_rad, iv.hi_rad].iter().any(|e| {
+                            let d = (lam - e).rem_euclid(2.0 * PI);
+                            d.min(2.0 * PI - d) <= 1e-9
+                        })
+                });
+                if on_end {
+                    continue; // a grid point on an end: either way is right
+                }
+                let v = out.mu_at_grid(k);
+                if inside {
+                    let want = c.mu_at(lam);
+                    assert!(
+                        (v - want).abs() <= 1e-10 * want.max(1e-3),
+                        "{} case {i}: k={k} profile {v} vs μ {want}",
+                        robot.name
+                    );
+                } else {
+                    assert!(v.is_nan(), "{} case {i}: k={k} outside but {v}", robot.name);
+                }
+                checked[inside as usize] += 1;
+            }
+        }
+    }
+    assert!(checked[0] > 10_000 && checked[1] > 10_000, "{checked:?}");
+}
+
 #[test]
 fn refined_peak_moves_continuously_with_the_pose() {
     // A slowly moving pose: λ* must not jump in grid steps.

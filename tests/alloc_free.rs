@@ -2,7 +2,8 @@
 //! counts every allocation (and reallocation) made by the test's own thread
 //! while armed, and the test fails on any.
 //!
-//! Covered: `project` + `admissible_set` + `NullSpaceCoeffs` + `sweep`
+//! Covered: `project` + `admissible_set` + `NullSpaceCoeffs` + `sweep`, and
+//! the cycle's form (`project_with_trig` + `admissible_set_prepared`)
 //! (kinematics), `Controller::step` over thousands of cycles with moving
 //! targets, target jumps, NaN / unreachable / stale targets and stale joint
 //! states (after one warm-up cycle), and the real-time side of the hand-offs.
@@ -12,10 +13,11 @@ use armangle::control::step::Controller;
 use armangle::control::{
     ControlState, CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
 };
-use armangle::kinematics::admissible::admissible_set;
+use armangle::kinematics::admissible::{admissible_set, admissible_set_prepared};
 use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::{
-    fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
+    elbow_triangle, fk, project, project_with_trig, Branch, Joints, NullSpaceCoeffs,
+    PositionLimits, RobotModel, SweepGrid, SweepResult,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -107,6 +109,7 @@ fn kinematics_cycle_is_allocation_free() {
     let poses: Vec<Isometry3<f64>> = (0..500).map(|k| pose_of(&robot, &config(k))).collect();
     let mut res = SweepResult::default();
     let margin = 2f64.to_radians();
+    let limits = PositionLimits::new(&robot, margin);
     let (n, peaks) = count_allocs(|| {
         let mut peaks = 0usize;
         let mut hint = 0.0;
@@ -120,6 +123,21 @@ fn kinematics_cycle_is_allocation_free() {
                     continue;
                 };
                 let Ok(c) = NullSpaceCoeffs::new(&robot, &p) else {
+                    continue;
+                };
+                sweep(&c, &set, &grid, &mut res);
+                peaks += res.peaks().len();
+            }
+            // the control cycle's form: prepared limits, trig from the projection
+            let Ok((p, trig)) = project_with_trig(&robot, pose, hint) else {
+                continue;
+            };
+            let Ok(tri) = elbow_triangle(&robot, p.r_ref_m) else {
+                continue;
+            };
+            let c = NullSpaceCoeffs::with_trig(&robot, &trig, tri);
+            for b in Branch::ALL {
+                let Ok((set, _)) = admissible_set_prepared(&limits, &p, &trig, &tri, b) else {
                     continue;
                 };
                 sweep(&c, &set, &grid, &mut res);

@@ -35,6 +35,44 @@ fn tsp_of_tss_is_identity() {
     }
 }
 
+/// The projection's sines and cosines (read off its vectors) against those
+/// of its angles, including poses with the wrist on the base axis and the
+/// flange axis along R's z axis (the gimbal cases of eqs. 25d, 25e).
+#[test]
+fn projection_trig_equals_trig_of_its_angles() {
+    use armangle::kinematics::project_with_trig;
+    let mut worst = 0.0f64;
+    for robot in robots() {
+        let mut r = rng(7);
+        for i in 0..N {
+            let mut p = random_params(&robot, &mut r);
+            match i % 10 {
+                0 => p.beta_ref_rad = 0.0,
+                1 => p.beta_ref_rad = PI,
+                2 => p.beta_ee_rad = 0.0,
+                3 => p.beta_ee_rad = PI,
+                _ => {}
+            }
+            let pose = surject(&robot, &p);
+            let (q, t) = project_with_trig(&robot, &pose, 0.3).unwrap();
+            assert_eq!(q, project(&robot, &pose, 0.3).unwrap());
+            let want = q.trig();
+            for (name, (s, c), (s0, c0)) in [
+                ("γ_ref", t.gamma_ref, want.gamma_ref),
+                ("β_ref", t.beta_ref, want.beta_ref),
+                ("γ_EE", t.gamma_ee, want.gamma_ee),
+                ("β_EE", t.beta_ee, want.beta_ee),
+                ("ψ_EE", t.psi_ee, want.psi_ee),
+            ] {
+                let e = (s - s0).abs().max((c - c0).abs());
+                worst = worst.max(e);
+                assert!(e < 1e-12, "{name}: ({s}, {c}) vs ({s0}, {c0}) at {q:?}");
+            }
+        }
+    }
+    println!("worst sin/cos difference {worst:e}");
+}
+
 #[test]
 fn fk_of_ik_is_identity_on_every_branch() {
     for robot in robots() {

@@ -14,13 +14,13 @@ use super::trajectory::{
 use super::{
     ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TuningParams,
 };
-use crate::kinematics::admissible::{admissible_set_with, JointFunctions};
+use crate::kinematics::admissible::{admissible_set_prepared, JointFunctions, PositionLimits};
 use crate::kinematics::fk::{arm_angle_of_elbow, elbow_position_base_m, fk};
 use crate::kinematics::rotation::wrap_angle;
 use crate::kinematics::sweep::sweep;
 use crate::kinematics::{
-    ik, mu_from_joints, project, AdmissibleSet, Branch, Joints, NullSpaceCoeffs, RobotModel,
-    SweepGrid, SweepResult, TaskParams, MAX_PEAKS,
+    elbow_triangle, ik, mu_from_joints, project_with_trig, AdmissibleSet, Branch, Joints,
+    NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams, MAX_PEAKS,
 };
 use nalgebra::{Matrix3, Vector3};
 
@@ -86,6 +86,8 @@ pub struct Controller {
     safety: SafetyParams,
     /// |q_i| ≤ q_box_i = q_max_i − margin [rad].
     q_box_rad: [f64; 7],
+    /// The same limits with their sines and cosines, for the admissible set.
+    limits: PositionLimits,
     v_max_rad_s: [f64; 7],
     a_max_rad_s2: [f64; 7],
     j_max_rad_s3: [f64; 7],
@@ -250,6 +252,7 @@ impl Controller {
         Controller {
             safety,
             q_box_rad,
+            limits: PositionLimits::new(robot, safety.limit_margin_rad),
             v_max_rad_s: robot.limits.velocity_rad_s,
             a_max_rad_s2: robot.limits.acceleration_rad_s2,
             j_max_rad_s3: robot.limits.jerk_rad_s3,
@@ -532,11 +535,11 @@ impl Controller {
         branch: Branch,
     ) -> Result<Plan, HoldReason> {
         let dt = self.safety.cycle_period_s;
-        let margin = self.safety.limit_margin_rad;
-        let p = project(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
+        let (p, trig) = project_with_trig(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
             .map_err(HoldReason::Unreachable)?;
-        let coeffs = NullSpaceCoeffs::new(robot, &p).map_err(HoldReason::Unreachable)?;
-        let (set, joint_fns) = admissible_set_with(robot, &p, &coeffs.triangle, branch, margin)
+        let tri = elbow_triangle(robot, p.r_ref_m).map_err(HoldReason::Unreachable)?;
+        let coeffs = NullSpaceCoeffs::with_trig(robot, &trig, tri);
+        let (set, joint_fns) = admissible_set_prepared(&self.limits, &p, &trig, &tri, branch)
             .map_err(HoldReason::Unreachable)?;
         if set.is_empty() {
             return Err(HoldReason::NoAdmissibleArmAngle);

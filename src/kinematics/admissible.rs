@@ -29,7 +29,7 @@
 use super::error::KinError;
 use super::ik::{elbow_triangle, Branch, ElbowTriangle};
 use super::robot::RobotModel;
-use super::tsp::TaskParams;
+use super::tsp::{ParamTrig, TaskParams};
 use super::Joints;
 use core::f64::consts::PI;
 
@@ -211,6 +211,42 @@ impl AdmissibleSet {
     }
 }
 
+/// A model's joint position limits q^max − margin (eq. 49) with their sines
+/// and cosines, for [`admissible_set_prepared`]: built once per model and
+/// margin (a controller's are fixed) instead of in every cycle. No alloc.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionLimits {
+    /// q^max_i − margin [rad].
+    pub lim_rad: [f64; 7],
+    /// sin of `lim_rad`.
+    pub sin_lim: [f64; 7],
+    /// cos of `lim_rad`.
+    pub cos_lim: [f64; 7],
+    /// q^max_i ≥ π: the joint never bounds λ.
+    pub unlimited: [bool; 7],
+}
+
+impl PositionLimits {
+    /// The limits of `robot` tightened by `margin_rad`.
+    pub fn new(robot: &RobotModel, margin_rad: f64) -> Self {
+        let lim_rad = core::array::from_fn(|j| robot.limits.position_rad[j] - margin_rad);
+        let sc: [(f64, f64); 7] = core::array::from_fn(|j| super::trig::sin_cos_any(lim_rad[j]));
+        PositionLimits {
+            lim_rad,
+            sin_lim: sc.map(|v| v.0),
+            // as the acos joints' test always did: libm's cosine
+            cos_lim: core::array::from_fn(|j| {
+                if j == 1 || j == 5 {
+                    lim_rad[j].cos()
+                } else {
+                    sc[j].1
+                }
+            }),
+            unlimited: core::array::from_fn(|j| robot.limits.position_rad[j] >= PI),
+        }
+    }
+}
+
 /// `q = off + atan2(ay·s + by·c + cy, ax·s + bx·c + cx)`, |q| ≤ lim.
 #[derive(Clone, Copy, Debug)]
 struct AtanJoint {
@@ -264,21 +300,40 @@ impl JointFunctions {
         branch: Branch,
         margin_rad: f64,
     ) -> Self {
+        Self::from_parts(
+            &PositionLimits::new(robot, margin_rad),
+            p,
+            &p.trig(),
+            tri,
+            branch,
+        )
+    }
+
+    /// As [`JointFunctions::new`], from prepared limits and the sines and
+    /// cosines of p's angles (`trig`, from [`TaskParams::trig`] or
+    /// [`super::tsp::project_with_trig`]). No alloc.
+    #[inline(always)]
+    pub fn from_parts(
+        limits: &PositionLimits,
+        p: &TaskParams,
+        trig: &ParamTrig,
+        tri: &ElbowTriangle,
+        branch: Branch,
+    ) -> Self {
         let [cs, ss, cw, sw] = tri.cs_sn;
-        let (sb, cb) = super::trig::sin_cos_any(p.beta_ref_rad);
-        let (sbe, cbe) = super::trig::sin_cos_any(p.beta_ee_rad);
-        let (sg, cg) = super::trig::sin_cos_any(p.gamma_ee_rad);
+        let (sb, cb) = trig.beta_ref;
+        let (sbe, cbe) = trig.beta_ee;
+        let (sg, cg) = trig.gamma_ee;
         let off = branch.offsets_rad();
-        let lim = |j: usize| robot.limits.position_rad[j] - margin_rad;
-        let unlimited: [bool; 7] = core::array::from_fn(|j| robot.limits.position_rad[j] >= PI);
+        let unlimited = limits.unlimited;
         // sin/cos of each offset: γ_ref or ψ_EE (or 0) plus 0 or π, so two
-        // sin_cos calls serve all four joints (a π flips both signs).
-        let (s_gr, c_gr) = super::trig::sin_cos_any(p.gamma_ref_rad);
-        let (s_ps, c_ps) = super::trig::sin_cos_any(p.psi_ee_rad);
+        // pairs serve all four joints (a π flips both signs).
+        let (s_gr, c_gr) = trig.gamma_ref;
+        let (s_ps, c_ps) = trig.psi_ee;
         let flip = |o: f64| if o != 0.0 { -1.0 } else { 1.0 };
         let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64, so: f64, co: f64| {
-            let l = lim(joint as usize - 1);
-            let (sl, cl) = super::trig::sin_cos_any(l);
+            let j = joint as usize - 1;
+            let l = limits.lim_rad[j];
             AtanJoint {
                 y,
                 x,
@@ -286,10 +341,11 @@ impl JointFunctions {
                 cos_off: co,
                 sin_off: so,
                 lim: l,
-                cos_lim: cl,
-                sin_lim: sl,
-                off_inside: super::rotation::wrap_angle(off).abs() <= l,
-                unlimited: unlimited[joint as usize - 1],
+                cos_lim: limits.cos_lim[j],
+                sin_lim: limits.sin_lim[j],
+                // |wrap(off)| ≤ l ⇔ cos(off) ≥ cos l for 0 ≤ l ≤ π (no fmod)
+                off_inside: l >= 0.0 && co >= limits.cos_lim[j],
+                unlimited: unlimited[j],
                 joint,
             }
         };
@@ -345,7 +401,7 @@ impl JointFunctions {
                 a: cb * cs,
                 bc: sb * ss,
                 bs: 0.0,
-                cos_lim: lim(1).cos(),
+                cos_lim: limits.cos_lim[1],
                 unlimited: unlimited[1],
                 joint: 2,
                 side: side(branch.shoulder_flipped()),
@@ -354,7 +410,7 @@ impl JointFunctions {
                 a: cbe * cw,
                 bc: sbe * sw * cg,
                 bs: sbe * sw * sg,
-                cos_lim: lim(5).cos(),
+                cos_lim: limits.cos_lim[5],
                 unlimited: unlimited[5],
                 joint: 6,
                 side: side(branch.wrist_flipped()),
@@ -703,9 +759,7 @@ pub fn admissible_set(
 }
 
 /// As [`admissible_set`] with a precomputed triangle; also returns the joint
-/// functions for reuse. Runs as AVX-512 or AVX2 code when the CPU has it
-/// (detected at run time), else portable code, with the same results bit
-/// for bit (no fused operations).
+/// functions for reuse. No alloc.
 pub fn admissible_set_with(
     robot: &RobotModel,
     p: &TaskParams,
@@ -713,18 +767,39 @@ pub fn admissible_set_with(
     branch: Branch,
     margin_rad: f64,
 ) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    admissible_set_prepared(
+        &PositionLimits::new(robot, margin_rad),
+        p,
+        &p.trig(),
+        tri,
+        branch,
+    )
+}
+
+/// As [`admissible_set_with`], from prepared limits and the sines and
+/// cosines of p's angles (see [`JointFunctions::from_parts`]): the form for
+/// a control cycle. Runs as AVX-512 or AVX2 code when the CPU has it
+/// (detected at run time), else portable code, with the same results bit
+/// for bit (no fused operations). No alloc.
+pub fn admissible_set_prepared(
+    limits: &PositionLimits,
+    p: &TaskParams,
+    trig: &ParamTrig,
+    tri: &ElbowTriangle,
+    branch: Branch,
+) -> Result<(AdmissibleSet, JointFunctions), KinError> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the feature was detected at run time.
-            return unsafe { admissible_set_avx512(robot, p, tri, branch, margin_rad) };
+            return unsafe { admissible_set_avx512(limits, p, trig, tri, branch) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the feature was detected at run time.
-            return unsafe { admissible_set_avx2(robot, p, tri, branch, margin_rad) };
+            return unsafe { admissible_set_avx2(limits, p, trig, tri, branch) };
         }
     }
-    admissible_set_portable(robot, p, tri, branch, margin_rad)
+    admissible_set_portable(limits, p, trig, tri, branch)
 }
 
 // Compiled per target so that the per-arc classification (admissible_many)
@@ -732,41 +807,39 @@ pub fn admissible_set_with(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn admissible_set_avx512(
-    robot: &RobotModel,
+    limits: &PositionLimits,
     p: &TaskParams,
+    trig: &ParamTrig,
     tri: &ElbowTriangle,
     branch: Branch,
-    margin_rad: f64,
 ) -> Result<(AdmissibleSet, JointFunctions), KinError> {
-    admissible_set_portable(robot, p, tri, branch, margin_rad)
+    admissible_set_portable(limits, p, trig, tri, branch)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn admissible_set_avx2(
-    robot: &RobotModel,
+    limits: &PositionLimits,
     p: &TaskParams,
+    trig: &ParamTrig,
     tri: &ElbowTriangle,
     branch: Branch,
-    margin_rad: f64,
 ) -> Result<(AdmissibleSet, JointFunctions), KinError> {
-    admissible_set_portable(robot, p, tri, branch, margin_rad)
+    admissible_set_portable(limits, p, trig, tri, branch)
 }
 
 #[inline(always)]
 fn admissible_set_portable(
-    robot: &RobotModel,
+    limits: &PositionLimits,
     p: &TaskParams,
+    trig: &ParamTrig,
     tri: &ElbowTriangle,
     branch: Branch,
-    margin_rad: f64,
 ) -> Result<(AdmissibleSet, JointFunctions), KinError> {
-    if robot.limits.position_rad[3] < PI
-        && tri.q4_abs_rad > robot.limits.position_rad[3] - margin_rad
-    {
+    if !limits.unlimited[3] && tri.q4_abs_rad > limits.lim_rad[3] {
         return Err(KinError::ElbowLimit);
     }
-    let jf = JointFunctions::new(robot, p, tri, branch, margin_rad);
+    let jf = JointFunctions::from_parts(limits, p, trig, tri, branch);
     let mut ev = [Event {
         lam: 0.0,
         c: 1.0,
@@ -952,19 +1025,21 @@ mod tests {
                 continue;
             };
             let (b, m) = (Branch::ALL[k % 8], [0.0, 0.05][k % 2]);
-            let want = admissible_set_portable(&robot, &p, &tri, b, m).map(|r| r.0);
+            let (lim, trig) = (PositionLimits::new(&robot, m), p.trig());
+            let want = admissible_set_portable(&lim, &p, &trig, &tri, b).map(|r| r.0);
             let got = admissible_set_with(&robot, &p, &tri, b, m).map(|r| r.0);
             assert_eq!(got, want, "dispatched, case {k}");
             #[cfg(target_arch = "x86_64")]
             {
                 if std::arch::is_x86_feature_detected!("avx512f") {
                     // SAFETY: the feature was detected at run time.
-                    let got = unsafe { admissible_set_avx512(&robot, &p, &tri, b, m) }.map(|r| r.0);
+                    let got =
+                        unsafe { admissible_set_avx512(&lim, &p, &trig, &tri, b) }.map(|r| r.0);
                     assert_eq!(got, want, "avx512, case {k}");
                 }
                 if std::arch::is_x86_feature_detected!("avx2") {
                     // SAFETY: the feature was detected at run time.
-                    let got = unsafe { admissible_set_avx2(&robot, &p, &tri, b, m) }.map(|r| r.0);
+                    let got = unsafe { admissible_set_avx2(&lim, &p, &trig, &tri, b) }.map(|r| r.0);
                     assert_eq!(got, want, "avx2, case {k}");
                 }
             }

@@ -8,8 +8,9 @@
 
 use super::error::KinError;
 use super::ik::{elbow_triangle, ElbowTriangle};
+use super::lanes::Lanes;
 use super::robot::RobotModel;
-use super::tsp::TaskParams;
+use super::tsp::{ParamTrig, TaskParams};
 use super::Joints;
 
 /// μ² by Appendix A, eq. A1, from q2..q6 (q1 and q7 do not matter, Sec.
@@ -82,10 +83,18 @@ impl NullSpaceCoeffs {
 
     /// As [`NullSpaceCoeffs::new`] with a precomputed triangle.
     pub fn with_triangle(robot: &RobotModel, p: &TaskParams, tri: ElbowTriangle) -> Self {
-        let (sb, cb) = super::trig::sin_cos_any(p.beta_ref_rad);
-        let (sbe, cbe) = super::trig::sin_cos_any(p.beta_ee_rad);
-        let (sge, cge) = super::trig::sin_cos_any(p.gamma_ee_rad);
-        let mut c = Self::from_cos_sin(robot, tri.cs_sn, [cb, sb, cbe, sbe, cge, sge]);
+        let sc = super::trig::sin_cos_any;
+        let (b, be, ge) = (sc(p.beta_ref_rad), sc(p.beta_ee_rad), sc(p.gamma_ee_rad));
+        let mut c = Self::from_cos_sin(robot, tri.cs_sn, [b.1, b.0, be.1, be.0, ge.1, ge.0]);
+        c.triangle = tri;
+        c
+    }
+
+    /// As [`NullSpaceCoeffs::with_triangle`], from the sines and cosines of
+    /// p's angles (see [`super::tsp::project_with_trig`]). No alloc.
+    pub fn with_trig(robot: &RobotModel, trig: &ParamTrig, tri: ElbowTriangle) -> Self {
+        let (b, be, ge) = (trig.beta_ref, trig.beta_ee, trig.gamma_ee);
+        let mut c = Self::from_cos_sin(robot, tri.cs_sn, [b.1, b.0, be.1, be.0, ge.1, ge.0]);
         c.triangle = tri;
         c
     }
@@ -164,19 +173,30 @@ impl NullSpaceCoeffs {
     /// `mu_squared`. No alloc.
     #[inline(always)]
     pub fn mu_squared_fma(&self, cl: f64, sl: f64) -> f64 {
-        let c2 = self.b2.mul_add(cl, self.a2);
-        let s2c3 = self.p3.mul_add(cl, self.q3);
-        let cg = self.cos_gamma_ee.mul_add(cl, self.sin_gamma_ee * sl);
-        let c6 = self.b6.mul_add(cg, self.a6);
-        let s6c5 = self.p5.mul_add(cg, self.q5);
-        let s2s = (-c2).mul_add(c2, 1.0).max(0.0);
-        let s6s = (-c6).mul_add(c6, 1.0).max(0.0);
+        self.mu_squared_lanes(cl, sl)
+    }
+
+    /// [`NullSpaceCoeffs::mu_squared_fma`] on every lane, the same bits per lane.
+    #[inline(always)]
+    pub(crate) fn mu_squared_lanes<L: Lanes>(&self, cl: L, sl: L) -> L {
+        let v = L::splat;
         let k = &self.k;
-        let a = s6c5 * c6 * s2s;
-        let b = c2 * s2c3 * s6s;
-        let d = s2s * s6s;
-        let ratio = (k[0] * a).mul_add(a, k[1] * b * b) / d.max(TINY);
-        k[4].mul_add(b, k[3].mul_add(a, (k[2] + k[5]).mul_add(d, ratio)))
+        let c2 = v(self.b2).mul_add(cl, v(self.a2));
+        let s2c3 = v(self.p3).mul_add(cl, v(self.q3));
+        let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
+        let c6 = v(self.b6).mul_add(cg, v(self.a6));
+        let s6c5 = v(self.p5).mul_add(cg, v(self.q5));
+        let (one, zero) = (v(1.0), v(0.0));
+        let s2s = c2.neg().mul_add(c2, one).max(zero);
+        let s6s = c6.neg().mul_add(c6, one).max(zero);
+        let a = s6c5.mul(c6).mul(s2s);
+        let b = c2.mul(s2c3).mul(s6s);
+        let d = s2s.mul(s6s);
+        let ratio = v(k[0])
+            .mul(a)
+            .mul_add(a, v(k[1]).mul(b).mul(b))
+            .div(d.max(v(TINY)));
+        v(k[4]).mul_add(b, v(k[3]).mul_add(a, v(k[2] + k[5]).mul_add(d, ratio)))
     }
 
     /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
@@ -209,60 +229,92 @@ impl NullSpaceCoeffs {
                 return unsafe { self.mu_slice_avx2(cos_tab, sin_tab, out) };
             }
         }
-        self.mu_slice_portable(cos_tab, sin_tab, out)
+        // SAFETY: portable code needs no CPU feature.
+        unsafe { self.mu_slice_isa::<ISA_PORTABLE>(cos_tab, sin_tab, out) }
     }
 
-    /// The portable loop of [`NullSpaceCoeffs::mu_slice`], for callers that
-    /// are compiled per target themselves (the sweep).
+    /// The loop of [`NullSpaceCoeffs::mu_slice`] for a caller compiled for
+    /// instruction set `ISA` itself ([`ISA_PORTABLE`], [`ISA_AVX2`],
+    /// [`ISA_AVX512`]; the sweep).
+    ///
+    /// # Safety
+    /// With `ISA` = [`ISA_AVX2`] the CPU must have AVX2 and FMA, with
+    /// [`ISA_AVX512`] AVX-512F (detected at run time by the caller).
     #[inline(always)]
-    pub(crate) fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        let n = out.len().min(cos_tab.len()).min(sin_tab.len());
-        let (c, s, o) = (&cos_tab[..n], &sin_tab[..n], &mut out[..n]);
-        // Whole blocks of 8 (one AVX-512 vector); the remainder as one more
-        // block overlapping the last, recomputing a few values (to the same
-        // bits), instead of a scalar loop: the sweep's slices are short.
-        const B: usize = 8;
-        let blocks = n / B;
-        for k in 0..blocks {
-            let r = k * B..k * B + B;
-            Self::mu_block(self, &c[r.clone()], &s[r.clone()], &mut o[r]);
-        }
-        if !n.is_multiple_of(B) {
-            if n >= B {
-                let r = n - B..n;
-                Self::mu_block(self, &c[r.clone()], &s[r.clone()], &mut o[r]);
-            } else {
-                for i in 0..n {
-                    o[i] = self.mu_squared_fma(c[i], s[i]).max(0.0);
-                }
+    pub(crate) unsafe fn mu_slice_isa<const ISA: u8>(
+        &self,
+        cos_tab: &[f64],
+        sin_tab: &[f64],
+        out: &mut [f64],
+    ) {
+        // Explicit lanes: left to itself, LLVM vectorized a blocked version
+        // of this loop across blocks, with gathers and scatters (2.6 cycles
+        // per sample instead of under one).
+        #[cfg(target_arch = "x86_64")]
+        {
+            if ISA == ISA_AVX512 {
+                // SAFETY: the caller's contract.
+                return unsafe { self.mu_lanes::<super::lanes::V8>(cos_tab, sin_tab, out) };
+            }
+            if ISA == ISA_AVX2 {
+                // SAFETY: the caller's contract.
+                return unsafe { self.mu_lanes::<super::lanes::V4>(cos_tab, sin_tab, out) };
             }
         }
+        // SAFETY: scalar lanes need no CPU feature.
+        unsafe { self.mu_lanes::<f64>(cos_tab, sin_tab, out) }
     }
 
+    /// # Safety
+    /// The CPU has `L`'s features.
     #[inline(always)]
-    fn mu_block(&self, c: &[f64], s: &[f64], o: &mut [f64]) {
-        let (c, s, o): (&[f64; 8], &[f64; 8], &mut [f64; 8]) =
-            match (c.try_into(), s.try_into(), o.try_into()) {
-                (Ok(c), Ok(s), Ok(o)) => (c, s, o),
-                _ => return,
-            };
-        for i in 0..8 {
-            o[i] = self.mu_squared_fma(c[i], s[i]).max(0.0);
+    unsafe fn mu_lanes<L: Lanes>(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        // (A loop, not a closure: a closure is not inlined for sure, and
+        // outside the caller's target features the lanes' intrinsics become
+        // calls.)
+        let zero = L::splat(0.0);
+        let n = out.len().min(cos_tab.len()).min(sin_tab.len());
+        let mut i = 0;
+        while i < n {
+            let k = (n - i).min(L::N);
+            // SAFETY: i + k ≤ n, within all three slices; the caller's contract.
+            unsafe {
+                let c = L::load(cos_tab.as_ptr().add(i), k);
+                let s = L::load(sin_tab.as_ptr().add(i), k);
+                let r = self.mu_squared_lanes(c, s).max(zero);
+                r.store(out.as_mut_ptr().add(i), k);
+            }
+            i += k;
         }
+    }
+
+    #[cfg(test)]
+    fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        // SAFETY: scalar lanes need no CPU feature.
+        unsafe { self.mu_slice_isa::<ISA_PORTABLE>(cos_tab, sin_tab, out) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
     unsafe fn mu_slice_avx512(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        self.mu_slice_portable(cos_tab, sin_tab, out)
+        // SAFETY: this function's own features.
+        unsafe { self.mu_slice_isa::<ISA_AVX512>(cos_tab, sin_tab, out) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn mu_slice_avx2(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        self.mu_slice_portable(cos_tab, sin_tab, out)
+        // SAFETY: this function's own features.
+        unsafe { self.mu_slice_isa::<ISA_AVX2>(cos_tab, sin_tab, out) }
     }
 }
+
+/// Instruction-set tags of [`NullSpaceCoeffs::mu_slice_isa`]: portable code.
+pub(crate) const ISA_PORTABLE: u8 = 0;
+/// AVX2 + FMA.
+pub(crate) const ISA_AVX2: u8 = 1;
+/// AVX-512F.
+pub(crate) const ISA_AVX512: u8 = 2;
 
 const TINY: f64 = 1e-300;
 

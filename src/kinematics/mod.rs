@@ -32,6 +32,7 @@ pub mod batch;
 pub mod error;
 pub mod fk;
 pub mod ik;
+mod lanes;
 pub mod manipulability;
 pub mod reference;
 pub mod robot;
@@ -41,14 +42,16 @@ pub mod sweep;
 pub mod trig;
 pub mod tsp;
 
-pub use admissible::{AdmissibleSet, ArmAngleInterval, JointBound, LimitSide, MAX_INTERVALS};
+pub use admissible::{
+    AdmissibleSet, ArmAngleInterval, JointBound, LimitSide, PositionLimits, MAX_INTERVALS,
+};
 pub use error::KinError;
 pub use fk::{fk, ArmState};
 pub use ik::{elbow_triangle, ik, Branch, ElbowTriangle, Sign};
 pub use manipulability::{mu_from_joints, NullSpaceCoeffs};
 pub use robot::{JointLimits, RobotModel, Tool};
 pub use sweep::{Peak, SweepGrid, SweepResult, MAX_GRID_POINTS, MAX_PEAKS};
-pub use tsp::{project, surject, TaskParams};
+pub use tsp::{project, project_with_trig, surject, ParamTrig, TaskParams};
 
 /// Seven joint values [rad], KUKA convention.
 pub type Joints = nalgebra::SVector<f64, 7>;

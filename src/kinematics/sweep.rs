@@ -7,8 +7,10 @@
 //! compiler vectorizes. Interval endpoints are always samples, so gaps and
 //! intervals narrower than the step are represented exactly.
 
-use super::admissible::{AdmissibleSet, ArmAngleInterval};
-use super::manipulability::NullSpaceCoeffs;
+use super::admissible::{AdmissibleSet, ArmAngleInterval, MAX_INTERVALS};
+use super::lanes::Lanes;
+use super::manipulability::{NullSpaceCoeffs, ISA_AVX2, ISA_AVX512, ISA_PORTABLE};
+use super::trig::sin_cos_fma_lanes;
 use core::f64::consts::PI;
 
 /// Most peaks kept per interval (μ(λ) has at most a handful; see Table 1).
@@ -143,9 +145,50 @@ pub struct SweepResult {
     pub evaluations: u32,
     /// True if more than [`MAX_PEAKS`] peaks were found and some were dropped.
     pub truncated: bool,
-    /// Scratch space for one interval's samples (kept here so the sweep
-    /// neither allocates nor clears a large stack array per interval).
-    scratch: [f64; MAX_GRID_POINTS + 3],
+    /// Scratch space (kept here so the sweep neither allocates nor clears
+    /// large stack arrays per call).
+    scratch: Scratch,
+}
+
+/// The sweep's working storage, see [`SweepResult`].
+#[derive(Clone, Debug)]
+struct Scratch {
+    /// One interval's inner samples when it wraps past +π.
+    samples: [f64; MAX_GRID_POINTS + 3],
+    /// Peaks found on the grid, in interval order, before refinement.
+    found: [Found; FOUND_CAP],
+    /// λ and μ² of the batched scalar evaluations (interval ends, refinement).
+    lam: [f64; FOUND_CAP],
+    mu_sq: [f64; FOUND_CAP],
+}
+
+/// Most grid peaks held before refinement (interior ones plus up to two
+/// ends per interval; more are dropped, the lowest first).
+const FOUND_CAP: usize = 2 * MAX_PEAKS;
+
+/// A peak found on the grid: its interval, kind, bracketing samples (all
+/// three the same for an end) and the best sample seen while refining.
+#[derive(Clone, Copy, Debug)]
+struct Found {
+    interval: u8,
+    kind: PeakKind,
+    /// Interior peak of a full-circle interval: λ* is wrapped to (−π, π].
+    wrap: bool,
+    /// Still refining (the last parabola step moved).
+    active: bool,
+    tri: [Sample; 3],
+    best: Sample,
+}
+
+impl Found {
+    const NONE: Found = Found {
+        interval: 0,
+        kind: PeakKind::Interior,
+        wrap: false,
+        active: false,
+        tri: [Sample::ZERO; 3],
+        best: Sample::ZERO,
+    };
 }
 
 impl Default for SweepResult {
@@ -158,7 +201,12 @@ impl Default for SweepResult {
             global: None,
             evaluations: 0,
             truncated: false,
-            scratch: [0.0; MAX_GRID_POINTS + 3],
+            scratch: Scratch {
+                samples: [0.0; MAX_GRID_POINTS + 3],
+                found: [Found::NONE; FOUND_CAP],
+                lam: [0.0; FOUND_CAP],
+                mu_sq: [0.0; FOUND_CAP],
+            },
         }
     }
 }
@@ -216,18 +264,57 @@ impl SweepResult {
     }
 }
 
+/// μ² at each of `lam` into `out` (the shorter length), by the fused sine/cosine and
+/// μ² ([`NullSpaceCoeffs::mu_squared_fma`]), in the lanes of instruction set `ISA`.
+///
+/// # Safety
+/// As [`sweep_isa`].
 #[inline(always)]
-fn mu2_at(c: &NullSpaceCoeffs, lambda_rad: f64) -> f64 {
-    // fused, as the profile (mu_slice): one formula along the whole sweep
-    let (s, co) = super::trig::sin_cos_fma(lambda_rad);
-    c.mu_squared_fma(co, s).max(0.0)
+unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
+    #[inline(always)]
+    unsafe fn run<L: Lanes>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
+        // a loop, not a closure, as in `NullSpaceCoeffs::mu_slice_isa`
+        let zero = L::splat(0.0);
+        let n = lam.len().min(out.len());
+        let mut i = 0;
+        while i < n {
+            let k = (n - i).min(L::N);
+            // SAFETY: i + k ≤ n, within both slices; the caller's contract.
+            unsafe {
+                let (s, co) = sin_cos_fma_lanes(L::load(lam.as_ptr().add(i), k));
+                let r = c.mu_squared_lanes(co, s).max(zero);
+                r.store(out.as_mut_ptr().add(i), k);
+            }
+            i += k;
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if ISA == ISA_AVX512 {
+            // SAFETY: the caller's contract.
+            return unsafe { run::<super::lanes::V8>(c, lam, out) };
+        }
+        if ISA == ISA_AVX2 {
+            // SAFETY: the caller's contract.
+            return unsafe { run::<super::lanes::V4>(c, lam, out) };
+        }
+    }
+    // SAFETY: scalar lanes need no CPU feature.
+    unsafe { run::<f64>(c, lam, out) }
 }
 
 /// One sample of μ² along an interval.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct Sample {
     lambda: f64,
     mu: f64,
+}
+
+impl Sample {
+    const ZERO: Sample = Sample {
+        lambda: 0.0,
+        mu: 0.0,
+    };
 }
 
 /// Sweeps μ over the admissible set on `grid`, writes the profile, finds every
@@ -255,7 +342,8 @@ pub fn sweep(
             return unsafe { sweep_avx2(coeffs, set, grid, out) };
         }
     }
-    sweep_portable(coeffs, set, grid, out)
+    // SAFETY: portable code needs no CPU feature.
+    unsafe { sweep_isa::<ISA_PORTABLE>(coeffs, set, grid, out) }
 }
 
 // The whole sweep, not only its μ loop, is compiled per target: the profile
@@ -269,7 +357,8 @@ unsafe fn sweep_avx512(
     grid: &SweepGrid,
     out: &mut SweepResult,
 ) {
-    sweep_portable(coeffs, set, grid, out)
+    // SAFETY: AVX-512F is this function's own feature.
+    unsafe { sweep_isa::<ISA_AVX512>(coeffs, set, grid, out) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -280,11 +369,21 @@ unsafe fn sweep_avx2(
     grid: &SweepGrid,
     out: &mut SweepResult,
 ) {
-    sweep_portable(coeffs, set, grid, out)
+    // SAFETY: AVX2 and FMA are this function's own features.
+    unsafe { sweep_isa::<ISA_AVX2>(coeffs, set, grid, out) }
 }
 
+/// The sweep, calling the μ kernel of instruction set `ISA`. Three
+/// phases: the μ² of every bounded interval's ends (and midpoint, when no
+/// grid point falls inside) in one batch; per interval the profile and its
+/// grid peaks; the refinement of all interior peaks, each of its two steps
+/// one batch. Batching turns a dozen scalar sine/cosine + μ² evaluations
+/// into a few vector ones.
+///
+/// # Safety
+/// As [`NullSpaceCoeffs::mu_slice_isa`]: the CPU has `ISA`'s features.
 #[inline(always)]
-fn sweep_portable(
+unsafe fn sweep_isa<const ISA: u8>(
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
     grid: &SweepGrid,
@@ -292,13 +391,82 @@ fn sweep_portable(
 ) {
     let n = grid.n;
     out.n_grid = n;
-    out.profile_mu_sq[..n].fill(f64::NAN);
     out.n_peaks = 0;
     out.global = None;
     out.truncated = false;
     out.evaluations = 0;
-    for (ii, iv) in set.intervals().iter().enumerate() {
-        sweep_interval(coeffs, iv, ii as u8, grid, out);
+    let ivs = set.intervals();
+    // Phase 1: interval ends (3 slots per interval: lo, hi, midpoint).
+    let mut ends = [0.0f64; 3 * MAX_INTERVALS];
+    let mut ranges = [(0usize, 0usize); MAX_INTERVALS];
+    for (i, iv) in ivs.iter().enumerate() {
+        let (k0, k1) = if iv.is_full_circle() {
+            (0, n)
+        } else {
+            grid_range(iv, grid)
+        };
+        ranges[i] = (k0, k1);
+        ends[3 * i] = iv.lo_rad;
+        ends[3 * i + 1] = iv.hi_rad;
+        ends[3 * i + 2] = 0.5 * (iv.lo_rad + iv.hi_rad);
+    }
+    // NaN on the grid points outside the intervals (the intervals are
+    // sorted and disjoint; only the last can wrap past +π).
+    let mut cursor = match ranges[..ivs.len()].last() {
+        Some(&(_, k1)) if k1 > n => k1 - n,
+        _ => 0,
+    };
+    for &(k0, k1) in &ranges[..ivs.len()] {
+        if k0 > cursor {
+            out.profile_mu_sq[cursor..k0.min(n)].fill(f64::NAN);
+        }
+        cursor = cursor.max(k1.min(n));
+    }
+    if cursor < n {
+        out.profile_mu_sq[cursor..n].fill(f64::NAN);
+    }
+    let m = 3 * ivs.len();
+    let mut ends_mu = [0.0f64; 3 * MAX_INTERVALS];
+    // SAFETY: the caller's contract.
+    unsafe { mu2_many::<ISA>(coeffs, &ends[..m], &mut ends_mu[..m]) };
+    // Phase 2: profiles and grid peaks.
+    let mut nf = 0usize;
+    for (i, iv) in ivs.iter().enumerate() {
+        let e = [ends_mu[3 * i], ends_mu[3 * i + 1], ends_mu[3 * i + 2]];
+        // SAFETY: the caller's contract.
+        unsafe { scan_interval::<ISA>(coeffs, iv, i as u8, ranges[i], e, grid, out, &mut nf) };
+    }
+    // Phase 3: two steps of successive parabolic interpolation on every
+    // interior peak at once (see `refine_step`).
+    let sc = &mut out.scratch;
+    for _ in 0..2 {
+        for j in 0..nf {
+            sc.lam[j] = refine_vertex(&mut sc.found[j]);
+        }
+        // SAFETY: the caller's contract.
+        unsafe { mu2_many::<ISA>(coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]) };
+        for j in 0..nf {
+            refine_update(&mut sc.found[j], sc.lam[j], sc.mu_sq[j]);
+        }
+    }
+    for j in 0..nf {
+        let f = out.scratch.found[j];
+        let (l, mu2) = if f.kind == PeakKind::Interior {
+            out.evaluations += 2;
+            (f.best.lambda, f.best.mu)
+        } else {
+            (f.tri[1].lambda, f.tri[1].mu)
+        };
+        out.push_peak(Peak {
+            lambda_rad: if f.wrap {
+                super::rotation::wrap_angle(l)
+            } else {
+                l
+            },
+            mu: mu2.sqrt(),
+            interval: f.interval,
+            kind: f.kind,
+        });
     }
     let mut best: Option<(usize, f64)> = None;
     for (i, p) in out.peaks().iter().enumerate() {
@@ -307,6 +475,28 @@ fn sweep_portable(
         }
     }
     out.global = best.map(|b| b.0 as u8);
+}
+
+/// Appends a grid peak to the found list; when full, it replaces the lowest
+/// if higher, and the result is marked truncated.
+#[inline(always)]
+fn note_found(out: &mut SweepResult, nf: &mut usize, f: Found) {
+    if *nf < FOUND_CAP {
+        out.scratch.found[*nf] = f;
+        *nf += 1;
+        return;
+    }
+    out.truncated = true;
+    let found = &mut out.scratch.found[..FOUND_CAP];
+    let mut low = 0;
+    for j in 1..FOUND_CAP {
+        if found[j].tri[1].mu < found[low].tri[1].mu {
+            low = j;
+        }
+    }
+    if f.tri[1].mu > found[low].tri[1].mu {
+        found[low] = f;
+    }
 }
 
 /// Grid indices strictly inside (lo, hi), as an unwrapped range k0..k1
@@ -330,24 +520,34 @@ fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
     (k0 as usize, k1 as usize)
 }
 
+/// The profile of one interval on its grid range `(k0, k1)` (from
+/// [`grid_range`]) and its grid peaks, appended to the found list; `ends`
+/// holds μ² at the interval's lo, hi and midpoint.
+///
+/// # Safety
+/// As [`sweep_isa`].
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn sweep_interval(
+unsafe fn scan_interval<const ISA: u8>(
     coeffs: &NullSpaceCoeffs,
     iv: &ArmAngleInterval,
     index: u8,
+    (k0, k1): (usize, usize),
+    ends: [f64; 3],
     grid: &SweepGrid,
     out: &mut SweepResult,
+    nf: &mut usize,
 ) {
     let n = grid.n;
     let full = iv.is_full_circle();
-    let (k0, k1) = if full { (0, n) } else { grid_range(iv, grid) };
     // μ on the (at most two) contiguous table slices of this interval.
     let mut k = k0;
     while k < k1 {
         let start = k % n;
         let len = (k1 - k).min(n - start);
         let (c, s) = (&grid.cos[start..start + len], &grid.sin[start..start + len]);
-        coeffs.mu_slice_portable(c, s, &mut out.profile_mu_sq[start..start + len]);
+        // SAFETY: the caller's contract.
+        unsafe { coeffs.mu_slice_isa::<ISA>(c, s, &mut out.profile_mu_sq[start..start + len]) };
         k += len;
     }
     out.evaluations += (k1 - k0) as u32;
@@ -355,43 +555,50 @@ fn sweep_interval(
     if full {
         // cyclic comparisons on the profile itself
         let p = &out.profile_mu_sq[..n];
-        let mut found = [0usize; MAX_PEAKS];
-        let mut nf = 0;
+        let mut hits = [0usize; MAX_PEAKS];
+        let mut nh = 0;
         for i in 0..n {
             let prev = p[if i == 0 { n - 1 } else { i - 1 }];
             let next = p[if i + 1 == n { 0 } else { i + 1 }];
-            if p[i] > prev && p[i] >= next && nf < MAX_PEAKS {
-                found[nf] = i;
-                nf += 1;
+            if p[i] > prev && p[i] >= next && nh < MAX_PEAKS {
+                hits[nh] = i;
+                nh += 1;
             }
         }
-        for &i in &found[..nf] {
+        for &i in &hits[..nh] {
             let lam = grid.lambda(i);
-            let pv = Sample {
-                lambda: lam - step,
-                mu: out.profile_mu_sq[if i == 0 { n - 1 } else { i - 1 }],
-            };
-            let cur = Sample {
-                lambda: lam,
-                mu: out.profile_mu_sq[i],
-            };
-            let nx = Sample {
-                lambda: lam + step,
-                mu: out.profile_mu_sq[if i + 1 == n { 0 } else { i + 1 }],
-            };
-            let (l, mu, ev) = refine(coeffs, pv, cur, nx);
-            out.evaluations += ev;
-            out.push_peak(Peak {
-                lambda_rad: super::rotation::wrap_angle(l),
-                mu: mu.sqrt(),
-                interval: index,
-                kind: PeakKind::Interior,
-            });
+            let p = &out.profile_mu_sq;
+            let tri = [
+                Sample {
+                    lambda: lam - step,
+                    mu: p[if i == 0 { n - 1 } else { i - 1 }],
+                },
+                Sample {
+                    lambda: lam,
+                    mu: p[i],
+                },
+                Sample {
+                    lambda: lam + step,
+                    mu: p[if i + 1 == n { 0 } else { i + 1 }],
+                },
+            ];
+            note_found(
+                out,
+                nf,
+                Found {
+                    interval: index,
+                    kind: PeakKind::Interior,
+                    wrap: true,
+                    active: true,
+                    tri,
+                    best: tri[1],
+                },
+            );
         }
         return;
     }
-    // Bounded arc: samples [lo end, grid points, hi end] in one contiguous
-    // buffer (plus the midpoint when no grid point falls inside).
+    // Bounded arc: samples [lo end, grid points, hi end] (plus the midpoint
+    // when no grid point falls inside).
     let inner = k1 - k0;
     let m = if inner == 0 { 3 } else { inner + 2 };
     let lam_at = |i: usize| -> f64 {
@@ -406,119 +613,106 @@ fn sweep_interval(
             grid.lambda(kk % n) + if kk >= n { 2.0 * PI } else { 0.0 }
         }
     };
-    // Peaks found: (sample index, kind) plus their bracketing samples.
-    let mut found = [(
-        0usize,
-        PeakKind::Interior,
-        [Sample {
-            lambda: 0.0,
-            mu: 0.0,
-        }; 3],
-    ); PEAKS_PER_INTERVAL];
-    let mut nf = 0;
-    {
-        let mu_lo = mu2_at(coeffs, iv.lo_rad);
-        let mu_hi = mu2_at(coeffs, iv.hi_rad);
-        // The inner samples, contiguous: the profile itself unless the arc
-        // wraps past +π, then a copy in the scratch buffer.
-        let mid = [if inner == 0 {
-            mu2_at(coeffs, 0.5 * (iv.lo_rad + iv.hi_rad))
-        } else {
-            0.0
-        }];
-        let inner_vals: &[f64] = if inner == 0 {
-            &mid
-        } else if k1 <= n {
-            &out.profile_mu_sq[k0..k1]
-        } else {
+    // Sample indices and kinds of the peaks; few, so a small local array.
+    let mut hits = [(0usize, PeakKind::Interior); PEAKS_PER_INTERVAL];
+    let mut nh = 0;
+    let [mu_lo, mu_hi, mu_mid] = ends;
+    if inner == 0 {
+        out.evaluations += 3;
+    } else {
+        out.evaluations += 2;
+        if k1 > n {
+            // the inner samples, contiguous: copied when the arc wraps past +π
             let first = n - k0;
-            out.scratch[..first].copy_from_slice(&out.profile_mu_sq[k0..n]);
-            out.scratch[first..inner].copy_from_slice(&out.profile_mu_sq[..k1 - n]);
-            &out.scratch[..inner]
-        };
-        let mi = inner_vals.len();
-        // sample i of [lo, inner.., hi]
-        let v = |i: usize| -> f64 {
-            if i == 0 {
-                mu_lo
-            } else if i == m - 1 {
-                mu_hi
-            } else {
-                inner_vals[i - 1]
-            }
-        };
-        let mut note = |i: usize, kind: PeakKind| {
-            if nf < PEAKS_PER_INTERVAL {
-                let smp = |j: usize| Sample {
-                    lambda: lam_at(j),
-                    mu: v(j),
-                };
-                let tri = if kind == PeakKind::Interior {
-                    [smp(i - 1), smp(i), smp(i + 1)]
-                } else {
-                    [smp(i); 3]
-                };
-                found[nf] = (i, kind, tri);
-                nf += 1;
-            }
-        };
-        if mu_lo >= inner_vals[0] {
-            note(0, PeakKind::AtLowerEnd);
-        }
-        if inner_vals[0] > mu_lo && inner_vals[0] >= v(2) {
-            note(1, PeakKind::Interior);
-        }
-        // Interior samples j = 1..mi−1, scanned in blocks whose "any peak?"
-        // test is branch-free (it vectorizes); only blocks with a peak are
-        // rescanned one by one. Peaks are rare, so this is ~1 op per sample.
-        let last = mi.saturating_sub(1);
-        let mut j0 = 1;
-        while j0 < last {
-            let j1 = (j0 + 32).min(last);
-            let (a, b, c) = (
-                &inner_vals[j0 - 1..j1 - 1],
-                &inner_vals[j0..j1],
-                &inner_vals[j0 + 1..j1 + 1],
-            );
-            let hits = a
-                .iter()
-                .zip(b)
-                .zip(c)
-                .map(|((a, b), c)| ((b > a) & (b >= c)) as u32)
-                .sum::<u32>();
-            let any = hits != 0;
-            if any {
-                for j in j0..j1 {
-                    let x = inner_vals[j];
-                    if x > inner_vals[j - 1] && x >= inner_vals[j + 1] {
-                        note(j + 1, PeakKind::Interior);
-                    }
-                }
-            }
-            j0 = j1;
-        }
-        if mi > 1 && inner_vals[mi - 1] > inner_vals[mi - 2] && inner_vals[mi - 1] >= mu_hi {
-            note(mi, PeakKind::Interior);
-        }
-        if mu_hi > inner_vals[mi - 1] {
-            note(m - 1, PeakKind::AtUpperEnd);
+            out.scratch.samples[..first].copy_from_slice(&out.profile_mu_sq[k0..n]);
+            out.scratch.samples[first..inner].copy_from_slice(&out.profile_mu_sq[..k1 - n]);
         }
     }
-    out.evaluations += if inner == 0 { 3 } else { 2 };
-    for &(_, kind, [a, b, c]) in &found[..nf] {
-        let (l, mu2) = if kind == PeakKind::Interior {
-            let (l, mu2, ev) = refine(coeffs, a, b, c);
-            out.evaluations += ev;
-            (l, mu2)
+    let mid = [mu_mid];
+    let inner_vals: &[f64] = if inner == 0 {
+        &mid
+    } else if k1 <= n {
+        &out.profile_mu_sq[k0..k1]
+    } else {
+        &out.scratch.samples[..inner]
+    };
+    let mi = inner_vals.len();
+    // sample i of [lo, inner.., hi]
+    let v = |i: usize| -> f64 {
+        if i == 0 {
+            mu_lo
+        } else if i == m - 1 {
+            mu_hi
         } else {
-            (b.lambda, b.mu)
+            inner_vals[i - 1]
+        }
+    };
+    let mut note = |i: usize, kind: PeakKind| {
+        if nh < PEAKS_PER_INTERVAL {
+            hits[nh] = (i, kind);
+            nh += 1;
+        }
+    };
+    if mu_lo >= inner_vals[0] {
+        note(0, PeakKind::AtLowerEnd);
+    }
+    if inner_vals[0] > mu_lo && inner_vals[0] >= v(2) {
+        note(1, PeakKind::Interior);
+    }
+    // Interior samples j = 1..mi−1, in blocks of 64 whose peaks are found
+    // as the set bits of a mask.
+    let last = mi.saturating_sub(1);
+    let mut j0 = 1;
+    while j0 < last {
+        let j1 = (j0 + 64).min(last);
+        let (a, b, c) = (
+            &inner_vals[j0 - 1..j1 - 1],
+            &inner_vals[j0..j1],
+            &inner_vals[j0 + 1..j1 + 1],
+        );
+        // one bit per sample, set at a peak: branch-free, it vectorizes
+        let mut bits = 0u64;
+        for (i, ((a, b), c)) in a.iter().zip(b).zip(c).enumerate() {
+            bits |= (((b > a) & (b >= c)) as u64) << i;
+        }
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            note(j0 + i + 1, PeakKind::Interior);
+            bits &= bits - 1;
+        }
+        j0 = j1;
+    }
+    if mi > 1 && inner_vals[mi - 1] > inner_vals[mi - 2] && inner_vals[mi - 1] >= mu_hi {
+        note(mi, PeakKind::Interior);
+    }
+    if mu_hi > inner_vals[mi - 1] {
+        note(m - 1, PeakKind::AtUpperEnd);
+    }
+    let mut tris = [[Sample::ZERO; 3]; PEAKS_PER_INTERVAL];
+    for (t, &(i, kind)) in tris.iter_mut().zip(&hits[..nh]) {
+        let smp = |j: usize| Sample {
+            lambda: lam_at(j),
+            mu: v(j),
         };
-        out.push_peak(Peak {
-            lambda_rad: l,
-            mu: mu2.sqrt(),
-            interval: index,
-            kind,
-        });
+        *t = if kind == PeakKind::Interior {
+            [smp(i - 1), smp(i), smp(i + 1)]
+        } else {
+            [smp(i); 3]
+        };
+    }
+    for (t, &(_, kind)) in tris.iter().zip(&hits[..nh]) {
+        note_found(
+            out,
+            nf,
+            Found {
+                interval: index,
+                kind,
+                wrap: false,
+                active: kind == PeakKind::Interior,
+                tri: *t,
+                best: t[1],
+            },
+        );
     }
 }
 
@@ -536,41 +730,54 @@ fn parabola_vertex(a: Sample, b: Sample, c: Sample) -> f64 {
     (x2 - 0.5 * num / den).clamp(x1, x3)
 }
 
-/// Two steps of successive parabolic interpolation on μ² over a bracketing
-/// triple (a < b < c, μ²(b) ≥ μ²(a), μ²(c)); returns the best point seen. Bounded: 2
-/// evaluations.
+/// One step of successive parabolic interpolation on μ² over a found
+/// peak's bracketing triple (a < b < c, μ²(b) ≥ μ²(a), μ²(c)): the λ to
+/// evaluate next. A peak that is not refining (an end, or converged: the
+/// vertex is b itself) gets b's λ and is left unchanged by
+/// [`refine_update`].
 #[inline(always)]
-fn refine(coeffs: &NullSpaceCoeffs, a: Sample, b: Sample, c: Sample) -> (f64, f64, u32) {
-    let (mut a, mut b, mut c) = (a, b, c);
-    let mut best = b;
-    for _ in 0..2 {
-        let v = parabola_vertex(a, b, c);
-        if (v - b.lambda).abs() < 1e-13 {
-            break;
-        }
-        let s = Sample {
-            lambda: v,
-            mu: mu2_at(coeffs, v),
-        };
-        if s.mu > best.mu {
-            best = s;
-        }
-        // shrink the bracket around the better of b and s
-        if v < b.lambda {
-            if s.mu >= b.mu {
-                c = b;
-                b = s;
-            } else {
-                a = s;
-            }
-        } else if s.mu >= b.mu {
-            a = b;
+fn refine_vertex(f: &mut Found) -> f64 {
+    let [a, b, c] = f.tri;
+    if !f.active {
+        return b.lambda;
+    }
+    let v = parabola_vertex(a, b, c);
+    if (v - b.lambda).abs() < 1e-13 {
+        f.active = false;
+        return b.lambda;
+    }
+    v
+}
+
+/// Takes μ²(v) = `mu_sq` at the vertex v from [`refine_vertex`]: keeps the
+/// best point seen and shrinks the bracket around the better of b and v.
+#[inline(always)]
+fn refine_update(f: &mut Found, v: f64, mu_sq: f64) {
+    if !f.active {
+        return;
+    }
+    let [mut a, mut b, mut c] = f.tri;
+    let s = Sample {
+        lambda: v,
+        mu: mu_sq,
+    };
+    if s.mu > f.best.mu {
+        f.best = s;
+    }
+    if v < b.lambda {
+        if s.mu >= b.mu {
+            c = b;
             b = s;
         } else {
-            c = s;
+            a = s;
         }
+    } else if s.mu >= b.mu {
+        a = b;
+        b = s;
+    } else {
+        c = s;
     }
-    (best.lambda, best.mu, 2)
+    f.tri = [a, b, c];
 }
 
 #[cfg(test)]
@@ -619,7 +826,8 @@ mod tests {
             };
             let grid = SweepGrid::new([1.0f64, 0.25, 7.0][k % 3].to_radians()).unwrap();
             let mut want = SweepResult::default();
-            sweep_portable(&c, &set, &grid, &mut want);
+            // SAFETY: portable code needs no CPU feature.
+            unsafe { sweep_isa::<ISA_PORTABLE>(&c, &set, &grid, &mut want) };
             let mut got = SweepResult::default();
             sweep(&c, &set, &grid, &mut got);
             assert!(same(&got, &want), "dispatched path, case {k}");

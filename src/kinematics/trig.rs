@@ -9,6 +9,8 @@
 //! and fused operations, for the FMA-compiled kernels; [`atan2`] replaces
 //! libm's (correctly rounded, several times slower) one on the hot paths.
 
+use super::lanes::Lanes;
+
 // π/2 in three parts (Cody–Waite), the first with 24 significant bits.
 const P1: f64 = 1.570_796_310_901_641_845_703_125;
 const P2: f64 = 1.589_325_471_229_585_673_428e-8;
@@ -65,33 +67,37 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// the scalar hot paths keep [`sin_cos`]. No alloc.
 #[inline(always)]
 pub fn sin_cos_fma(x: f64) -> (f64, f64) {
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
-    let t = x.mul_add(core::f64::consts::FRAC_2_PI, SHIFT);
-    let q = t - SHIFT;
-    let r = (-q).mul_add(P3, (-q).mul_add(P2, (-q).mul_add(P1, x)));
-    let z = r * r;
+    sin_cos_fma_lanes(x)
+}
+
+/// [`sin_cos_fma`] on every lane of `x`, the same bits per lane.
+#[inline(always)]
+pub(crate) fn sin_cos_fma_lanes<L: Lanes>(x: L) -> (L, L) {
+    let k = L::splat;
+    let shift = k(6_755_399_441_055_744.0);
+    let t = x.mul_add(k(core::f64::consts::FRAC_2_PI), shift);
+    let q = t.sub(shift);
+    let nq = q.neg();
+    let r = nq.mul_add(k(P3), nq.mul_add(k(P2), nq.mul_add(k(P1), x)));
+    let z = r.mul(r);
     let sp = z
-        .mul_add(1.589_623_015_765_465_6e-10, -2.505_074_776_285_780_7e-8)
-        .mul_add(z, 2.755_731_362_138_572_2e-6)
-        .mul_add(z, -1.984_126_982_958_954e-4)
-        .mul_add(z, 8.333_333_333_322_118e-3)
-        .mul_add(z, -0.166_666_666_666_666_3);
+        .mul_add(
+            k(1.589_623_015_765_465_6e-10),
+            k(-2.505_074_776_285_780_7e-8),
+        )
+        .mul_add(z, k(2.755_731_362_138_572_2e-6))
+        .mul_add(z, k(-1.984_126_982_958_954e-4))
+        .mul_add(z, k(8.333_333_333_322_118e-3))
+        .mul_add(z, k(-0.166_666_666_666_666_3));
     let cp = z
-        .mul_add(-1.135_853_652_138_768_2e-11, 2.087_570_084_197_473e-9)
-        .mul_add(z, -2.755_731_417_929_674e-7)
-        .mul_add(z, 2.480_158_728_885_170_4e-5)
-        .mul_add(z, -1.388_888_888_887_305_6e-3)
-        .mul_add(z, 4.166_666_666_666_659_5e-2);
-    let s = (r * z).mul_add(sp, r);
-    let c = (z * z).mul_add(cp, (-0.5f64).mul_add(z, 1.0));
-    let qi = t.to_bits();
-    let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
-    let s_sign = (qi & 2) << 62;
-    let c_sign = (qi.wrapping_add(1) & 2) << 62;
-    (
-        f64::from_bits(s0.to_bits() ^ s_sign),
-        f64::from_bits(c0.to_bits() ^ c_sign),
-    )
+        .mul_add(k(-1.135_853_652_138_768_2e-11), k(2.087_570_084_197_473e-9))
+        .mul_add(z, k(-2.755_731_417_929_674e-7))
+        .mul_add(z, k(2.480_158_728_885_170_4e-5))
+        .mul_add(z, k(-1.388_888_888_887_305_6e-3))
+        .mul_add(z, k(4.166_666_666_666_659_5e-2));
+    let s = r.mul(z).mul_add(sp, r);
+    let c = z.mul(z).mul_add(cp, k(-0.5).mul_add(z, k(1.0)));
+    L::quadrant(t, s, c)
 }
 
 /// atan2(y, x) ∈ [−π, π], within 2 ulp of `f64::atan2` (tested) and

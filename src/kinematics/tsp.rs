@@ -72,6 +72,39 @@ impl TaskParams {
     }
 }
 
+/// Sines and cosines of p's five angles: what the closed forms downstream
+/// of the projection (eqs. A1–A14) use of them. [`TaskParams::trig`]
+/// computes them from p; [`project_with_trig`] takes them from the
+/// projection's vectors directly, with no trigonometric call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamTrig {
+    /// (sin, cos) of γ_ref.
+    pub gamma_ref: (f64, f64),
+    /// (sin, cos) of β_ref.
+    pub beta_ref: (f64, f64),
+    /// (sin, cos) of γ_EE.
+    pub gamma_ee: (f64, f64),
+    /// (sin, cos) of β_EE.
+    pub beta_ee: (f64, f64),
+    /// (sin, cos) of ψ_EE.
+    pub psi_ee: (f64, f64),
+}
+
+impl TaskParams {
+    /// The sines and cosines of p's angles. No alloc.
+    #[inline]
+    pub fn trig(&self) -> ParamTrig {
+        let sc = super::trig::sin_cos_any;
+        ParamTrig {
+            gamma_ref: sc(self.gamma_ref_rad),
+            beta_ref: sc(self.beta_ref_rad),
+            gamma_ee: sc(self.gamma_ee_rad),
+            beta_ee: sc(self.beta_ee_rad),
+            psi_ee: sc(self.psi_ee_rad),
+        }
+    }
+}
+
 /// Below this horizontal distance [m] the wrist is taken to be on the base z
 /// axis, where γ_ref (and with it the frame of λ) is undefined.
 pub const BASE_AXIS_EPS_M: f64 = 1e-9;
@@ -91,8 +124,20 @@ pub fn project(
     t_base_tcp: &Isometry3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<TaskParams, KinError> {
+    Ok(project_with_trig(robot, t_base_tcp, gamma_ref_hint_rad)?.0)
+}
+
+/// [`project`], also returning the sines and cosines of p's angles, read
+/// off the projection's vectors (the components of r_SW and of the
+/// flange frame in R, normalized) instead of computed from the angles:
+/// they agree with [`TaskParams::trig`] to rounding. No alloc.
+pub fn project_with_trig(
+    robot: &RobotModel,
+    t_base_tcp: &Isometry3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<(TaskParams, ParamTrig), KinError> {
     let r_base_tcp = t_base_tcp.rotation.to_rotation_matrix().into_inner();
-    project_parts(
+    project_parts_trig(
         robot,
         &t_base_tcp.translation.vector,
         &r_base_tcp,
@@ -107,6 +152,28 @@ pub fn project_parts(
     r_base_tcp: &Matrix3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<TaskParams, KinError> {
+    Ok(project_parts_trig(robot, p_base_tcp_m, r_base_tcp, gamma_ref_hint_rad)?.0)
+}
+
+/// (sin, cos) of atan2(y, x), by normalizing; (0, 1) for the origin, as
+/// atan2(0, 0) = 0.
+#[inline(always)]
+fn unit(y: f64, x: f64) -> (f64, f64) {
+    let n = (x * x + y * y).sqrt();
+    if n > 0.0 {
+        (y / n, x / n)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// [`project_with_trig`] from a TCP position [m] and rotation matrix.
+pub fn project_parts_trig(
+    robot: &RobotModel,
+    p_base_tcp_m: &Vector3<f64>,
+    r_base_tcp: &Matrix3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<(TaskParams, ParamTrig), KinError> {
     if !(p_base_tcp_m.iter().all(|v| v.is_finite())
         && r_base_tcp.iter().all(|v| v.is_finite())
         && gamma_ref_hint_rad.is_finite())
@@ -129,35 +196,61 @@ pub fn project_parts(
     // (x² + y² ≤ r_ref², which did not overflow: no need for libm's hypot)
     let horiz = (r_sw_base.x * r_sw_base.x + r_sw_base.y * r_sw_base.y).sqrt();
     let beta_ref_rad = super::trig::atan2(horiz, r_sw_base.z); // eq. 25c (polar angle)
-    let gamma_ref_rad = if horiz > BASE_AXIS_EPS_M {
-        super::trig::atan2(r_sw_base.y, r_sw_base.x)
+    let beta_ref = unit(horiz, r_sw_base.z);
+    let (gamma_ref_rad, gamma_ref) = if horiz > BASE_AXIS_EPS_M {
+        (
+            super::trig::atan2(r_sw_base.y, r_sw_base.x),
+            (r_sw_base.y / horiz, r_sw_base.x / horiz),
+        )
     } else {
-        gamma_ref_hint_rad
+        (
+            gamma_ref_hint_rad,
+            super::trig::sin_cos_any(gamma_ref_hint_rad),
+        )
     }; // eq. 25d
-    let r_base_ref = rot_z(gamma_ref_rad) * rot_y(beta_ref_rad);
+       // R_b_r = rot_z(γ_ref) · rot_y(β_ref) (eq. 17), from the sines and cosines
+    let ((sg, cg), (sb, cb)) = (gamma_ref, beta_ref);
+    let r_base_ref = Matrix3::new(cg * cb, -sg, cg * sb, sg * cb, cg, sg * sb, -sb, 0.0, cb);
     let r_ref_flange = r_base_ref.transpose() * r_base_flange; // eq. 27 (A_7R^T)
     let (gamma_ee_rad, beta_ee_rad, psi_ee_rad) = zyz_from_matrix(&r_ref_flange, 0.0);
     // In the gimbal case zyz_from_matrix returned (0, b, γ+ψ); give the
     // rotation to γ_EE instead, so ψ_EE = 0 (documented above).
     // The same sin β_EE as `zyz_from_matrix` computes, so both take the same branch.
-    let sb_ee = (r_ref_flange[(0, 2)] * r_ref_flange[(0, 2)]
-        + r_ref_flange[(1, 2)] * r_ref_flange[(1, 2)])
-        .sqrt();
-    let (gamma_ee_rad, psi_ee_rad) = if sb_ee > SINGULAR_SIN {
-        (gamma_ee_rad, psi_ee_rad)
-    } else if r_ref_flange[(2, 2)] > 0.0 {
-        (psi_ee_rad, 0.0)
+    let m = &r_ref_flange;
+    let sb_ee = (m[(0, 2)] * m[(0, 2)] + m[(1, 2)] * m[(1, 2)]).sqrt();
+    let beta_ee = unit(sb_ee, m[(2, 2)]);
+    let (gamma_ee_rad, psi_ee_rad, gamma_ee, psi_ee) = if sb_ee > SINGULAR_SIN {
+        (
+            gamma_ee_rad,
+            psi_ee_rad,
+            (m[(1, 2)] / sb_ee, m[(0, 2)] / sb_ee),
+            unit(m[(2, 1)], -m[(2, 0)]),
+        )
     } else {
-        (-psi_ee_rad, 0.0)
+        let g = if m[(2, 2)] > 0.0 {
+            psi_ee_rad
+        } else {
+            -psi_ee_rad
+        };
+        (g, 0.0, super::trig::sin_cos_any(g), (0.0, 1.0))
     };
-    Ok(TaskParams {
-        r_ref_m,
-        gamma_ref_rad,
-        beta_ref_rad,
-        gamma_ee_rad,
-        beta_ee_rad,
-        psi_ee_rad,
-    })
+    Ok((
+        TaskParams {
+            r_ref_m,
+            gamma_ref_rad,
+            beta_ref_rad,
+            gamma_ee_rad,
+            beta_ee_rad,
+            psi_ee_rad,
+        },
+        ParamTrig {
+            gamma_ref,
+            beta_ref,
+            gamma_ee,
+            beta_ee,
+            psi_ee,
+        },
+    ))
 }
 
 /// Task Space Surjection TSS: p → TCP pose in the base frame (eq. 28). No alloc.

@@ -1,0 +1,284 @@
+//! One arithmetic, three widths: `f64`, and on x86-64 four lanes (AVX2 +
+//! FMA) and eight lanes (AVX-512F), for the kernels that are written once
+//! over [`Lanes`] (the μ² polynomial, the fused sine/cosine).
+//!
+//! Every operation rounds as its scalar counterpart does (fused
+//! multiply-add rounds once; `max` is the instruction's `a > b ? a : b`
+//! in every width), so a kernel gives the same bits in every width and on
+//! every CPU. That is what lets the sweep and the batch run vector code
+//! where the CPU has it and stay bit-identical to the portable code.
+//!
+//! The vector types may only be used inside functions compiled with their
+//! features (`#[target_feature]`) after run-time detection; their methods
+//! are `#[inline(always)]` so that they compile into those functions.
+
+/// A value of 1, 4 or 8 f64 lanes and the operations the kernels use.
+pub(crate) trait Lanes: Copy {
+    /// Number of lanes.
+    const N: usize;
+    /// All lanes `v`.
+    fn splat(v: f64) -> Self;
+    /// Lanes `0..n` (n ≤ N) from `p`, the others 0.
+    ///
+    /// # Safety
+    /// `p..p+n` is readable.
+    unsafe fn load(p: *const f64, n: usize) -> Self;
+    /// Lanes `0..n` (n ≤ N) to `p`.
+    ///
+    /// # Safety
+    /// `p..p+n` is writable.
+    unsafe fn store(self, p: *mut f64, n: usize);
+    /// self − o.
+    fn sub(self, o: Self) -> Self;
+    /// self · o.
+    fn mul(self, o: Self) -> Self;
+    /// self / o.
+    fn div(self, o: Self) -> Self;
+    /// self · a + b, rounded once.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// −self.
+    fn neg(self) -> Self;
+    /// `self > o ? self : o` (so a NaN self gives o, and max(−0, 0) = 0).
+    fn max(self, o: Self) -> Self;
+    /// The quadrant step of the sine/cosine: `t` holds the quadrant q in its
+    /// low mantissa bits; (s, c) = (sin r, cos r) of the reduced argument;
+    /// returns (sin x, cos x) = rotate (s, c) by q quarter turns.
+    fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self);
+}
+
+impl Lanes for f64 {
+    const N: usize = 1;
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f64, n: usize) -> Self {
+        if n > 0 {
+            // SAFETY: the caller's contract.
+            unsafe { *p }
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f64, n: usize) {
+        if n > 0 {
+            // SAFETY: the caller's contract.
+            unsafe { *p = self }
+        }
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        self - o
+    }
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        self * o
+    }
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        self / o
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        -self
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        if self > o {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+        let qi = t.to_bits();
+        let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
+        let s_sign = (qi & 2) << 62;
+        let c_sign = (qi.wrapping_add(1) & 2) << 62;
+        (
+            f64::from_bits(s0.to_bits() ^ s_sign),
+            f64::from_bits(c0.to_bits() ^ c_sign),
+        )
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::{V4, V8};
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::Lanes;
+    use core::arch::x86_64::*;
+
+    /// Four lanes; only inside functions compiled with AVX2 and FMA.
+    #[derive(Clone, Copy)]
+    pub(crate) struct V4(__m256d);
+
+    /// Eight lanes; only inside functions compiled with AVX-512F.
+    #[derive(Clone, Copy)]
+    pub(crate) struct V8(__m512d);
+
+    // SAFETY (all intrinsic calls below): the module contract, the caller
+    // runs with the type's CPU features.
+    impl Lanes for V4 {
+        const N: usize = 4;
+        #[inline(always)]
+        fn splat(v: f64) -> Self {
+            V4(unsafe { _mm256_set1_pd(v) })
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f64, n: usize) -> Self {
+            if n >= 4 {
+                return V4(unsafe { _mm256_loadu_pd(p) });
+            }
+            let mut a = [0.0; 4];
+            // SAFETY: the caller's contract (n < 4 readable values).
+            unsafe { core::ptr::copy_nonoverlapping(p, a.as_mut_ptr(), n) };
+            V4(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f64, n: usize) {
+            if n >= 4 {
+                return unsafe { _mm256_storeu_pd(p, self.0) };
+            }
+            let mut a = [0.0; 4];
+            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
+            // SAFETY: the caller's contract (n < 4 writable values).
+            unsafe { core::ptr::copy_nonoverlapping(a.as_ptr(), p, n) };
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            V4(unsafe { _mm256_sub_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            V4(unsafe { _mm256_mul_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            V4(unsafe { _mm256_div_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn mul_add(self, a: Self, b: Self) -> Self {
+            V4(unsafe { _mm256_fmadd_pd(self.0, a.0, b.0) })
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            V4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            V4(unsafe { _mm256_max_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+            unsafe {
+                let qi = _mm256_castpd_si256(t.0);
+                let one = _mm256_set1_epi64x(1);
+                let two = _mm256_set1_epi64x(2);
+                let odd = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(qi, one), one));
+                let s0 = _mm256_blendv_pd(s.0, c.0, odd);
+                let c0 = _mm256_blendv_pd(c.0, s.0, odd);
+                let s_sign = _mm256_slli_epi64::<62>(_mm256_and_si256(qi, two));
+                let c_sign =
+                    _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(qi, one), two));
+                (
+                    V4(_mm256_castsi256_pd(_mm256_xor_si256(
+                        _mm256_castpd_si256(s0),
+                        s_sign,
+                    ))),
+                    V4(_mm256_castsi256_pd(_mm256_xor_si256(
+                        _mm256_castpd_si256(c0),
+                        c_sign,
+                    ))),
+                )
+            }
+        }
+    }
+
+    impl Lanes for V8 {
+        const N: usize = 8;
+        #[inline(always)]
+        fn splat(v: f64) -> Self {
+            V8(unsafe { _mm512_set1_pd(v) })
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f64, n: usize) -> Self {
+            if n >= 8 {
+                return V8(unsafe { _mm512_loadu_pd(p) });
+            }
+            let m = ((1u32 << n) - 1) as __mmask8;
+            // SAFETY: the caller's contract; masked-off lanes are not read.
+            V8(unsafe { _mm512_maskz_loadu_pd(m, p) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f64, n: usize) {
+            if n >= 8 {
+                return unsafe { _mm512_storeu_pd(p, self.0) };
+            }
+            let m = ((1u32 << n) - 1) as __mmask8;
+            // SAFETY: the caller's contract; masked-off lanes are not written.
+            unsafe { _mm512_mask_storeu_pd(p, m, self.0) }
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            V8(unsafe { _mm512_sub_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            V8(unsafe { _mm512_mul_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            V8(unsafe { _mm512_div_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn mul_add(self, a: Self, b: Self) -> Self {
+            V8(unsafe { _mm512_fmadd_pd(self.0, a.0, b.0) })
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            V8(unsafe {
+                _mm512_castsi512_pd(_mm512_xor_si512(
+                    _mm512_castpd_si512(self.0),
+                    _mm512_set1_epi64(i64::MIN),
+                ))
+            })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            V8(unsafe { _mm512_max_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+            unsafe {
+                let qi = _mm512_castpd_si512(t.0);
+                let one = _mm512_set1_epi64(1);
+                let two = _mm512_set1_epi64(2);
+                let odd = _mm512_test_epi64_mask(qi, one);
+                let s0 = _mm512_mask_blend_pd(odd, s.0, c.0);
+                let c0 = _mm512_mask_blend_pd(odd, c.0, s.0);
+                let s_sign = _mm512_slli_epi64::<62>(_mm512_and_si512(qi, two));
+                let c_sign =
+                    _mm512_slli_epi64::<62>(_mm512_and_si512(_mm512_add_epi64(qi, one), two));
+                (
+                    V8(_mm512_castsi512_pd(_mm512_xor_si512(
+                        _mm512_castpd_si512(s0),
+                        s_sign,
+                    ))),
+                    V8(_mm512_castsi512_pd(_mm512_xor_si512(
+                        _mm512_castpd_si512(c0),
+                        c_sign,
+                    ))),
+                )
+            }
+        }
+    }
+}
