@@ -16,10 +16,11 @@ use armangle::control::step::Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
 };
-use armangle::kinematics::admissible::admissible_set_with;
+use armangle::kinematics::admissible::admissible_set_prepared;
 use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::{
-    fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
+    elbow_triangle, fk, project_with_trig, Branch, Joints, NullSpaceCoeffs, PositionLimits,
+    RobotModel, SweepGrid, SweepResult,
 };
 use armangle::sim::{SimArm, SimConfig};
 use criterion::black_box;
@@ -115,17 +116,19 @@ fn main() {
 
     // Baseline: the kinematics cycle alone on the same targets.
     let mut res = SweepResult::default();
+    let limits = PositionLimits::new(&robot, 0.0);
     let mut base = Vec::with_capacity(targets.len());
     for _ in 0..2 {
         base.clear();
         let mut hint = 0.0;
         for t in &targets {
             let t0 = Instant::now();
-            if let Ok(p) = project(&robot, black_box(t), hint) {
+            if let Ok((p, trig)) = project_with_trig(&robot, black_box(t), hint) {
                 hint = p.gamma_ref_rad;
-                if let Ok(c) = NullSpaceCoeffs::new(&robot, &p) {
+                if let Ok(tri) = elbow_triangle(&robot, p.r_ref_m) {
+                    let c = NullSpaceCoeffs::with_trig(&robot, &trig, tri);
                     if let Ok((set, _)) =
-                        admissible_set_with(&robot, &p, &c.triangle, Branch::STANDARD, 0.0)
+                        admissible_set_prepared(&limits, &p, &trig, &tri, Branch::STANDARD)
                     {
                         sweep(&c, &set, &grid, &mut res);
                         black_box(res.global_peak());

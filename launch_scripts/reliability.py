@@ -6,7 +6,7 @@ the rclpy tests (tests/python/rosprobe.py): it checks every command as it
 arrives (finite, within the joint limits less the margin) and records
 /joint_states, /diagnostics and /srs_sim/limit_violations.
 
-    reliability.py soak --minutes N [--seed S]
+    reliability.py soak --minutes N [--seed S] [--node-arg ARG]...
     reliability.py faults [scenario ...]      # default: all
     reliability.py faults --list
 
@@ -291,9 +291,9 @@ class TargetGenerator:
                     next_t = time.monotonic()
 
 
-def soak(minutes: float, seed: int) -> int:
+def soak(minutes: float, seed: int, node_args=()) -> int:
     probe = Probe("armangle_soak_probe")
-    st = Stack(probe, "soak")
+    st = Stack(probe, "soak", node_args=tuple(node_args))
     gen = TargetGenerator(probe, seed)
     verdicts = []
     try:
@@ -819,6 +819,8 @@ def main():
     s = sub.add_parser("soak")
     s.add_argument("--minutes", type=float, default=10.0)
     s.add_argument("--seed", type=int, default=int(time.time()) % 100000)
+    s.add_argument("--node-arg", action="append", default=[],
+                   help="extra --ros-args argument for the node (repeatable), e.g. -p lock_memory:=false")
     f = sub.add_parser("faults")
     f.add_argument("scenario", nargs="*")
     f.add_argument("--ci", action="store_true", help="only the short CI subset")
@@ -827,7 +829,7 @@ def main():
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
         sys.exit("run through launch_scripts/soak.sh / faults.sh (private netns, LOCALHOST discovery)")
     if a.cmd == "soak":
-        sys.exit(soak(a.minutes, a.seed))
+        sys.exit(soak(a.minutes, a.seed, a.node_arg))
     if a.list:
         for n, fn in Fault.registry.items():
             print(f"{n:<17} {'[ci] ' if fn.ci else '     '}{fn.__doc__.splitlines()[0]}")

@@ -9,7 +9,7 @@
 # figures from the node's /diagnostics, node RSS at start/after warm-up/end
 # (growth <= 1 MiB after warm-up) and the final state.
 #
-#   launch_scripts/soak.sh --minutes 30 [--seed 7]
+#   launch_scripts/soak.sh --minutes 30 [--seed 7] [--node-arg '-p' --node-arg 'lock_memory:=false']
 #
 # Exit status: 0 = PASS. Logs: out/test-logs/soak-*.log.
 set -euo pipefail
@@ -22,6 +22,7 @@ while [[ $# -gt 0 ]]; do
     case "$1" in
         --minutes) MINUTES="$2"; shift 2 ;;
         --seed) EXTRA+=(--seed "$2"); shift 2 ;;
+        --node-arg) EXTRA+=("--node-arg=$2"); shift 2 ;;
         -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
         *) die "unknown argument $1" ;;
     esac

@@ -40,6 +40,8 @@ pub(crate) trait Lanes: Copy {
     fn neg(self) -> Self;
     /// `self > o ? self : o` (so a NaN self gives o, and max(−0, 0) = 0).
     fn max(self, o: Self) -> Self;
+    /// Bit i set where lane i has `b > a && b >= c` (false with a NaN).
+    fn peak_mask(a: Self, b: Self, c: Self) -> u32;
     /// The quadrant step of the sine/cosine: `t` holds the quadrant q in its
     /// low mantissa bits; (s, c) = (sin r, cos r) of the reduced argument;
     /// returns (sin x, cos x) = rotate (s, c) by q quarter turns.
@@ -95,6 +97,10 @@ impl Lanes for f64 {
         } else {
             o
         }
+    }
+    #[inline(always)]
+    fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
+        (b > a && b >= c) as u32
     }
     #[inline(always)]
     fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
@@ -178,6 +184,14 @@ mod x86 {
             V4(unsafe { _mm256_max_pd(self.0, o.0) })
         }
         #[inline(always)]
+        fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
+            unsafe {
+                let gt = _mm256_cmp_pd::<_CMP_GT_OQ>(b.0, a.0);
+                let ge = _mm256_cmp_pd::<_CMP_GE_OQ>(b.0, c.0);
+                _mm256_movemask_pd(_mm256_and_pd(gt, ge)) as u32
+            }
+        }
+        #[inline(always)]
         fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
             unsafe {
                 let qi = _mm256_castpd_si256(t.0);
@@ -255,6 +269,13 @@ mod x86 {
         #[inline(always)]
         fn max(self, o: Self) -> Self {
             V8(unsafe { _mm512_max_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
+            unsafe {
+                let gt = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(b.0, a.0);
+                _mm512_mask_cmp_pd_mask::<_CMP_GE_OQ>(gt, b.0, c.0) as u32
+            }
         }
         #[inline(always)]
         fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {

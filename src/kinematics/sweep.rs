@@ -264,6 +264,50 @@ impl SweepResult {
     }
 }
 
+/// Calls `f(j)`, in increasing j, for every j in 1..len−1 with
+/// `v[j] > v[j−1] && v[j] ≥ v[j+1]`, comparing in the lanes of `ISA`.
+///
+/// # Safety
+/// As [`sweep_isa`].
+#[inline(always)]
+unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
+    #[inline(always)]
+    unsafe fn run<L: Lanes>(v: &[f64], mut f: impl FnMut(usize)) {
+        let last = v.len().saturating_sub(1);
+        let p = v.as_ptr();
+        let mut j = 1;
+        while j < last {
+            let k = (last - j).min(L::N);
+            // SAFETY: j − 1 + k + 1 ≤ last + 1 = len: every lane read is in v.
+            let mut bits = unsafe {
+                L::peak_mask(
+                    L::load(p.add(j - 1), k),
+                    L::load(p.add(j), k),
+                    L::load(p.add(j + 1), k),
+                )
+            } & ((1u32 << k) - 1);
+            while bits != 0 {
+                f(j + bits.trailing_zeros() as usize);
+                bits &= bits - 1;
+            }
+            j += k;
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if ISA == ISA_AVX512 {
+            // SAFETY: the caller's contract.
+            return unsafe { run::<super::lanes::V8>(v, f) };
+        }
+        if ISA == ISA_AVX2 {
+            // SAFETY: the caller's contract.
+            return unsafe { run::<super::lanes::V4>(v, f) };
+        }
+    }
+    // SAFETY: scalar lanes need no CPU feature.
+    unsafe { run::<f64>(v, f) }
+}
+
 /// μ² at each of `lam` into `out` (the shorter length), by the fused sine/cosine and
 /// μ² ([`NullSpaceCoeffs::mu_squared_fma`]), in the lanes of instruction set `ISA`.
 ///
@@ -659,29 +703,9 @@ unsafe fn scan_interval<const ISA: u8>(
     if inner_vals[0] > mu_lo && inner_vals[0] >= v(2) {
         note(1, PeakKind::Interior);
     }
-    // Interior samples j = 1..mi−1, in blocks of 64 whose peaks are found
-    // as the set bits of a mask.
-    let last = mi.saturating_sub(1);
-    let mut j0 = 1;
-    while j0 < last {
-        let j1 = (j0 + 64).min(last);
-        let (a, b, c) = (
-            &inner_vals[j0 - 1..j1 - 1],
-            &inner_vals[j0..j1],
-            &inner_vals[j0 + 1..j1 + 1],
-        );
-        // one bit per sample, set at a peak: branch-free, it vectorizes
-        let mut bits = 0u64;
-        for (i, ((a, b), c)) in a.iter().zip(b).zip(c).enumerate() {
-            bits |= (((b > a) & (b >= c)) as u64) << i;
-        }
-        while bits != 0 {
-            let i = bits.trailing_zeros() as usize;
-            note(j0 + i + 1, PeakKind::Interior);
-            bits &= bits - 1;
-        }
-        j0 = j1;
-    }
+    // Interior samples j = 1..mi−1: vector compares, peaks as mask bits.
+    // SAFETY: the caller's contract.
+    unsafe { for_each_inner_peak::<ISA>(inner_vals, |j| note(j + 1, PeakKind::Interior)) };
     if mi > 1 && inner_vals[mi - 1] > inner_vals[mi - 2] && inner_vals[mi - 1] >= mu_hi {
         note(mi, PeakKind::Interior);
     }
