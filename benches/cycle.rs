@@ -257,6 +257,13 @@ fn main() {
             "    stages per pose: projection {a:.0} ns, coefficients {b:.0} ns, admissible {c:.0} ns, sweep {d:.0} ns"
         );
     }
+    if let Some(m) = median_ns("stages_1000_poses/mu_slice_361") {
+        println!(
+            "    bare μ² kernel, 361 grid points: {:.0} ns ({:.2} ns per point)",
+            m / 1000.0,
+            m / 1000.0 / 361.0
+        );
+    }
     if let Some(g) = gsw {
         println!("(2) generic FK+Jacobian+det sweep/pose:  {:>10.3} µs   (measured peer: 119 µs; paper MATLAB: 250 µs)", g / 1e3);
     }
