@@ -732,9 +732,11 @@ fn solve_linear_trig(a: f64, b: f64, d: f64) -> [Option<(f64, f64)>; 2] {
         return [None, None];
     }
     let k = disc.sqrt();
+    let inv = 1.0 / r2; // one division for the four quotients
+    let (bd, ak, ad, bk) = (b * d, a * k, a * d, b * k);
     [
-        Some(((b * d + a * k) / r2, (a * d - b * k) / r2)),
-        Some(((b * d - a * k) / r2, (a * d + b * k) / r2)),
+        Some(((bd + ak) * inv, (ad - bk) * inv)),
+        Some(((bd - ak) * inv, (ad + bk) * inv)),
     ]
 }
 
