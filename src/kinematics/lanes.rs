@@ -104,6 +104,7 @@ impl Lanes for f64 {
     }
     #[inline(always)]
     fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+        // t = 1.5·2^52 + q: the low two mantissa bits are q mod 4
         let qi = t.to_bits();
         let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
         let s_sign = (qi & 2) << 62;

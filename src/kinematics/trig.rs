@@ -46,16 +46,9 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
                             + r2 * (2.087_675_698_786_81e-9
                                 + r2 * (-1.147_074_559_772_972_5e-11
                                     + r2 * 4.779_477_332_387_385e-14)))))));
-    // 2^51 is a multiple of 4, so the low two bits are q mod 4.
-    let qi = t.to_bits();
-    let (s0, c0) = if qi & 1 != 0 { (c, s) } else { (s, c) };
-    // sign flips as bit operations (branch-free, vectorizable)
-    let s_sign = (qi & 2) << 62;
-    let c_sign = (qi.wrapping_add(1) & 2) << 62;
-    (
-        f64::from_bits(s0.to_bits() ^ s_sign),
-        f64::from_bits(c0.to_bits() ^ c_sign),
-    )
+    // 2^51 is a multiple of 4, so the low two bits are q mod 4; the sign
+    // flips are bit operations (branch-free, vectorizable)
+    <f64 as Lanes>::quadrant(t, s, c)
 }
 
 /// (sin x, cos x) as [`sin_cos`] (same reduction, same accuracy bound),
