@@ -3,9 +3,10 @@
 //! eq. 69).
 //!
 //! The grid's sines and cosines are tabulated once ([`SweepGrid`]), so with
-//! [`NullSpaceCoeffs`] the inner loop is trigonometry-free arithmetic that the
-//! compiler vectorizes. Interval endpoints are always samples, so gaps and
-//! intervals narrower than the step are represented exactly.
+//! [`NullSpaceCoeffs`] the inner loop is trigonometry-free arithmetic, run
+//! in explicit vector lanes (`super::lanes`). Interval endpoints are always
+//! samples, so gaps and intervals narrower than the step are represented
+//! exactly.
 
 use super::admissible::{AdmissibleSet, ArmAngleInterval, MAX_INTERVALS};
 use super::lanes::Lanes;
