@@ -3,7 +3,7 @@
 //! Structure-of-arrays in, one μ per sample out; rayon splits the work into
 //! chunks. Each sample costs one [`NullSpaceCoeffs`] and one μ²: no matrices.
 
-use super::admissible::JointFunctions;
+use super::admissible::{JointFunctions, PositionLimits};
 use super::ik::{elbow_triangle, Branch};
 use super::manipulability::NullSpaceCoeffs;
 use super::robot::RobotModel;
@@ -50,7 +50,13 @@ impl<'a> BatchInput<'a> {
 }
 
 #[inline]
-fn one(robot: &RobotModel, inp: &BatchInput, i: usize, branch: Option<Branch>) -> (f64, bool) {
+fn one(
+    robot: &RobotModel,
+    limits: &PositionLimits,
+    inp: &BatchInput,
+    i: usize,
+    branch: Option<Branch>,
+) -> (f64, bool) {
     let p = TaskParams::from_reduced([
         inp.r_ref_m[i],
         inp.beta_ref_rad[i],
@@ -60,12 +66,13 @@ fn one(robot: &RobotModel, inp: &BatchInput, i: usize, branch: Option<Branch>) -
     let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
         return (f64::NAN, false);
     };
-    let c = NullSpaceCoeffs::with_triangle(robot, &p, tri);
+    let trig = p.trig();
+    let c = NullSpaceCoeffs::with_trig(robot, &trig, tri);
     let (s, cl) = super::trig::sin_cos(inp.lambda_rad[i]);
     let mu = c.mu_squared(cl, s).max(0.0).sqrt();
     let adm = branch.is_some_and(|b| {
         tri.q4_abs_rad <= robot.limits.position_rad[3]
-            && JointFunctions::new(robot, &p, &tri, b, 0.0).admissible_at(cl, s)
+            && JointFunctions::from_parts(limits, &p, &trig, &tri, b).admissible_at(cl, s)
     });
     (mu, adm)
 }
@@ -238,6 +245,8 @@ pub fn evaluate_mu_admissible(
     if mu_out.len() != n || admissible_out.len() != n {
         return Err(LengthMismatch);
     }
+    // the limits' sines and cosines once, not per sample
+    let limits = PositionLimits::new(robot, 0.0);
     mu_out
         .par_chunks_mut(CHUNK)
         .zip(admissible_out.par_chunks_mut(CHUNK))
@@ -245,7 +254,7 @@ pub fn evaluate_mu_admissible(
         .for_each(|(ci, (m, a))| {
             let base = ci * CHUNK;
             for j in 0..m.len() {
-                let (mu, adm) = one(robot, &inp, base + j, Some(branch));
+                let (mu, adm) = one(robot, &limits, &inp, base + j, Some(branch));
                 m[j] = mu;
                 a[j] = adm;
             }
