@@ -7,11 +7,14 @@
 //! same targets.
 //!
 //! Prints the per-step time distribution (p50 / p99 / max) and the ratio to
-//! the baseline. The node's own figure (`bench_node.sh`) adds what a hot loop
+//! the baseline, and the same step paced at 1 ms with a sleep in between,
+//! as in the node (run it with and without `/dev/cpu_dma_latency` held at
+//! 0 to see what the CPU's idle state costs the next step). The node's own figure (`bench_node.sh`) adds what a hot loop
 //! hides: wake-up on a cold cache, preemption, hand-offs.
 //!
 //! Run: `cargo bench --bench controller`.
 
+use armangle::control::rt_thread::{now_ns, sleep_until_ns};
 use armangle::control::step::Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
@@ -31,6 +34,8 @@ use std::time::Instant;
 const DT_NS: i64 = 1_000_000;
 const SEGMENT_CYCLES: usize = 8000;
 const SEGMENTS: usize = 8;
+/// Cycles of the paced round (10 s at 1 ms).
+const PACED_CYCLES: usize = 10_000;
 
 /// A seeded random configuration on the standard branch, well inside the limits.
 fn random_config(robot: &RobotModel, r: &mut rand_chacha::ChaCha8Rng) -> Joints {
@@ -59,6 +64,24 @@ fn targets(robot: &RobotModel) -> Vec<Isometry3<f64>> {
     out
 }
 
+/// Cycle k's input: target t and the arm's measured joints, both fresh.
+fn cycle_input(k: usize, t: &Isometry3<f64>, arm: &mut SimArm) -> CycleInput {
+    let now_ns = k as i64 * DT_NS;
+    CycleInput {
+        now_ns,
+        target: Some(TargetSample {
+            t_base_tcp: *t,
+            received_ns: now_ns,
+            seq: k as u64,
+        }),
+        joints: Some(JointSample {
+            q_rad: arm.measured(),
+            received_ns: now_ns,
+            seq: k as u64,
+        }),
+    }
+}
+
 fn quantile(sorted: &[u64], q: f64) -> u64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
@@ -79,20 +102,7 @@ fn main() {
         let mut arm = SimArm::new(&robot, SimConfig::default());
         let mut out = CycleOutput::default();
         for (k, t) in targets.iter().enumerate() {
-            let now_ns = k as i64 * DT_NS;
-            let input = CycleInput {
-                now_ns,
-                target: Some(TargetSample {
-                    t_base_tcp: *t,
-                    received_ns: now_ns,
-                    seq: k as u64,
-                }),
-                joints: Some(JointSample {
-                    q_rad: arm.measured(),
-                    received_ns: now_ns,
-                    seq: k as u64,
-                }),
-            };
+            let input = cycle_input(k, t, &mut arm);
             let t0 = Instant::now();
             ctrl.step(&robot, &grid, &tuning, black_box(&input), &mut out);
             let dt = t0.elapsed().as_nanos() as u64;
@@ -113,6 +123,31 @@ fn main() {
         replans = ctrl.stats().filter_replans;
     }
     times.sort_unstable();
+
+    // Paced: the same loop over the first PACED_CYCLES targets, but each step
+    // starts at an absolute 1 ms deadline after sleeping, as in the node. The
+    // difference to the hot loop is what sleeping costs the step (cold
+    // caches and TLB, a parked CPU), without DDS or the other threads.
+    let mut paced = Vec::with_capacity(PACED_CYCLES);
+    {
+        let mut ctrl = Controller::new(&robot, SafetyParams::default());
+        let mut arm = SimArm::new(&robot, SimConfig::default());
+        let mut out = CycleOutput::default();
+        let mut deadline = now_ns() + DT_NS;
+        for (k, t) in targets.iter().take(PACED_CYCLES).enumerate() {
+            sleep_until_ns(deadline);
+            deadline += DT_NS;
+            let input = cycle_input(k, t, &mut arm);
+            let t0 = Instant::now();
+            ctrl.step(&robot, &grid, &tuning, black_box(&input), &mut out);
+            paced.push(t0.elapsed().as_nanos() as u64);
+            if let Some(q) = out.command_rad {
+                arm.command(&q);
+            }
+            arm.step(1e-3);
+        }
+    }
+    paced.sort_unstable();
 
     // Baseline: the kinematics cycle alone on the same targets.
     let mut res = SweepResult::default();
@@ -151,6 +186,13 @@ fn main() {
         f(&times, 0.5),
         f(&times, 0.99),
         f(&times, 1.0)
+    );
+    println!(
+        "paced at 1 ms      p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   ({} cycles, sleeping between steps)",
+        f(&paced, 0.5),
+        f(&paced, 0.99),
+        f(&paced, 1.0),
+        paced.len()
     );
     println!(
         "kinematics cycle   p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (baseline)",

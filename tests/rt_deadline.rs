@@ -24,6 +24,7 @@ fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
             fifo_priority: None,
             lock_memory: false,
             cpu: None,
+            cpu_latency_us: None,
             inject_slow_cycle: Some((SLOW_CYCLE, SLOW_NS)),
         },
     )

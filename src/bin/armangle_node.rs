@@ -14,7 +14,7 @@
 //!
 //! Usage: `armangle_node [--ros-args -p name:=value --params-file FILE -r __ns:=/ns -r from:=to ...]`.
 
-use armangle::config::node::{CommandInterface, NodeParams};
+use armangle::config::node::{CommandInterface, NodeParams, NodeSettings};
 use armangle::config::topics::TopicsConfig;
 use armangle::control::handoff::{CycleRecord, ProfileSnapshot, TimingStats};
 use armangle::control::rt_thread::{
@@ -156,6 +156,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         fifo_priority: (settings.realtime_priority > 0).then_some(settings.realtime_priority),
         lock_memory: settings.lock_memory,
         cpu: settings.cpu_affinity,
+        cpu_latency_us: settings.cpu_dma_latency_us,
         inject_slow_cycle: None,
     };
     let rt = rt_thread::spawn(
@@ -165,12 +166,26 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         settings.tuning,
         opts,
     )?;
-    let realtime = realtime_text(&rt.setup, settings.realtime_priority, settings.cpu_affinity);
+    let realtime = realtime_text(&rt.setup, &settings);
     let warning = rt.setup.warning();
     if warning.is_empty() {
         info!("control thread: {realtime}");
     } else {
         warn!("control thread: {warning}");
+    }
+    // The node's other threads (DDS, I/O, ROS) start after this and inherit
+    // the mask: the pinned control thread keeps its CPU's caches.
+    if let (Some(cpu), SetupOutcome::Ok) = (settings.cpu_affinity, rt.setup.affinity) {
+        match rt_thread::keep_off_cpu(cpu) {
+            SetupOutcome::Ok => info!("other threads kept off CPU {cpu}"),
+            SetupOutcome::Failed(e) => {
+                warn!(
+                    "cannot keep the other threads off CPU {cpu}: {}",
+                    errno_name(e)
+                )
+            }
+            SetupOutcome::NotRequested => {}
+        }
     }
     let stop_rt = Arc::clone(&rt.stop);
     let rt_next_deadline = Arc::clone(&rt.next_deadline_ns);
@@ -347,7 +362,8 @@ fn errno_name(e: i32) -> String {
 
 /// The `realtime` diagnostics value, e.g. `SCHED_FIFO 80, mlockall` or
 /// `no SCHED_FIFO (EPERM): normal scheduling, no mlockall (EPERM)`.
-fn realtime_text(s: &RtSetupReport, prio: i32, cpu: Option<usize>) -> String {
+fn realtime_text(s: &RtSetupReport, settings: &NodeSettings) -> String {
+    let (prio, cpu) = (settings.realtime_priority, settings.cpu_affinity);
     let mut parts = vec![match s.fifo {
         SetupOutcome::Ok => format!("SCHED_FIFO {prio}"),
         SetupOutcome::Failed(e) => format!("no SCHED_FIFO ({}): normal scheduling", errno_name(e)),
@@ -362,6 +378,13 @@ fn realtime_text(s: &RtSetupReport, prio: i32, cpu: Option<usize>) -> String {
         (SetupOutcome::Ok, Some(c)) => parts.push(format!("pinned to CPU {c}")),
         (SetupOutcome::Failed(e), Some(c)) => {
             parts.push(format!("not pinned to CPU {c} ({})", errno_name(e)))
+        }
+        _ => {}
+    }
+    match (s.cpu_latency, settings.cpu_dma_latency_us) {
+        (SetupOutcome::Ok, Some(us)) => parts.push(format!("cpu_dma_latency {us} us")),
+        (SetupOutcome::Failed(e), Some(_)) => {
+            parts.push(format!("no cpu_dma_latency ({})", errno_name(e)))
         }
         _ => {}
     }

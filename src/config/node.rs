@@ -133,8 +133,14 @@ pub struct NodeParams {
     /// mlockall(MCL_CURRENT | MCL_FUTURE) at start-up. Read-only. Default true.
     pub lock_memory: bool,
     /// CPU the control thread is pinned to, [-1, 1023]; -1 = not pinned.
+    /// When pinned, the node's other threads are kept off that CPU.
     /// Read-only. Default -1.
     pub cpu_affinity: i64,
+    /// CPU wake-up latency [µs] requested through `/dev/cpu_dma_latency`
+    /// while the control loop runs, [-1, 10000]; -1 = no request. 0 keeps
+    /// idle CPUs polling instead of halting, which shortens the control
+    /// thread's wake-up (most in a VM). Read-only. Default 0.
+    pub cpu_dma_latency_us: i64,
     /// Rate of `~/arm_angle` and `~/manipulability` [Hz], (0, 1000].
     /// Read-only. Default 100.
     pub telemetry_rate_hz: f64,
@@ -164,6 +170,7 @@ impl Default for NodeParams {
             realtime_priority: 80,
             lock_memory: true,
             cpu_affinity: -1,
+            cpu_dma_latency_us: 0,
             telemetry_rate_hz: 100.0,
             profile_rate_hz: 10.0,
             diagnostics_rate_hz: 1.0,
@@ -193,6 +200,8 @@ pub struct NodeSettings {
     pub lock_memory: bool,
     /// CPU to pin the control thread to.
     pub cpu_affinity: Option<usize>,
+    /// PM QoS CPU latency request [µs], if any.
+    pub cpu_dma_latency_us: Option<i32>,
     /// Telemetry, profile and diagnostics rates [Hz].
     pub telemetry_rate_hz: f64,
     /// Null-space profile rate [Hz].
@@ -215,6 +224,7 @@ impl NodeParams {
         "realtime_priority",
         "lock_memory",
         "cpu_affinity",
+        "cpu_dma_latency_us",
         "telemetry_rate_hz",
         "profile_rate_hz",
         "diagnostics_rate_hz",
@@ -298,6 +308,13 @@ impl NodeParams {
             "[0, 99]",
         )?;
         int_in_range("cpu_affinity", self.cpu_affinity, -1, 1023, "[-1, 1023]")?;
+        int_in_range(
+            "cpu_dma_latency_us",
+            self.cpu_dma_latency_us,
+            -1,
+            10_000,
+            "[-1, 10000]",
+        )?;
         positive(
             "telemetry_rate_hz",
             self.telemetry_rate_hz,
@@ -353,6 +370,9 @@ impl NodeParams {
             realtime_priority: self.realtime_priority as i32,
             lock_memory: self.lock_memory,
             cpu_affinity: usize::try_from(self.cpu_affinity).ok(),
+            cpu_dma_latency_us: i32::try_from(self.cpu_dma_latency_us)
+                .ok()
+                .filter(|&us| us >= 0),
             telemetry_rate_hz: self.telemetry_rate_hz,
             profile_rate_hz: self.profile_rate_hz,
             diagnostics_rate_hz: self.diagnostics_rate_hz,

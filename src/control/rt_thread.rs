@@ -198,6 +198,10 @@ pub struct RtOptions {
     pub lock_memory: bool,
     /// Pin the thread to this CPU.
     pub cpu: Option<usize>,
+    /// Hold a PM QoS request for this CPU wake-up latency [µs] while the
+    /// loop runs (`/dev/cpu_dma_latency`, as cyclictest does), so idle CPUs
+    /// stay in shallow idle states; `None` leaves the system's setting.
+    pub cpu_latency_us: Option<i32>,
     /// Fault injection (tests, `faults.sh`): `(cycle, ns)` makes that cycle
     /// busy-wait `ns` after its step, an overrun on purpose. `None` in
     /// production.
@@ -232,6 +236,8 @@ pub struct RtSetupReport {
     pub mlock: SetupOutcome,
     /// CPU affinity.
     pub affinity: SetupOutcome,
+    /// The PM QoS CPU latency request.
+    pub cpu_latency: SetupOutcome,
 }
 
 impl RtSetupReport {
@@ -251,6 +257,12 @@ impl RtSetupReport {
         }
         if let SetupOutcome::Failed(e) = self.affinity {
             parts.push(format!("CPU pinning refused ({})", name(e)));
+        }
+        if let SetupOutcome::Failed(e) = self.cpu_latency {
+            parts.push(format!(
+                "/dev/cpu_dma_latency refused ({}): CPUs may enter deep idle states",
+                name(e)
+            ));
         }
         parts.join("; ")
     }
@@ -298,29 +310,53 @@ impl RtHandles {
     }
 }
 
-/// Tunes glibc's malloc for a long-running process with `mlockall` (call
-/// first in `main`, before any thread starts); returns false where the
-/// platform refuses (or is not glibc), harmless either way.
+/// Bytes of heap [`tune_malloc`] reserves at start-up.
+pub const HEAP_RESERVE_BYTES: usize = 16 << 20;
+
+/// Tunes glibc's malloc for a long-running real-time process (call first in
+/// `main`, before any thread starts), following the Linux real-time wiki's
+/// pattern for dynamic memory: one heap, reserved and touched up front,
+/// never handed back, nothing mmapped per allocation. Returns false where
+/// the platform refuses (or is not glibc), harmless either way.
 ///
-/// - A fixed mmap threshold of 128 KiB (glibc's default value, but fixed).
-///   RustDDS receives into 256 KiB chunks that live until the samples
-///   carved from them are dropped. glibc's *dynamic* threshold rises to
-///   the size of the first such chunk freed, after which all of them come
-///   from the heap, between small long-lived allocations, and the heap's
-///   footprint ratchets up (RSS +2.2 MiB over a 30-minute soak while the
-///   heap in use, by `malloc_stats`, stayed at 8–11 MB). Fixed, every chunk
-///   is mmapped and unmapped as a whole (also under `mlockall`): a 10 kHz
-///   flood no longer grows RSS, though the 30-minute soak's varied traffic
-///   still does, by about 35 KiB per minute (2026-12-16, not yet localized).
-/// - At most two arenas: glibc gives each contending thread its own, up to
-///   8 per core, each with its own retained free memory.
+/// - One arena, no mmap for large blocks, no trimming: every allocation
+///   comes from the one brk heap, which only ever grows.
+/// - [`HEAP_RESERVE_BYTES`] of it are allocated, touched and freed here, so
+///   the heap starts that large (the node's peak heap in use was about
+///   11.8 MB, by heaptrack over a 12-minute soak). With `mlockall` it is all
+///   resident and locked from the start; afterwards the DDS threads
+///   allocate without page faults, the RSS stays flat unless the heap in
+///   use outgrows the reserve, and no munmap sends TLB-shootdown IPIs to
+///   the control thread's CPU.
+///
+/// Before (two arenas, a fixed 128 KiB mmap threshold, glibc's trimming)
+/// the RSS rose by 1.2–2.1 MiB over 30-minute soaks although the heap in
+/// use did not grow (heaptrack: its minima over the RustDDS send buffers'
+/// cleaning cycle stayed level from minute 2 to 12): the heap's high-water
+/// mark crept up with the traffic, under `mlockall` page by page.
 pub fn tune_malloc() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
-        // SAFETY: mallopt only sets allocator parameters.
+        // SAFETY: mallopt only sets allocator parameters; the reserve is a
+        // plain malloc/free pair whose pages are written within bounds.
         unsafe {
-            libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024) == 1
-                && libc::mallopt(libc::M_ARENA_MAX, 2) == 1
+            let ok = libc::mallopt(libc::M_ARENA_MAX, 1) == 1
+                && libc::mallopt(libc::M_MMAP_MAX, 0) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX) == 1;
+            if !ok {
+                return false;
+            }
+            let p = libc::malloc(HEAP_RESERVE_BYTES) as *mut u8;
+            if p.is_null() {
+                return false;
+            }
+            let mut off = 0;
+            while off < HEAP_RESERVE_BYTES {
+                core::ptr::write_volatile(p.add(off), 0);
+                off += 4096;
+            }
+            libc::free(p.cast());
+            true
         }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
@@ -329,11 +365,63 @@ pub fn tune_malloc() -> bool {
     }
 }
 
+/// Restricts the calling thread (and the threads it starts afterwards) to
+/// the CPUs it may use now, less `cpu`: called by the node's main thread
+/// after pinning the control thread to `cpu` and before starting DDS, so
+/// the node's own threads do not share that CPU's caches. `NotRequested`
+/// (nothing changed) if `cpu` is the only CPU allowed.
+pub fn keep_off_cpu(cpu: usize) -> SetupOutcome {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return SetupOutcome::Failed(libc::EINVAL);
+    }
+    // SAFETY: cpu_set_t is plain data; CPU_* are bounds-checked above and
+    // the set is passed with its own size.
+    unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        let size = core::mem::size_of::<libc::cpu_set_t>();
+        if libc::sched_getaffinity(0, size, &mut set) != 0 {
+            return SetupOutcome::Failed(errno());
+        }
+        libc::CPU_CLR(cpu, &mut set);
+        if libc::CPU_COUNT(&set) == 0 {
+            return SetupOutcome::NotRequested;
+        }
+        if libc::sched_setaffinity(0, size, &set) == 0 {
+            SetupOutcome::Ok
+        } else {
+            SetupOutcome::Failed(errno())
+        }
+    }
+}
+
 fn errno() -> i32 {
     std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
 }
 
-fn apply_setup(opts: &RtOptions) -> RtSetupReport {
+/// Opens `/dev/cpu_dma_latency` and writes `us` (binary i32): the kernel
+/// keeps the request while the file stays open and drops it on close.
+fn request_cpu_latency(us: i32) -> Result<std::fs::File, i32> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .map_err(|e| e.raw_os_error().unwrap_or(libc::EIO))?;
+    f.write_all(&us.to_ne_bytes())
+        .map_err(|e| e.raw_os_error().unwrap_or(libc::EIO))?;
+    Ok(f)
+}
+
+/// Applies `opts` to the calling thread (and, for mlockall and the latency
+/// request, to the process); returns the report and the latency request's
+/// file, to be held while the loop runs.
+fn apply_setup(opts: &RtOptions) -> (RtSetupReport, Option<std::fs::File>) {
+    let (cpu_latency, latency_file) = match opts.cpu_latency_us {
+        None => (SetupOutcome::NotRequested, None),
+        Some(us) => match request_cpu_latency(us) {
+            Ok(f) => (SetupOutcome::Ok, Some(f)),
+            Err(e) => (SetupOutcome::Failed(e), None),
+        },
+    };
     let mlock = if opts.lock_memory {
         // SAFETY: plain syscall with constant flags.
         if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
@@ -377,11 +465,15 @@ fn apply_setup(opts: &RtOptions) -> RtSetupReport {
             }
         }
     };
-    RtSetupReport {
-        fifo,
-        mlock,
-        affinity,
-    }
+    (
+        RtSetupReport {
+            fifo,
+            mlock,
+            affinity,
+            cpu_latency,
+        },
+        latency_file,
+    )
 }
 
 /// Touches `STACK_PREFAULT_BYTES` of stack so that its pages are resident
@@ -515,7 +607,8 @@ pub fn spawn(
     let join = std::thread::Builder::new()
         .name(THREAD_NAME.to_string())
         .spawn(move || {
-            let setup = apply_setup(&opts);
+            // the latency request lasts as long as the loop (dropped below)
+            let (setup, latency_request) = apply_setup(&opts);
             let ctrl = Controller::new(&robot, safety);
             let safety = *ctrl.safety();
             let mut lp = Box::new(Loop {
@@ -539,6 +632,7 @@ pub fn spawn(
             let _ = tx.send(setup);
             drop(tx);
             lp.run(&stop_rt);
+            drop(latency_request);
             RtExit {
                 timing: lp.timing(),
             }
@@ -633,12 +727,14 @@ mod tests {
                 fifo_priority: Some(80),
                 lock_memory: false,
                 cpu: None,
+                cpu_latency_us: Some(0),
                 inject_slow_cycle: None,
             },
         )
         .unwrap();
         // without privileges FIFO fails; either way the loop runs
         assert_ne!(h.setup.fifo, SetupOutcome::NotRequested);
+        assert_ne!(h.setup.cpu_latency, SetupOutcome::NotRequested);
         let mut h = h;
         std::thread::sleep(std::time::Duration::from_millis(50));
         let mut n = 0;
@@ -648,5 +744,47 @@ mod tests {
         assert!(n > 10, "only {n} records");
         let exit = h.stop_and_join().unwrap();
         assert!(exit.timing.cycles > 10);
+    }
+
+    /// The CPUs a thread may run on.
+    fn allowed_cpus() -> Vec<usize> {
+        // SAFETY: plain data out-parameter of its own size.
+        unsafe {
+            let mut set: libc::cpu_set_t = core::mem::zeroed();
+            assert_eq!(
+                libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set),
+                0
+            );
+            (0..libc::CPU_SETSIZE as usize)
+                .filter(|&c| libc::CPU_ISSET(c, &set))
+                .collect()
+        }
+    }
+
+    #[test]
+    fn keep_off_cpu_removes_only_that_cpu_and_is_inherited() {
+        std::thread::spawn(|| {
+            let before = allowed_cpus();
+            let cpu = before[0];
+            let outcome = keep_off_cpu(cpu);
+            let after = allowed_cpus();
+            if before.len() == 1 {
+                assert_eq!(outcome, SetupOutcome::NotRequested);
+                assert_eq!(after, before);
+            } else {
+                assert_eq!(outcome, SetupOutcome::Ok);
+                let expect: Vec<usize> = before.iter().copied().filter(|&c| c != cpu).collect();
+                assert_eq!(after, expect);
+                // a thread started now inherits the mask
+                let child = std::thread::spawn(allowed_cpus).join().unwrap();
+                assert_eq!(child, expect);
+            }
+            assert_eq!(
+                keep_off_cpu(libc::CPU_SETSIZE as usize),
+                SetupOutcome::Failed(libc::EINVAL)
+            );
+        })
+        .join()
+        .unwrap();
     }
 }

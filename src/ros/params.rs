@@ -105,8 +105,13 @@ impl ParamSchema for NodeParams {
         ("lock_memory", "mlockall at start-up", None),
         (
             "cpu_affinity",
-            "CPU the control thread is pinned to, -1 = none",
+            "CPU the control thread is pinned to (the other threads keep off it), -1 = none",
             Some((-1.0, 1023.0)),
+        ),
+        (
+            "cpu_dma_latency_us",
+            "CPU wake-up latency requested via /dev/cpu_dma_latency while running [us], -1 = none, [-1, 10000]",
+            Some((-1.0, 10000.0)),
         ),
         (
             "telemetry_rate_hz",

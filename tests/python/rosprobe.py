@@ -15,6 +15,7 @@ from __future__ import annotations
 import collections
 import math
 import os
+import shlex
 import signal
 import struct
 import subprocess
@@ -110,6 +111,12 @@ class Proc:
             except subprocess.TimeoutExpired:
                 continue
         rc = self.popen.wait(5)
+        try:
+            # A wrapper (ARMANGLE_NODE_PREFIX, e.g. heaptrack) may exit and
+            # leave the binary running: end the rest of its own session too.
+            os.killpg(self.popen.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
         self._log.write(f"===== exited with {rc}\n")
         self._log.close()
         return rc
@@ -129,7 +136,10 @@ class Proc:
 
 
 def node_proc(*ros_args: str, log_name="armangle_node", extra: list[str] | None = None) -> Proc:
-    argv = [str(BIN / "armangle_node"), *(extra or [])]
+    # ARMANGLE_NODE_PREFIX runs the node under a diagnostic wrapper, e.g.
+    # "heaptrack -o out/heap" for a soak's allocation profile.
+    prefix = shlex.split(os.environ.get("ARMANGLE_NODE_PREFIX", ""))
+    argv = [*prefix, str(BIN / "armangle_node"), *(extra or [])]
     if ros_args:
         argv += ["--ros-args", *ros_args]
     return Proc("armangle_node", argv, log_name)
