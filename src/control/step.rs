@@ -225,6 +225,15 @@ impl SampleAge {
     }
 }
 
+/// Joints a real arm can report: finite, each within one turn beyond its
+/// limit. Anything else is a broken sensor or message; starting on it
+/// (the fuzzer's 6e85 rad) made the start-up command overflow.
+fn plausible_joints(robot: &RobotModel, q: &Joints) -> bool {
+    (0..7).all(|i| {
+        q[i].is_finite() && q[i].abs() <= robot.limits.position_rad[i] + core::f64::consts::TAU
+    })
+}
+
 impl Controller {
     /// A controller for `robot` with the given safety parameters (invalid
     /// values are replaced by the defaults). Allocates once (the filter);
@@ -377,7 +386,7 @@ impl Controller {
                 .age_s(t.seq, t.received_ns, input.now_ns, running_ns)
         });
         let fresh = input.joints.filter(|js| {
-            joints_age_s <= tuning.joint_state_timeout_s && js.q_rad.iter().all(|v| v.is_finite())
+            joints_age_s <= tuning.joint_state_timeout_s && plausible_joints(robot, &js.q_rad)
         });
         // Only a gap of restart length counts: after a brief late delivery the
         // measured joints lag the commands, and re-locking there would step
@@ -421,7 +430,7 @@ impl Controller {
     /// Locks the branch and the start configuration on the first finite joint sample.
     fn start_up(&mut self, robot: &RobotModel, input: &CycleInput) -> Option<Branch> {
         let js = input.joints?;
-        if !js.q_rad.iter().all(|v| v.is_finite()) {
+        if !plausible_joints(robot, &js.q_rad) {
             return None;
         }
         let branch = Branch::of_joints(&js.q_rad);
