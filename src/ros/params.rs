@@ -411,7 +411,9 @@ pub fn validate_change<T: ParamSchema>(
     Ok(t)
 }
 
-/// NodeOptions (rosout on, ros2-client's parameter services off) that declare every field of `shared` as a parameter, validate
+/// NodeOptions (rosout on; ros2-client's own parameter services off, as
+/// [`ParameterServices`] serves them) that declare every field of `shared`
+/// as a parameter, validate
 /// sets with [`validate_change`], store accepted values in `shared` and then
 /// call `on_change` with the new struct (on the ROS spinner's task: keep it
 /// short and non-blocking, e.g. a wait-free hand-off).
@@ -420,9 +422,13 @@ pub fn node_options<T: ParamSchema>(
     on_change: Box<dyn Fn(&T) + Send + Sync>,
 ) -> NodeOptions {
     let current = shared.lock().map(|g| g.clone()).unwrap_or_default();
+    // ros2-client's own six servers stay off: `ParameterServices` serves
+    // those names, and two servers on one service both answer, so a client
+    // took whichever reply came first (the built-in describe knows nothing
+    // of read-only parameters or ranges).
     let mut opts = NodeOptions::new()
         .enable_rosout(true)
-        .start_parameter_services(true);
+        .start_parameter_services(false);
     for (name, value) in to_ros_parameters(&current) {
         opts = opts.declare_parameter(&name, value);
     }

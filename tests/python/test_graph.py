@@ -141,6 +141,24 @@ def test_parameters_defaults(params):
             assert got[k] == v, (k, got[k])
 
 
+PARAM_SERVICES = ["list_parameters", "get_parameters", "get_parameter_types", "set_parameters",
+                  "set_parameters_atomically", "describe_parameters"]
+
+
+@pytest.mark.parametrize("who", ["armangle_node", "srs_sim"])
+def test_one_server_per_parameter_service(probe, stack, who):
+    # Two servers on one service both answer and the client keeps the
+    # first reply: ros2-client's built-in describe (no read-only flags)
+    # once raced the node's own.
+    def counts():
+        c = {s: probe.node.count_services(f"/{who}/{s}") for s in PARAM_SERVICES}
+        return c if all(v >= 1 for v in c.values()) else None
+    wait_until(counts, 10, what=f"{who} parameter services in the graph")
+    time.sleep(1.0)  # any second server is discovered by now too
+    c = {s: probe.node.count_services(f"/{who}/{s}") for s in PARAM_SERVICES}
+    assert all(v == 1 for v in c.values()), c
+
+
 def test_describe_marks_read_only(params):
     ds = {d.name: d for d in params.describe("robot", "limit_margin_deg", "hysteresis_ratio")}
     assert ds["robot"].read_only and ds["limit_margin_deg"].read_only, ds
