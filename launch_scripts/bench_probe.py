@@ -82,7 +82,7 @@ def main():
 
     be = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
     node.create_subscription(Float64MultiArray, "/forward_position_controller/commands", on_cmd, be)
-    node.create_subscription(JointState, "/joint_states", on_js, be)
+    js_sub = node.create_subscription(JointState, "/joint_states", on_js, be)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
     pub = node.create_publisher(PoseStamped, "/target_pose", 10)
 
@@ -97,6 +97,9 @@ def main():
     if state["q"] is None or state["cmd"] is None:
         print(json.dumps({"error": "no joint states or commands"}))
         return 1
+    # Only the start pose is needed: 1000 joint states a second more for
+    # this Python process would queue ahead of the commands it times.
+    node.destroy_subscription(js_sub)
     r0, p0 = kin.fk(state["q"])
     quat = kin.quat_from_matrix(r0)  # x, y, z, w
 

@@ -16,10 +16,8 @@
 
 use armangle::config::node::{CommandInterface, NodeParams, NodeSettings};
 use armangle::config::topics::TopicsConfig;
-use armangle::control::handoff::{CycleRecord, ProfileSnapshot, TimingStats};
-use armangle::control::rt_thread::{
-    self, now_ns, sleep_until_ns, RtOptions, RtSetupReport, SetupOutcome,
-};
+use armangle::control::handoff::{CycleRecord, Doorbell, ProfileSnapshot, TimingStats};
+use armangle::control::rt_thread::{self, now_ns, RtOptions, RtSetupReport, SetupOutcome};
 use armangle::control::{ControlState, HoldReason, JointSample, TargetSample, TuningParams};
 use armangle::kinematics::{project, RobotModel, SweepGrid};
 use armangle::ros::args::RosArgs;
@@ -33,24 +31,17 @@ use armangle::viz;
 use futures::StreamExt;
 use log::{error, info, warn};
 use ros2_client::{NodeName, Publisher, Subscription};
-use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 const NODE: &str = "armangle_node";
 const USAGE: &str = "usage: armangle_node [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\
 parameters: see msg_config/armangle_node.params.yaml";
-/// The I/O thread wakes this long [ns] after each control-cycle deadline,
-/// phase-locked to the control thread (its `next_deadline_ns`): measured
-/// wake latency ~40 µs plus compute p99 ~50 µs, so the cycle's record is
-/// usually there on the first look, and a command waits ~0.1 ms for its
-/// publish instead of up to the 0.5 ms of a free-running poll.
-const IO_PHASE_NS: i64 = 150_000;
-/// Retry delay [ns] when a cycle's record was not there yet (slow cycle).
-const IO_RETRY_NS: i64 = 100_000;
-/// Free-running poll period [ns] while the control thread has not started
-/// or has stalled (no new deadline for two periods).
-const IO_POLL_NS: i64 = 500_000;
+/// Longest sleep of the I/O thread [ns] between rings of the control
+/// thread's doorbell (one per cycle): it still notices a stalled control
+/// thread and keeps its own publish schedule.
+const IO_IDLE_NS: i64 = 2_000_000;
 /// No cycle record for this long → the control thread is reported stalled [ns].
 const STALL_NS: i64 = 200_000_000;
 /// Lifetime of the `~/markers` markers, in publish periods: they vanish that
@@ -188,7 +179,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let stop_rt = Arc::clone(&rt.stop);
-    let rt_next_deadline = Arc::clone(&rt.next_deadline_ns);
+    let doorbell = Arc::clone(&rt.doorbell);
     let rt_join = rt.join;
     let io_side = rt.io;
     let (target_in, joints_in, tuning_in) = (io_side.target, io_side.joints, io_side.tuning);
@@ -316,7 +307,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
                 &ctx_io,
                 &io_counters,
                 &io_stop,
-                &rt_next_deadline,
+                &doorbell,
             )
         })?;
 
@@ -566,7 +557,7 @@ fn io_loop(
     ctx: &IoContext,
     c: &Counters,
     stop: &AtomicBool,
-    rt_next_deadline: &AtomicI64,
+    doorbell: &Doorbell,
 ) {
     let mut last: Option<CycleRecord> = None;
     let mut last_record_ns = now_ns();
@@ -579,19 +570,14 @@ fn io_loop(
     // ~/markers: the latest profile as (λ, μ) pairs (empty = none valid).
     let mut marker_profile: Vec<(f64, f64)> = Vec::new();
     let mut gamma_hint = 0.0;
-    let period_ns = ((ctx.cycle_period_s * 1e9).round() as i64).max(1);
     let nan_profile = vec![f64::NAN; ctx.grid_len];
     let mut profile_pending: Option<Float64MultiArray> = None;
+    let mut seen = doorbell.seen();
     while !stop.load(Ordering::Relaxed) {
-        let before = now_ns();
-        let rt_next = rt_next_deadline.load(Ordering::Acquire);
-        let mut wake = rt_next.saturating_add(IO_PHASE_NS);
-        if wake <= before {
-            // that cycle has not pushed yet: retry soon, or poll if stalled
-            let stalled = before - rt_next > 2 * period_ns;
-            wake = before + if stalled { IO_POLL_NS } else { IO_RETRY_NS };
-        }
-        sleep_until_ns(wake);
+        // a command is published as soon as its cycle ends
+        doorbell.wait(seen, now_ns() + IO_IDLE_NS);
+        // before draining: a ring after this ends the next wait at once
+        seen = doorbell.seen();
         let now = now_ns();
         // every cycle's command, in order
         while let Ok(rec) = ring.records.pop() {

@@ -9,15 +9,18 @@
 //! counts overruns; after an overrun the next deadline is re-anchored to
 //! now + period ([`next_deadline`]), so a slow cycle never causes a burst of
 //! catch-up cycles. Inside the loop nothing allocates, locks, logs or
-//! publishes: all I/O goes through [`super::handoff`].
+//! publishes: all I/O goes through [`super::handoff`], whose
+//! [`Doorbell`] wakes the I/O thread once per cycle (a non-blocking
+//! `FUTEX_WAKE`, the loop's one system call besides its sleep and clock reads).
 
 use super::handoff::{
-    channels, CycleRecord, RosSide, RtSide, TimingStats, TimingSummary, DEFAULT_RECORD_CAPACITY,
+    channels, CycleRecord, Doorbell, RosSide, RtSide, TimingStats, TimingSummary,
+    DEFAULT_RECORD_CAPACITY,
 };
 use super::step::Controller;
 use super::{CycleOutput, SafetyParams, TuningParams};
 use crate::kinematics::{RobotModel, SweepGrid};
-use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
@@ -292,10 +295,10 @@ pub struct RtHandles {
     pub io: RosSide,
     /// Set to true to stop the loop (checked once per cycle).
     pub stop: Arc<AtomicBool>,
-    /// The absolute deadline [ns, CLOCK_MONOTONIC] of the loop's next cycle,
-    /// stored when a cycle ends (0 before the first): lets the I/O thread
-    /// wake just after each cycle's record is pushed, instead of polling.
-    pub next_deadline_ns: Arc<AtomicI64>,
+    /// Rung at the end of every cycle, after its record (and any profile
+    /// or timing snapshot) is pushed: the I/O thread waits on it instead
+    /// of polling.
+    pub doorbell: Arc<Doorbell>,
     /// The thread; joins with the final statistics.
     pub join: JoinHandle<RtExit>,
     /// How the real-time setup went.
@@ -501,7 +504,7 @@ struct Loop {
     slots_lost_own: u64,
     cycle: u64,
     inject_slow_cycle: Option<(u64, i64)>,
-    next_deadline_ns: Arc<AtomicI64>,
+    doorbell: Arc<Doorbell>,
 }
 
 impl Loop {
@@ -581,8 +584,8 @@ impl Loop {
             }
             self.cycle += 1;
             deadline = next;
-            // after the push: a reader that sees this deadline finds the record
-            self.next_deadline_ns.store(deadline, Ordering::Release);
+            // after every push: the woken reader finds them all
+            self.doorbell.ring();
         }
     }
 }
@@ -601,8 +604,8 @@ pub fn spawn(
     let (io, rt) = channels(tuning, DEFAULT_RECORD_CAPACITY);
     let stop = Arc::new(AtomicBool::new(false));
     let stop_rt = Arc::clone(&stop);
-    let next_deadline_ns = Arc::new(AtomicI64::new(0));
-    let next_deadline_rt = Arc::clone(&next_deadline_ns);
+    let doorbell = Arc::new(Doorbell::new());
+    let doorbell_rt = Arc::clone(&doorbell);
     let (tx, rx) = std::sync::mpsc::sync_channel::<RtSetupReport>(1);
     let join = std::thread::Builder::new()
         .name(THREAD_NAME.to_string())
@@ -626,7 +629,7 @@ pub fn spawn(
                 slots_lost_own: 0,
                 cycle: 0,
                 inject_slow_cycle: opts.inject_slow_cycle,
-                next_deadline_ns: next_deadline_rt,
+                doorbell: doorbell_rt,
             });
             prefault_stack();
             let _ = tx.send(setup);
@@ -641,7 +644,7 @@ pub fn spawn(
     Ok(RtHandles {
         io,
         stop,
-        next_deadline_ns,
+        doorbell,
         join,
         setup,
     })
