@@ -25,6 +25,7 @@ fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
             lock_memory: false,
             cpu: None,
             cpu_latency_us: None,
+            deadline_spin_ns: 0,
             inject_slow_cycle: Some((SLOW_CYCLE, SLOW_NS)),
         },
     )
@@ -74,4 +75,40 @@ fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
         "{burst} cycles in the {} ms after it",
         SLOW_NS / 1_000_000
     );
+}
+
+#[test]
+fn spinning_to_the_deadline_never_starts_a_cycle_early() {
+    let mut h = spawn(
+        Arc::new(RobotModel::kuka_iiwa14_r820()),
+        SweepGrid::one_degree(),
+        SafetyParams::default(),
+        TuningParams::default(),
+        RtOptions {
+            deadline_spin_ns: 300_000,
+            ..RtOptions::default()
+        },
+    )
+    .expect("spawn");
+    let mut recs = Vec::new();
+    let t_end = std::time::Instant::now() + std::time::Duration::from_millis(300);
+    while std::time::Instant::now() < t_end {
+        while let Some(r) = h.io.pop_record() {
+            recs.push(r);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let exit = h.stop_and_join().expect("join");
+    assert!(recs.len() > 100, "{} cycles in 300 ms", recs.len());
+    // the spin ends at the deadline, not when the early sleep does
+    let early: Vec<_> = recs.iter().filter(|r| r.period_error_ns < 0).collect();
+    assert!(
+        early.is_empty(),
+        "{} cycles began before their deadline",
+        early.len()
+    );
+    // and the loop still keeps its period: no cycle is lost to the spin
+    let span = recs.last().unwrap().cycle - recs[0].cycle + 1;
+    assert_eq!(span as usize, recs.len(), "records are consecutive");
+    assert!(exit.timing.cycles >= recs.len() as u64);
 }

@@ -148,6 +148,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         lock_memory: settings.lock_memory,
         cpu: settings.cpu_affinity,
         cpu_latency_us: settings.cpu_dma_latency_us,
+        deadline_spin_ns: settings.deadline_spin_ns,
         inject_slow_cycle: None,
     };
     let rt = rt_thread::spawn(
@@ -378,6 +379,12 @@ fn realtime_text(s: &RtSetupReport, settings: &NodeSettings) -> String {
             parts.push(format!("no cpu_dma_latency ({})", errno_name(e)))
         }
         _ => {}
+    }
+    if settings.deadline_spin_ns > 0 {
+        parts.push(format!(
+            "spins {} us before each deadline",
+            settings.deadline_spin_ns / 1000
+        ));
     }
     parts.join(", ")
 }

@@ -141,6 +141,10 @@ pub struct NodeParams {
     /// idle CPUs polling instead of halting, which shortens the control
     /// thread's wake-up (most in a VM). Read-only. Default 0.
     pub cpu_dma_latency_us: i64,
+    /// The control thread wakes this long [µs] before each deadline and
+    /// busy-waits to it, [0, 500]: hides that much wake-up latency for as
+    /// much CPU time per cycle. Read-only. Default 0 (sleep to the deadline).
+    pub deadline_spin_us: i64,
     /// Rate of `~/arm_angle` and `~/manipulability` [Hz], (0, 1000].
     /// Read-only. Default 100.
     pub telemetry_rate_hz: f64,
@@ -171,6 +175,7 @@ impl Default for NodeParams {
             lock_memory: true,
             cpu_affinity: -1,
             cpu_dma_latency_us: 0,
+            deadline_spin_us: 0,
             telemetry_rate_hz: 100.0,
             profile_rate_hz: 10.0,
             diagnostics_rate_hz: 1.0,
@@ -202,6 +207,8 @@ pub struct NodeSettings {
     pub cpu_affinity: Option<usize>,
     /// PM QoS CPU latency request [µs], if any.
     pub cpu_dma_latency_us: Option<i32>,
+    /// Busy-wait before each deadline [ns].
+    pub deadline_spin_ns: i64,
     /// Telemetry, profile and diagnostics rates [Hz].
     pub telemetry_rate_hz: f64,
     /// Null-space profile rate [Hz].
@@ -225,6 +232,7 @@ impl NodeParams {
         "lock_memory",
         "cpu_affinity",
         "cpu_dma_latency_us",
+        "deadline_spin_us",
         "telemetry_rate_hz",
         "profile_rate_hz",
         "diagnostics_rate_hz",
@@ -315,6 +323,13 @@ impl NodeParams {
             10_000,
             "[-1, 10000]",
         )?;
+        int_in_range(
+            "deadline_spin_us",
+            self.deadline_spin_us,
+            0,
+            500,
+            "[0, 500]",
+        )?;
         positive(
             "telemetry_rate_hz",
             self.telemetry_rate_hz,
@@ -373,6 +388,7 @@ impl NodeParams {
             cpu_dma_latency_us: i32::try_from(self.cpu_dma_latency_us)
                 .ok()
                 .filter(|&us| us >= 0),
+            deadline_spin_ns: self.deadline_spin_us * 1000,
             telemetry_rate_hz: self.telemetry_rate_hz,
             profile_rate_hz: self.profile_rate_hz,
             diagnostics_rate_hz: self.diagnostics_rate_hz,

@@ -114,6 +114,24 @@ pub fn sleep_until_ns(deadline_ns: i64) {
     }
 }
 
+/// Sleeps until `spin_ns` before `deadline_ns`, then busy-waits to it;
+/// returns the time [ns] it went on (never before the deadline). With
+/// `spin_ns` 0 it only sleeps. No alloc.
+pub fn wait_for_deadline(deadline_ns: i64, spin_ns: i64) -> i64 {
+    if spin_ns <= 0 {
+        sleep_until_ns(deadline_ns);
+        return now_ns();
+    }
+    sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
+    loop {
+        let t = now_ns();
+        if t >= deadline_ns {
+            return t;
+        }
+        core::hint::spin_loop();
+    }
+}
+
 /// The deadline policy: given the deadline the cycle was scheduled for and
 /// the time it finished [ns], the next deadline and whether this cycle
 /// overran. On time: previous + period (no drift). Overrun (finished at or
@@ -205,6 +223,10 @@ pub struct RtOptions {
     /// loop runs (`/dev/cpu_dma_latency`, as cyclictest does), so idle CPUs
     /// stay in shallow idle states; `None` leaves the system's setting.
     pub cpu_latency_us: Option<i32>,
+    /// Wake this long [ns] before each deadline and busy-wait to it (0 =
+    /// sleep to the deadline): the sleep's wake-up latency, up to this
+    /// much, no longer delays the cycle; costs as much CPU time per cycle.
+    pub deadline_spin_ns: i64,
     /// Fault injection (tests, `faults.sh`): `(cycle, ns)` makes that cycle
     /// busy-wait `ns` after its step, an overrun on purpose. `None` in
     /// production.
@@ -504,6 +526,7 @@ struct Loop {
     slots_lost_own: u64,
     cycle: u64,
     inject_slow_cycle: Option<(u64, i64)>,
+    deadline_spin_ns: i64,
     doorbell: Arc<Doorbell>,
 }
 
@@ -531,8 +554,7 @@ impl Loop {
             .max(1.0) as u64;
         let mut deadline = now_ns().saturating_add(period_ns);
         while !stop.load(Ordering::Relaxed) {
-            sleep_until_ns(deadline);
-            let wake = now_ns();
+            let wake = wait_for_deadline(deadline, self.deadline_spin_ns);
             let cpu0 = thread_cpu_ns();
             let period_error_ns = wake - deadline;
             let tuning: TuningParams;
@@ -629,6 +651,7 @@ pub fn spawn(
                 slots_lost_own: 0,
                 cycle: 0,
                 inject_slow_cycle: opts.inject_slow_cycle,
+                deadline_spin_ns: opts.deadline_spin_ns.max(0),
                 doorbell: doorbell_rt,
             });
             prefault_stack();
@@ -731,6 +754,7 @@ mod tests {
                 lock_memory: false,
                 cpu: None,
                 cpu_latency_us: Some(0),
+                deadline_spin_ns: 0,
                 inject_slow_cycle: None,
             },
         )

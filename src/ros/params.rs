@@ -114,6 +114,11 @@ impl ParamSchema for NodeParams {
             Some((-1.0, 10000.0)),
         ),
         (
+            "deadline_spin_us",
+            "the control thread wakes this long before each deadline and busy-waits to it [us], [0, 500]",
+            Some((0.0, 500.0)),
+        ),
+        (
             "telemetry_rate_hz",
             "rate of ~/arm_angle and ~/manipulability [Hz], (0, 1000]",
             Some((0.0, 1000.0)),
