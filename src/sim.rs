@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 /// Most cycles of command latency the delay line holds.
 pub const MAX_LATENCY_CYCLES: usize = 64;
 
-/// Tolerance [rad] on the hard position limits: |q_i| > q_max_i + this is a
+/// Tolerance \[rad\] on the hard position limits: |q_i| > q_max_i + this is a
 /// violation.
 pub const POSITION_TOLERANCE_RAD: f64 = 1e-9;
 /// Relative tolerance on the velocity limits: |Δq_i|/period > v_max_i·(1 + this)
@@ -23,15 +23,15 @@ pub const VELOCITY_TOLERANCE_REL: f64 = 1e-6;
 /// Configuration of a [`SimArm`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimConfig {
-    /// Initial (home) configuration [rad].
+    /// Initial (home) configuration \[rad\].
     pub home_rad: Joints,
-    /// Nominal command period [s]: command-to-command differences are divided
+    /// Nominal command period \[s\]: command-to-command differences are divided
     /// by it for the velocity check.
     pub nominal_period_s: f64,
     /// Commands take effect this many received commands later (≤
     /// [`MAX_LATENCY_CYCLES`]; larger values are capped).
     pub latency_cycles: usize,
-    /// Standard deviation of the Gaussian noise on measured positions [rad] (0: none).
+    /// Standard deviation of the Gaussian noise on measured positions \[rad\] (0: none).
     pub noise_std_rad: f64,
     /// Seed of the noise generator.
     pub seed: u64,
@@ -123,7 +123,7 @@ impl SimArm {
         }
     }
 
-    /// Receives one position command [rad]: checks it against the limits
+    /// Receives one position command \[rad\]: checks it against the limits
     /// (counting violations) and queues it behind the latency. A non-finite
     /// command is counted and ignored. No alloc.
     pub fn command(&mut self, q_cmd_rad: &Joints) {
@@ -170,7 +170,7 @@ impl SimArm {
         }
     }
 
-    /// Advances the arm by `dt_s` [s]. A command reachable within the
+    /// Advances the arm by `dt_s` \[s\]. A command reachable within the
     /// velocity and acceleration limits is reached exactly (an ideal position
     /// controller); otherwise each joint follows the command's own velocity
     /// plus a correction that could still stop within the remaining error,
@@ -208,7 +208,7 @@ impl SimArm {
         self.applied_prev = Some(target);
     }
 
-    /// The measured positions [rad]: the true ones plus seeded Gaussian noise.
+    /// The measured positions \[rad\]: the true ones plus seeded Gaussian noise.
     /// No alloc.
     pub fn measured(&mut self) -> Joints {
         let sd = self.cfg.noise_std_rad;
@@ -225,13 +225,13 @@ impl SimArm {
         q
     }
 
-    /// The true positions [rad].
+    /// The true positions \[rad\].
     #[inline]
     pub fn position(&self) -> Joints {
         self.q_rad
     }
 
-    /// The true velocities [rad/s].
+    /// The true velocities \[rad/s\].
     #[inline]
     pub fn velocity(&self) -> Joints {
         self.v_rad_s

@@ -2,7 +2,7 @@
 //! topic, drawn the way the paper's Figure 1 draws it — the elbow circle
 //! coloured by μ (dark red = poor → green = best, inadmissible arcs grey and
 //! translucent), the shoulder–wrist axis, the current elbow, the chosen and
-//! the global optimum, and the arm's links — all in the base frame [m].
+//! the global optimum, and the arm's links — all in the base frame \[m\].
 //!
 //! Pure and ROS-free; the ROS adapter turns a [`NullSpaceScene`] into a
 //! visualization_msgs/MarkerArray. Runs on the I/O side (it allocates).
@@ -61,7 +61,7 @@ pub fn mu_color(mu: f64, mu_best: f64) -> Rgba {
     }
 }
 
-/// Elbow position E(λ) [m] in the base frame for pose p: on the circle of
+/// Elbow position E(λ) \[m\] in the base frame for pose p: on the circle of
 /// radius r_SE·sin θ_S about the shoulder–wrist axis, along −x_L (eq. 19).
 pub fn elbow_at(
     robot: &RobotModel,
@@ -75,7 +75,7 @@ pub fn elbow_at(
     Ok(robot.shoulder_base_m() + dir * robot.d_se_m)
 }
 
-/// Base, shoulder, elbow, wrist and flange of joints `q` [m], base frame
+/// Base, shoulder, elbow, wrist and flange of joints `q` \[m\], base frame
 /// (the arm's links as a polyline; the base is the origin).
 pub fn arm_points(robot: &RobotModel, q: &Joints) -> [Vector3<f64>; 5] {
     let ch = chain(robot, q);
@@ -96,21 +96,21 @@ pub struct NullSpaceScene {
     pub circle_m: Vec<Vector3<f64>>,
     /// Their colours ([`mu_color`], or [`INADMISSIBLE`]).
     pub circle_colors: Vec<Rgba>,
-    /// Shoulder S and wrist W [m].
+    /// Shoulder S and wrist W \[m\].
     pub axis_m: [Vector3<f64>; 2],
-    /// Elbow of the commanded joints, FK(q) [m].
+    /// Elbow of the commanded joints, FK(q) \[m\].
     pub elbow_current_m: Vector3<f64>,
-    /// Elbow at the λ the controller moves toward [m].
+    /// Elbow at the λ the controller moves toward \[m\].
     pub elbow_goal_m: Option<Vector3<f64>>,
-    /// Elbow at the global optimum, when it differs from the goal [m].
+    /// Elbow at the global optimum, when it differs from the goal \[m\].
     pub elbow_global_m: Option<Vector3<f64>>,
-    /// Base, shoulder, elbow, wrist, flange of the commanded joints [m].
+    /// Base, shoulder, elbow, wrist, flange of the commanded joints \[m\].
     pub arm_m: [Vector3<f64>; 5],
     /// Short label: λ, μ and the state.
     pub label: String,
 }
 
-/// Builds the scene for target `p` from the profile samples (λ [rad], μ;
+/// Builds the scene for target `p` from the profile samples (λ \[rad\], μ;
 /// NaN = inadmissible), the commanded joints and the controller's goal and
 /// global-best arm angles.
 pub fn build_scene(

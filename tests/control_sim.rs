@@ -40,7 +40,7 @@ fn wrap(a: f64) -> f64 {
     armangle::kinematics::rotation::wrap_angle(a)
 }
 
-/// Position [m] and orientation [rad] error of the TCP at q against `target`.
+/// Position \[m\] and orientation \[rad\] error of the TCP at q against `target`.
 fn pose_error(robot: &RobotModel, q: &Joints, target: &Isometry3<f64>) -> (f64, f64) {
     let t = chain(robot, q).t_base_tcp;
     let dp = (t.translation.vector - target.translation.vector).norm();

@@ -50,7 +50,7 @@ fn scene_matches_the_kinematics() {
         }
     }
     assert!(
-        scene.circle_colors.iter().any(|c| *c == INADMISSIBLE),
+        scene.circle_colors.contains(&INADMISSIBLE),
         "the Fig. 10 pose has inadmissible arcs"
     );
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -59,7 +59,7 @@ pub struct MapConfig {
     pub n_lambda: usize,
     /// IK branch.
     pub branch: Branch,
-    /// Margin subtracted from every joint limit [rad].
+    /// Margin subtracted from every joint limit \[rad\].
     pub margin_rad: f64,
 }
 
@@ -82,7 +82,7 @@ pub struct PathMap {
     pub config: MapConfig,
     /// s_i.
     pub s: Vec<f64>,
-    /// λ_k [rad].
+    /// λ_k \[rad\].
     pub lambda_rad: Vec<f64>,
     /// p(s_i).
     pub params: Vec<TaskParams>,
@@ -177,7 +177,7 @@ pub fn compute_map(
     })
 }
 
-/// One joint-limit boundary λ(s, q_j = ±q_j^max): a polyline of (s, λ [rad]).
+/// One joint-limit boundary λ(s, q_j = ±q_j^max): a polyline of (s, λ \[rad\]).
 #[derive(Clone, Debug, Serialize)]
 pub struct LimitCurve {
     /// Joint number 1..=7.
@@ -185,7 +185,7 @@ pub struct LimitCurve {
     /// Which limit.
     #[serde(serialize_with = "ser_side")]
     pub side: LimitSide,
-    /// (s, λ [rad]) points, increasing s, λ in [−π, π).
+    /// (s, λ \[rad\]) points, increasing s, λ in [−π, π).
     pub points: Vec<(f64, f64)>,
 }
 
@@ -193,7 +193,7 @@ fn ser_side<S: serde::Serializer>(s: &LimitSide, ser: S) -> Result<S::Ok, S::Err
     ser.serialize_str(if *s == LimitSide::Upper { "+" } else { "-" })
 }
 
-/// Largest jump of λ [rad] between neighbouring s samples still taken to be
+/// Largest jump of λ \[rad\] between neighbouring s samples still taken to be
 /// the same boundary.
 const CURVE_JOIN_RAD: f64 = 0.25;
 
@@ -270,7 +270,7 @@ pub enum PathEnd {
 pub struct TrackedPath {
     /// Which rule.
     pub rule: &'static str,
-    /// (s, λ [rad], μ) per s sample reached.
+    /// (s, λ \[rad\], μ) per s sample reached.
     pub points: Vec<(f64, f64, f64)>,
     /// How it ended.
     pub end: PathEnd,

@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
-/// Distinct optima closer than this in every joint [rad] are the same.
+/// Distinct optima closer than this in every joint \[rad\] are the same.
 const SAME_OPTIMUM_RAD: f64 = 1e-2;
 
 /// Result of the best overall configuration search (eq. 64).
@@ -30,7 +30,7 @@ const SAME_OPTIMUM_RAD: f64 = 1e-2;
 pub struct OverallBest {
     /// μ_max found in joint space.
     pub mu_max: f64,
-    /// Distinct joint vectors [rad] (q1 = q7 = 0) reaching μ_max within 1e-6.
+    /// Distinct joint vectors \[rad\] (q1 = q7 = 0) reaching μ_max within 1e-6.
     pub optima_rad: Vec<[f64; 7]>,
     /// The same optima up to the shoulder and wrist flips of eq. 29
     /// ((q2, q3) → (−q2, q3 + π), (q5, q6) → (q5 + π, −q6), which change
@@ -210,7 +210,7 @@ pub struct PlacementConfig {
     pub branch: Branch,
     /// Require every pose to be admissible at λ (all joint limits).
     pub respect_limits: bool,
-    /// Margin on every joint limit [rad].
+    /// Margin on every joint limit \[rad\].
     pub margin_rad: f64,
     /// Box grid points per axis (eq. 68's integral as a mean over a grid).
     pub box_grid: [usize; 3],
@@ -235,7 +235,7 @@ impl Default for PlacementConfig {
 pub struct Placement {
     /// p of the reference pose (the first task pose, or the box origin).
     pub p: [f64; 6],
-    /// The common arm angle [rad].
+    /// The common arm angle \[rad\].
     pub lambda_rad: f64,
     /// Mean μ over the poses / box grid.
     pub mean_mu: f64,
@@ -243,12 +243,12 @@ pub struct Placement {
     pub min_mu: f64,
     /// μ per pose (task poses) or per grid point (box).
     pub mu: Vec<f64>,
-    /// The reference pose in the robot base frame: x, y, z [m], qx, qy, qz, qw.
+    /// The reference pose in the robot base frame: x, y, z \[m\], qx, qy, qz, qw.
     pub t_base_reference: [f64; 7],
     /// Where to mount the robot: the base in the reference pose's frame,
-    /// x, y, z [m], qx, qy, qz, qw.
+    /// x, y, z \[m\], qx, qy, qz, qw.
     pub t_reference_base: [f64; 7],
-    /// Joints [rad] at the reference pose.
+    /// Joints \[rad\] at the reference pose.
     pub q_reference_rad: [f64; 7],
     /// The p of every pose / grid point (for pictures).
     #[serde(skip)]
@@ -466,7 +466,7 @@ pub fn place_for_poses(
     finish_placement(robot, ps[0], x[4], ps, cfg)
 }
 
-/// The box grid offsets [m] in the base frame: V = [−dx/2, dx/2] ×
+/// The box grid offsets \[m\] in the base frame: V = [−dx/2, dx/2] ×
 /// [−dy/2, dy/2] × [0, dz] (Section 5.1.3), `n` points per axis (ends included).
 pub fn box_grid(size_m: [f64; 3], n: [usize; 3]) -> Vec<Vector3<f64>> {
     let t = |i: usize, n: usize| {
@@ -509,7 +509,7 @@ fn box_params(
 }
 
 /// Eq. 68: the box origin p0 and λ that maximize the mean μ over a grid of
-/// the box of `size_m` = (Δx, Δy, Δz) [m], every grid pose reachable and,
+/// the box of `size_m` = (Δx, Δy, Δz) \[m\], every grid pose reachable and,
 /// with `respect_limits`, admissible at λ. Pre-evaluates `cfg.candidates`
 /// random origins with [`evaluate_mu`], then Nelder–Mead over
 /// (r_ref, γ_ref, β_ref, γ_EE, β_EE, ψ_EE, λ) from the best.

@@ -129,7 +129,7 @@ fn bound_label(b: Option<crate::kinematics::JointBound>) -> String {
 pub struct ProfileData {
     /// Title line.
     pub title: String,
-    /// λ grid [rad], from −π.
+    /// λ grid \[rad\], from −π.
     pub lambda_rad: Vec<f64>,
     /// μ on the grid, joint limits ignored.
     pub mu: Vec<f64>,
@@ -175,7 +175,7 @@ pub fn profile_data(
     })
 }
 
-/// The inadmissible λ ranges [deg] within [−180, 180] of a set, each with
+/// The inadmissible λ ranges \[deg\] within [−180, 180] of a set, each with
 /// the labels of the joints bounding it (left end, right end).
 pub fn inadmissible_ranges_deg(set: &AdmissibleSet) -> Vec<(f64, f64, String, String)> {
     let iv = set.intervals();
@@ -735,11 +735,11 @@ fn arm_points(robot: &RobotModel, q: &Joints) -> Vec<Vector3<f64>> {
 pub struct PlacementPanel<'a> {
     /// Title.
     pub title: String,
-    /// Joint vector of the drawn arm [rad].
+    /// Joint vector of the drawn arm \[rad\].
     pub q_rad: Joints,
-    /// Task points to mark (base frame [m]).
+    /// Task points to mark (base frame \[m\]).
     pub points: Vec<Vector3<f64>>,
-    /// Box edges to draw (pairs of base-frame points [m]).
+    /// Box edges to draw (pairs of base-frame points \[m\]).
     pub edges: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// The placement, for the legend.
     pub placement: Option<&'a Placement>,

@@ -1,7 +1,7 @@
 //! Reading task poses for the analyses: one pose per CSV line or JSON entry,
-//! each either a TCP pose `x,y,z,qx,qy,qz,qw` ([m], unit quaternion) in the
+//! each either a TCP pose `x,y,z,qx,qy,qz,qw` (\[m\], unit quaternion) in the
 //! base frame or a parameter vector p `r_ref,γ_ref,β_ref,γ_EE,β_EE,ψ_EE`
-//! ([m], [rad], eq. 20). Parsing is pure (text in, values out).
+//! (\[m\], \[rad\], eq. 20). Parsing is pure (text in, values out).
 
 use crate::kinematics::tsp::project_parts;
 use crate::kinematics::{RobotModel, TaskParams};
@@ -10,7 +10,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 /// One pose as given.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PoseSpec {
-    /// TCP pose x, y, z [m], qx, qy, qz, qw in the base frame.
+    /// TCP pose x, y, z \[m\], qx, qy, qz, qw in the base frame.
     Pose([f64; 7]),
     /// Parameter vector p (eq. 20).
     Params([f64; 6]),

@@ -79,13 +79,13 @@ enum PlotCmd {
 struct PlotProfileArgs {
     #[command(flatten)]
     pose: PoseArgs,
-    /// Safety margin subtracted from every joint limit [deg].
+    /// Safety margin subtracted from every joint limit \[deg\].
     #[arg(long, default_value_t = 0.0)]
     margin_deg: f64,
     /// Ignore joint position limits (nothing is shaded).
     #[arg(long)]
     no_limits: bool,
-    /// Grid step [deg].
+    /// Grid step \[deg\].
     #[arg(long, default_value_t = 0.5)]
     step_deg: f64,
     /// Output picture (.png or .svg).
@@ -124,7 +124,7 @@ struct PlotPathArgs {
     /// Samples of λ over [−180°, 180°] (361 = 1°).
     #[arg(long, default_value_t = 361)]
     lambda_steps: usize,
-    /// Safety margin subtracted from every joint limit [deg].
+    /// Safety margin subtracted from every joint limit \[deg\].
     #[arg(long, default_value_t = 0.0)]
     margin_deg: f64,
     /// Ignore joint position limits.
@@ -180,7 +180,7 @@ struct PlacementArgs {
     /// CSV or JSON file of task poses (7 or 6 numbers each) for eq. 66.
     #[arg(long)]
     poses: Option<std::path::PathBuf>,
-    /// Box workspace Δx,Δy,Δz [m] for eq. 68 (V = [−Δx/2, Δx/2] × [−Δy/2, Δy/2] × [0, Δz]).
+    /// Box workspace Δx,Δy,Δz \[m\] for eq. 68 (V = [−Δx/2, Δx/2] × [−Δy/2, Δy/2] × [0, Δz]).
     #[arg(long, allow_hyphen_values = true)]
     r#box: Option<String>,
     /// Grid points per box axis (the integral of eq. 68 as a mean).
@@ -198,7 +198,7 @@ struct PlacementArgs {
     /// Branch for the joint-limit checks.
     #[arg(long, default_value = "+-+")]
     branch: String,
-    /// Safety margin subtracted from every joint limit [deg].
+    /// Safety margin subtracted from every joint limit \[deg\].
     #[arg(long, default_value_t = 0.0)]
     margin_deg: f64,
     /// Ignore joint limits in eqs. 66 and 68 (eq. 64 always ignores them).
@@ -232,13 +232,13 @@ struct PoseArgs {
     /// Robot preset name or path to a robot YAML file.
     #[arg(long, default_value = "kuka_iiwa14_r820")]
     robot: String,
-    /// TCP pose in the base frame: x,y,z [m], qx,qy,qz,qw.
+    /// TCP pose in the base frame: x,y,z \[m\], qx,qy,qz,qw.
     #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["p", "p_red", "joints"])]
     pose: Option<String>,
-    /// Full parameter vector p (eq. 20): r_ref [m], γ_ref, β_ref, γ_EE, β_EE, ψ_EE [rad].
+    /// Full parameter vector p (eq. 20): r_ref \[m\], γ_ref, β_ref, γ_EE, β_EE, ψ_EE \[rad\].
     #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["p_red", "joints"])]
     p: Option<String>,
-    /// Reduced vector p_red (eq. 22): r_ref [m], β_ref, γ_EE, β_EE [rad]; γ_ref = ψ_EE = 0.
+    /// Reduced vector p_red (eq. 22): r_ref \[m\], β_ref, γ_EE, β_EE \[rad\]; γ_ref = ψ_EE = 0.
     #[arg(long, allow_hyphen_values = true, conflicts_with = "joints")]
     p_red: Option<String>,
     /// Joint vector A1..A7 [deg]: profile the pose it reaches, on its branch.
@@ -253,10 +253,10 @@ struct PoseArgs {
 struct ProfileArgs {
     #[command(flatten)]
     pose: PoseArgs,
-    /// Grid step [deg].
+    /// Grid step \[deg\].
     #[arg(long, default_value_t = 1.0)]
     step_deg: f64,
-    /// Safety margin subtracted from every joint limit [deg].
+    /// Safety margin subtracted from every joint limit \[deg\].
     #[arg(long, default_value_t = 0.0)]
     margin_deg: f64,
     /// Ignore joint position limits (the paper's Table 1 / Figure 10 setting).

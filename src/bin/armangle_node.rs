@@ -38,11 +38,11 @@ use std::time::Duration;
 const NODE: &str = "armangle_node";
 const USAGE: &str = "usage: armangle_node [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\
 parameters: see msg_config/armangle_node.params.yaml";
-/// Longest sleep of the I/O thread [ns] between rings of the control
+/// Longest sleep of the I/O thread \[ns\] between rings of the control
 /// thread's doorbell (one per cycle): it still notices a stalled control
 /// thread and keeps its own publish schedule.
 const IO_IDLE_NS: i64 = 2_000_000;
-/// No cycle record for this long → the control thread is reported stalled [ns].
+/// No cycle record for this long → the control thread is reported stalled \[ns\].
 const STALL_NS: i64 = 200_000_000;
 /// Lifetime of the `~/markers` markers, in publish periods: they vanish that
 /// long after the last message (node stopped), and never flicker in between.

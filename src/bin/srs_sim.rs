@@ -31,10 +31,10 @@ use std::time::Duration;
 const NODE: &str = "srs_sim";
 /// Up to this much lateness the loop catches up cycle by cycle (so short
 /// hiccups, e.g. a slow publish, do not lower the 1 kHz rate); beyond it,
-/// it re-anchors [ns].
+/// it re-anchors \[ns\].
 const MAX_CATCH_UP_NS: i64 = 20_000_000;
 /// After a longer stall the arm is moved through the lost time in cycle
-/// steps, up to this long [s] (enough to cross any joint's range at its
+/// steps, up to this long \[s\] (enough to cross any joint's range at its
 /// limits), as a real arm keeps moving while its driver process is starved.
 const MAX_STALL_CATCH_UP_S: f64 = 10.0;
 const USAGE: &str = "usage: srs_sim [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\

@@ -107,23 +107,23 @@ pub struct NodeParams {
     /// Frame targets must be given in; empty = the robot's `base_frame`.
     /// Read-only. Default empty.
     pub base_frame: String,
-    /// Joint-limit margin [deg], [0, 20]. Read-only. Default 2.
+    /// Joint-limit margin \[deg\], [0, 20]. Read-only. Default 2.
     pub limit_margin_deg: f64,
-    /// Control cycle period [µs], [250, 20000]. Read-only. Default 1000.
+    /// Control cycle period \[µs\], [250, 20000]. Read-only. Default 1000.
     pub cycle_period_us: i64,
-    /// Arm-angle sweep grid step [deg], [0.25, 10]. Read-only. Default 1.
+    /// Arm-angle sweep grid step \[deg\], [0.25, 10]. Read-only. Default 1.
     pub sweep_step_deg: f64,
     /// Peak-switch hysteresis h, [0, 1]. Default 0.05.
     pub hysteresis_ratio: f64,
-    /// Peak-switch dwell time [s], [0, 10]. Default 0.05.
+    /// Peak-switch dwell time \[s\], [0, 10]. Default 0.05.
     pub dwell_time_s: f64,
     /// Max |dλ/dt| [deg/s], (0, 720]. Default 45.
     pub lambda_rate_max_deg_s: f64,
     /// Max |d²λ/dt²| [deg/s²], (0, 7200]. Default 90.
     pub lambda_accel_max_deg_s2: f64,
-    /// Target staleness timeout [s], (0, 3600]. Default 0.5.
+    /// Target staleness timeout \[s\], (0, 3600]. Default 0.5.
     pub target_timeout_s: f64,
-    /// Joint-state staleness timeout [s], (0, 10]. Default 0.1.
+    /// Joint-state staleness timeout \[s\], (0, 10]. Default 0.1.
     pub joint_state_timeout_s: f64,
     /// Command message type. Read-only. Default `float64_multi_array`.
     pub command_interface: CommandInterface,
@@ -136,23 +136,23 @@ pub struct NodeParams {
     /// When pinned, the node's other threads are kept off that CPU.
     /// Read-only. Default -1.
     pub cpu_affinity: i64,
-    /// CPU wake-up latency [µs] requested through `/dev/cpu_dma_latency`
+    /// CPU wake-up latency \[µs\] requested through `/dev/cpu_dma_latency`
     /// while the control loop runs, [-1, 10000]; -1 = no request. 0 keeps
     /// idle CPUs polling instead of halting, which shortens the control
     /// thread's wake-up (most in a VM). Read-only. Default 0.
     pub cpu_dma_latency_us: i64,
-    /// The control thread wakes this long [µs] before each deadline and
+    /// The control thread wakes this long \[µs\] before each deadline and
     /// busy-waits to it, [0, 500]: hides that much wake-up latency for as
     /// much CPU time per cycle. Read-only. Default 0 (sleep to the deadline).
     pub deadline_spin_us: i64,
-    /// Rate of `~/arm_angle` and `~/manipulability` [Hz], (0, 1000].
+    /// Rate of `~/arm_angle` and `~/manipulability` \[Hz\], (0, 1000].
     /// Read-only. Default 100.
     pub telemetry_rate_hz: f64,
-    /// Rate of `~/null_space_profile` [Hz], (0, 100]. Read-only. Default 10.
+    /// Rate of `~/null_space_profile` \[Hz\], (0, 100]. Read-only. Default 10.
     pub profile_rate_hz: f64,
-    /// Rate of `/diagnostics` [Hz], (0, 100]. Read-only. Default 1.
+    /// Rate of `/diagnostics` \[Hz\], (0, 100]. Read-only. Default 1.
     pub diagnostics_rate_hz: f64,
-    /// Rate of `~/markers` [Hz], (0, 100]. Read-only. Default 20.
+    /// Rate of `~/markers` \[Hz\], (0, 100]. Read-only. Default 20.
     pub markers_rate_hz: f64,
 }
 
@@ -195,7 +195,7 @@ pub struct NodeSettings {
     pub tuning: TuningParams,
     /// Start-up-only safety parameters.
     pub safety: SafetyParams,
-    /// The sweep grid step [rad] (a divisor of 2π, see [`SweepGrid::new`]).
+    /// The sweep grid step \[rad\] (a divisor of 2π, see [`SweepGrid::new`]).
     pub sweep_step_rad: f64,
     /// Command message type.
     pub command_interface: CommandInterface,
@@ -205,17 +205,17 @@ pub struct NodeSettings {
     pub lock_memory: bool,
     /// CPU to pin the control thread to.
     pub cpu_affinity: Option<usize>,
-    /// PM QoS CPU latency request [µs], if any.
+    /// PM QoS CPU latency request \[µs\], if any.
     pub cpu_dma_latency_us: Option<i32>,
-    /// Busy-wait before each deadline [ns].
+    /// Busy-wait before each deadline \[ns\].
     pub deadline_spin_ns: i64,
-    /// Telemetry, profile and diagnostics rates [Hz].
+    /// Telemetry, profile and diagnostics rates \[Hz\].
     pub telemetry_rate_hz: f64,
-    /// Null-space profile rate [Hz].
+    /// Null-space profile rate \[Hz\].
     pub profile_rate_hz: f64,
-    /// Diagnostics rate [Hz].
+    /// Diagnostics rate \[Hz\].
     pub diagnostics_rate_hz: f64,
-    /// `~/markers` rate [Hz].
+    /// `~/markers` rate \[Hz\].
     pub markers_rate_hz: f64,
 }
 
@@ -421,17 +421,17 @@ fn positive(
 pub struct SimParams {
     /// Robot preset name or YAML path. Read-only. Default `kuka_iiwa14_r820`.
     pub robot: String,
-    /// Start configuration [deg], A1..A7, within the limits. Read-only.
+    /// Start configuration \[deg\], A1..A7, within the limits. Read-only.
     /// Default `[0, 30, 0, -60, 0, 60, 0]` (non-singular, standard branch).
     pub home_deg: Vec<f64>,
-    /// Command-to-motion latency [ms], [0, 64] (applied as whole command
+    /// Command-to-motion latency \[ms\], [0, 64] (applied as whole command
     /// cycles of 1 ms, see `crate::sim::SimConfig::latency_cycles`).
     /// Read-only. Default 0.
     pub latency_ms: f64,
-    /// Standard deviation of Gaussian noise on published positions [rad],
+    /// Standard deviation of Gaussian noise on published positions \[rad\],
     /// [0, 0.1]. Read-only. Default 0.
     pub noise_rad: f64,
-    /// `/joint_states` publish and simulation rate [Hz], [1, 2000]. Read-only.
+    /// `/joint_states` publish and simulation rate \[Hz\], [1, 2000]. Read-only.
     /// Default 1000.
     pub rate_hz: f64,
     /// Seed of the noise generator. Read-only. Default 1.
@@ -462,15 +462,15 @@ impl Default for SimParams {
 pub struct SimSettings {
     /// The simulated robot.
     pub robot: RobotModel,
-    /// Start configuration [rad].
+    /// Start configuration \[rad\].
     pub home_rad: [f64; 7],
-    /// Latency [s].
+    /// Latency \[s\].
     pub latency_s: f64,
     /// Latency in 1 ms command cycles.
     pub latency_cycles: usize,
-    /// Noise standard deviation [rad].
+    /// Noise standard deviation \[rad\].
     pub noise_rad: f64,
-    /// Rate [Hz].
+    /// Rate \[Hz\].
     pub rate_hz: f64,
     /// Noise seed.
     pub seed: u64,

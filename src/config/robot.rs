@@ -11,7 +11,7 @@ use nalgebra::{Rotation3, Vector3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// Link lengths [m].
+/// Link lengths \[m\].
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LinksConfig {
@@ -29,10 +29,10 @@ pub struct LinksConfig {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ToolConfig {
-    /// TCP offset along the flange z axis [m].
+    /// TCP offset along the flange z axis \[m\].
     #[serde(default)]
     pub length_m: f64,
-    /// TCP rotation relative to the flange, roll-pitch-yaw (x-y-z fixed axes) [deg].
+    /// TCP rotation relative to the flange, roll-pitch-yaw (x-y-z fixed axes) \[deg\].
     #[serde(default)]
     pub rpy_deg: [f64; 3],
 }
@@ -49,7 +49,7 @@ pub struct RobotConfig {
     pub joint_names: [String; 7],
     /// Link lengths.
     pub links: LinksConfig,
-    /// Symmetric position limits ±q^max [deg], each in (0, 180].
+    /// Symmetric position limits ±q^max \[deg\], each in (0, 180].
     pub position_limit_deg: [f64; 7],
     /// Velocity limits [deg/s].
     pub velocity_limit_deg_s: [f64; 7],
@@ -96,9 +96,9 @@ pub enum RobotConfigError {
     Unknown(String),
 }
 
-/// Largest accepted link (and tool) length [m].
+/// Largest accepted link (and tool) length \[m\].
 pub const LINK_MAX_M: f64 = 10.0;
-/// Smallest accepted upper-arm / forearm length [m].
+/// Smallest accepted upper-arm / forearm length \[m\].
 pub const LINK_MIN_M: f64 = 1e-3;
 
 impl RobotConfig {
@@ -181,7 +181,7 @@ impl RobotConfig {
         let tool = match &self.tool {
             None => Tool::default(),
             Some(t) => {
-                if !(t.length_m.is_finite() && (0.0..=LINK_MAX_M).contains(&t.length_m))
+                if !(0.0..=LINK_MAX_M).contains(&t.length_m)
                     || !t.rpy_deg.iter().all(|v| v.is_finite())
                 {
                     return Err(bad(format!(

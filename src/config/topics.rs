@@ -75,7 +75,7 @@ pub struct NodeTopics {
     pub commands_joint_trajectory: TopicConfig,
     /// Pub: `diagnostic_msgs/DiagnosticArray`.
     pub diagnostics: TopicConfig,
-    /// Pub: λ [rad] (`std_msgs/Float64`).
+    /// Pub: λ \[rad\] (`std_msgs/Float64`).
     pub arm_angle: TopicConfig,
     /// Pub: μ (`std_msgs/Float64`).
     pub manipulability: TopicConfig,

@@ -22,11 +22,11 @@ pub const DEFAULT_RECORD_CAPACITY: usize = 512;
 pub struct CycleRecord {
     /// What the controller produced.
     pub output: CycleOutput,
-    /// Monotonic time of the cycle [ns] ([`super::rt_thread::now_ns`] clock).
+    /// Monotonic time of the cycle \[ns\] ([`super::rt_thread::now_ns`] clock).
     pub now_ns: i64,
-    /// Time spent in reading inputs + `step()` [ns].
+    /// Time spent in reading inputs + `step()` \[ns\].
     pub compute_ns: i64,
-    /// Wake-up time minus the deadline [ns] (≥ 0 normally).
+    /// Wake-up time minus the deadline \[ns\] (≥ 0 normally).
     pub period_error_ns: i64,
     /// Overruns so far (a cycle ended after the next deadline).
     pub overruns: u64,
@@ -48,15 +48,15 @@ pub struct CycleRecord {
 pub struct ProfileSnapshot {
     /// Number of valid entries.
     pub n: usize,
-    /// Grid arm angles λ_k [rad] in the target's frame R.
+    /// Grid arm angles λ_k \[rad\] in the target's frame R.
     pub lambda_rad: [f64; PROFILE_CAPACITY],
     /// μ(λ_k); NaN where inadmissible.
     pub mu: [f64; PROFILE_CAPACITY],
-    /// Current λ of the command [rad].
+    /// Current λ of the command \[rad\].
     pub lambda_current_rad: f64,
-    /// λ the controller moves toward [rad].
+    /// λ the controller moves toward \[rad\].
     pub lambda_goal_rad: f64,
-    /// Monotonic time of the cycle it came from [ns].
+    /// Monotonic time of the cycle it came from \[ns\].
     pub stamp_ns: i64,
     /// Cycle it came from.
     pub cycle: u64,
@@ -83,7 +83,7 @@ impl Default for ProfileSnapshot {
 }
 
 impl ProfileSnapshot {
-    /// The valid (λ [rad], μ) pairs.
+    /// The valid (λ \[rad\], μ) pairs.
     pub fn points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         self.lambda_rad
             .iter()
@@ -130,14 +130,14 @@ impl ProfileSnapshot {
     }
 }
 
-/// Percentiles of a timing distribution [ns].
+/// Percentiles of a timing distribution \[ns\].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct TimingSummary {
-    /// Median [ns] (1 µs resolution).
+    /// Median \[ns\] (1 µs resolution).
     pub p50_ns: i64,
-    /// 99th percentile [ns] (1 µs resolution).
+    /// 99th percentile \[ns\] (1 µs resolution).
     pub p99_ns: i64,
-    /// Maximum [ns] (exact).
+    /// Maximum \[ns\] (exact).
     pub max_ns: i64,
 }
 

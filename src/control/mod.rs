@@ -27,7 +27,7 @@ use nalgebra::Isometry3;
 pub struct TargetSample {
     /// The TCP pose in the robot's base frame.
     pub t_base_tcp: Isometry3<f64>,
-    /// Monotonic receive time [ns] (same clock as [`CycleInput::now_ns`]).
+    /// Monotonic receive time \[ns\] (same clock as [`CycleInput::now_ns`]).
     pub received_ns: i64,
     /// Incremented by the ROS side for every accepted target.
     pub seq: u64,
@@ -36,9 +36,9 @@ pub struct TargetSample {
 /// A joint state already matched by name into A1..A7 order.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointSample {
-    /// Measured positions [rad].
+    /// Measured positions \[rad\].
     pub q_rad: Joints,
-    /// Monotonic receive time [ns].
+    /// Monotonic receive time \[ns\].
     pub received_ns: i64,
     /// Incremented for every accepted joint state.
     pub seq: u64,
@@ -47,7 +47,7 @@ pub struct JointSample {
 /// Everything one cycle reads.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleInput {
-    /// Monotonic time of this cycle [ns].
+    /// Monotonic time of this cycle \[ns\].
     pub now_ns: i64,
     /// Latest accepted target, if one ever arrived.
     pub target: Option<TargetSample>,
@@ -60,16 +60,16 @@ pub struct CycleInput {
 pub struct TuningParams {
     /// h: switch peaks only if μ_new ≥ (1 + h)·μ_tracked. Default 0.05, range [0, 1].
     pub hysteresis_ratio: f64,
-    /// How long that condition must hold [s]. Default 0.05, range [0, 10].
+    /// How long that condition must hold \[s\]. Default 0.05, range [0, 10].
     pub dwell_time_s: f64,
-    /// Max |dλ/dt| [rad/s]. Default 45°/s.
+    /// Max |dλ/dt| \[rad/s\]. Default 45°/s.
     pub lambda_rate_max_rad_s: f64,
     /// Max |d²λ/dt²| [rad/s²]. Default 90°/s².
     pub lambda_accel_max_rad_s2: f64,
-    /// A target older than this is stale → hold [s]. Default 0.5.
+    /// A target older than this is stale → hold \[s\]. Default 0.5.
     pub target_timeout_s: f64,
     /// A joint state older than this (on the controller's running clock) is
-    /// stale → hold [s]. Default 0.25: 250 missed 1 kHz samples, well above
+    /// stale → hold \[s\]. Default 0.25: 250 missed 1 kHz samples, well above
     /// the pauses of 100-160 ms a virtual machine imposes, still a quarter
     /// second to notice a dead driver.
     pub joint_state_timeout_s: f64,
@@ -91,9 +91,9 @@ impl Default for TuningParams {
 /// Safety parameters: fixed at start-up, read-only at run time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SafetyParams {
-    /// Every joint limit is tightened by this [rad] (≥ 0). Default 2°.
+    /// Every joint limit is tightened by this \[rad\] (≥ 0). Default 2°.
     pub limit_margin_rad: f64,
-    /// Cycle period [s]. Default 0.001.
+    /// Cycle period \[s\]. Default 0.001.
     pub cycle_period_s: f64,
 }
 
@@ -155,16 +155,16 @@ impl ControlState {
 /// separately at a lower rate, see [`rt_thread`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleOutput {
-    /// Joint position command [rad], within limits less margin; `None` only
+    /// Joint position command \[rad\], within limits less margin; `None` only
     /// while [`ControlState::Waiting`].
     pub command_rad: Option<Joints>,
-    /// Velocity of the command [rad/s] (from the ruckig filter).
+    /// Velocity of the command \[rad/s\] (from the ruckig filter).
     pub command_velocity_rad_s: Joints,
     /// Controller state.
     pub state: ControlState,
-    /// Current arm angle λ of the command [rad], w.r.t. the target's frame R.
+    /// Current arm angle λ of the command \[rad\], w.r.t. the target's frame R.
     pub lambda_rad: f64,
-    /// λ the controller is moving toward [rad].
+    /// λ the controller is moving toward \[rad\].
     pub lambda_goal_rad: f64,
     /// μ of the commanded configuration.
     pub mu: f64,
@@ -172,7 +172,7 @@ pub struct CycleOutput {
     pub mu_best_reachable: f64,
     /// Best μ over all admissible intervals.
     pub mu_best_global: f64,
-    /// λ of the global best [rad].
+    /// λ of the global best \[rad\].
     pub lambda_best_global_rad: f64,
     /// The locked branch.
     pub branch: Branch,

@@ -26,10 +26,10 @@ use std::thread::JoinHandle;
 
 /// Name of the real-time thread.
 pub const THREAD_NAME: &str = "armangle-rt";
-/// Rate at which the profile and timing snapshots are published [Hz].
+/// Rate at which the profile and timing snapshots are published \[Hz\].
 pub const SNAPSHOT_RATE_HZ: f64 = 10.0;
 
-/// Monotonic time [ns] (`CLOCK_MONOTONIC`), the clock of every `*_ns` stamp
+/// Monotonic time \[ns\] (`CLOCK_MONOTONIC`), the clock of every `*_ns` stamp
 /// in [`super::TargetSample`], [`super::JointSample`] and
 /// [`super::CycleInput`]. No alloc, no locks.
 #[allow(clippy::unnecessary_cast)] // time_t / c_long are not i64 everywhere
@@ -47,7 +47,7 @@ pub fn now_ns() -> i64 {
         .saturating_add(ts.tv_nsec as i64)
 }
 
-/// CPU time [ns] the calling thread has consumed
+/// CPU time \[ns\] the calling thread has consumed
 /// (`CLOCK_THREAD_CPUTIME_ID`). No alloc, no locks.
 #[allow(clippy::unnecessary_cast)] // time_t / c_long are not i64 everywhere
 pub fn thread_cpu_ns() -> i64 {
@@ -115,7 +115,7 @@ pub fn sleep_until_ns(deadline_ns: i64) {
 }
 
 /// Sleeps until `spin_ns` before `deadline_ns`, then busy-waits to it;
-/// returns the time [ns] it went on (never before the deadline). With
+/// returns the time \[ns\] it went on (never before the deadline). With
 /// `spin_ns` 0 it only sleeps. No alloc.
 pub fn wait_for_deadline(deadline_ns: i64, spin_ns: i64) -> i64 {
     if spin_ns <= 0 {
@@ -133,7 +133,7 @@ pub fn wait_for_deadline(deadline_ns: i64, spin_ns: i64) -> i64 {
 }
 
 /// The deadline policy: given the deadline the cycle was scheduled for and
-/// the time it finished [ns], the next deadline and whether this cycle
+/// the time it finished \[ns\], the next deadline and whether this cycle
 /// overran. On time: previous + period (no drift). Overrun (finished at or
 /// after previous + period): now + period, skipping the missed slots instead
 /// of running them back to back. Pure.
@@ -149,7 +149,7 @@ pub fn next_deadline(scheduled_ns: i64, finished_ns: i64, period_ns: i64) -> (i6
 /// Bins of 1 µs; larger values land in the last bin (the maximum is exact).
 const HIST_BINS: usize = 2048;
 
-/// A fixed-size histogram of durations [ns] with 1 µs bins. No alloc.
+/// A fixed-size histogram of durations \[ns\] with 1 µs bins. No alloc.
 #[derive(Clone, Debug)]
 pub struct Histogram {
     bins: [u64; HIST_BINS],
@@ -168,7 +168,7 @@ impl Default for Histogram {
 }
 
 impl Histogram {
-    /// Adds one sample [ns] (negative values count as their magnitude).
+    /// Adds one sample \[ns\] (negative values count as their magnitude).
     pub fn record(&mut self, ns: i64) {
         let ns = ns.saturating_abs();
         let bin = ((ns / 1000) as usize).min(HIST_BINS - 1);
@@ -179,7 +179,7 @@ impl Histogram {
         self.max_ns = self.max_ns.max(ns);
     }
 
-    /// The q-quantile (0..=1) [ns], upper edge of its bin, at most the max.
+    /// The q-quantile (0..=1) \[ns\], upper edge of its bin, at most the max.
     pub fn quantile_ns(&self, q: f64) -> i64 {
         if self.count == 0 {
             return 0;
@@ -219,11 +219,11 @@ pub struct RtOptions {
     pub lock_memory: bool,
     /// Pin the thread to this CPU.
     pub cpu: Option<usize>,
-    /// Hold a PM QoS request for this CPU wake-up latency [µs] while the
+    /// Hold a PM QoS request for this CPU wake-up latency \[µs\] while the
     /// loop runs (`/dev/cpu_dma_latency`, as cyclictest does), so idle CPUs
     /// stay in shallow idle states; `None` leaves the system's setting.
     pub cpu_latency_us: Option<i32>,
-    /// Wake this long [ns] before each deadline and busy-wait to it (0 =
+    /// Wake this long \[ns\] before each deadline and busy-wait to it (0 =
     /// sleep to the deadline): the sleep's wake-up latency, up to this
     /// much, no longer delays the cycle; costs as much CPU time per cycle.
     pub deadline_spin_ns: i64,

@@ -11,10 +11,10 @@
 
 use crate::kinematics::rotation::wrap_angle;
 
-/// One candidate peak: arm angle [rad] in the current frame R and its μ.
+/// One candidate peak: arm angle \[rad\] in the current frame R and its μ.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate {
-    /// Arm angle of the peak [rad].
+    /// Arm angle of the peak \[rad\].
     pub lambda_rad: f64,
     /// Manipulability at the peak.
     pub mu: f64,
@@ -23,7 +23,7 @@ pub struct Candidate {
 /// What [`PeakSelector::update`] decided this cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Selection {
-    /// The tracked peak: the arm angle to move toward [rad] and its μ.
+    /// The tracked peak: the arm angle to move toward \[rad\] and its μ.
     pub goal: Candidate,
     /// The best candidate of this cycle (may differ from `goal` inside the
     /// hysteresis band or during the dwell).
@@ -38,15 +38,15 @@ pub struct Selection {
 /// The hysteresis state: the tracked peak and a pending challenger.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PeakSelector {
-    /// λ of the tracked peak [rad], in the frame of the last update.
+    /// λ of the tracked peak \[rad\], in the frame of the last update.
     tracked_rad: Option<f64>,
-    /// λ of the challenger [rad] and since when [ns] it beats the tracked peak.
+    /// λ of the challenger \[rad\] and since when \[ns\] it beats the tracked peak.
     challenger: Option<(f64, i64)>,
     /// Deliberate switches so far.
     switches: u64,
 }
 
-/// Angular distance [rad] in [0, π].
+/// Angular distance \[rad\] in [0, π].
 #[inline]
 fn ang_dist(a: f64, b: f64) -> f64 {
     wrap_angle(a - b).abs()
@@ -124,7 +124,7 @@ impl PeakSelector {
 
     /// One decision. `cands` are the peaks of the interval that holds the
     /// current λ; `hysteresis_ratio` is h ≥ 0, `dwell_ns` the time the
-    /// switching condition must hold [ns], `now_ns` the cycle time [ns].
+    /// switching condition must hold \[ns\], `now_ns` the cycle time \[ns\].
     /// Returns `None` (and forgets the tracked peak) if there is no finite
     /// candidate. No alloc.
     pub fn update(

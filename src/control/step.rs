@@ -33,22 +33,22 @@ pub const SWING_ACCELERATION_FRACTION: f64 = 0.5;
 /// Fraction of each joint's jerk limit the elbow swing may use (lower: the
 /// λ̇·λ̈ and λ̇³ terms of the joint jerk are not in the estimate).
 pub const SWING_JERK_FRACTION: f64 = 0.3;
-/// How far inside its interval [rad] the λ goal is kept (peaks at an interval
+/// How far inside its interval \[rad\] the λ goal is kept (peaks at an interval
 /// end lie exactly on a joint limit less the margin).
 pub const GOAL_END_BUFFER_RAD: f64 = 0.01;
 
-/// Target samples further apart than this [ns] are not interpolated.
+/// Target samples further apart than this \[ns\] are not interpolated.
 pub const INTERP_MAX_PERIOD_NS: i64 = 100_000_000;
-/// Target steps longer than this [m] are jumps, not a stream.
+/// Target steps longer than this \[m\] are jumps, not a stream.
 pub const INTERP_MAX_STEP_M: f64 = 0.05;
-/// Target rotations larger than this [rad] are jumps, not a stream.
+/// Target rotations larger than this \[rad\] are jumps, not a stream.
 pub const INTERP_MAX_STEP_RAD: f64 = 0.2;
 
-/// A joint-state gap at least this long [ns] (a restart, not a late
+/// A joint-state gap at least this long \[ns\] (a restart, not a late
 /// delivery) lets the controller re-lock onto the measured joints.
 pub const RESYNC_MIN_GAP_NS: i64 = 200_000_000;
 
-/// After a joint-state gap, a measured joint farther than this [rad] from the
+/// After a joint-state gap, a measured joint farther than this \[rad\] from the
 /// command re-locks the controller onto the measured joints (as at start-up).
 pub const RESYNC_THRESHOLD_RAD: f64 = 0.5 * core::f64::consts::PI / 180.0;
 
@@ -84,7 +84,7 @@ pub struct ControllerStats {
 /// [`Controller::step`] every cycle.
 pub struct Controller {
     safety: SafetyParams,
-    /// |q_i| ≤ q_box_i = q_max_i − margin [rad].
+    /// |q_i| ≤ q_box_i = q_max_i − margin \[rad\].
     q_box_rad: [f64; 7],
     /// The same limits with their sines and cosines, for the admissible set.
     limits: PositionLimits,
@@ -100,9 +100,9 @@ pub struct Controller {
     /// IK solution commanded to the filter last cycle; `Some` only while
     /// tracking continuously.
     q_des_prev: Option<Joints>,
-    /// Its velocity estimate [rad/s] (for the acceleration feed-forward).
+    /// Its velocity estimate \[rad/s\] (for the acceleration feed-forward).
     v_des_prev: Option<Joints>,
-    /// The last command output [rad].
+    /// The last command output \[rad\].
     q_cmd: Joints,
     gamma_ref_prev_rad: f64,
     r_base_ref_prev: Option<Matrix3<f64>>,
@@ -112,7 +112,7 @@ pub struct Controller {
     /// Since when [ns, running clock] no fresh joint state has arrived
     /// (`None`: fresh now).
     stale_since_ns: Option<i64>,
-    /// The controller's running clock [ns]; see [`RunningClock`].
+    /// The controller's running clock \[ns\]; see [`RunningClock`].
     clock: RunningClock,
     /// Ages of the latest joint and target samples on that clock.
     joints_age: SampleAge,
@@ -141,7 +141,7 @@ struct Plan {
     mu_best_reachable: f64,
 }
 
-/// The elbow position E [m] of a joint vector, in the base frame.
+/// The elbow position E \[m\] of a joint vector, in the base frame.
 #[inline]
 fn elbow_position_of(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
     elbow_position_base_m(robot, q)
@@ -190,7 +190,7 @@ struct RunningClock {
 }
 
 impl RunningClock {
-    /// Advances to wall time `now_ns` and returns the running time [ns].
+    /// Advances to wall time `now_ns` and returns the running time \[ns\].
     fn advance(&mut self, now_ns: i64, period_ns: i64) -> i64 {
         if let Some(prev) = self.last_now_ns {
             let max_step = period_ns.saturating_mul(RUNNING_CLOCK_MAX_STEP_PERIODS);
@@ -208,12 +208,12 @@ impl RunningClock {
 #[derive(Clone, Copy, Debug, Default)]
 struct SampleAge {
     seq: Option<u64>,
-    /// Running-clock time [ns] at which the sample's age was zero.
+    /// Running-clock time \[ns\] at which the sample's age was zero.
     origin_ns: i64,
 }
 
 impl SampleAge {
-    /// Age [s] of the sample (`seq`, `received_ns`) at wall time `now_ns`,
+    /// Age \[s\] of the sample (`seq`, `received_ns`) at wall time `now_ns`,
     /// running time `running_ns`; never negative.
     fn age_s(&mut self, seq: u64, received_ns: i64, now_ns: i64, running_ns: i64) -> f64 {
         if self.seq != Some(seq) {
@@ -312,13 +312,13 @@ impl Controller {
         self.sweep_valid.then_some(&self.sweep)
     }
 
-    /// Rate of the arm angle [rad/s] as the λ follower commands it.
+    /// Rate of the arm angle \[rad/s\] as the λ follower commands it.
     #[inline]
     pub fn lambda_rate_rad_s(&self) -> f64 {
         self.lambda_filter.rate_rad_s()
     }
 
-    /// The IK solution [rad] given to the jerk-limited filter in the last
+    /// The IK solution \[rad\] given to the jerk-limited filter in the last
     /// cycle (`None` while holding or waiting).
     #[inline]
     pub fn last_ik_solution(&self) -> Option<Joints> {
@@ -449,7 +449,7 @@ impl Controller {
 
     /// The target to track, or why not.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // deliberate: NaN must count as stale
-    /// The ages [s] are on the running clock ([`RunningClock`]).
+    /// The ages \[s\] are on the running clock ([`RunningClock`]).
     fn check_inputs(
         &self,
         tuning: &TuningParams,
@@ -691,7 +691,7 @@ impl Controller {
         })
     }
 
-    /// Limits of λ̇ [rad/s], λ̈ [rad/s²] and λ⃛ [rad/s³] such that the joint
+    /// Limits of λ̇ \[rad/s\], λ̈ [rad/s²] and λ⃛ [rad/s³] such that the joint
     /// motion of the swing alone stays within fractions of the joint limits:
     /// with q′, q″, q‴ the λ-derivatives of the joints along the self-motion
     /// (closed form, [`JointFunctions::lambda_derivatives`]),

@@ -61,10 +61,10 @@ pub enum FilterStatus {
 /// the cycle's start, and the limits shifted into it.
 #[derive(Clone, Copy, Debug)]
 struct Frame {
-    /// Frame position [rad] at the cycle's start and end.
+    /// Frame position \[rad\] at the cycle's start and end.
     q_then_rad: f64,
     q_now_rad: f64,
-    /// Frame velocity [rad/s] and acceleration [rad/s²] at the cycle's end.
+    /// Frame velocity \[rad/s\] and acceleration [rad/s²] at the cycle's end.
     v_rad_s: f64,
     a_rad_s2: f64,
     /// The joint's velocity and acceleration relative to the frame at the
@@ -81,13 +81,13 @@ struct Frame {
     usable: bool,
 }
 
-/// The filter's kinematic state, per joint: position [rad], velocity [rad/s],
+/// The filter's kinematic state, per joint: position \[rad\], velocity \[rad/s\],
 /// acceleration [rad/s²].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointState {
-    /// Position [rad].
+    /// Position \[rad\].
     pub q_rad: Joints,
-    /// Velocity [rad/s].
+    /// Velocity \[rad/s\].
     pub v_rad_s: Joints,
     /// Acceleration [rad/s²].
     pub a_rad_s2: Joints,
@@ -106,25 +106,25 @@ pub struct JointFilter {
     target: TargetState<N>,
     /// The reference in the planning frame (see `track_step`).
     rel_target: TargetState<N>,
-    /// Position [rad] of the planning frame at the end of the current update
+    /// Position \[rad\] of the planning frame at the end of the current update
     /// (the reference, or 0 for a joint planned in the fixed frame).
     q_frame_rad: [f64; N],
-    /// Velocity [rad/s] of that frame in the current update.
+    /// Velocity \[rad/s\] of that frame in the current update.
     v_frame_rad_s: [f64; N],
     /// Acceleration [rad/s²] of that frame in the current update.
     a_frame_rad_s2: [f64; N],
-    /// The filter's velocity limits [rad/s] (before the frame shifts them).
+    /// The filter's velocity limits \[rad/s\] (before the frame shifts them).
     v_lim_rad_s: [f64; N],
     /// Its acceleration limits [rad/s²] (likewise).
     a_lim_rad_s2: [f64; N],
     /// Its jerk limits [rad/s³] (likewise).
     j_lim_rad_s3: [f64; N],
-    /// Longest stop [rad] from any state within the limits (full speed and
+    /// Longest stop \[rad\] from any state within the limits (full speed and
     /// acceleration): farther from the box edges a stop always fits.
     stop_far_rad: [f64; N],
-    /// The reference position [rad] of the last update (NaN: none).
+    /// The reference position \[rad\] of the last update (NaN: none).
     ref_q_prev_rad: [f64; N],
-    /// Its backward-difference velocity [rad/s] (NaN: none).
+    /// Its backward-difference velocity \[rad/s\] (NaN: none).
     ref_v_prev_rad_s: [f64; N],
     /// Its backward-difference acceleration [rad/s²] (NaN: none).
     ref_a_prev_rad_s2: [f64; N],
@@ -135,7 +135,7 @@ pub struct JointFilter {
     /// state is the analytic one, which differs by O(a·dt)).
     fd_v_rad_s: Joints,
     fd_a_rad_s2: Joints,
-    /// |q_i| ≤ this [rad] (the box the tracker keeps the trajectory in).
+    /// |q_i| ≤ this \[rad\] (the box the tracker keeps the trajectory in).
     q_box_rad: [f64; N],
     v_max_rad_s: [f64; N],
     a_max_rad_s2: [f64; N],
@@ -160,7 +160,7 @@ fn to_arr(j: &Joints) -> [f64; N] {
 impl JointFilter {
     /// A filter at rest at `q0_rad` with the robot's velocity, acceleration and
     /// jerk limits, keeping tracked trajectories inside |q_i| ≤ `q_box_rad[i]`,
-    /// stepping `dt_s` [s] per update. Allocates (once).
+    /// stepping `dt_s` \[s\] per update. Allocates (once).
     pub fn new(limits: &JointLimits, q_box_rad: [f64; N], dt_s: f64, q0_rad: &Joints) -> Self {
         let mut input = InputParameter::<N>::new(None);
         input.max_velocity.copy_from_slice(
@@ -327,8 +327,8 @@ impl JointFilter {
         st
     }
 
-    /// One step toward the moving target: position `q_target_rad` [rad],
-    /// velocity `v_target_rad_s` [rad/s] and acceleration `a_target_rad_s2`
+    /// One step toward the moving target: position `q_target_rad` \[rad\],
+    /// velocity `v_target_rad_s` \[rad/s\] and acceleration `a_target_rad_s2`
     /// [rad/s²] (the feed-forward). The target is clamped into the reachable
     /// set and the trajectory stays inside the position box (widened to the
     /// current position if that lies outside). Non-finite target entries hold
@@ -706,7 +706,7 @@ impl core::fmt::Debug for LambdaFilter {
 }
 
 impl LambdaFilter {
-    /// A follower at rest, stepping `dt_s` [s]. Allocates (once).
+    /// A follower at rest, stepping `dt_s` \[s\]. Allocates (once).
     pub fn new(dt_s: f64) -> Self {
         let mut f = LambdaFilter {
             otg: Ruckig::new(None, dt_s),
@@ -729,7 +729,7 @@ impl LambdaFilter {
         self.otg.reset();
     }
 
-    /// Rate [rad/s] after the last step.
+    /// Rate \[rad/s\] after the last step.
     #[inline]
     pub fn rate_rad_s(&self) -> f64 {
         self.v_rad_s
@@ -737,7 +737,7 @@ impl LambdaFilter {
 
     /// One cycle from λ = `x_rad` toward `goal_rad` (arriving at rest) with
     /// |λ̇| ≤ `v_max`, |λ̈| ≤ `a_max`, |λ⃛| ≤ `j_max` (positive; a current rate
-    /// above a lowered `v_max` is braked). Returns the new λ [rad]. Falls back
+    /// above a lowered `v_max` is braked). Returns the new λ \[rad\]. Falls back
     /// to [`second_order_step`] if rsruckig fails. No alloc.
     pub fn step(&mut self, x_rad: f64, goal_rad: f64, v_max: f64, a_max: f64, j_max: f64) -> f64 {
         let pos = |v: f64, d: f64| if v.is_finite() && v > 0.0 { v } else { d };

@@ -37,7 +37,7 @@ use core::f64::consts::PI;
 pub const MAX_INTERVALS: usize = 11;
 const MAX_EVENTS: usize = 22;
 
-/// |β_ref − θ_S| (|β_EE − θ_W|) [rad] below which the self-motion passes
+/// |β_ref − θ_S| (|β_EE − θ_W|) \[rad\] below which the self-motion passes
 /// through the shoulder (wrist) singularity q2 = 0 (q6 = 0), where the
 /// branch's q1, q3 (q5, q7) jump by π; the jump is then an arc end. Above
 /// it, they swing continuously (however fast) and their limit roots are
@@ -72,9 +72,9 @@ pub struct JointBound {
 /// −π ≤ lo < π and lo < hi ≤ lo + 2π (an arc across ±π has hi > π).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArmAngleInterval {
-    /// Start [rad], in [−π, π).
+    /// Start \[rad\], in [−π, π).
     pub lo_rad: f64,
-    /// End [rad], in (lo, lo + 2π].
+    /// End \[rad\], in (lo, lo + 2π].
     pub hi_rad: f64,
     /// Limit at `lo_rad`; `None` for the whole circle.
     pub lo_bound: Option<JointBound>,
@@ -90,7 +90,7 @@ impl ArmAngleInterval {
         hi_bound: None,
     };
 
-    /// Width [rad].
+    /// Width \[rad\].
     #[inline]
     pub fn width_rad(&self) -> f64 {
         self.hi_rad - self.lo_rad
@@ -116,7 +116,7 @@ impl ArmAngleInterval {
         (l <= self.hi_rad).then_some(l)
     }
 
-    /// Signed distance [rad] from λ to the arc (0 inside), and the nearest
+    /// Signed distance \[rad\] from λ to the arc (0 inside), and the nearest
     /// point of the arc.
     pub fn nearest(&self, lambda_rad: f64) -> (f64, f64) {
         if let Some(l) = self.unwrap_into(lambda_rad) {
@@ -198,7 +198,7 @@ impl AdmissibleSet {
         best.map(|(i, _, l)| (i, l))
     }
 
-    /// Total admissible measure [rad].
+    /// Total admissible measure \[rad\].
     pub fn total_width_rad(&self) -> f64 {
         self.intervals().iter().map(|i| i.width_rad()).sum()
     }
@@ -216,7 +216,7 @@ impl AdmissibleSet {
 /// margin (a controller's are fixed) instead of in every cycle. No alloc.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PositionLimits {
-    /// q^max_i − margin [rad].
+    /// q^max_i − margin \[rad\].
     pub lim_rad: [f64; 7],
     /// sin of `lim_rad`.
     pub sin_lim: [f64; 7],

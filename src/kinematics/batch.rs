@@ -16,15 +16,15 @@ const CHUNK: usize = 4096;
 /// Reduced-parameter inputs (eq. 22), all slices of equal length.
 #[derive(Clone, Copy, Debug)]
 pub struct BatchInput<'a> {
-    /// r_ref [m].
+    /// r_ref \[m\].
     pub r_ref_m: &'a [f64],
-    /// β_ref [rad].
+    /// β_ref \[rad\].
     pub beta_ref_rad: &'a [f64],
-    /// γ_EE [rad].
+    /// γ_EE \[rad\].
     pub gamma_ee_rad: &'a [f64],
-    /// β_EE [rad].
+    /// β_EE \[rad\].
     pub beta_ee_rad: &'a [f64],
-    /// λ [rad].
+    /// λ \[rad\].
     pub lambda_rad: &'a [f64],
 }
 

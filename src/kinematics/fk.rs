@@ -15,13 +15,13 @@ use nalgebra::{Isometry3, Vector3};
 pub struct ArmState {
     /// Task parameters p of the TCP pose.
     pub params: TaskParams,
-    /// Arm angle λ ∈ (−π, π] [rad], relative to the reference frame R of `params`.
+    /// Arm angle λ ∈ (−π, π] \[rad\], relative to the reference frame R of `params`.
     pub lambda_rad: f64,
     /// Configuration branch (signs of q2, q4, q6).
     pub branch: Branch,
     /// TCP pose in the base frame.
     pub t_base_tcp: Isometry3<f64>,
-    /// Elbow position E in the base frame [m].
+    /// Elbow position E in the base frame \[m\].
     pub p_elbow_base_m: Vector3<f64>,
 }
 
@@ -54,7 +54,7 @@ pub fn fk(robot: &RobotModel, q: &Joints, gamma_ref_hint_rad: f64) -> Result<Arm
     })
 }
 
-/// The elbow position E [m] of joint vector q, in the base frame: only A1
+/// The elbow position E \[m\] of joint vector q, in the base frame: only A1
 /// and A2 move it (A3 turns about the upper arm), so
 /// `E = S + d_SE·(cos q1 sin q2, sin q1 sin q2, cos q2)` with S on the base
 /// axis at d_BS (eq. 45's chain up to the elbow, without its matrices).
@@ -66,8 +66,8 @@ pub fn elbow_position_base_m(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
     robot.shoulder_base_m() + robot.d_se_m * Vector3::new(c1 * s2, s1 * s2, c2)
 }
 
-/// The arm angle λ [rad] at which the elbow of target `p` comes closest to a
-/// given elbow position [m] (both in the base frame): the angle of the elbow's
+/// The arm angle λ \[rad\] at which the elbow of target `p` comes closest to a
+/// given elbow position \[m\] (both in the base frame): the angle of the elbow's
 /// projection on the circle of `p`. Lets a controller keep the physical elbow
 /// continuous when R jumps (wrist crossing the base axis). Returns `None` when
 /// the projection is degenerate (elbow on the shoulder–wrist line). No alloc.

@@ -119,7 +119,7 @@ impl Branch {
         self.wrist == Sign::Neg
     }
 
-    /// Constant offsets [rad] that eq. 29 adds to q1, q3, q5, q7 on this branch.
+    /// Constant offsets \[rad\] that eq. 29 adds to q1, q3, q5, q7 on this branch.
     #[inline]
     pub fn offsets_rad(self) -> [f64; 4] {
         let (s, e, w) = (
@@ -141,20 +141,20 @@ impl Branch {
 /// The elbow triangle S-E-W for a shoulder–wrist distance (eqs. 31–38).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ElbowTriangle {
-    /// Angle at the shoulder between S→W and S→E [rad] (Appendix B's θ_S).
+    /// Angle at the shoulder between S→W and S→E \[rad\] (Appendix B's θ_S).
     pub theta_s_rad: f64,
-    /// Angle at the wrist between W→S and W→E [rad] (Appendix B's θ_W).
+    /// Angle at the wrist between W→S and W→E \[rad\] (Appendix B's θ_W).
     pub theta_w_rad: f64,
-    /// |q4| = θ_S + θ_W = π − ∠SEW [rad] (eq. 34).
+    /// |q4| = θ_S + θ_W = π − ∠SEW \[rad\] (eq. 34).
     pub q4_abs_rad: f64,
     /// cos θ_S, sin θ_S, cos θ_W, sin θ_W (precomputed, algebraic).
     pub cs_sn: [f64; 4],
 }
 
-/// Tolerance [m] within which r_ref at the ends of its range is clamped.
+/// Tolerance \[m\] within which r_ref at the ends of its range is clamped.
 pub const REACH_TOL_M: f64 = 1e-12;
 
-/// Solves the elbow triangle for r_ref [m] by the law of cosines (eqs. 33–38,
+/// Solves the elbow triangle for r_ref \[m\] by the law of cosines (eqs. 33–38,
 /// here with their squares and factors 2 restored:
 /// `r_EW² = r_ref² + r_SE² − 2 r_ref r_SE cos θ_S` and symmetrically for θ_W).
 /// Errors: [`KinError::OutOfReach`], [`KinError::TooClose`], [`KinError::NonFinite`].

@@ -199,7 +199,7 @@ impl NullSpaceCoeffs {
         v(k[4]).mul_add(b, v(k[3]).mul_add(a, v(k[2] + k[5]).mul_add(d, ratio)))
     }
 
-    /// μ at arm angle λ [rad] (computes its sine and cosine). No alloc.
+    /// μ at arm angle λ \[rad\] (computes its sine and cosine). No alloc.
     #[inline]
     pub fn mu_at(&self, lambda_rad: f64) -> f64 {
         let (s, c) = super::trig::sin_cos_any(lambda_rad);

@@ -7,13 +7,13 @@
 //! | module | mapping | equations |
 //! |---|---|---|
 //! | [`tsp`] | task space projection / surjection, pose ↔ p | 15–28 |
-//! | [`ik`] | (p, λ, branch) → q | 29–44, App. B |
-//! | [`fk`] | q → (p, λ, branch) | 45–48 |
+//! | [`ik`](mod@ik) | (p, λ, branch) → q | 29–44, App. B |
+//! | [`fk`](mod@fk) | q → (p, λ, branch) | 45–48 |
 //! | [`manipulability`] | μ(q) and μ(p, λ) | 7, 11, App. A |
 //! | [`admissible`] | joint limits → admissible λ intervals | 49–59, App. C, D |
 //! | [`sweep`] | μ on a λ grid, peaks, refinement | Sec. 5.2.1, eq. 69 |
 //!
-//! plus [`reference`] (chained transforms and the geometric Jacobian, the
+//! plus [`reference`](mod@reference) (chained transforms and the geometric Jacobian, the
 //! independent references the closed forms are tested against), [`batch`] and
 //! [`sampling`] (Section 4.3).
 //!
@@ -53,5 +53,5 @@ pub use robot::{JointLimits, RobotModel, Tool};
 pub use sweep::{Peak, SweepGrid, SweepResult, MAX_GRID_POINTS, MAX_PEAKS};
 pub use tsp::{project, project_with_trig, surject, ParamTrig, TaskParams};
 
-/// Seven joint values [rad], KUKA convention.
+/// Seven joint values \[rad\], KUKA convention.
 pub type Joints = nalgebra::SVector<f64, 7>;

@@ -16,15 +16,15 @@ pub struct ChainFrames {
     pub r_base_link: [Matrix3<f64>; 7],
     /// Joint axes in the base frame (A4 is −y of link 3).
     pub axis_base: [Vector3<f64>; 7],
-    /// A point on each joint axis [m].
+    /// A point on each joint axis \[m\].
     pub point_base_m: [Vector3<f64>; 7],
-    /// Shoulder S [m].
+    /// Shoulder S \[m\].
     pub p_shoulder_m: Vector3<f64>,
-    /// Elbow E [m].
+    /// Elbow E \[m\].
     pub p_elbow_m: Vector3<f64>,
-    /// Wrist W [m].
+    /// Wrist W \[m\].
     pub p_wrist_m: Vector3<f64>,
-    /// Flange origin [m].
+    /// Flange origin \[m\].
     pub p_flange_m: Vector3<f64>,
     /// TCP pose.
     pub t_base_tcp: Isometry3<f64>,

@@ -9,9 +9,9 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 /// |q_i| ≤ `position_rad[i]`, as on KUKA arms and in the paper (Sec. 3.5).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointLimits {
-    /// q_i^max [rad], each in (0, π).
+    /// q_i^max \[rad\], each in (0, π).
     pub position_rad: [f64; 7],
-    /// Velocity limit [rad/s], > 0.
+    /// Velocity limit \[rad/s\], > 0.
     pub velocity_rad_s: [f64; 7],
     /// Acceleration limit [rad/s²], > 0.
     pub acceleration_rad_s2: [f64; 7],
@@ -24,7 +24,7 @@ pub struct JointLimits {
 /// rotated by the constant `r_flange_tcp` (the paper's A_7T, active form).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tool {
-    /// l_T [m], along the flange z axis.
+    /// l_T \[m\], along the flange z axis.
     pub length_m: f64,
     /// Rotation from the TCP frame to the flange frame (active), R_7T.
     pub r_flange_tcp: Matrix3<f64>,
@@ -50,13 +50,13 @@ pub struct RobotModel {
     pub base_frame: String,
     /// Joint names A1..A7 as used on `/joint_states` and by controllers.
     pub joint_names: [String; 7],
-    /// Base to shoulder, l_B + l_1 [m] (eq. 15).
+    /// Base to shoulder, l_B + l_1 \[m\] (eq. 15).
     pub d_bs_m: f64,
-    /// Shoulder to elbow, r_SE [m] (eq. 31).
+    /// Shoulder to elbow, r_SE \[m\] (eq. 31).
     pub d_se_m: f64,
-    /// Elbow to wrist, r_EW [m] (eq. 32).
+    /// Elbow to wrist, r_EW \[m\] (eq. 32).
     pub d_ew_m: f64,
-    /// Wrist to flange, l_6 + l_7 [m] (eq. 16).
+    /// Wrist to flange, l_6 + l_7 \[m\] (eq. 16).
     pub d_wf_m: f64,
     /// Tool mounted on the flange.
     pub tool: Tool,
@@ -65,13 +65,13 @@ pub struct RobotModel {
 }
 
 impl RobotModel {
-    /// Largest shoulder–wrist distance, the stretched arm r_ref(0) [m] (eq. 52).
+    /// Largest shoulder–wrist distance, the stretched arm r_ref(0) \[m\] (eq. 52).
     #[inline]
     pub fn r_ref_max_m(&self) -> f64 {
         self.d_se_m + self.d_ew_m
     }
 
-    /// Shoulder–wrist distance at a given |q4| [m] (eq. 51, with the factor 2
+    /// Shoulder–wrist distance at a given |q4| \[m\] (eq. 51, with the factor 2
     /// that the OCR of eqs. 33 and 46 lost).
     #[inline]
     pub fn r_ref_at_q4(&self, q4_abs_rad: f64) -> f64 {
@@ -82,19 +82,19 @@ impl RobotModel {
             .sqrt()
     }
 
-    /// Smallest r_ref allowed by the q4 limit less `margin_rad` [m] (eqs. 52–53).
+    /// Smallest r_ref allowed by the q4 limit less `margin_rad` \[m\] (eqs. 52–53).
     #[inline]
     pub fn r_ref_min_m(&self, margin_rad: f64) -> f64 {
         self.r_ref_at_q4((self.limits.position_rad[3] - margin_rad).max(0.0))
     }
 
-    /// Shoulder position S in the base frame [m] (eq. 15).
+    /// Shoulder position S in the base frame \[m\] (eq. 15).
     #[inline]
     pub fn shoulder_base_m(&self) -> Vector3<f64> {
         Vector3::new(0.0, 0.0, self.d_bs_m)
     }
 
-    /// Wrist-to-TCP offset along the flange z axis, l_6 + l_7 + l_T [m] (eq. 16).
+    /// Wrist-to-TCP offset along the flange z axis, l_6 + l_7 + l_T \[m\] (eq. 16).
     #[inline]
     pub fn d_wt_m(&self) -> f64 {
         self.d_wf_m + self.tool.length_m

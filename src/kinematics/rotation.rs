@@ -7,14 +7,14 @@
 use super::trig::atan2;
 use nalgebra::{Matrix3, Rotation3};
 
-/// Active rotation about z by `a` [rad].
+/// Active rotation about z by `a` \[rad\].
 #[inline]
 pub fn rot_z(a: f64) -> Matrix3<f64> {
     let (s, c) = super::trig::sin_cos_any(a);
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
-/// Active rotation about y by `a` [rad].
+/// Active rotation about y by `a` \[rad\].
 #[inline]
 pub fn rot_y(a: f64) -> Matrix3<f64> {
     let (s, c) = super::trig::sin_cos_any(a);

@@ -11,15 +11,15 @@ use rand_chacha::ChaCha8Rng;
 /// Reduced parameter samples (p_red, λ) as structure of arrays (eq. 22).
 #[derive(Clone, Debug, Default)]
 pub struct ParamSamples {
-    /// r_ref [m].
+    /// r_ref \[m\].
     pub r_ref_m: Vec<f64>,
-    /// β_ref [rad].
+    /// β_ref \[rad\].
     pub beta_ref_rad: Vec<f64>,
-    /// γ_EE [rad].
+    /// γ_EE \[rad\].
     pub gamma_ee_rad: Vec<f64>,
-    /// β_EE [rad].
+    /// β_EE \[rad\].
     pub beta_ee_rad: Vec<f64>,
-    /// λ [rad].
+    /// λ \[rad\].
     pub lambda_rad: Vec<f64>,
 }
 

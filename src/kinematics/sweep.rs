@@ -84,13 +84,13 @@ impl SweepGrid {
         false
     }
 
-    /// Step [rad].
+    /// Step \[rad\].
     #[inline]
     pub fn step_rad(&self) -> f64 {
         self.step_rad
     }
 
-    /// λ_k [rad].
+    /// λ_k \[rad\].
     #[inline]
     pub fn lambda(&self, k: usize) -> f64 {
         -PI + k as f64 * self.step_rad
@@ -111,7 +111,7 @@ pub enum PeakKind {
 /// One local maximum of μ(λ).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Peak {
-    /// Arm angle [rad] (within its interval's `[lo, hi]` representation).
+    /// Arm angle \[rad\] (within its interval's `[lo, hi]` representation).
     pub lambda_rad: f64,
     /// μ at the peak.
     pub mu: f64,

@@ -12,7 +12,11 @@
 use super::lanes::Lanes;
 
 // π/2 in three parts (Cody–Waite), the first with 24 significant bits.
+// The literals are the exact decimal values of the f64 parts (P1 exact in
+// 24 bits is the point), hence the allow.
+#[allow(clippy::excessive_precision)]
 const P1: f64 = 1.570_796_310_901_641_845_703_125;
+#[allow(clippy::excessive_precision)]
 const P2: f64 = 1.589_325_471_229_585_673_428e-8;
 const P3: f64 = 6.123_233_995_736_766e-17;
 
@@ -149,7 +153,7 @@ pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
     a.copysign(y)
 }
 
-/// Beyond this |x| [rad] [`sin_cos`] is not accurate (and for huge x its
+/// Beyond this |x| \[rad\] [`sin_cos`] is not accurate (and for huge x its
 /// result is not even on the unit circle): [`sin_cos_any`] reduces such
 /// arguments first.
 pub const FAST_RANGE_RAD: f64 = 1e5;

@@ -11,10 +11,10 @@ use super::robot::RobotModel;
 use super::rotation::{rot_y, rot_z, zyz_from_matrix, zyz_matrix, SINGULAR_SIN};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
-/// The task-space parameter vector p (eq. 20). Angles [rad], r_ref [m].
+/// The task-space parameter vector p (eq. 20). Angles \[rad\], r_ref \[m\].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct TaskParams {
-    /// Shoulder–wrist distance r_ref [m] (eq. 25b).
+    /// Shoulder–wrist distance r_ref \[m\] (eq. 25b).
     pub r_ref_m: f64,
     /// Azimuth of the wrist about the base z axis, γ_ref ∈ (−π, π] (eq. 25d).
     pub gamma_ref_rad: f64,
@@ -105,7 +105,7 @@ impl TaskParams {
     }
 }
 
-/// Below this horizontal distance [m] the wrist is taken to be on the base z
+/// Below this horizontal distance \[m\] the wrist is taken to be on the base z
 /// axis, where γ_ref (and with it the frame of λ) is undefined.
 pub const BASE_AXIS_EPS_M: f64 = 1e-9;
 
@@ -145,7 +145,7 @@ pub fn project_with_trig(
     )
 }
 
-/// [`project`] from a TCP position [m] and rotation matrix, both in the base frame.
+/// [`project`] from a TCP position \[m\] and rotation matrix, both in the base frame.
 pub fn project_parts(
     robot: &RobotModel,
     p_base_tcp_m: &Vector3<f64>,
@@ -167,7 +167,7 @@ fn unit(y: f64, x: f64) -> (f64, f64) {
     }
 }
 
-/// [`project_with_trig`] from a TCP position [m] and rotation matrix.
+/// [`project_with_trig`] from a TCP position \[m\] and rotation matrix.
 pub fn project_parts_trig(
     robot: &RobotModel,
     p_base_tcp_m: &Vector3<f64>,

@@ -77,7 +77,7 @@ pub struct RosArgs {
     pub params_files: Vec<PathBuf>,
     /// `--log-level` values (`LEVEL` or `logger:=LEVEL`).
     pub log_levels: Vec<String>,
-    /// Arguments outside `--ros-args` sections (without argv[0]).
+    /// Arguments outside `--ros-args` sections (without `argv[0]`).
     pub app_args: Vec<String>,
 }
 
@@ -129,7 +129,7 @@ pub fn parse_param_value(text: &str) -> serde_yaml::Value {
 }
 
 impl RosArgs {
-    /// Parses the arguments after argv[0].
+    /// Parses the arguments after `argv[0]`.
     pub fn parse<I, S>(args: I) -> Result<Self, ArgsError>
     where
         I: IntoIterator<Item = S>,

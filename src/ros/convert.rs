@@ -28,7 +28,7 @@ pub fn stamp_now() -> Time {
     }
 }
 
-/// A `builtin_interfaces/Duration` of `s` [s] (≥ 0; negatives clamp to 0).
+/// A `builtin_interfaces/Duration` of `s` \[s\] (≥ 0; negatives clamp to 0).
 pub fn duration_from_secs(s: f64) -> Duration {
     let s = s.max(0.0);
     let sec = s.floor();
@@ -162,7 +162,7 @@ impl JointMatcher {
         }
     }
 
-    /// The positions [rad] of the 7 joints in A1..A7 order, and the
+    /// The positions \[rad\] of the 7 joints in A1..A7 order, and the
     /// velocities if the message carries them for every joint.
     pub fn positions(
         &self,
@@ -197,7 +197,7 @@ impl JointMatcher {
     }
 }
 
-/// A `sensor_msgs/JointState` with names, positions [rad] and velocities [rad/s].
+/// A `sensor_msgs/JointState` with names, positions \[rad\] and velocities \[rad/s\].
 pub fn joint_state(names: &[String; 7], q: &[f64; 7], v: &[f64; 7]) -> JointState {
     JointState {
         header: header_now(""),
@@ -333,7 +333,7 @@ pub fn float64(x: f64) -> Float64 {
 
 /// The label of `null_space_profile`'s single dimension:
 /// `lambda_rad: start=<λ_0> step=<Δλ>`, so that sample k is at
-/// λ_k = start + k·step [rad].
+/// λ_k = start + k·step \[rad\].
 pub fn profile_label(start_rad: f64, step_rad: f64) -> String {
     format!("lambda_rad: start={start_rad:.9} step={step_rad:.9}")
 }
@@ -472,19 +472,19 @@ fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
     ColorRGBA { r, g, b, a }
 }
 
-/// Width [m] of the elbow-circle line.
+/// Width \[m\] of the elbow-circle line.
 const CIRCLE_WIDTH_M: f64 = 0.01;
-/// Width [m] of the arm's link line.
+/// Width \[m\] of the arm's link line.
 const ARM_WIDTH_M: f64 = 0.02;
-/// Width [m] of the shoulder–wrist axis line.
+/// Width \[m\] of the shoulder–wrist axis line.
 const AXIS_WIDTH_M: f64 = 0.006;
-/// Diameter [m] of the current-elbow sphere.
+/// Diameter \[m\] of the current-elbow sphere.
 const ELBOW_DIAMETER_M: f64 = 0.05;
-/// Diameter [m] of the optimum spheres.
+/// Diameter \[m\] of the optimum spheres.
 const OPTIMUM_DIAMETER_M: f64 = 0.04;
-/// Text height [m] of the label.
+/// Text height \[m\] of the label.
 const LABEL_HEIGHT_M: f64 = 0.04;
-/// Height [m] of the label above the current elbow.
+/// Height \[m\] of the label above the current elbow.
 const LABEL_OFFSET_M: f64 = 0.12;
 
 fn marker(f: &MarkerFrame, (ns, id): (&str, i32), type_: i32) -> Marker {
@@ -629,7 +629,7 @@ pub fn scene_marker_array(scene: &NullSpaceScene, f: &MarkerFrame) -> MarkerArra
 
 /// When there is no null space to draw (no valid target or profile): a
 /// `DELETEALL`, then only the arm's links `arm_m` (base, shoulder, elbow,
-/// wrist, flange [m], e.g. [`crate::viz::arm_points`]), the current elbow and
+/// wrist, flange \[m\], e.g. [`crate::viz::arm_points`]), the current elbow and
 /// the label.
 pub fn arm_marker_array(
     arm_m: &[nalgebra::Vector3<f64>; 5],

@@ -47,7 +47,7 @@ pub struct DemoOptions {
     /// Seconds to dwell at each waypoint.
     #[arg(long, default_value_t = 5.0)]
     pub dwell_s: f64,
-    /// Publish rate [Hz].
+    /// Publish rate \[Hz\].
     #[arg(long, default_value_t = 50.0)]
     pub rate_hz: f64,
     /// Passes through the sequence; 0 = until interrupted.
@@ -61,7 +61,7 @@ pub struct DemoOptions {
 /// One chosen waypoint.
 #[derive(Clone, Debug)]
 pub struct Waypoint {
-    /// The configuration it was made from [rad] (standard branch).
+    /// The configuration it was made from \[rad\] (standard branch).
     pub q_rad: Joints,
     /// Its TCP pose in the base frame.
     pub t_base_tcp: Isometry3<f64>,
@@ -75,7 +75,7 @@ pub struct Waypoint {
     pub n_end_peaks: usize,
 }
 
-/// The joint-limit margin the demo assumes (the node's default) [deg].
+/// The joint-limit margin the demo assumes (the node's default) \[deg\].
 pub const DEMO_MARGIN_DEG: f64 = 2.0;
 
 fn deg(v: [f64; 7]) -> Joints {

@@ -58,11 +58,11 @@ pub struct Header {
 /// `geometry_msgs/Point`: `float64 x, y, z`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Point {
-    /// x [m].
+    /// x \[m\].
     pub x: f64,
-    /// y [m].
+    /// y \[m\].
     pub y: f64,
-    /// z [m].
+    /// z \[m\].
     pub z: f64,
 }
 
@@ -105,7 +105,7 @@ pub struct Vector3 {
 /// `geometry_msgs/Pose`: `Point position`, `Quaternion orientation`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
-    /// Position [m].
+    /// Position \[m\].
     pub position: Point,
     /// Orientation.
     pub orientation: Quaternion,
@@ -129,9 +129,9 @@ pub struct JointState {
     pub header: Header,
     /// Joint names.
     pub name: Vec<String>,
-    /// Positions [rad].
+    /// Positions \[rad\].
     pub position: Vec<f64>,
-    /// Velocities [rad/s] (may be empty).
+    /// Velocities \[rad/s\] (may be empty).
     pub velocity: Vec<f64>,
     /// Efforts [N·m] (may be empty).
     pub effort: Vec<f64>,
@@ -180,9 +180,9 @@ message!(Float64MultiArray, "std_msgs", "Float64MultiArray");
 /// accelerations, effort`, `builtin_interfaces/Duration time_from_start`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointTrajectoryPoint {
-    /// Positions [rad].
+    /// Positions \[rad\].
     pub positions: Vec<f64>,
-    /// Velocities [rad/s].
+    /// Velocities \[rad/s\].
     pub velocities: Vec<f64>,
     /// Accelerations [rad/s²].
     pub accelerations: Vec<f64>,
@@ -315,7 +315,7 @@ pub struct Marker {
     pub action: i32,
     /// Pose of the marker in `header.frame_id`.
     pub pose: Pose,
-    /// Size [m]; meaning per type (line width in `x` for lines, text height
+    /// Size \[m\]; meaning per type (line width in `x` for lines, text height
     /// in `z` for text).
     pub scale: Vector3,
     /// Colour (of the whole marker unless `colors` is given).
@@ -324,7 +324,7 @@ pub struct Marker {
     pub lifetime: Duration,
     /// Re-transform into its frame every frame.
     pub frame_locked: bool,
-    /// Points of list and strip types [m], in the marker's pose.
+    /// Points of list and strip types \[m\], in the marker's pose.
     pub points: Vec<Point>,
     /// Per-point colours: empty or as many as `points`.
     pub colors: Vec<ColorRGBA>,

@@ -313,6 +313,23 @@ pub fn attach_rosout(node: &Node) {
         });
 }
 
+/// Resolves on SIGINT or SIGTERM (falls back to Ctrl-C alone if the
+/// handlers cannot be installed). Used by every binary's shutdown.
+pub async fn wait_for_signal() {
+    use tokio::signal::unix::{signal, SignalKind};
+    match (
+        signal(SignalKind::interrupt()),
+        signal(SignalKind::terminate()),
+    ) {
+        (Ok(mut i), Ok(mut t)) => {
+            tokio::select! { _ = i.recv() => {}, _ = t.recv() => {} }
+        }
+        _ => {
+            let _ = tokio::signal::ctrl_c().await;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -335,22 +352,5 @@ mod tests {
         );
         assert!(RosEnv::from_values(Some("300"), None).is_err());
         assert!(RosEnv::from_values(None, Some("bogus")).is_err());
-    }
-}
-
-/// Resolves on SIGINT or SIGTERM (falls back to Ctrl-C alone if the
-/// handlers cannot be installed). Used by every binary's shutdown.
-pub async fn wait_for_signal() {
-    use tokio::signal::unix::{signal, SignalKind};
-    match (
-        signal(SignalKind::interrupt()),
-        signal(SignalKind::terminate()),
-    ) {
-        (Ok(mut i), Ok(mut t)) => {
-            tokio::select! { _ = i.recv() => {}, _ = t.recv() => {} }
-        }
-        _ => {
-            let _ = tokio::signal::ctrl_c().await;
-        }
     }
 }

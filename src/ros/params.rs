@@ -35,12 +35,12 @@ pub trait ParamSchema:
     fn check(&self) -> Result<(), NodeConfigError>;
     /// Per parameter: description (with unit and range) and, for numbers,
     /// the range `(from, to)` advertised by `describe_parameters`.
-    const DOCS: &'static [(&'static str, &'static str, Option<(f64, f64)>)];
+    const DOCS: &'static [ParamDoc];
 }
 
 impl ParamSchema for NodeParams {
     const READ_ONLY: &'static [&'static str] = NodeParams::READ_ONLY;
-    const DOCS: &'static [(&'static str, &'static str, Option<(f64, f64)>)] = &[
+    const DOCS: &'static [ParamDoc] = &[
         ("robot", "robot preset name or YAML path", None),
         (
             "base_frame",
@@ -146,7 +146,7 @@ impl ParamSchema for NodeParams {
 
 impl ParamSchema for SimParams {
     const READ_ONLY: &'static [&'static str] = SimParams::READ_ONLY;
-    const DOCS: &'static [(&'static str, &'static str, Option<(f64, f64)>)] = &[
+    const DOCS: &'static [ParamDoc] = &[
         ("robot", "robot preset name or YAML path", None),
         ("home_deg", "start configuration A1..A7 [deg]", None),
         (
@@ -415,6 +415,10 @@ pub fn validate_change<T: ParamSchema>(
     t.check().map_err(|e| e.to_string())?;
     Ok(t)
 }
+
+/// One parameter's documentation: name, description (with unit and range)
+/// and the numeric range `(from, to)`, if any.
+pub type ParamDoc = (&'static str, &'static str, Option<(f64, f64)>);
 
 /// NodeOptions (rosout on; ros2-client's own parameter services off, as
 /// [`ParameterServices`] serves them) that declare every field of `shared`

@@ -144,20 +144,20 @@ fn finite7(q: &Joints) -> bool {
     q.iter().all(|v| v.is_finite())
 }
 
-/// The largest amount [rad] by which `q` exceeds the limits less `margin`.
+/// The largest amount \[rad\] by which `q` exceeds the limits less `margin`.
 pub fn limit_excess(robot: &RobotModel, q: &Joints, margin: f64) -> f64 {
     (0..7)
         .map(|i| q[i].abs() - (robot.limits.position_rad[i] - margin))
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// Tolerance [rad] on the joint limits at an interval end (the ends are the
+/// Tolerance \[rad\] on the joint limits at an interval end (the ends are the
 /// roots of the limit equations, computed in closed form).
 pub const END_TOL_RAD: f64 = 1e-7;
 /// The same at a shoulder or wrist singularity (see [`kinematics`]).
 pub const SINGULAR_END_TOL_RAD: f64 = 1e-5;
 
-/// Tolerance [rad] on q1/q3 (q5/q7) next to a singular shoulder (wrist):
+/// Tolerance \[rad\] on q1/q3 (q5/q7) next to a singular shoulder (wrist):
 /// from a rotation matrix with entries rounded to ε, q1 and q3 are separable
 /// only to about ε/|sin q2| (a fuzz input had |q6| = 2.5e-12, so 9e-5), and
 /// never better than [`SINGULAR_END_TOL_RAD`]. The interval end's λ itself
