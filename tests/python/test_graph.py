@@ -2,6 +2,7 @@
 diagnostics keys, and the parameter services (list, get, describe, set;
 read-only and out-of-range values rejected with a reason)."""
 
+import collections
 import math
 import time
 
@@ -145,18 +146,27 @@ PARAM_SERVICES = ["list_parameters", "get_parameters", "get_parameter_types", "s
                   "set_parameters_atomically", "describe_parameters"]
 
 
+def _request_readers_per_participant(probe, who, service):
+    """Readers of the service's DDS request topic, counted per participant
+    (the first 12 bytes of a GUID): a node killed by an earlier test module
+    may linger in the graph until its lease ends, but never inside the live
+    participant."""
+    infos = probe.node.get_subscriptions_info_by_topic(f"rq/{who}/{service}Request", no_mangle=True)
+    return collections.Counter(bytes(i.endpoint_gid[:12]) for i in infos)
+
+
 @pytest.mark.parametrize("who", ["armangle_node", "srs_sim"])
 def test_one_server_per_parameter_service(probe, stack, who):
     # Two servers on one service both answer and the client keeps the
     # first reply: ros2-client's built-in describe (no read-only flags)
     # once raced the node's own.
-    def counts():
-        c = {s: probe.node.count_services(f"/{who}/{s}") for s in PARAM_SERVICES}
-        return c if all(v >= 1 for v in c.values()) else None
-    wait_until(counts, 10, what=f"{who} parameter services in the graph")
+    def found():
+        c = {s: _request_readers_per_participant(probe, who, s) for s in PARAM_SERVICES}
+        return c if all(c.values()) else None
+    wait_until(found, 10, what=f"{who} parameter services in the graph")
     time.sleep(1.0)  # any second server is discovered by now too
-    c = {s: probe.node.count_services(f"/{who}/{s}") for s in PARAM_SERVICES}
-    assert all(v == 1 for v in c.values()), c
+    c = {s: dict(_request_readers_per_participant(probe, who, s)) for s in PARAM_SERVICES}
+    assert all(v == 1 for per in c.values() for v in per.values()), c
 
 
 def test_describe_marks_read_only(params):
