@@ -5,39 +5,49 @@
 //! `rt_thread::tests`; this runs the thread itself, under normal
 //! scheduling, so it holds without real-time privileges.)
 
+use armangle::control::handoff::CycleRecord;
+use armangle::control::rt_thread::RtHandles;
 use armangle::control::rt_thread::{spawn, RtOptions};
 use armangle::control::{SafetyParams, TuningParams};
 use armangle::kinematics::{RobotModel, SweepGrid};
 use std::sync::Arc;
 
-#[test]
-fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
-    const SLOW_CYCLE: u64 = 200;
-    const SLOW_NS: i64 = 5_500_000;
-    let period_ns = (SafetyParams::default().cycle_period_s * 1e9).round() as i64;
-    let mut h = spawn(
+/// The control thread for the iiwa 14 with default parameters, under
+/// normal scheduling (no privileges needed), with `opts`.
+fn start(opts: RtOptions) -> RtHandles {
+    spawn(
         Arc::new(RobotModel::kuka_iiwa14_r820()),
         SweepGrid::one_degree(),
         SafetyParams::default(),
         TuningParams::default(),
-        RtOptions {
-            fifo_priority: None,
-            lock_memory: false,
-            cpu: None,
-            cpu_latency_us: None,
-            deadline_spin_ns: 0,
-            inject_slow_cycle: Some((SLOW_CYCLE, SLOW_NS)),
-        },
+        opts,
     )
-    .expect("spawn");
+    .expect("spawn")
+}
+
+/// Every cycle record the running loop pushes during `ms` milliseconds.
+fn drain_for(h: &mut RtHandles, ms: u64) -> Vec<CycleRecord> {
     let mut recs = Vec::new();
-    let t_end = std::time::Instant::now() + std::time::Duration::from_millis(600);
+    let t_end = std::time::Instant::now() + std::time::Duration::from_millis(ms);
     while std::time::Instant::now() < t_end {
         while let Some(r) = h.io.pop_record() {
             recs.push(r);
         }
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
+    recs
+}
+
+#[test]
+fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
+    const SLOW_CYCLE: u64 = 200;
+    const SLOW_NS: i64 = 5_500_000;
+    let period_ns = (SafetyParams::default().cycle_period_s * 1e9).round() as i64;
+    let mut h = start(RtOptions {
+        inject_slow_cycle: Some((SLOW_CYCLE, SLOW_NS)),
+        ..RtOptions::default()
+    });
+    let recs = drain_for(&mut h, 600);
     let _ = h.stop_and_join();
     let i = recs
         .iter()
@@ -79,25 +89,11 @@ fn a_slow_cycle_is_counted_and_followed_by_no_catch_up_burst() {
 
 #[test]
 fn spinning_to_the_deadline_never_starts_a_cycle_early() {
-    let mut h = spawn(
-        Arc::new(RobotModel::kuka_iiwa14_r820()),
-        SweepGrid::one_degree(),
-        SafetyParams::default(),
-        TuningParams::default(),
-        RtOptions {
-            deadline_spin_ns: 300_000,
-            ..RtOptions::default()
-        },
-    )
-    .expect("spawn");
-    let mut recs = Vec::new();
-    let t_end = std::time::Instant::now() + std::time::Duration::from_millis(300);
-    while std::time::Instant::now() < t_end {
-        while let Some(r) = h.io.pop_record() {
-            recs.push(r);
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    let mut h = start(RtOptions {
+        deadline_spin_ns: 300_000,
+        ..RtOptions::default()
+    });
+    let recs = drain_for(&mut h, 300);
     let exit = h.stop_and_join().expect("join");
     assert!(recs.len() > 100, "{} cycles in 300 ms", recs.len());
     // the spin ends at the deadline, not when the early sleep does
