@@ -389,6 +389,86 @@ fn profile_is_mu_inside_the_intervals_and_nan_outside() {
     assert!(checked[0] > 10_000 && checked[1] > 10_000, "{checked:?}");
 }
 
+/// The maximum of μ on [a, b] by golden-section search.
+fn golden_max(c: &NullSpaceCoeffs, mut a: f64, mut b: f64) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    while b - a > 1e-12 {
+        let (x1, x2) = (b - g * (b - a), a + g * (b - a));
+        if c.mu_at(x1) < c.mu_at(x2) {
+            a = x1;
+        } else {
+            b = x2;
+        }
+    }
+    let x = 0.5 * (a + b);
+    (x, c.mu_at(x))
+}
+
+/// Interior peaks are refined to the local maximum: against a
+/// golden-section search between each peak's grid neighbours (in intervals
+/// cut by limits and on the full circle), the median error is at rounding
+/// level in μ and 1e-6 rad in λ, and 99 % are within 2e-6 in μ. (Sharp
+/// peaks near a singular wrist or shoulder make the tail; a bracket holding
+/// a second peak spoils a few references.) Two parabola steps, the earlier
+/// refinement, had a median error of 1.7e-11 in μ and 6.8e-6 rad in λ.
+#[test]
+fn interior_peaks_are_refined_to_the_local_maximum() {
+    let grid = SweepGrid::one_degree();
+    let step = grid.step_rad();
+    let mut out = SweepResult::default();
+    let (mut mu_err, mut lam_err) = (Vec::new(), Vec::new());
+    for robot in robots() {
+        let mut r = rng(33);
+        for i in 0..300 {
+            let p = random_reachable(&robot, &mut r);
+            let b = Branch::ALL[i % 8];
+            let set = if i % 3 == 0 {
+                AdmissibleSet::full_circle()
+            } else {
+                admissible_set(&robot, &p, b, MARGIN).unwrap()
+            };
+            let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+            sweep(&c, &set, &grid, &mut out);
+            for pk in out
+                .peaks()
+                .iter()
+                .filter(|pk| pk.kind == PeakKind::Interior)
+            {
+                let iv = set.intervals()[pk.interval as usize];
+                let (mut lo, mut hi) = (pk.lambda_rad - step, pk.lambda_rad + step);
+                if !iv.is_full_circle() {
+                    let off = iv.unwrap_into(pk.lambda_rad).unwrap() - pk.lambda_rad;
+                    lo = lo.max(iv.lo_rad - off);
+                    hi = hi.min(iv.hi_rad - off);
+                }
+                let (lam, mu) = golden_max(&c, lo, hi);
+                if lam - lo < 1e-9 || hi - lam < 1e-9 {
+                    continue; // no interior maximum of the bracket's own
+                }
+                mu_err.push((pk.mu - mu).abs() / mu);
+                lam_err.push(ang_err(pk.lambda_rad, lam));
+            }
+        }
+    }
+    assert!(
+        mu_err.len() > 500,
+        "{} interior peaks checked",
+        mu_err.len()
+    );
+    let q = |v: &mut Vec<f64>, f: f64| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * f) as usize]
+    };
+    let (mu50, mu99, lam50) = (
+        q(&mut mu_err, 0.5),
+        q(&mut mu_err, 0.99),
+        q(&mut lam_err, 0.5),
+    );
+    assert!(mu50 <= 1e-13, "median relative μ error {mu50:e}");
+    assert!(mu99 <= 2e-6, "99th-percentile relative μ error {mu99:e}");
+    assert!(lam50 <= 1e-6, "median λ error {lam50:e} rad");
+}
+
 #[test]
 fn refined_peak_moves_continuously_with_the_pose() {
     // A slowly moving pose: λ* must not jump in grid steps.

@@ -163,6 +163,11 @@ struct Scratch {
     mu_sq: [f64; FOUND_CAP],
 }
 
+/// Most successive-parabolic-interpolation steps for a peak without a
+/// quartic (next to an interval end); fewer once every such peak has
+/// converged.
+const SPI_STEPS: usize = 4;
+
 /// Most grid peaks held before refinement (interior ones plus up to two
 /// ends per interval; more are dropped, the lowest first).
 const FOUND_CAP: usize = 2 * MAX_PEAKS;
@@ -177,6 +182,12 @@ struct Found {
     wrap: bool,
     /// Still refining (the last parabola step moved).
     active: bool,
+    /// λ of the maximum of the quartic through five grid samples around
+    /// the peak ([`quartic_peak`]); NaN where the interval has no such five
+    /// (a neighbour is an interval end): two parabola steps refine instead.
+    quartic: f64,
+    /// μ evaluations made to refine it.
+    evals: u8,
     tri: [Sample; 3],
     best: Sample,
 }
@@ -187,6 +198,8 @@ impl Found {
         kind: PeakKind::Interior,
         wrap: false,
         active: false,
+        quartic: f64::NAN,
+        evals: 0,
         tri: [Sample::ZERO; 3],
         best: Sample::ZERO,
     };
@@ -363,8 +376,10 @@ impl Sample {
 }
 
 /// Sweeps μ over the admissible set on `grid`, writes the profile, finds every
-/// local maximum (interior ones refined by two steps of successive parabolic
-/// interpolation, so the chosen λ* moves continuously with the pose) and the
+/// local maximum (interior ones refined below the grid step, so the chosen
+/// λ* moves continuously with the pose: by one μ evaluation at the maximum
+/// of the quartic through five grid samples, or, next to an interval end,
+/// by up to four steps of successive parabolic interpolation) and the
 /// global maximum. Nothing outside the intervals is evaluated. Runs as
 /// AVX-512 or AVX2+FMA code when the CPU has it (detected at run time),
 /// else portable code, with the same results bit for bit (see
@@ -421,8 +436,8 @@ unsafe fn sweep_avx2(
 /// The sweep, calling the μ kernel of instruction set `ISA`. Three
 /// phases: the μ² of every bounded interval's ends (and midpoint, when no
 /// grid point falls inside) in one batch; per interval the profile and its
-/// grid peaks; the refinement of all interior peaks, each of its two steps
-/// one batch. Batching turns a dozen scalar sine/cosine + μ² evaluations
+/// grid peaks; the refinement of all interior peaks, each round one batch
+/// (usually one round). Batching turns a dozen scalar sine/cosine + μ² evaluations
 /// into a few vector ones.
 ///
 /// # Safety
@@ -481,23 +496,61 @@ unsafe fn sweep_isa<const ISA: u8>(
         // SAFETY: the caller's contract.
         unsafe { scan_interval::<ISA>(coeffs, iv, i as u8, ranges[i], e, grid, out, &mut nf) };
     }
-    // Phase 3: two steps of successive parabolic interpolation on every
-    // interior peak at once (see `refine_step`).
+    // Phase 3: every interior peak at once, one μ² evaluation each at its
+    // quartic maximum; a peak without one (next to an interval end) takes
+    // steps of successive parabolic interpolation instead (see
+    // `refine_vertex`), further rounds run only while such a peak moves.
+    // Each round is a latency-bound chain (sine/cosine, then μ²), so one
+    // round instead of two saves ~50 ns per pose.
     let sc = &mut out.scratch;
-    for _ in 0..2 {
+    let mut spi = false;
+    for j in 0..nf {
+        let f = &mut sc.found[j];
+        f.evals += f.active as u8;
+        sc.lam[j] = if f.active && f.quartic.is_finite() {
+            f.quartic
+        } else {
+            spi |= f.active;
+            refine_vertex(f)
+        };
+    }
+    // SAFETY: the caller's contract.
+    unsafe { mu2_many::<ISA>(coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]) };
+    for j in 0..nf {
+        let f = &mut sc.found[j];
+        if f.active && f.quartic.is_finite() {
+            if sc.mu_sq[j] > f.best.mu {
+                f.best = Sample {
+                    lambda: sc.lam[j],
+                    mu: sc.mu_sq[j],
+                };
+            }
+            f.active = false;
+        } else {
+            refine_update(f, sc.lam[j], sc.mu_sq[j]);
+        }
+    }
+    // More parabola steps while any such peak still moves (at most 4 in all).
+    let mut steps = 1;
+    while spi && steps < SPI_STEPS {
         for j in 0..nf {
-            sc.lam[j] = refine_vertex(&mut sc.found[j]);
+            let f = &mut sc.found[j];
+            f.evals += f.active as u8;
+            sc.lam[j] = refine_vertex(f);
         }
         // SAFETY: the caller's contract.
         unsafe { mu2_many::<ISA>(coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]) };
+        spi = false;
         for j in 0..nf {
             refine_update(&mut sc.found[j], sc.lam[j], sc.mu_sq[j]);
+            spi |= sc.found[j].active;
         }
+        steps += 1;
     }
     for j in 0..nf {
         let f = out.scratch.found[j];
         let (l, mu2) = if f.kind == PeakKind::Interior {
-            out.evaluations += 2;
+            out.evaluations += f.evals as u32;
             (f.best.lambda, f.best.mu)
         } else {
             (f.tri[1].lambda, f.tri[1].mu)
@@ -613,6 +666,12 @@ unsafe fn scan_interval<const ISA: u8>(
         for &i in &hits[..nh] {
             let lam = grid.lambda(i);
             let p = &out.profile_mu_sq;
+            let at = |d: usize| p[(i + n + d - 2) % n];
+            let quartic = if n >= 5 {
+                lam + step * quartic_peak([at(0), at(1), at(2), at(3), at(4)], 0)
+            } else {
+                f64::NAN
+            };
             let tri = [
                 Sample {
                     lambda: lam - step,
@@ -635,6 +694,8 @@ unsafe fn scan_interval<const ISA: u8>(
                     kind: PeakKind::Interior,
                     wrap: true,
                     active: true,
+                    quartic,
+                    evals: 0,
                     tri,
                     best: tri[1],
                 },
@@ -714,6 +775,17 @@ unsafe fn scan_interval<const ISA: u8>(
         note(m - 1, PeakKind::AtUpperEnd);
     }
     let mut tris = [[Sample::ZERO; 3]; PEAKS_PER_INTERVAL];
+    let mut quartics = [f64::NAN; PEAKS_PER_INTERVAL];
+    for (q, &(i, kind)) in quartics.iter_mut().zip(&hits[..nh]) {
+        // Samples 1..=m−2 are grid points one step apart: five of them
+        // around i (shifted inward near an end) if i's neighbours are.
+        if kind == PeakKind::Interior && i >= 2 && i + 3 <= m && m >= 7 {
+            let c = i.clamp(3, m - 4);
+            let s = i as i32 - c as i32;
+            let f = [v(c - 2), v(c - 1), v(c), v(c + 1), v(c + 2)];
+            *q = lam_at(c) + step * quartic_peak(f, s);
+        }
+    }
     for (t, &(i, kind)) in tris.iter_mut().zip(&hits[..nh]) {
         let smp = |j: usize| Sample {
             lambda: lam_at(j),
@@ -725,7 +797,7 @@ unsafe fn scan_interval<const ISA: u8>(
             [smp(i); 3]
         };
     }
-    for (t, &(_, kind)) in tris.iter().zip(&hits[..nh]) {
+    for ((t, &(_, kind)), &quartic) in tris.iter().zip(&hits[..nh]).zip(&quartics) {
         note_found(
             out,
             nf,
@@ -734,11 +806,48 @@ unsafe fn scan_interval<const ISA: u8>(
                 kind,
                 wrap: false,
                 active: kind == PeakKind::Interior,
+                quartic,
+                evals: 0,
                 tri: *t,
                 best: t[1],
             },
         );
     }
+}
+
+/// The maximum of the quartic through five samples `f` at t = −2..=2 (in
+/// grid steps) around a grid peak at t = `s` ∈ {−1, 0, 1} (f at s is above
+/// its left and not below its right neighbour), searched in [s − 1, s + 1]
+/// by Newton steps on the quartic's derivative from the parabola vertex of
+/// the three samples around s; NaN if the quartic is not concave there.
+/// Its error in λ is O(step⁴), so one μ evaluation at it refines a peak as
+/// far as two parabola steps, which need two evaluations in a row.
+#[inline(always)]
+fn quartic_peak(f: [f64; 5], s: i32) -> f64 {
+    let [fm2, fm1, f0, f1, f2] = f;
+    // p(t) = f0 + c1 t + c2 t² + c3 t³ + c4 t⁴ through t = −2..=2
+    let c1 = (fm2 - 8.0 * fm1 + 8.0 * f1 - f2) / 12.0;
+    let c2 = (-fm2 + 16.0 * fm1 - 30.0 * f0 + 16.0 * f1 - f2) / 24.0;
+    let c3 = (-fm2 + 2.0 * fm1 - 2.0 * f1 + f2) / 12.0;
+    let c4 = (fm2 - 4.0 * fm1 + 6.0 * f0 - 4.0 * f1 + f2) / 24.0;
+    let s = s.clamp(-1, 1);
+    let k = (s + 2) as usize; // index of the peak sample in f
+    let (a, b, c) = (f[k - 1], f[k], f[k + 1]);
+    let d2 = a - 2.0 * b + c;
+    if d2.is_nan() || d2 >= 0.0 {
+        return f64::NAN;
+    }
+    let (lo, hi) = (s as f64 - 1.0, s as f64 + 1.0);
+    let mut t = (s as f64 + 0.5 * (a - c) / d2).clamp(lo, hi);
+    for _ in 0..3 {
+        let g = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * 4.0 * c4));
+        let h = 2.0 * c2 + t * (6.0 * c3 + t * 12.0 * c4);
+        if h.is_nan() || h >= 0.0 {
+            return f64::NAN;
+        }
+        t = (t - g / h).clamp(lo, hi);
+    }
+    t
 }
 
 /// Vertex of the parabola through three points (λ ascending), clamped to
