@@ -331,6 +331,23 @@ fn sweep_global_maximum_matches_brute_force() {
     assert!(checked > 150);
 }
 
+/// Case `i` of a seeded series: a random reachable pose on branch i mod 8,
+/// with its admissible set, or the full circle every `full_every`-th case.
+fn random_case(
+    robot: &RobotModel,
+    r: &mut rand_chacha::ChaCha8Rng,
+    i: usize,
+    full_every: usize,
+) -> (AdmissibleSet, NullSpaceCoeffs) {
+    let p = random_reachable(robot, r);
+    let set = if i % full_every == 0 {
+        AdmissibleSet::full_circle()
+    } else {
+        admissible_set(robot, &p, Branch::ALL[i % 8], MARGIN).unwrap()
+    };
+    (set, NullSpaceCoeffs::new(robot, &p).unwrap())
+}
+
 /// The published profile: at every grid point, μ where λ_k lies strictly
 /// inside an interval (equal to the closed form evaluated there), NaN
 /// elsewhere, with one result buffer reused across poses, grids and
@@ -343,14 +360,7 @@ fn profile_is_mu_inside_the_intervals_and_nan_outside() {
         let mut r = rng(21);
         for i in 0..300 {
             let grid = SweepGrid::new([1.0f64, 0.25, 5.0][i % 3].to_radians()).unwrap();
-            let p = random_reachable(&robot, &mut r);
-            let b = Branch::ALL[i % 8];
-            let set = if i % 7 == 0 {
-                AdmissibleSet::full_circle()
-            } else {
-                admissible_set(&robot, &p, b, MARGIN).unwrap()
-            };
-            let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+            let (set, c) = random_case(&robot, &mut r, i, 7);
             sweep(&c, &set, &grid, &mut out);
             assert_eq!(out.n_grid, grid.len());
             for k in 0..grid.len() {
@@ -420,14 +430,7 @@ fn interior_peaks_are_refined_to_the_local_maximum() {
     for robot in robots() {
         let mut r = rng(33);
         for i in 0..300 {
-            let p = random_reachable(&robot, &mut r);
-            let b = Branch::ALL[i % 8];
-            let set = if i % 3 == 0 {
-                AdmissibleSet::full_circle()
-            } else {
-                admissible_set(&robot, &p, b, MARGIN).unwrap()
-            };
-            let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+            let (set, c) = random_case(&robot, &mut r, i, 3);
             sweep(&c, &set, &grid, &mut out);
             for pk in out
                 .peaks()
