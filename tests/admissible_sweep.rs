@@ -340,7 +340,7 @@ fn random_case(
     full_every: usize,
 ) -> (AdmissibleSet, NullSpaceCoeffs) {
     let p = random_reachable(robot, r);
-    let set = if i % full_every == 0 {
+    let set = if i.is_multiple_of(full_every) {
         AdmissibleSet::full_circle()
     } else {
         admissible_set(robot, &p, Branch::ALL[i % 8], MARGIN).unwrap()
