@@ -375,10 +375,7 @@ fn futex_wake(a: &AtomicU32) {
 
 #[cfg(target_os = "linux")]
 fn futex_wait_until(a: &AtomicU32, seen: u32, deadline_ns: i64) {
-    let ts = libc::timespec {
-        tv_sec: deadline_ns.div_euclid(1_000_000_000) as libc::time_t,
-        tv_nsec: deadline_ns.rem_euclid(1_000_000_000) as libc::c_long,
-    };
+    let ts = super::rt_thread::timespec_from_ns(deadline_ns);
     // FUTEX_WAIT_BITSET takes an absolute CLOCK_MONOTONIC timeout; it
     // returns at once (EAGAIN) if the value is no longer `seen`, and on a
     // signal (EINTR) or the timeout: the caller's loop re-checks.

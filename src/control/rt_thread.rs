@@ -91,13 +91,19 @@ pub fn lost_slots(
     }
 }
 
+/// `t_ns` [ns] as a `timespec` (seconds and nanoseconds, the latter in
+/// 0..1e9 also for negative times). Pure.
+pub(crate) fn timespec_from_ns(t_ns: i64) -> libc::timespec {
+    libc::timespec {
+        tv_sec: t_ns.div_euclid(1_000_000_000) as libc::time_t,
+        tv_nsec: t_ns.rem_euclid(1_000_000_000) as libc::c_long,
+    }
+}
+
 /// Sleeps until the absolute monotonic time `deadline_ns` (retrying on
 /// signals). No alloc.
 pub fn sleep_until_ns(deadline_ns: i64) {
-    let ts = libc::timespec {
-        tv_sec: (deadline_ns.div_euclid(1_000_000_000)) as libc::time_t,
-        tv_nsec: (deadline_ns.rem_euclid(1_000_000_000)) as libc::c_long,
-    };
+    let ts = timespec_from_ns(deadline_ns);
     loop {
         // SAFETY: ts is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
         let rc = unsafe {
