@@ -9,8 +9,15 @@
 //! Prints the per-step time distribution (p50 / p99 / max) and the ratio to
 //! the baseline, and the same step paced at 1 ms with a sleep in between,
 //! as in the node (run it with and without `/dev/cpu_dma_latency` held at
-//! 0 to see what the CPU's idle state costs the next step). The node's own figure (`bench_node.sh`) adds what a hot loop
-//! hides: wake-up on a cold cache, preemption, hand-offs.
+//! 0 to see what the CPU's idle state costs the next step). The node's own
+//! figure (`bench_node.sh`) adds what a hot loop hides: wake-up on a cold
+//! cache, preemption, hand-offs.
+//!
+//! Last, hostile input: a new target of a random kind (reachable, anywhere,
+//! out of reach, wrist on the base axis, stretched arm) every 1..20 cycles,
+//! run three times identically; the per-cycle least of the three is the
+//! step's own worst case, free of the interruptions that set a single run's
+//! maximum.
 //!
 //! Run: `cargo bench --bench controller`.
 
@@ -36,6 +43,8 @@ const SEGMENT_CYCLES: usize = 8000;
 const SEGMENTS: usize = 8;
 /// Cycles of the paced round (10 s at 1 ms).
 const PACED_CYCLES: usize = 10_000;
+/// Cycles of the hostile-input round.
+const HOSTILE_CYCLES: usize = 200_000;
 
 /// A seeded random configuration on the standard branch, well inside the limits.
 fn random_config(robot: &RobotModel, r: &mut rand_chacha::ChaCha8Rng) -> Joints {
@@ -80,6 +89,89 @@ fn cycle_input(k: usize, t: &Isometry3<f64>, arm: &mut SimArm) -> CycleInput {
             seq: k as u64,
         }),
     }
+}
+
+/// Kinds of hostile target in [`hostile_round`].
+const HOSTILE_KINDS: [&str; 5] = [
+    "reachable, random configuration",
+    "random position in a 3 m cube, random orientation",
+    "out of reach (5 m away)",
+    "wrist on the base axis",
+    "stretched arm",
+];
+
+/// A target of kind `kind` for [`hostile_round`].
+fn hostile_target(
+    robot: &RobotModel,
+    kind: usize,
+    r: &mut rand_chacha::ChaCha8Rng,
+) -> Isometry3<f64> {
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+    let rot = UnitQuaternion::from_euler_angles(
+        r.gen_range(-3.1..3.1),
+        r.gen_range(-1.5..1.5),
+        r.gen_range(-3.1..3.1),
+    );
+    match kind {
+        0 => fk(robot, &random_config(robot, r), 0.0).unwrap().t_base_tcp,
+        1 => Isometry3::from_parts(
+            Translation3::new(
+                r.gen_range(-1.5..1.5),
+                r.gen_range(-1.5..1.5),
+                r.gen_range(-0.5..2.5),
+            ),
+            rot,
+        ),
+        2 => Isometry3::from_parts(Translation3::new(5.0, 0.0, 0.5), rot),
+        3 => {
+            // the wrist straight above the shoulder: only z and the flange offset along the tool axis
+            let z = robot.d_bs_m + r.gen_range(0.3..0.75);
+            let t = Isometry3::from_parts(Translation3::new(0.0, 0.0, z), rot);
+            let w = t.rotation * Vector3::z() * robot.d_wt_m();
+            Isometry3::from_parts(Translation3::from(t.translation.vector + w), rot)
+        }
+        _ => {
+            let mut q = random_config(robot, r);
+            q[3] = 0.0;
+            fk(robot, &q, 0.0).unwrap().t_base_tcp
+        }
+    }
+}
+
+/// Hostile input, hot: every cycle a new target of a random kind (jumps
+/// anywhere, out of reach, singular), the arm following the commands. The
+/// step's worst case over it, per kind: the figure that bounds a cycle.
+fn hostile_round(robot: &RobotModel, grid: &SweepGrid, tuning: &TuningParams) -> Vec<(usize, u64)> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
+    let mut ctrl = Controller::new(robot, SafetyParams::default());
+    let mut arm = SimArm::new(robot, SimConfig::default());
+    let mut out = CycleOutput::default();
+    let mut times = Vec::with_capacity(HOSTILE_CYCLES);
+    let mut t = fk(robot, &SimConfig::default().home_rad, 0.0)
+        .unwrap()
+        .t_base_tcp;
+    let mut kind = 0;
+    for k in 0..HOSTILE_CYCLES {
+        // a new target every 1..20 cycles
+        if rng.gen_range(0..20) == 0 || k == 0 {
+            kind = rng.gen_range(0..HOSTILE_KINDS.len());
+            t = hostile_target(robot, kind, &mut rng);
+        }
+        let input = cycle_input(k, &t, &mut arm);
+        let t0 = Instant::now();
+        ctrl.step(robot, grid, tuning, black_box(&input), &mut out);
+        times.push((kind, t0.elapsed().as_nanos() as u64));
+        if let Some(q) = out.command_rad {
+            arm.command(&q);
+        }
+        arm.step(1e-3);
+    }
+    assert_eq!(
+        arm.violations().total(),
+        0,
+        "hostile input must not violate a limit"
+    );
+    times
 }
 
 fn quantile(sorted: &[u64], q: f64) -> u64 {
@@ -208,4 +300,50 @@ fn main() {
         "ratio step / kinematics at p50: {:.1} ×",
         f(&times, 0.5) / f(&base, 0.5)
     );
+    // Three identical runs (seeded input, injected clock: the same steps);
+    // per cycle the least of the three times: a cycle slow in all three is
+    // slow by its computation, one slow once was interrupted.
+    let runs: Vec<_> = (0..3)
+        .map(|_| hostile_round(&robot, &grid, &tuning))
+        .collect();
+    let hostile: Vec<(usize, u64)> = (0..runs[0].len())
+        .map(|i| (runs[0][i].0, runs.iter().map(|r| r[i].1).min().unwrap_or(0)))
+        .collect();
+    let mut all: Vec<u64> = hostile.iter().map(|h| h.1).collect();
+    all.sort_unstable();
+    let mut first: Vec<u64> = runs[0].iter().map(|h| h.1).collect();
+    first.sort_unstable();
+    println!(
+        "=== hostile input, {} cycles: a new target of a random kind every 1..20 cycles ===",
+        all.len()
+    );
+    println!(
+        "one run            p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs",
+        f(&first, 0.5),
+        f(&first, 0.99),
+        f(&first, 1.0)
+    );
+    println!(
+        "least of 3 runs    p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (the step's own worst case)",
+        f(&all, 0.5),
+        f(&all, 0.99),
+        f(&all, 1.0)
+    );
+    for (kind, name) in HOSTILE_KINDS.iter().enumerate() {
+        let mut v: Vec<u64> = hostile
+            .iter()
+            .filter(|h| h.0 == kind)
+            .map(|h| h.1)
+            .collect();
+        if v.is_empty() {
+            continue;
+        }
+        v.sort_unstable();
+        println!(
+            "  {name:<50} p50 {:7.2}   p99 {:7.2}   max {:8.2} µs",
+            f(&v, 0.5),
+            f(&v, 0.99),
+            f(&v, 1.0)
+        );
+    }
 }
