@@ -5,6 +5,10 @@
   1 mm away and time the first command on /forward_position_controller/commands
   that differs from the settled one (rclpy clock, both ends in this process);
 - the node's CPU use: utime + stime of its PID over the run (/proc);
+- the time the hypervisor took from this machine's CPUs over the run
+  (steal, /proc/stat): on a VM, time a vCPU was not running although the
+  guest wanted it to, which a guest thread sees as an unexplained stall
+  and even counts as its own CPU time;
 - the node's own cycle figures from /diagnostics (compute time, period error,
   overruns) at the end of the run.
 Prints one JSON object on stdout.
@@ -33,6 +37,15 @@ def cpu_ticks(pid):
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     return int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
+
+
+def steal_ticks():
+    """Steal time of all CPUs together (the 8th value of /proc/stat's cpu line)."""
+    with open("/proc/stat") as f:
+        for line in f:
+            if line.startswith("cpu "):
+                return int(line.split()[8])
+    return 0
 
 
 def thread_ticks(pid):
@@ -123,6 +136,7 @@ def main():
 
     settle(0.0, 30.0)  # first acquisition: the elbow may swing to its peak
     ticks0, wall0 = cpu_ticks(args.node_pid), time.monotonic()
+    steal0 = steal_ticks()
     threads0 = thread_ticks(args.node_pid)
     lat = []
     skipped = 0
@@ -141,6 +155,7 @@ def main():
         else:
             skipped += 1
     ticks1, wall1 = cpu_ticks(args.node_pid), time.monotonic()
+    steal1 = steal_ticks()
     threads1 = thread_ticks(args.node_pid)
     spin_for(1.5)
     hz = os.sysconf("SC_CLK_TCK")
@@ -153,6 +168,8 @@ def main():
         "latency_ms_max": float(np.max(lat_ms)) if len(lat) else math.nan,
         "node_cpu_percent_of_one_core": 100.0 * (ticks1 - ticks0) / hz / (wall1 - wall0),
         "window_s": wall1 - wall0,
+        "host_steal_ms": 1e3 * (steal1 - steal0) / hz,
+        "host_steal_percent_of_one_cpu": 100.0 * (steal1 - steal0) / hz / (wall1 - wall0),
         # where the CPU goes, per thread name (percent of one core)
         "node_cpu_percent_by_thread": {
             k: round(100.0 * (v - threads0.get(k, 0)) / hz / (wall1 - wall0), 2)
