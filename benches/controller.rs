@@ -161,10 +161,7 @@ fn hostile_round(robot: &RobotModel, grid: &SweepGrid, tuning: &TuningParams) ->
         let t0 = Instant::now();
         ctrl.step(robot, grid, tuning, black_box(&input), &mut out);
         times.push((kind, t0.elapsed().as_nanos() as u64));
-        if let Some(q) = out.command_rad {
-            arm.command(&q);
-        }
-        arm.step(1e-3);
+        follow(&mut arm, &out);
     }
     assert_eq!(
         arm.violations().total(),
@@ -172,6 +169,14 @@ fn hostile_round(robot: &RobotModel, grid: &SweepGrid, tuning: &TuningParams) ->
         "hostile input must not violate a limit"
     );
     times
+}
+
+/// The arm takes the cycle's command (if any) and moves on by one cycle.
+fn follow(arm: &mut SimArm, out: &CycleOutput) {
+    if let Some(q) = out.command_rad {
+        arm.command(&q);
+    }
+    arm.step(1e-3);
 }
 
 fn quantile(sorted: &[u64], q: f64) -> u64 {
@@ -202,10 +207,7 @@ fn main() {
                 times.push(dt);
             }
             tracking += usize::from(out.state == armangle::control::ControlState::Tracking);
-            if let Some(q) = out.command_rad {
-                arm.command(&q);
-            }
-            arm.step(1e-3);
+            follow(&mut arm, &out);
         }
         assert_eq!(
             arm.violations().total(),
@@ -233,10 +235,7 @@ fn main() {
             let t0 = Instant::now();
             ctrl.step(&robot, &grid, &tuning, black_box(&input), &mut out);
             paced.push(t0.elapsed().as_nanos() as u64);
-            if let Some(q) = out.command_rad {
-                arm.command(&q);
-            }
-            arm.step(1e-3);
+            follow(&mut arm, &out);
         }
     }
     paced.sort_unstable();
@@ -273,25 +272,26 @@ fn main() {
         times.len(),
         tracking
     );
-    println!(
-        "Controller::step   p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (node goal: p99 ≤ 20 µs incl. wake-up)",
-        f(&times, 0.5),
-        f(&times, 0.99),
-        f(&times, 1.0)
+    // one line of p50 / p99 / max of sorted step times
+    let row = |label: &str, v: &[u64], note: &str| {
+        println!(
+            "{label:<18} p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   {note}",
+            f(v, 0.5),
+            f(v, 0.99),
+            f(v, 1.0)
+        )
+    };
+    row(
+        "Controller::step",
+        &times,
+        "(node goal: p99 ≤ 20 µs incl. wake-up)",
     );
-    println!(
-        "paced at 1 ms      p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   ({} cycles, sleeping between steps)",
-        f(&paced, 0.5),
-        f(&paced, 0.99),
-        f(&paced, 1.0),
-        paced.len()
+    row(
+        "paced at 1 ms",
+        &paced,
+        &format!("({} cycles, sleeping between steps)", paced.len()),
     );
-    println!(
-        "kinematics cycle   p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (baseline)",
-        f(&base, 0.5),
-        f(&base, 0.99),
-        f(&base, 1.0)
-    );
+    row("kinematics cycle", &base, "(baseline)");
     println!(
         "rsruckig ran in {:.1} % of the cycles (the others passed the reference through)",
         100.0 * replans as f64 / times.len() as f64
@@ -317,18 +317,8 @@ fn main() {
         "=== hostile input, {} cycles: a new target of a random kind every 1..20 cycles ===",
         all.len()
     );
-    println!(
-        "one run            p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs",
-        f(&first, 0.5),
-        f(&first, 0.99),
-        f(&first, 1.0)
-    );
-    println!(
-        "least of 3 runs    p50 {:7.2} µs   p99 {:7.2} µs   max {:8.2} µs   (the step's own worst case)",
-        f(&all, 0.5),
-        f(&all, 0.99),
-        f(&all, 1.0)
-    );
+    row("one run", &first, "");
+    row("least of 3 runs", &all, "(the step's own worst case)");
     for (kind, name) in HOSTILE_KINDS.iter().enumerate() {
         let mut v: Vec<u64> = hostile
             .iter()
@@ -339,11 +329,6 @@ fn main() {
             continue;
         }
         v.sort_unstable();
-        println!(
-            "  {name:<50} p50 {:7.2}   p99 {:7.2}   max {:8.2} µs",
-            f(&v, 0.5),
-            f(&v, 0.99),
-            f(&v, 1.0)
-        );
+        row(&format!("  {name:<50}"), &v, "");
     }
 }
