@@ -138,9 +138,10 @@ fn hostile_target(
     }
 }
 
-/// Hostile input, hot: every cycle a new target of a random kind (jumps
-/// anywhere, out of reach, singular), the arm following the commands. The
-/// step's worst case over it, per kind: the figure that bounds a cycle.
+/// Hostile input, hot: every 1..20 cycles a new target of a random kind
+/// (jumps anywhere, out of reach, singular), the arm following the
+/// commands; returns each cycle's (kind of its target, step time \[ns\]).
+/// Panics if the arm sees a limit violation.
 fn hostile_round(robot: &RobotModel, grid: &SweepGrid, tuning: &TuningParams) -> Vec<(usize, u64)> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
     let mut ctrl = Controller::new(robot, SafetyParams::default());
