@@ -562,6 +562,11 @@ impl Loop {
         while !stop.load(Ordering::Relaxed) {
             let wake = wait_for_deadline(deadline, self.deadline_spin_ns);
             let cpu0 = thread_cpu_ns();
+            // The compute window starts after the CPU-clock read: that read
+            // is a real system call (no vDSO), 0.7 µs p50 / 3 µs p99 here
+            // right after the sleep, and it is instrumentation, not the
+            // cycle's work.
+            let start = now_ns();
             let period_error_ns = wake - deadline;
             let tuning: TuningParams;
             let input;
@@ -570,14 +575,14 @@ impl Loop {
                 .step(&self.robot, &self.grid, &tuning, &input, &mut self.out);
             if let Some((c, ns)) = self.inject_slow_cycle {
                 if c == self.cycle {
-                    while now_ns() < wake.saturating_add(ns) {
+                    while now_ns() < start.saturating_add(ns) {
                         core::hint::spin_loop();
                     }
                 }
             }
             let done = now_ns();
             let cpu_ns = thread_cpu_ns() - cpu0;
-            let compute_ns = done - wake;
+            let compute_ns = done - start;
             self.compute.record(compute_ns);
             self.compute_cpu.record(cpu_ns);
             self.period_error.record(period_error_ns);
