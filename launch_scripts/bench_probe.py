@@ -3,7 +3,12 @@
 
 - pose-in -> command-out latency: with the arm settled, publish a target
   1 mm away and time the first command on /forward_position_controller/commands
-  that differs from the settled one (rclpy clock, both ends in this process);
+  that differs from the settled one, both ends in this process. Two clocks
+  for the command's arrival: its reception stamp in rclpy's MessageInfo
+  (set by the DDS layer when the sample arrived, the figure reported as
+  latency_ms_*) and the time this Python callback ran (callback_latency_ms_*,
+  which adds this process's own queueing behind the other 999 commands a
+  second it receives);
 - the node's CPU use: utime + stime of its PID over the run (/proc);
 - the time the hypervisor took from this machine's CPUs over the run
   (steal, /proc/stat): on a VM, time a vCPU was not running although the
@@ -76,12 +81,14 @@ def main():
     state = {"cmd": None, "cmd_t": None, "q": None, "diag": None}
     changes = []
 
-    def on_cmd(msg):
+    def on_cmd(msg, info):
         now = time.monotonic()
         v = np.array(msg.data)
         prev = state["cmd"]
         if prev is not None and np.max(np.abs(v - prev)) > 1e-9:
-            changes.append(now)
+            # (callback time, DDS reception time [ns, system clock; 0 if the
+            # middleware does not stamp])
+            changes.append((now, info.get("received_timestamp", 0)))
         state["cmd"] = v
         state["cmd_t"] = now
 
@@ -130,7 +137,7 @@ def main():
         while time.monotonic() < end:
             pub.publish(target(dx))
             spin_for(0.05)
-            if not changes or time.monotonic() - changes[-1] > 0.15:
+            if not changes or time.monotonic() - changes[-1][0] > 0.15:
                 return True
         return False
 
@@ -139,6 +146,7 @@ def main():
     steal0 = steal_ticks()
     threads0 = thread_ticks(args.node_pid)
     lat = []
+    lat_rx = []
     skipped = 0
     for i in range(args.steps):
         here, there = (0.0, 0.001) if i % 2 == 0 else (0.001, 0.0)
@@ -146,12 +154,16 @@ def main():
             skipped += 1
             continue
         n0 = len(changes)
-        t0 = time.monotonic()
-        pub.publish(target(there))
+        m = target(there)
+        t0, t0_ns = time.monotonic(), time.time_ns()
+        pub.publish(m)
         while len(changes) == n0 and time.monotonic() < t0 + 0.1:
             rclpy.spin_once(node, timeout_sec=0.0005)
         if len(changes) > n0:
-            lat.append(changes[n0] - t0)
+            cb_t, rx_ns = changes[n0]
+            lat.append(cb_t - t0)
+            if rx_ns > 0:
+                lat_rx.append((rx_ns - t0_ns) * 1e-9)
         else:
             skipped += 1
     ticks1, wall1 = cpu_ticks(args.node_pid), time.monotonic()
@@ -159,13 +171,18 @@ def main():
     threads1 = thread_ticks(args.node_pid)
     spin_for(1.5)
     hz = os.sysconf("SC_CLK_TCK")
-    lat_ms = np.array(lat) * 1e3
+    def pct(xs, q):
+        return float(np.percentile(np.array(xs) * 1e3, q)) if len(xs) else math.nan
+
     out = {
-        "latency_samples": len(lat),
+        "latency_samples": len(lat_rx),
         "latency_skipped": skipped,
-        "latency_ms_p50": float(np.percentile(lat_ms, 50)) if len(lat) else math.nan,
-        "latency_ms_p99": float(np.percentile(lat_ms, 99)) if len(lat) else math.nan,
-        "latency_ms_max": float(np.max(lat_ms)) if len(lat) else math.nan,
+        "latency_ms_p50": pct(lat_rx, 50),
+        "latency_ms_p99": pct(lat_rx, 99),
+        "latency_ms_max": pct(lat_rx, 100),
+        "callback_latency_ms_p50": pct(lat, 50),
+        "callback_latency_ms_p99": pct(lat, 99),
+        "callback_latency_ms_max": pct(lat, 100),
         "node_cpu_percent_of_one_core": 100.0 * (ticks1 - ticks0) / hz / (wall1 - wall0),
         "window_s": wall1 - wall0,
         "host_steal_ms": 1e3 * (steal1 - steal0) / hz,
