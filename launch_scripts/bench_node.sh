@@ -5,23 +5,28 @@
 # node's CPU use at 1 kHz. Runs srs_sim + armangle_node in a private network
 # namespace while it probes --steps target steps (default 150, about 30 s).
 #
-#   launch_scripts/bench_node.sh [--steps N] [--no-build] [--node-arg ARG]...
+#   launch_scripts/bench_node.sh [--steps N] [--no-build] [--isolate-cpu] [--node-arg ARG]...
 #
 # --node-arg passes one more --ros-args argument to the node, e.g.
 # `--node-arg -p --node-arg cpu_dma_latency_us:=-1` for an A/B run.
+# --isolate-cpu runs the usual real-time layout: the control thread pinned
+# to the last CPU (cpu_affinity, which keeps the node's other threads off
+# it), srs_sim and the probe on the other CPUs (taskset).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 steps=150
 build=1
+isolate=0
 node_args=()
 orig_args=("$@")
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --steps) steps="$2"; shift 2 ;;
         --no-build) build=0; shift ;;
+        --isolate-cpu) isolate=1; shift ;;
         --node-arg) node_args+=("$2"); shift 2 ;;
-        -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
         *) die "unknown option $1" ;;
     esac
 done
@@ -30,7 +35,9 @@ if ! in_private_netns; then
     ensure_venv
     fwd=()
     for a in ${node_args[@]+"${node_args[@]}"}; do fwd+=(--node-arg "$a"); done
-    run_in_private_netns "$0" --no-build --steps "$steps" ${fwd[@]+"${fwd[@]}"}
+    iso=()
+    ((isolate)) && iso=(--isolate-cpu)
+    run_in_private_netns "$0" --no-build --steps "$steps" ${iso[@]+"${iso[@]}"} ${fwd[@]+"${fwd[@]}"}
     exit $?
 fi
 ensure_venv
@@ -38,12 +45,21 @@ ros_env
 logs="$ARMANGLE_ROOT/out/bench-logs"
 mkdir -p "$logs"
 install_cleanup_trap
-start_tracked srs_sim "$logs/srs_sim.log" "$ARMANGLE_BIN/srs_sim"
+others=()
+if ((isolate)); then
+    ncpu=$(nproc)
+    ((ncpu >= 2)) || die "--isolate-cpu needs at least 2 CPUs"
+    rt_cpu=$((ncpu - 1))
+    others=(taskset -c "0-$((rt_cpu - 1))")
+    node_args+=(-p "cpu_affinity:=$rt_cpu")
+    log "control thread on CPU $rt_cpu; srs_sim and the probe on CPUs 0-$((rt_cpu - 1))"
+fi
+start_tracked srs_sim "$logs/srs_sim.log" ${others[@]+"${others[@]}"} "$ARMANGLE_BIN/srs_sim"
 start_tracked armangle_node "$logs/armangle_node.log" "$ARMANGLE_BIN/armangle_node" \
     --ros-args --params-file "$ARMANGLE_ROOT/msg_config/armangle_node.params.yaml" \
     ${node_args[@]+"${node_args[@]}"}
 sleep 2
-"$ARMANGLE_PY" "$ARMANGLE_ROOT/launch_scripts/bench_probe.py" --node-pid "$(tracked_pid armangle_node)" --steps "$steps" \
+${others[@]+"${others[@]}"} "$ARMANGLE_PY" "$ARMANGLE_ROOT/launch_scripts/bench_probe.py" --node-pid "$(tracked_pid armangle_node)" --steps "$steps" \
     | tee "$logs/probe.json"
 cleanup_tracked
 sleep 0.5
