@@ -224,6 +224,8 @@ fn main() {
     // difference to the hot loop is what sleeping costs the step (cold
     // caches and TLB, a parked CPU), without DDS or the other threads.
     let mut paced = Vec::with_capacity(PACED_CYCLES);
+    // the paced times split by whether rsruckig planned in that cycle
+    let (mut paced_plan, mut paced_pass) = (Vec::new(), Vec::new());
     {
         let mut ctrl = Controller::new(&robot, SafetyParams::default());
         let mut arm = SimArm::new(&robot, SimConfig::default());
@@ -233,13 +235,22 @@ fn main() {
             sleep_until_ns(deadline);
             deadline += DT_NS;
             let input = cycle_input(k, t, &mut arm);
+            let plans0 = ctrl.stats().filter_replans;
             let t0 = Instant::now();
             ctrl.step(&robot, &grid, &tuning, black_box(&input), &mut out);
-            paced.push(t0.elapsed().as_nanos() as u64);
+            let dt = t0.elapsed().as_nanos() as u64;
+            paced.push(dt);
+            if ctrl.stats().filter_replans > plans0 {
+                paced_plan.push(dt);
+            } else {
+                paced_pass.push(dt);
+            }
             follow(&mut arm, &out);
         }
     }
     paced.sort_unstable();
+    paced_plan.sort_unstable();
+    paced_pass.sort_unstable();
 
     // Baseline: the kinematics cycle alone on the same targets.
     let mut res = SweepResult::default();
@@ -292,6 +303,20 @@ fn main() {
         &paced,
         &format!("({} cycles, sleeping between steps)", paced.len()),
     );
+    if !paced_plan.is_empty() {
+        row(
+            "  rsruckig planned",
+            &paced_plan,
+            &format!("({} cycles)", paced_plan.len()),
+        );
+    }
+    if !paced_pass.is_empty() {
+        row(
+            "  passed through",
+            &paced_pass,
+            &format!("({} cycles)", paced_pass.len()),
+        );
+    }
     row("kinematics cycle", &base, "(baseline)");
     println!(
         "rsruckig ran in {:.1} % of the cycles (the others passed the reference through)",
