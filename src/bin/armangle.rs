@@ -50,12 +50,47 @@ enum Cmd {
     ///
     /// Example: armangle placement --robot kuka_lwr4plus --box 0.4,0.4,0.3 --out placement.png
     Placement(PlacementArgs),
+    /// This machine's wake-up latency at the node's rate and real-time setup (a built-in
+    /// cyclictest): the floor under the node's period error.
+    ///
+    /// Example: armangle rt-latency --seconds 20 --cpu 1
+    RtLatency(RtLatencyArgs),
     /// Publish the built-in demo target sequence on /target_pose (ROS 2).
     ///
     /// Example: armangle demo-targets --ros-args -p robot:=kuka_iiwa14_r820
     #[cfg(feature = "ros")]
     #[command(disable_help_flag = true)]
     DemoTargets(DemoArgs),
+}
+
+#[derive(Args)]
+struct RtLatencyArgs {
+    /// How long to measure \[s\].
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Period \[µs\] (the node's cycle_period_s is 1000 µs).
+    #[arg(long, default_value_t = 1000)]
+    period_us: u32,
+    /// SCHED_FIFO priority, 1..=99; 0 = normal scheduling (the node's realtime_priority).
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(0..=99))]
+    priority: i32,
+    /// Pin the thread to this CPU (the node's cpu_affinity); default: not pinned.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Hold this /dev/cpu_dma_latency request \[µs\]; -1 = leave the system setting
+    /// (the node's cpu_dma_latency_us).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(i32).range(-1..=10000))]
+    cpu_dma_latency_us: i32,
+    /// Wake this long before each deadline and busy-wait to it \[µs\] (the node's deadline_spin_us).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=500))]
+    spin_us: u32,
+    /// Do not lock memory (mlockall), unlike the node's default lock_memory.
+    #[arg(long)]
+    no_mlock: bool,
+    /// Machine-readable JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
@@ -582,6 +617,7 @@ fn main() -> ExitCode {
         Cmd::Plot(PlotCmd::Path(a)) => cli_plot::plot_path(a),
         Cmd::Stats(a) => cli_plot::stats(a),
         Cmd::Placement(a) => cli_plot::placement(a),
+        Cmd::RtLatency(a) => rt_latency(a),
         #[cfg(feature = "ros")]
         Cmd::DemoTargets(d) => demo_targets(d.rest),
     };
@@ -592,6 +628,63 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `armangle rt-latency`: the node's wake-up loop with no work
+/// ([`measure_wake_latency`]), reported as period error.
+fn rt_latency(a: RtLatencyArgs) -> Result<(), String> {
+    use armangle::control::rt_thread::{measure_wake_latency, RtOptions};
+    if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
+        return Err(format!("--seconds {} must be in (0, 86400]", a.seconds));
+    }
+    if a.period_us == 0 {
+        return Err("--period-us must be positive".into());
+    }
+    let period_ns = i64::from(a.period_us) * 1000;
+    let cycles = ((a.seconds * 1e9 / period_ns as f64).round() as u64).max(1);
+    let opts = RtOptions {
+        fifo_priority: (a.priority > 0).then_some(a.priority),
+        lock_memory: !a.no_mlock,
+        cpu: a.cpu,
+        cpu_latency_us: (a.cpu_dma_latency_us >= 0).then_some(a.cpu_dma_latency_us),
+        deadline_spin_ns: i64::from(a.spin_us) * 1000,
+        inject_slow_cycle: None,
+    };
+    let t0 = std::time::Instant::now();
+    let w = measure_wake_latency(opts, period_ns, cycles).map_err(|e| e.to_string())?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let h = &w.lateness;
+    let us = |q: f64| h.quantile_ns(q) as f64 / 1e3;
+    let max_us = h.summary().max_ns as f64 / 1e3;
+    let warning = w.setup.warning();
+    if a.json {
+        let v = serde_json::json!({
+            "cycles": h.count(),
+            "wall_s": wall_s,
+            "wakeups_per_s": h.count() as f64 / wall_s,
+            "period_error_us_p50": us(0.5),
+            "period_error_us_p99": us(0.99),
+            "period_error_us_p99_9": us(0.999),
+            "period_error_us_max": max_us,
+            "early_wakes": w.early_wakes,
+            "setup_warning": warning,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{} wake-ups in {wall_s:.1} s ({:.1}/s); period error p50 {:.0} µs, p99 {:.0} µs, \
+             p99.9 {:.0} µs, max {max_us:.0} µs",
+            h.count(),
+            h.count() as f64 / wall_s,
+            us(0.5),
+            us(0.99),
+            us(0.999)
+        );
+        if !warning.is_empty() {
+            println!("setup: {warning}");
+        }
+    }
+    Ok(())
 }
 
 #[cfg(feature = "ros")]
