@@ -13,9 +13,10 @@
 # to the last CPU (cpu_affinity, which keeps the node's other threads off
 # it), srs_sim and the probe on the other CPUs (taskset).
 #
-# Before and after the node runs, `armangle rt-latency` measures the floor
-# under the node's period error: the same real-time setup and CPU, waking
-# every 1 ms with no work (20 s each); the last line compares the two.
+# Before and after the node runs, `armangle rt-latency` measures the
+# platform's baseline for the node's period error: the same real-time setup
+# and CPU, waking every 1 ms with no work (20 s each, on the otherwise idle
+# machine); the last line compares the two.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
@@ -58,10 +59,10 @@ if ((isolate)); then
     node_args+=(-p "cpu_affinity:=$rt_cpu")
     log "control thread on CPU $rt_cpu; srs_sim and the probe on CPUs 0-$((rt_cpu - 1))"
 fi
-floor=(--seconds 20 --json)
-((isolate)) && floor+=(--cpu "$rt_cpu")
-log "platform floor before the run: armangle rt-latency ${floor[*]}"
-"$ARMANGLE_BIN/armangle" rt-latency "${floor[@]}" | tee "$logs/floor_before.json" >&2
+baseline=(--seconds 20 --json)
+((isolate)) && baseline+=(--cpu "$rt_cpu")
+log "platform baseline before the run: armangle rt-latency ${baseline[*]}"
+"$ARMANGLE_BIN/armangle" rt-latency "${baseline[@]}" | tee "$logs/baseline_before.json" >&2
 start_tracked srs_sim "$logs/srs_sim.log" ${others[@]+"${others[@]}"} "$ARMANGLE_BIN/srs_sim"
 start_tracked armangle_node "$logs/armangle_node.log" "$ARMANGLE_BIN/armangle_node" \
     --ros-args --params-file "$ARMANGLE_ROOT/msg_config/armangle_node.params.yaml" \
@@ -73,16 +74,17 @@ cleanup_tracked
 sleep 0.5
 log "node exit summary:"
 grep -E "control thread stopped|realtime|SCHED" "$logs/armangle_node.log" >&2 || true
-log "platform floor after the run: armangle rt-latency ${floor[*]}"
-"$ARMANGLE_BIN/armangle" rt-latency "${floor[@]}" | tee "$logs/floor_after.json" >&2
+log "platform baseline after the run: armangle rt-latency ${baseline[*]}"
+"$ARMANGLE_BIN/armangle" rt-latency "${baseline[@]}" | tee "$logs/baseline_after.json" >&2
 "$ARMANGLE_PY" - "$logs" <<'PY' >&2
 import json, sys
 d = sys.argv[1]
 node = json.load(open(f"{d}/probe.json"))["diagnostics"] or {}
-fl = [json.load(open(f"{d}/floor_{w}.json")) for w in ("before", "after")]
+fl = [json.load(open(f"{d}/baseline_{w}.json")) for w in ("before", "after")]
 p99 = float(node.get("period_error_us_p99", "nan"))
 f99 = [f["period_error_us_p99"] for f in fl]
 print(f"period error p99: node {p99:.0f} us; bare wake-up loop {f99[0]:.0f} us before, {f99[1]:.0f} us after "
-      f"(node / worse floor = {p99 / max(f99):.2f}); p50 node {node.get('period_error_us_p50')} us, "
-      f"floor {fl[0]['period_error_us_p50']:.0f} / {fl[1]['period_error_us_p50']:.0f} us")
+      f"(node / worse baseline = {p99 / max(f99):.2f}); p99.9 node {node.get('period_error_us_p99_9')} us, baseline "
+      f"{fl[0]['period_error_us_p99_9']:.0f} / {fl[1]['period_error_us_p99_9']:.0f} us; p50 node {node.get('period_error_us_p50')} us, "
+      f"baseline {fl[0]['period_error_us_p50']:.0f} / {fl[1]['period_error_us_p50']:.0f} us")
 PY

@@ -379,7 +379,8 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
         print(f"commands beyond limits   {limit_cmds} (probe check: limits less margin)")
         print(f"velocity-limit jumps     {jumps} one-second windows with a step > v_max per cycle (probe check){'; first: ' + first_jump if first_jump else ''}")
         print(f"cycles                   {v.get('cycles')}, overruns {v.get('overruns')}, records dropped {v.get('records_dropped')}")
-        print(f"period error [us]        p50 {v.get('period_error_us_p50')}  p99 {v.get('period_error_us_p99')}  max {v.get('period_error_us_max')}")
+        print(f"period error [us]        p50 {v.get('period_error_us_p50')}  p99 {v.get('period_error_us_p99')}  "
+              f"p99.9 {v.get('period_error_us_p99_9')}  max {v.get('period_error_us_max')}")
         print(f"cycle compute [us]       p50 {v.get('cycle_compute_us_p50')}  p99 {v.get('cycle_compute_us_p99')}  max {v.get('cycle_compute_us_max')}")
         print("overruns per minute      " + " ".join(f"{m}:{int(n)}" for m, n in hist))
         print(f"node RSS [KiB]           start {rss0}, after warm-up {rss_warm}, end {rss1}, growth after warm-up {growth:+.0f} KiB")

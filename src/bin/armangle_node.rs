@@ -317,7 +317,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     stop_rt.store(true, Ordering::Relaxed);
     match rt_join.join() {
         Ok(exit) => info!(
-            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us (CPU time {}/{}/{} us), {} overruns, period slots lost {} to the platform and {} to own overruns, {} records dropped",
+            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us (CPU time {}/{}/{} us), period error p50/p99/p99.9/max {}/{}/{}/{} us, {} overruns, period slots lost {} to the platform and {} to own overruns, {} records dropped",
             exit.timing.cycles,
             exit.timing.compute.p50_ns / 1000,
             exit.timing.compute.p99_ns / 1000,
@@ -325,6 +325,10 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
             exit.timing.compute_cpu.p50_ns / 1000,
             exit.timing.compute_cpu.p99_ns / 1000,
             exit.timing.compute_cpu.max_ns / 1000,
+            exit.timing.period_error.p50_ns / 1000,
+            exit.timing.period_error.p99_ns / 1000,
+            exit.timing.period_error.p99_9_ns / 1000,
+            exit.timing.period_error.max_ns / 1000,
             exit.timing.overruns,
             exit.timing.slots_lost_platform,
             exit.timing.slots_lost_own,
@@ -710,6 +714,7 @@ fn io_loop(
                 ("cycle_cpu_us_max", us(timing.compute_cpu.max_ns)),
                 ("period_error_us_p50", us(timing.period_error.p50_ns)),
                 ("period_error_us_p99", us(timing.period_error.p99_ns)),
+                ("period_error_us_p99_9", us(timing.period_error.p99_9_ns)),
                 ("period_error_us_max", us(timing.period_error.max_ns)),
                 ("overruns", rec.overruns.to_string()),
                 // (from the record: consistent with `cycle` and

@@ -137,6 +137,8 @@ pub struct TimingSummary {
     pub p50_ns: i64,
     /// 99th percentile \[ns\] (1 µs resolution).
     pub p99_ns: i64,
+    /// 99.9th percentile \[ns\] (1 µs resolution).
+    pub p99_9_ns: i64,
     /// Maximum \[ns\] (exact).
     pub max_ns: i64,
 }

@@ -201,11 +201,12 @@ impl Histogram {
         self.max_ns
     }
 
-    /// p50, p99 and max.
+    /// p50, p99, p99.9 and max.
     pub fn summary(&self) -> TimingSummary {
         TimingSummary {
             p50_ns: self.quantile_ns(0.5),
             p99_ns: self.quantile_ns(0.99),
+            p99_9_ns: self.quantile_ns(0.999),
             max_ns: self.max_ns,
         }
     }
@@ -695,13 +696,16 @@ pub struct WakeLatency {
     pub early_wakes: u64,
 }
 
-/// The platform's floor under the node's period error: a thread set up as
-/// [`spawn`] sets up the control thread (`opts`: FIFO, mlockall, CPU, latency
-/// request, deadline spin) runs the same wake-up loop for `cycles` periods
-/// of `period_ns`, with no work, and records each wake-up's lateness
-/// (`wake − deadline`). This is what cyclictest measures; the node's period
-/// error cannot be better than it on the same machine and layout. Blocks
-/// for about `cycles · period_ns`. Allocates (before the loop only).
+/// The platform's wake-up latency, the baseline for the node's period
+/// error: a thread set up as [`spawn`] sets up the control thread (`opts`:
+/// FIFO, mlockall, CPU, latency request, deadline spin) runs the same
+/// wake-up loop for `cycles` periods of `period_ns`, with no work, and
+/// records each wake-up's lateness (`wake − deadline`), as cyclictest does.
+/// It is the platform's state at the time, not a strict bound: on a VM a
+/// busy guest can be served better than this loop alone (measured here:
+/// node p99 77 µs under load, this loop 186–216 µs before and after on the
+/// idle machine). Blocks for about `cycles · period_ns`. Allocates (before
+/// the loop only).
 pub fn measure_wake_latency(
     opts: RtOptions,
     period_ns: i64,
@@ -807,6 +811,14 @@ mod tests {
         assert_eq!(s.max_ns, 10_000_000);
         assert_eq!(s.p50_ns, 51_000);
         assert_eq!(s.p99_ns, 100_000);
+        // rank ceil(0.999 · 101) = 101: the outlier, in the last bin
+        assert_eq!(s.p99_9_ns, 2_048_000);
+        let mut g = Histogram::default();
+        for k in 0..2000 {
+            g.record(k * 1000 + 500);
+        }
+        // rank 1998 of 2000 samples, one per 1 µs bin
+        assert_eq!(g.summary().p99_9_ns, 1_998_000);
     }
 
     #[test]

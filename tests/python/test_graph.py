@@ -32,7 +32,7 @@ NODE_DIAG_KEYS = [
     "state", "hold_reason", "lambda_deg", "lambda_goal_deg", "mu", "mu_best_reachable", "mu_best_global",
     "lambda_best_global_deg", "branch", "intervals_deg", "switches",
     "cycle_compute_us_p50", "cycle_compute_us_p99", "cycle_compute_us_max",
-    "period_error_us_p50", "period_error_us_p99", "period_error_us_max", "overruns",
+    "period_error_us_p50", "period_error_us_p99", "period_error_us_p99_9", "period_error_us_max", "overruns",
     "commands_published", "records_dropped", "rejected_frame", "rejected_quaternion", "rejected_nonfinite",
     "rejected_joint_state", "targets_received", "realtime",
 ]
