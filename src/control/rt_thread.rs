@@ -697,9 +697,9 @@ pub struct WakeLatency {
 }
 
 /// The platform's wake-up latency, the baseline for the node's period
-/// error: a thread set up as [`spawn`] sets up the control thread (`opts`:
-/// FIFO, mlockall, CPU, latency request, deadline spin) runs the same
-/// wake-up loop for `cycles` periods of `period_ns`, with no work, and
+/// error: a thread, set up as [`spawn`] sets up the control thread (`opts`:
+/// FIFO, mlockall, CPU, latency request, deadline spin), runs the same
+/// wake-up loop for `cycles` periods of `period_ns` with no work and
 /// records each wake-up's lateness (`wake − deadline`), as cyclictest does.
 /// It is the platform's state at the time, not a strict bound: on a VM a
 /// busy guest can be served better than this loop alone (measured here:
