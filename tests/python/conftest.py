@@ -33,7 +33,7 @@ STARTUP_TIMEOUT_S = 20.0
 
 
 def pytest_configure(config):
-    missing = [b for b in ("armangle_node", "srs_sim") if not (BIN / b).is_file()]
+    missing = [b for b in ("armangle_node", "srs_sim", "armangle") if not (BIN / b).is_file()]
     if missing:
         raise pytest.UsageError(f"missing binaries {missing} in {BIN}: run cargo build --release --bins")
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":

@@ -1,17 +1,16 @@
 """Rate: at least 99% of 1000 commands/s arrive, over 10 s, counted at the
 receiver, by the node's own commands_published and cycles counters, and
 against the platform's own 1 kHz baseline measured alongside
-(rt_baseline.py); the node's cycle timing statistics are reported."""
+(`armangle rt-latency`); the node's cycle timing statistics are reported."""
 
 import json
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 import poses
+from rosprobe import BIN
 
 WINDOW_S = 10.0
 REQUIRED = 0.99  # of 1000 commands/s (issue #3)
@@ -24,8 +23,9 @@ REQUIRED = 0.99  # of 1000 commands/s (issue #3)
 # `slots_lost_platform`; slots its own work overran are `slots_lost_own`.
 # The requirement is judged on the slots the platform left to the node:
 # >= 99 % of them must produce a command that arrives here. The bare
-# sleeper (rt_baseline.py) runs alongside as an independent cross-check.
-BASELINE = Path(__file__).with_name("rt_baseline.py")
+# sleeper (`armangle rt-latency`: the node's own wake-up loop and real-time
+# setup, with no work) runs alongside as an independent cross-check.
+BASELINE = [str(BIN / "armangle"), "rt-latency", "--json", "--seconds", str(WINDOW_S + 0.5)]
 # The node's thread may not be treated much worse than the bare sleeper.
 BASELINE_RATIO_MIN = 0.9
 MAX_GAP_S = 0.5  # the node sends nothing while joint states are stale
@@ -37,8 +37,7 @@ def test_commands_arrive_at_1khz(probe, stack):
     d0 = probe.next_diag()
     # One window for every count: from one node diagnostics message to the
     # one >= WINDOW_S later (1 Hz); the baseline runs over the same span.
-    base = subprocess.Popen([sys.executable, str(BASELINE), str(WINDOW_S + 0.5), "80"],
-                            stdout=subprocess.PIPE, text=True)
+    base = subprocess.Popen(BASELINE, stdout=subprocess.PIPE, text=True)
     time.sleep(WINDOW_S)
     d1 = probe.next_diag()
     out, _ = base.communicate(timeout=30)
@@ -54,8 +53,9 @@ def test_commands_arrive_at_1khz(probe, stack):
     print(f"over {span:.2f} s: {slots:.0f} slots, {lost_platform:.0f} lost to the platform, {lost_own:.0f} to own "
           f"overruns; {cycles:.0f} cycles run, {pub:.0f} commands published, {n} received = "
           f"{100*n/available:.2f} % of the slots available ({n/span:.1f}/s); platform baseline "
-          f"{baseline['rate_hz']:.1f} wake-ups/s (late p50/p99/max {baseline['late_us_p50']:.0f}/"
-          f"{baseline['late_us_p99']:.0f}/{baseline['late_us_max']:.0f} us, fifo {baseline['fifo']}); node compute "
+          f"{baseline['wakeups_per_s']:.1f} wake-ups/s (late p50/p99/max {baseline['period_error_us_p50']:.0f}/"
+          f"{baseline['period_error_us_p99']:.0f}/{baseline['period_error_us_max']:.0f} us, setup warning "
+          f"'{baseline['setup_warning']}'); node compute "
           f"wall p50/p99/max {d1.values.get('cycle_compute_us_p50')}/{d1.values.get('cycle_compute_us_p99')}/"
           f"{d1.values.get('cycle_compute_us_max')} us, CPU {d1.values.get('cycle_cpu_us_p50')}/"
           f"{d1.values.get('cycle_cpu_us_p99')}/{d1.values.get('cycle_cpu_us_max')} us; period error p99/max "
@@ -66,8 +66,8 @@ def test_commands_arrive_at_1khz(probe, stack):
     assert pub >= REQUIRED * cycles, f"the node published {pub:.0f} commands in {cycles:.0f} cycles"
     assert n >= REQUIRED * available, (f"{n} commands arrived in {available:.0f} slots the platform left "
                                        f"({100*n/available:.2f} %)")
-    assert cycles / span >= BASELINE_RATIO_MIN * baseline["rate_hz"], (
-        f"the node ran {cycles/span:.1f} cycles/s; a bare 1 kHz sleeper got {baseline['rate_hz']:.1f}/s alongside")
+    assert cycles / span >= BASELINE_RATIO_MIN * baseline["wakeups_per_s"], (
+        f"the node ran {cycles/span:.1f} cycles/s; a bare 1 kHz sleeper got {baseline['wakeups_per_s']:.1f}/s alongside")
     # Gaps: no long silence at the receiver.
     ts = np.array([t for t, _ in probe.commands.since(t0, t1)])
     gap = float(np.diff(ts).max())
