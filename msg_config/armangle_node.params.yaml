@@ -20,6 +20,7 @@
     cpu_affinity: -1                 # pin the control thread to this CPU (the node's other threads keep off it), -1 = no pinning (read-only)
     cpu_dma_latency_us: 0            # hold /dev/cpu_dma_latency at this [us] while running, -1 = leave it (read-only)
     deadline_spin_us: 0              # wake this long [us] before each deadline and busy-wait to it, 0 = sleep to it (read-only)
+    cache_warm_up: false             # in that spin, run the step once on a shadow controller so the real one finds warm caches; needs deadline_spin_us > 0 (read-only)
     telemetry_rate_hz: 100.0         # ~/arm_angle, ~/manipulability [Hz] (read-only)
     profile_rate_hz: 10.0            # ~/null_space_profile [Hz] (read-only)
     diagnostics_rate_hz: 1.0         # /diagnostics [Hz] (read-only)

@@ -108,3 +108,53 @@ fn spinning_to_the_deadline_never_starts_a_cycle_early() {
     assert_eq!(span as usize, recs.len(), "records are consecutive");
     assert!(exit.timing.cycles >= recs.len() as u64);
 }
+
+#[test]
+fn cache_warm_up_runs_before_every_cycle_and_leaves_the_cycles_on_time() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let mut h = start(RtOptions {
+        deadline_spin_ns: 300_000,
+        cache_warm_up: true,
+        ..RtOptions::default()
+    });
+    // a tracking controller, so that the warm-up runs the whole step
+    let q0 = armangle::kinematics::Joints::from([0.1, 0.5, -0.2, -1.2, 0.3, 0.8, 0.0]);
+    let mut q1 = q0;
+    q1[0] += 0.05;
+    q1[3] += 0.05;
+    let now_ns = armangle::control::rt_thread::now_ns;
+    h.io.set_target(Some(armangle::control::TargetSample {
+        t_base_tcp: armangle::kinematics::reference::chain(&robot, &q1).t_base_tcp,
+        received_ns: now_ns(),
+        seq: 1,
+    }));
+    // fresh joint states (the measured arm at its start), as srs_sim would send
+    let mut recs = Vec::new();
+    for seq in 1..=60 {
+        h.io.set_joints(Some(armangle::control::JointSample {
+            q_rad: q0,
+            received_ns: now_ns(),
+            seq,
+        }));
+        recs.extend(drain_for(&mut h, 5));
+    }
+    let exit = h.stop_and_join().expect("join");
+    assert!(recs.len() > 100, "{} cycles in 300 ms", recs.len());
+    let t = exit.timing;
+    assert_eq!(t.warm_ups, t.cycles, "one warm-up step before every cycle");
+    assert!(
+        recs.iter().all(|r| r.period_error_ns >= 0),
+        "a cycle began before its deadline"
+    );
+    let span = recs.last().unwrap().cycle - recs[0].cycle + 1;
+    assert_eq!(span as usize, recs.len(), "records are consecutive");
+    // the real controller, not the shadow, produced the commands: it tracks
+    let last = recs.last().unwrap().output;
+    assert_eq!(
+        last.state,
+        armangle::control::ControlState::Tracking,
+        "{:?}",
+        last.state
+    );
+    assert!(last.command_rad.is_some());
+}

@@ -648,6 +648,7 @@ fn rt_latency(a: RtLatencyArgs) -> Result<(), String> {
         cpu: a.cpu,
         cpu_latency_us: (a.cpu_dma_latency_us >= 0).then_some(a.cpu_dma_latency_us),
         deadline_spin_ns: i64::from(a.spin_us) * 1000,
+        cache_warm_up: false,
         inject_slow_cycle: None,
     };
     let t0 = std::time::Instant::now();

@@ -149,6 +149,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         cpu: settings.cpu_affinity,
         cpu_latency_us: settings.cpu_dma_latency_us,
         deadline_spin_ns: settings.deadline_spin_ns,
+        cache_warm_up: settings.cache_warm_up,
         inject_slow_cycle: None,
     };
     let rt = rt_thread::spawn(
@@ -317,7 +318,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     stop_rt.store(true, Ordering::Relaxed);
     match rt_join.join() {
         Ok(exit) => info!(
-            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us (CPU time {}/{}/{} us), period error p50/p99/p99.9/max {}/{}/{}/{} us, {} overruns, period slots lost {} to the platform and {} to own overruns, {} records dropped",
+            "control thread stopped after {} cycles: compute p50/p99/max {}/{}/{} us (CPU time {}/{}/{} us), period error p50/p99/p99.9/max {}/{}/{}/{} us, {} overruns, period slots lost {} to the platform and {} to own overruns, {} records dropped, {} warm-ups ({} late)",
             exit.timing.cycles,
             exit.timing.compute.p50_ns / 1000,
             exit.timing.compute.p99_ns / 1000,
@@ -332,7 +333,9 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
             exit.timing.overruns,
             exit.timing.slots_lost_platform,
             exit.timing.slots_lost_own,
-            exit.timing.dropped_records
+            exit.timing.dropped_records,
+            exit.timing.warm_ups,
+            exit.timing.warm_ups_late
         ),
         Err(_) => error!("control thread panicked"),
     }
@@ -389,6 +392,9 @@ fn realtime_text(s: &RtSetupReport, settings: &NodeSettings) -> String {
             "spins {} us before each deadline",
             settings.deadline_spin_ns / 1000
         ));
+    }
+    if settings.cache_warm_up {
+        parts.push("warm-up step in the spin".into());
     }
     parts.join(", ")
 }

@@ -145,6 +145,12 @@ pub struct NodeParams {
     /// busy-waits to it, [0, 500]: hides that much wake-up latency for as
     /// much CPU time per cycle. Read-only. Default 0 (sleep to the deadline).
     pub deadline_spin_us: i64,
+    /// In the deadline spin, run the control step once on a shadow
+    /// controller with the latest inputs (output discarded), so that the
+    /// real step finds code and data in the caches; needs
+    /// `deadline_spin_us` > 0, at least the step's cold time (~20 µs here).
+    /// Costs one more step of CPU time per cycle. Read-only. Default false.
+    pub cache_warm_up: bool,
     /// Rate of `~/arm_angle` and `~/manipulability` \[Hz\], (0, 1000].
     /// Read-only. Default 100.
     pub telemetry_rate_hz: f64,
@@ -176,6 +182,7 @@ impl Default for NodeParams {
             cpu_affinity: -1,
             cpu_dma_latency_us: 0,
             deadline_spin_us: 0,
+            cache_warm_up: false,
             telemetry_rate_hz: 100.0,
             profile_rate_hz: 10.0,
             diagnostics_rate_hz: 1.0,
@@ -209,6 +216,8 @@ pub struct NodeSettings {
     pub cpu_dma_latency_us: Option<i32>,
     /// Busy-wait before each deadline \[ns\].
     pub deadline_spin_ns: i64,
+    /// Warm-up step in the deadline spin.
+    pub cache_warm_up: bool,
     /// Telemetry, profile and diagnostics rates \[Hz\].
     pub telemetry_rate_hz: f64,
     /// Null-space profile rate \[Hz\].
@@ -233,6 +242,7 @@ impl NodeParams {
         "cpu_affinity",
         "cpu_dma_latency_us",
         "deadline_spin_us",
+        "cache_warm_up",
         "telemetry_rate_hz",
         "profile_rate_hz",
         "diagnostics_rate_hz",
@@ -330,6 +340,13 @@ impl NodeParams {
             500,
             "[0, 500]",
         )?;
+        if self.cache_warm_up && self.deadline_spin_us == 0 {
+            return Err(NodeConfigError::Invalid {
+                name: "cache_warm_up",
+                what: "needs deadline_spin_us > 0: the warm-up step runs in the deadline spin"
+                    .into(),
+            });
+        }
         positive(
             "telemetry_rate_hz",
             self.telemetry_rate_hz,
@@ -389,6 +406,7 @@ impl NodeParams {
                 .ok()
                 .filter(|&us| us >= 0),
             deadline_spin_ns: self.deadline_spin_us * 1000,
+            cache_warm_up: self.cache_warm_up,
             telemetry_rate_hz: self.telemetry_rate_hz,
             profile_rate_hz: self.profile_rate_hz,
             diagnostics_rate_hz: self.diagnostics_rate_hz,
@@ -569,6 +587,24 @@ mod tests {
             p.check().unwrap_err().to_string(),
             "hysteresis_ratio = 2 out of range [0, 1]"
         );
+    }
+
+    #[test]
+    fn cache_warm_up_needs_a_deadline_spin() {
+        let p = NodeParams {
+            cache_warm_up: true,
+            ..Default::default()
+        };
+        let e = p.check().unwrap_err().to_string();
+        assert!(
+            e.contains("cache_warm_up") && e.contains("deadline_spin_us"),
+            "{e}"
+        );
+        let ok = NodeParams {
+            deadline_spin_us: 50,
+            ..p
+        };
+        assert!(ok.validate().unwrap().cache_warm_up);
     }
 
     #[test]

@@ -171,6 +171,11 @@ pub struct TimingStats {
     pub clamped_cycles: u64,
     /// Cycles in which the jerk-limited filter fell back.
     pub filter_fallbacks: u64,
+    /// Cache warm-up steps run ([`super::rt_thread::RtOptions::cache_warm_up`]).
+    pub warm_ups: u64,
+    /// Of those, warm-ups that ended after their deadline (and so delayed
+    /// the cycle): the deadline spin is too short for a cold step.
+    pub warm_ups_late: u64,
 }
 
 /// The ROS side's ends: writers of the inputs, readers of the outputs.

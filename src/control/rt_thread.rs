@@ -234,6 +234,15 @@ pub struct RtOptions {
     /// sleep to the deadline): the sleep's wake-up latency, up to this
     /// much, no longer delays the cycle; costs as much CPU time per cycle.
     pub deadline_spin_ns: i64,
+    /// Cache warm-up (needs `deadline_spin_ns` > 0): right after waking,
+    /// before spinning to the deadline, run the step once on a shadow
+    /// controller with the latest inputs, output discarded, so that the
+    /// real step finds its code and data in the caches and TLBs. Sleeping
+    /// leaves them cold on a VM (the host reuses the idle core): here it
+    /// cut the step from 14 to 9 µs p50. Costs one more step of CPU time
+    /// per cycle; a warm-up that ends after the deadline delays that cycle
+    /// (counted in [`TimingStats::warm_ups_late`]).
+    pub cache_warm_up: bool,
     /// Fault injection (tests, `faults.sh`): `(cycle, ns)` makes that cycle
     /// busy-wait `ns` after its step, an overrun on purpose. `None` in
     /// production.
@@ -535,6 +544,12 @@ struct Loop {
     inject_slow_cycle: Option<(u64, i64)>,
     deadline_spin_ns: i64,
     doorbell: Arc<Doorbell>,
+    /// The warm-up's controller and output ([`RtOptions::cache_warm_up`]):
+    /// a second instance fed the same inputs, so it runs the same code
+    /// paths on the same shared data (robot, grid).
+    shadow: Option<Box<(Controller, CycleOutput)>>,
+    warm_ups: u64,
+    warm_ups_late: u64,
 }
 
 impl Loop {
@@ -551,7 +566,32 @@ impl Loop {
             slots_lost_own: self.slots_lost_own,
             clamped_cycles: st.clamped_cycles,
             filter_fallbacks: st.filter_fallbacks,
+            warm_ups: self.warm_ups,
+            warm_ups_late: self.warm_ups_late,
         }
+    }
+
+    /// Waits for `deadline_ns` as [`wait_for_deadline`] does, running the
+    /// warm-up step (if enabled) between the wake-up and the spin; returns
+    /// the time the cycle goes on. No alloc.
+    fn wait_and_warm_up(&mut self, deadline_ns: i64) -> i64 {
+        let spin_ns = self.deadline_spin_ns;
+        let Some(sh) = self.shadow.as_mut().filter(|_| spin_ns > 0) else {
+            return wait_for_deadline(deadline_ns, spin_ns);
+        };
+        sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
+        let (input, tuning) = self.rt.read_inputs(now_ns());
+        sh.0.step(&self.robot, &self.grid, &tuning, &input, &mut sh.1);
+        self.warm_ups += 1;
+        let mut t = now_ns();
+        if t > deadline_ns {
+            self.warm_ups_late += 1;
+        }
+        while t < deadline_ns {
+            core::hint::spin_loop();
+            t = now_ns();
+        }
+        t
     }
 
     fn run(&mut self, stop: &AtomicBool) {
@@ -561,7 +601,7 @@ impl Loop {
             .max(1.0) as u64;
         let mut deadline = now_ns().saturating_add(period_ns);
         while !stop.load(Ordering::Relaxed) {
-            let wake = wait_for_deadline(deadline, self.deadline_spin_ns);
+            let wake = self.wait_and_warm_up(deadline);
             let cpu0 = thread_cpu_ns();
             // The compute window starts after the CPU-clock read: that read
             // is a real system call (no vDSO), 0.7 µs p50 / 3 µs p99 here
@@ -647,6 +687,9 @@ pub fn spawn(
             // the latency request lasts as long as the loop (dropped below)
             let (setup, latency_request) = apply_setup(&opts);
             let ctrl = Controller::new(&robot, safety);
+            let shadow = opts
+                .cache_warm_up
+                .then(|| Box::new((Controller::new(&robot, safety), CycleOutput::default())));
             let safety = *ctrl.safety();
             let mut lp = Box::new(Loop {
                 robot,
@@ -665,6 +708,9 @@ pub fn spawn(
                 inject_slow_cycle: opts.inject_slow_cycle,
                 deadline_spin_ns: opts.deadline_spin_ns.max(0),
                 doorbell: doorbell_rt,
+                shadow,
+                warm_ups: 0,
+                warm_ups_late: 0,
             });
             prefault_stack();
             let _ = tx.send(setup);
@@ -843,6 +889,7 @@ mod tests {
                 cpu: None,
                 cpu_latency_us: Some(0),
                 deadline_spin_ns: 0,
+                cache_warm_up: false,
                 inject_slow_cycle: None,
             },
         )

@@ -615,17 +615,18 @@ impl JointFunctions {
     #[inline(always)]
     fn events(&self, out: &mut [Event; MAX_EVENTS]) -> usize {
         let mut n = 0;
-        let mut push = |c: f64, s: f64, bound: JointBound| {
-            if n < MAX_EVENTS {
-                out[n] = Event {
-                    lam: 0.0,
-                    c,
-                    s,
-                    bound,
-                    singular: false,
-                };
-                n += 1;
-            }
+        // Branch-free: each root is written, and kept only if it passes its
+        // tests, which go either way from pose to pose (a branch on them
+        // mispredicts). At most 20 roots: out[n] is always in bounds.
+        let mut push = |keep: bool, c: f64, s: f64, bound: JointBound| {
+            out[n.min(MAX_EVENTS - 1)] = Event {
+                lam: 0.0,
+                c,
+                s,
+                bound,
+                singular: false,
+            };
+            n += keep as usize;
         };
         for j in &self.atan {
             if self.unlimited[j.joint as usize - 1] {
@@ -642,19 +643,19 @@ impl JointFunctions {
                 let a = j.y[0] * cc - j.x[0] * sc;
                 let b = j.y[1] * cc - j.x[1] * sc;
                 let d = j.x[2] * sc - j.y[2] * cc;
-                for (cl, sl) in solve_linear_trig(a, b, d).into_iter().flatten() {
+                let (roots, ok) = solve_linear_trig(a, b, d);
+                for (cl, sl) in roots {
                     let y = j.y[0] * sl + j.y[1] * cl + j.y[2];
                     let x = j.x[0] * sl + j.x[1] * cl + j.x[2];
-                    if x * cc + y * sc > 0.0 {
-                        push(
-                            cl,
-                            sl,
-                            JointBound {
-                                joint: j.joint,
-                                side,
-                            },
-                        );
-                    }
+                    push(
+                        ok & (x * cc + y * sc > 0.0),
+                        cl,
+                        sl,
+                        JointBound {
+                            joint: j.joint,
+                            side,
+                        },
+                    );
                 }
             }
         }
@@ -662,11 +663,10 @@ impl JointFunctions {
             if self.unlimited[j.joint as usize - 1] {
                 continue;
             }
-            for (cl, sl) in solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a)
-                .into_iter()
-                .flatten()
-            {
+            let (roots, ok) = solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a);
+            for (cl, sl) in roots {
                 push(
+                    ok,
                     cl,
                     sl,
                     JointBound {
@@ -720,24 +720,23 @@ fn fill_lambdas(ev: &mut [Event]) {
     }
 }
 
-/// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d`: none, or two (equal at tangency).
+/// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d` (equal at tangency),
+/// and whether they exist; computed either way, without a branch.
 #[inline(always)]
-fn solve_linear_trig(a: f64, b: f64, d: f64) -> [Option<(f64, f64)>; 2] {
+fn solve_linear_trig(a: f64, b: f64, d: f64) -> ([(f64, f64); 2], bool) {
     let r2 = a * a + b * b;
-    if r2 < 1e-24 {
-        return [None, None];
-    }
     let disc = r2 - d * d;
-    if disc < 0.0 {
-        return [None, None];
-    }
-    let k = disc.sqrt();
+    let ok = (r2 >= 1e-24) & (disc >= 0.0);
+    let k = disc.max(0.0).sqrt();
     let inv = 1.0 / r2; // one division for the four quotients
     let (bd, ak, ad, bk) = (b * d, a * k, a * d, b * k);
-    [
-        Some(((bd + ak) * inv, (ad - bk) * inv)),
-        Some(((bd - ak) * inv, (ad + bk) * inv)),
-    ]
+    (
+        [
+            ((bd + ak) * inv, (ad - bk) * inv),
+            ((bd - ak) * inv, (ad + bk) * inv),
+        ],
+        ok,
+    )
 }
 
 /// The admissible set 𝒜 of eq. 50 for pose p on `branch`, with every limit

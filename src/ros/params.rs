@@ -119,6 +119,11 @@ impl ParamSchema for NodeParams {
             Some((0.0, 500.0)),
         ),
         (
+            "cache_warm_up",
+            "run the step once on a shadow controller in the deadline spin, so the real step finds warm caches (needs deadline_spin_us > 0)",
+            None,
+        ),
+        (
             "telemetry_rate_hz",
             "rate of ~/arm_angle and ~/manipulability [Hz], (0, 1000]",
             Some((0.0, 1000.0)),
