@@ -5,13 +5,16 @@
 # node's CPU use at 1 kHz. Runs srs_sim + armangle_node in a private network
 # namespace while it probes --steps target steps (default 150, about 30 s).
 #
-#   launch_scripts/bench_node.sh [--steps N] [--no-build] [--isolate-cpu] [--node-arg ARG]...
+#   launch_scripts/bench_node.sh [--steps N] [--no-build] [--isolate-cpu] [--rt-tuned] [--node-arg ARG]...
 #
 # --node-arg passes one more --ros-args argument to the node, e.g.
 # `--node-arg -p --node-arg cpu_dma_latency_us:=-1` for an A/B run.
 # --isolate-cpu runs the usual real-time layout: the control thread pinned
 # to the last CPU (cpu_affinity, which keeps the node's other threads off
 # it), srs_sim and the probe on the other CPUs (taskset).
+# --rt-tuned is --isolate-cpu plus a 50 us deadline spin with the cache
+# warm-up step in it (deadline_spin_us:=50, cache_warm_up:=true): the
+# layout and settings of the README's tuned figures.
 #
 # Before and after the node runs, `armangle rt-latency` measures the
 # platform's baseline for the node's period error: the same real-time setup
@@ -30,8 +33,9 @@ while [[ $# -gt 0 ]]; do
         --steps) steps="$2"; shift 2 ;;
         --no-build) build=0; shift ;;
         --isolate-cpu) isolate=1; shift ;;
+        --rt-tuned) isolate=1; node_args+=(-p deadline_spin_us:=50 -p cache_warm_up:=true); shift ;;
         --node-arg) node_args+=("$2"); shift 2 ;;
-        -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
         *) die "unknown option $1" ;;
     esac
 done
