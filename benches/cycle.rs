@@ -20,7 +20,7 @@ use armangle::kinematics::{
 use criterion::{black_box, Criterion};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// 1000 reachable poses of the iiwa 14 with a non-empty admissible set on
 /// the standard branch: random joint vectors inside the limits, through FK.
@@ -236,6 +236,26 @@ fn main() {
     g.finish();
     crit.final_summary();
 
+    // Each pose's cycle timed alone, as a control thread runs it (one pose,
+    // not overlapped with the next one's): the distribution over poses,
+    // less the cost of the timer pair itself (its median, measured
+    // interleaved).
+    let (mut alone, mut timer) = (Vec::with_capacity(20_000), Vec::with_capacity(20_000));
+    for _ in 0..20 {
+        for t in &poses {
+            let t0 = Instant::now();
+            timer.push(t0.elapsed().as_nanos() as f64);
+            let t0 = Instant::now();
+            black_box(cycle(&robot, &limits, &grid, black_box(t), &mut out));
+            alone.push(t0.elapsed().as_nanos() as f64);
+        }
+    }
+    timer.sort_by(f64::total_cmp);
+    alone.sort_by(f64::total_cmp);
+    let timer_ns = timer[timer.len() / 2];
+    let q = |f: f64| alone[((alone.len() - 1) as f64 * f).round() as usize] - timer_ns;
+    let per_pose = [q(0.5), q(0.9), q(0.99), q(1.0)];
+
     println!();
     println!(
         "=== summary (medians; threads for batch: {}) ===",
@@ -250,6 +270,14 @@ fn main() {
             c / 1e3
         );
     }
+    println!(
+        "    each pose timed alone, 20 × 1000 cycles: p50 {:.3} / p90 {:.3} / p99 {:.3} / max {:.3} µs (timer pair's {:.0} ns subtracted)",
+        per_pose[0] / 1e3,
+        per_pose[1] / 1e3,
+        per_pose[2] / 1e3,
+        per_pose[3] / 1e3,
+        timer_ns
+    );
     let stages = ["projection", "coefficients", "admissible", "sweep"]
         .map(|k| median_ns(&format!("stages_1000_poses/{k}")).map(|v| v / 1000.0));
     if let [Some(a), Some(b), Some(c), Some(d)] = stages {
