@@ -129,6 +129,12 @@ pub fn wait_for_deadline(deadline_ns: i64, spin_ns: i64) -> i64 {
         return now_ns();
     }
     sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
+    spin_until_ns(deadline_ns)
+}
+
+/// Busy-waits until `deadline_ns` and returns the time \[ns\] it went on
+/// (at or after the deadline; at once if already past). No alloc.
+fn spin_until_ns(deadline_ns: i64) -> i64 {
     loop {
         let t = now_ns();
         if t >= deadline_ns {
@@ -583,15 +589,10 @@ impl Loop {
         let (input, tuning) = self.rt.read_inputs(now_ns());
         sh.0.step(&self.robot, &self.grid, &tuning, &input, &mut sh.1);
         self.warm_ups += 1;
-        let mut t = now_ns();
-        if t > deadline_ns {
+        if now_ns() > deadline_ns {
             self.warm_ups_late += 1;
         }
-        while t < deadline_ns {
-            core::hint::spin_loop();
-            t = now_ns();
-        }
-        t
+        spin_until_ns(deadline_ns)
     }
 
     fn run(&mut self, stop: &AtomicBool) {
