@@ -189,3 +189,58 @@ fn empty_set_and_non_finite_input_are_errors_not_nans() {
     assert!(out.peaks().is_empty() && out.global_peak().is_none());
     assert!((0..360).all(|k| out.mu_at_grid(k).is_nan()));
 }
+
+/// A grid point exactly on a shoulder (q2 = 0) or wrist (q6 = 0)
+/// singularity: there A1's ratio terms are 0/0 with a rounding-noise
+/// numerator, which a vanishing floor once turned into μ² ≈ 1e264, so the
+/// sweep chose the singular configuration as its global maximum. The
+/// global maximum must match the chained-transform Jacobian's maximum over
+/// a 0.05° grid (from below: that point itself now counts low).
+#[test]
+fn a_grid_point_on_a_singularity_does_not_become_the_global_maximum() {
+    use armangle::kinematics::reference::mu_reference;
+    let grid = SweepGrid::one_degree();
+    let mut out = SweepResult::default();
+    let mut checked = 0;
+    for robot in [RobotModel::kuka_iiwa14_r820(), RobotModel::kuka_lwr4plus()] {
+        let robot = robot.without_position_limits();
+        let (a, b) = (robot.d_se_m, robot.d_ew_m);
+        for i in 0..60 {
+            let r = (a - b).abs() + 0.02 + (a + b - (a - b).abs() - 0.04) * i as f64 / 59.0;
+            let tri = elbow_triangle(&robot, r).unwrap();
+            // λ = 0 is a grid point: q2 = 0 there (shoulder), resp. q6 = 0
+            // with γ_EE = 0 (wrist)
+            let shoulder = TaskParams {
+                r_ref_m: r,
+                beta_ref_rad: tri.theta_s_rad,
+                gamma_ee_rad: 0.3 + 0.01 * i as f64,
+                beta_ee_rad: 1.0,
+                ..Default::default()
+            };
+            let wrist = TaskParams {
+                r_ref_m: r,
+                beta_ref_rad: 0.9,
+                gamma_ee_rad: 0.0,
+                beta_ee_rad: tri.theta_w_rad,
+                ..Default::default()
+            };
+            for p in [shoulder, wrist] {
+                let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+                sweep(&c, &AdmissibleSet::full_circle(), &grid, &mut out);
+                let got = out.global_peak().unwrap().mu;
+                let want = (0..7200)
+                    .map(|k| {
+                        let lam = -PI + k as f64 * (2.0 * PI / 7200.0);
+                        mu_reference(&robot, &ik(&robot, &p, lam, Branch::STANDARD).unwrap())
+                    })
+                    .fold(0.0f64, f64::max);
+                assert!(
+                    got <= want * (1.0 + 1e-6) && got >= want * (1.0 - 1e-3),
+                    "global μ {got:e}, reference maximum {want:e} at {p:?}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 240);
+}

@@ -70,6 +70,10 @@ pub struct NullSpaceCoeffs {
     pub sin_gamma_ee: f64,
     /// Constants of A1 that depend on q4 and the link lengths only.
     k: [f64; 6],
+    /// The fused kernel's form of A1 (see [`NullSpaceCoeffs::mu_squared_lanes`]):
+    /// `[√k0·p5, √k0·q5, √k1·p3, √k1·q3, k3/√k0, k4/√k1, k2 + k5]`, the
+    /// quotients taken in closed form so that they are finite at s4 = 0.
+    fused: [f64; 7],
     /// The elbow triangle of this pose.
     pub triangle: ElbowTriangle,
 }
@@ -122,7 +126,23 @@ impl NullSpaceCoeffs {
             pre * (rse * rew + rew * rew * c4) * s4, // × c2 s2c3 s6²   (term 5a)
             pre * -(rew * rew),       // × s2² s6²       (term 5b)
         ];
+        // k0 = g²·rse²·s4², k1 = g²·rew²·s4² with g² = −pre ≥ 0 (clamped:
+        // c4 may round past ±1), so k3/√k0 = −g·(rse·c4 + rew)·sgn s4 and
+        // k4/√k1 = −g·(rse + rew·c4)·sgn s4.
+        let g = (-pre).max(0.0).sqrt();
+        let (sk0, sk1) = (g * rse * s4.abs(), g * rew * s4.abs());
+        let sgn = if s4 < 0.0 { -1.0 } else { 1.0 };
+        let fused = [
+            sk0 * (sbe * cw),
+            sk0 * (-cbe * sw),
+            sk1 * (sb * cs),
+            sk1 * (-cb * ss),
+            -g * (rse * c4 + rew) * sgn,
+            -g * (rse + rew * c4) * sgn,
+            k[2] + k[5],
+        ];
         NullSpaceCoeffs {
+            fused,
             a2: cb * cs,
             b2: sb * ss,
             p3: sb * cs,
@@ -147,8 +167,12 @@ impl NullSpaceCoeffs {
     /// substituted). Branch-free, one division. Terms 1 and 2 of A1 carry
     /// c5² = (s6c5)²/s6² and c3² = (s2c3)²/s2², ratios of quantities that
     /// vanish together at the wrist/shoulder singularity; they are put over
-    /// the common denominator s2²·s6², floored at 1e-300, so the value stays
-    /// finite (→ the other terms' limit) where s2 or s6 is 0. No alloc.
+    /// the common denominator d = s2²·s6², floored at [`D_FLOOR`]. Where
+    /// the self-motion passes exactly through q2 = 0 or q6 = 0 (d = 0 at a
+    /// grid point) the numerator is rounding noise (~1e-32); the floor
+    /// keeps its quotient negligible instead of ~1e264, so that point
+    /// counts the other terms only (c3² resp. c5² is 0/0 there, its limit
+    /// unknowable from one point). No alloc.
     #[inline(always)]
     pub fn mu_squared(&self, cl: f64, sl: f64) -> f64 {
         let c2 = self.a2 + self.b2 * cl;
@@ -161,15 +185,15 @@ impl NullSpaceCoeffs {
         let k = &self.k;
         let a = s6c5 * c6 * s2s;
         let b = c2 * s2c3 * s6s;
-        let ratio = (k[0] * a * a + k[1] * b * b) / (s2s * s6s).max(TINY);
+        let ratio = (k[0] * a * a + k[1] * b * b) / (s2s * s6s).max(D_FLOOR);
         ratio + (k[2] + k[5]) * s2s * s6s + k[3] * a + k[4] * b
     }
 
     /// [`NullSpaceCoeffs::mu_squared`] with its products and sums fused
     /// (`f64::mul_add`): fewer operations for the throughput-bound SIMD
     /// loops, and the same bits on every target (a fused multiply-add rounds
-    /// once wherever it runs). Differs from `mu_squared` by rounding only.
-    /// Fast only where FMA is in hardware, so scalar code keeps
+    /// once wherever it runs). Differs from `mu_squared` by rounding only,
+    /// and is clamped at 0 (μ² ≥ 0). Fast only where FMA is in hardware, so scalar code keeps
     /// `mu_squared`. No alloc.
     #[inline(always)]
     pub fn mu_squared_fma(&self, cl: f64, sl: f64) -> f64 {
@@ -177,26 +201,32 @@ impl NullSpaceCoeffs {
     }
 
     /// [`NullSpaceCoeffs::mu_squared_fma`] on every lane, the same bits per lane.
+    ///
+    /// The same A1 as [`NullSpaceCoeffs::mu_squared`] in fewer operations
+    /// (the loop is bound by their count): with u = √k1·s2c3 and
+    /// v = √k0·s6c5 (`fused` scales the coefficients), A = v·c6·s2²,
+    /// B = c2·u·s6², it is (A² + B²)/d + (k2 + k5)·d + (k3/√k0)·A +
+    /// (k4/√k1)·B. s2² and s6² are not clamped at 0: rounding can make them
+    /// −1e-16 at most, which only moves d below the floor.
     #[inline(always)]
     pub(crate) fn mu_squared_lanes<L: Lanes>(&self, cl: L, sl: L) -> L {
         let v = L::splat;
-        let k = &self.k;
+        let f = &self.fused;
         let c2 = v(self.b2).mul_add(cl, v(self.a2));
-        let s2c3 = v(self.p3).mul_add(cl, v(self.q3));
+        let u = v(f[2]).mul_add(cl, v(f[3]));
         let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
         let c6 = v(self.b6).mul_add(cg, v(self.a6));
-        let s6c5 = v(self.p5).mul_add(cg, v(self.q5));
-        let (one, zero) = (v(1.0), v(0.0));
-        let s2s = c2.neg().mul_add(c2, one).max(zero);
-        let s6s = c6.neg().mul_add(c6, one).max(zero);
-        let a = s6c5.mul(c6).mul(s2s);
-        let b = c2.mul(s2c3).mul(s6s);
+        let w = v(f[0]).mul_add(cg, v(f[1]));
+        let one = v(1.0);
+        let s2s = c2.neg().mul_add(c2, one);
+        let s6s = c6.neg().mul_add(c6, one);
+        let a = w.mul(c6).mul(s2s);
+        let b = c2.mul(u).mul(s6s);
         let d = s2s.mul(s6s);
-        let ratio = v(k[0])
-            .mul(a)
-            .mul_add(a, v(k[1]).mul(b).mul(b))
-            .div(d.max(v(TINY)));
-        v(k[4]).mul_add(b, v(k[3]).mul_add(a, v(k[2] + k[5]).mul_add(d, ratio)))
+        let ratio = a.mul_add(a, b.mul(b)).div(d.max(v(D_FLOOR)));
+        v(f[5])
+            .mul_add(b, v(f[4]).mul_add(a, v(f[6]).mul_add(d, ratio)))
+            .max(v(0.0))
     }
 
     /// μ at arm angle λ \[rad\] (computes its sine and cosine). No alloc.
@@ -272,7 +302,6 @@ impl NullSpaceCoeffs {
         // (A loop, not a closure: a closure is not inlined for sure, and
         // outside the caller's target features the lanes' intrinsics become
         // calls.)
-        let zero = L::splat(0.0);
         let n = out.len().min(cos_tab.len()).min(sin_tab.len());
         let mut i = 0;
         while i < n {
@@ -281,7 +310,7 @@ impl NullSpaceCoeffs {
             unsafe {
                 let c = L::load(cos_tab.as_ptr().add(i), k);
                 let s = L::load(sin_tab.as_ptr().add(i), k);
-                let r = self.mu_squared_lanes(c, s).max(zero);
+                let r = self.mu_squared_lanes(c, s);
                 r.store(out.as_mut_ptr().add(i), k);
             }
             i += k;
@@ -316,7 +345,13 @@ pub(crate) const ISA_AVX2: u8 = 1;
 /// AVX-512F.
 pub(crate) const ISA_AVX512: u8 = 2;
 
-const TINY: f64 = 1e-300;
+/// The floor of A1's common denominator d = s2²·s6² (see
+/// [`NullSpaceCoeffs::mu_squared`]). A nonzero d is at least ~5e-32 (each
+/// factor is 1 − c² of a rounded c: 0 or ≥ 2.2e-16), so the floor changes
+/// the value only where d is 0, or where s2² s6² < 1e-20 with both
+/// nonzero: within 1e-5 rad of a singularity of one joint and 1e-10 of the
+/// other, where the two ratio terms are below max(k0, k1)·5e-5 anyway.
+pub const D_FLOOR: f64 = 1e-20;
 
 #[cfg(test)]
 mod tests {

@@ -332,7 +332,6 @@ unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f
     #[inline(always)]
     unsafe fn run<L: Lanes>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
         // a loop, not a closure, as in `NullSpaceCoeffs::mu_slice_isa`
-        let zero = L::splat(0.0);
         let n = lam.len().min(out.len());
         let mut i = 0;
         while i < n {
@@ -340,7 +339,7 @@ unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f
             // SAFETY: i + k ≤ n, within both slices; the caller's contract.
             unsafe {
                 let (s, co) = sin_cos_fma_lanes(L::load(lam.as_ptr().add(i), k));
-                let r = c.mu_squared_lanes(co, s).max(zero);
+                let r = c.mu_squared_lanes(co, s);
                 r.store(out.as_mut_ptr().add(i), k);
             }
             i += k;
