@@ -136,12 +136,18 @@ pub fn project_with_trig(
     t_base_tcp: &Isometry3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<(TaskParams, ParamTrig), KinError> {
-    let r_base_tcp = t_base_tcp.rotation.to_rotation_matrix().into_inner();
-    project_parts_trig(
+    let q = &t_base_tcp.rotation;
+    let r_base_tcp = q.to_rotation_matrix().into_inner();
+    // nalgebra's matrix of q is |q|²·R(q/|q|): its RᵀR − I and det − 1 are
+    // |q|⁴ − 1 and |q|⁶ − 1, below 3e-7 when ||q|² − 1| < 1e-7, so the
+    // 1e-6 test of `is_rotation` would pass; it runs only otherwise.
+    let unit = (q.coords.norm_squared() - 1.0).abs() < 1e-7;
+    project_parts_checked(
         robot,
         &t_base_tcp.translation.vector,
         &r_base_tcp,
         gamma_ref_hint_rad,
+        unit,
     )
 }
 
@@ -174,13 +180,26 @@ pub fn project_parts_trig(
     r_base_tcp: &Matrix3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<(TaskParams, ParamTrig), KinError> {
+    project_parts_checked(robot, p_base_tcp_m, r_base_tcp, gamma_ref_hint_rad, false)
+}
+
+/// [`project_parts_trig`]; `is_rotation_known` skips the rotation test
+/// (the caller has shown that it would pass).
+#[inline(always)]
+fn project_parts_checked(
+    robot: &RobotModel,
+    p_base_tcp_m: &Vector3<f64>,
+    r_base_tcp: &Matrix3<f64>,
+    gamma_ref_hint_rad: f64,
+    is_rotation_known: bool,
+) -> Result<(TaskParams, ParamTrig), KinError> {
     if !(p_base_tcp_m.iter().all(|v| v.is_finite())
         && r_base_tcp.iter().all(|v| v.is_finite())
         && gamma_ref_hint_rad.is_finite())
     {
         return Err(KinError::NonFinite);
     }
-    if !super::rotation::is_rotation(r_base_tcp, 1e-6) {
+    if !(is_rotation_known || super::rotation::is_rotation(r_base_tcp, 1e-6)) {
         return Err(KinError::NotARotation);
     }
     // Flange orientation, then the wrist (eq. 16): the TCP sits l_T along the
@@ -266,4 +285,67 @@ pub fn surject(robot: &RobotModel, p: &TaskParams) -> Isometry3<f64> {
             r_base_tcp,
         )),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Quaternion, Translation3, UnitQuaternion};
+    use rand::{Rng, SeedableRng};
+
+    /// The quaternion-norm shortcut of `project_with_trig` gives what the
+    /// matrix test gives: the same verdict and the same bits, for unit
+    /// quaternions and for ones off unit norm by 1e-10 up to 1e-4 (around
+    /// the 1e-6 tolerance of `is_rotation`, where both paths must reject).
+    #[test]
+    fn quaternion_shortcut_equals_the_matrix_test() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut accepted, mut rejected) = (0, 0);
+        for i in 0..20_000 {
+            let q = Quaternion::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0f64),
+            );
+            let off = if i % 4 == 0 {
+                0.0
+            } else {
+                10f64.powf(rng.gen_range(-10.0..-4.0)) * if i % 2 == 0 { 1.0 } else { -1.0 }
+            };
+            let q = q.normalize() * (1.0 + off).sqrt();
+            let uq = UnitQuaternion::new_unchecked(q);
+            let t = Isometry3::from_parts(
+                Translation3::new(
+                    rng.gen_range(-0.6..0.6),
+                    rng.gen_range(-0.6..0.6),
+                    rng.gen_range(0.0..1.2),
+                ),
+                uq,
+            );
+            let fast = project_with_trig(&robot, &t, 0.2);
+            let slow = project_parts_trig(
+                &robot,
+                &t.translation.vector,
+                &uq.to_rotation_matrix().into_inner(),
+                0.2,
+            );
+            match (fast, slow) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(a.0, b.0);
+                    accepted += 1;
+                }
+                (Err(a), Err(b)) => {
+                    assert_eq!(a, b);
+                    rejected += (a == KinError::NotARotation) as usize;
+                }
+                (a, b) => panic!("shortcut {a:?}, matrix test {b:?} at |q|² − 1 = {off:e}"),
+            }
+        }
+        assert!(
+            accepted > 5000 && rejected > 5000,
+            "{accepted} / {rejected}"
+        );
+    }
 }
