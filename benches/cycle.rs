@@ -194,6 +194,18 @@ fn main() {
             s
         })
     });
+    // The same poses with the limits off: one full-circle interval.
+    let full = armangle::kinematics::AdmissibleSet::full_circle();
+    st.bench_function("sweep_full_circle", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for c in coeffs.iter() {
+                sweep(black_box(c), &full, &grid, &mut out);
+                s += out.global_peak().map_or(0.0, |g| g.mu);
+            }
+            s
+        })
+    });
     // The bare μ² loop over the full 361-point grid: the sweep's floor.
     let mut prof = [0.0; 361];
     let cos_tab: Vec<f64> = (0..361).map(|k| grid.lambda(k).cos()).collect();
@@ -283,6 +295,12 @@ fn main() {
     if let [Some(a), Some(b), Some(c), Some(d)] = stages {
         println!(
             "    stages per pose: projection {a:.0} ns, coefficients {b:.0} ns, admissible {c:.0} ns, sweep {d:.0} ns"
+        );
+    }
+    if let Some(m) = median_ns("stages_1000_poses/sweep_full_circle") {
+        println!(
+            "    sweep of the full circle (limits off, as in the analysis commands): {:.0} ns",
+            m / 1000.0
         );
     }
     if let Some(m) = median_ns("stages_1000_poses/mu_slice_361") {

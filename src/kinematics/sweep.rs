@@ -650,17 +650,25 @@ unsafe fn scan_interval<const ISA: u8>(
     out.evaluations += (k1 - k0) as u32;
     let step = grid.step_rad;
     if full {
-        // cyclic comparisons on the profile itself
+        // Cyclic comparisons on the profile itself: the two ends with their
+        // wrapped neighbours, the rest in vector lanes (a scalar loop with a
+        // branch per sample cost ~700 ns over 360 samples). In increasing i.
         let p = &out.profile_mu_sq[..n];
         let mut hits = [0usize; MAX_PEAKS];
         let mut nh = 0;
-        for i in 0..n {
-            let prev = p[if i == 0 { n - 1 } else { i - 1 }];
-            let next = p[if i + 1 == n { 0 } else { i + 1 }];
-            if p[i] > prev && p[i] >= next && nh < MAX_PEAKS {
+        let mut note = |i: usize| {
+            if nh < MAX_PEAKS {
                 hits[nh] = i;
                 nh += 1;
             }
+        };
+        if p[0] > p[n - 1] && p[0] >= p[1] {
+            note(0);
+        }
+        // SAFETY: the caller's contract.
+        unsafe { for_each_inner_peak::<ISA>(p, &mut note) };
+        if p[n - 1] > p[n - 2] && p[n - 1] >= p[0] {
+            note(n - 1);
         }
         for &i in &hits[..nh] {
             let lam = grid.lambda(i);
