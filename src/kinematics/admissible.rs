@@ -918,7 +918,7 @@ fn admissible_set_portable(
     let mut last_bad = start;
     for step in 1..=n {
         let idx = start + step;
-        let i = idx % n;
+        let i = super::sweep::below(idx, n);
         if !real(i) {
             continue;
         }

@@ -596,6 +596,18 @@ fn note_found(out: &mut SweepResult, nf: &mut usize, f: Found) {
     }
 }
 
+/// k mod n for k < 2n, by a compare instead of an integer division (which
+/// takes ~15 cycles and sits on the peak bookkeeping's path).
+#[inline(always)]
+pub(crate) fn below(k: usize, n: usize) -> usize {
+    debug_assert!(k < 2 * n);
+    if k >= n {
+        k - n
+    } else {
+        k
+    }
+}
+
 /// Grid indices strictly inside (lo, hi), as an unwrapped range k0..k1
 /// (k may exceed n for an arc across +π; use k mod n).
 #[inline(always)]
@@ -640,7 +652,7 @@ unsafe fn scan_interval<const ISA: u8>(
     // μ on the (at most two) contiguous table slices of this interval.
     let mut k = k0;
     while k < k1 {
-        let start = k % n;
+        let start = below(k, n);
         let len = (k1 - k).min(n - start);
         let (c, s) = (&grid.cos[start..start + len], &grid.sin[start..start + len]);
         // SAFETY: the caller's contract.
@@ -673,7 +685,7 @@ unsafe fn scan_interval<const ISA: u8>(
         for &i in &hits[..nh] {
             let lam = grid.lambda(i);
             let p = &out.profile_mu_sq;
-            let at = |d: usize| p[(i + n + d - 2) % n];
+            let at = |d: usize| p[below(i + n + d - 2, n)];
             let quartic = if n >= 5 {
                 lam + step * quartic_peak([at(0), at(1), at(2), at(3), at(4)], 0)
             } else {
@@ -723,7 +735,7 @@ unsafe fn scan_interval<const ISA: u8>(
             0.5 * (iv.lo_rad + iv.hi_rad)
         } else {
             let kk = k0 + i - 1;
-            grid.lambda(kk % n) + if kk >= n { 2.0 * PI } else { 0.0 }
+            grid.lambda(below(kk, n)) + if kk >= n { 2.0 * PI } else { 0.0 }
         }
     };
     // Sample indices and kinds of the peaks; few, so a small local array.
