@@ -685,7 +685,7 @@ unsafe fn scan_interval<const ISA: u8>(
         for &i in &hits[..nh] {
             let lam = grid.lambda(i);
             let p = &out.profile_mu_sq;
-            let at = |d: usize| p[below(i + n + d - 2, n)];
+            let at = |d: usize| p[(i + n + d - 2) % n];
             let quartic = if n >= 5 {
                 lam + step * quartic_peak([at(0), at(1), at(2), at(3), at(4)], 0)
             } else {
