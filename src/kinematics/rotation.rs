@@ -25,7 +25,13 @@ pub fn rot_y(a: f64) -> Matrix3<f64> {
 #[inline]
 pub fn wrap_angle(a: f64) -> f64 {
     use core::f64::consts::PI;
-    let mut w = a % (2.0 * PI);
+    // fmod is a libm call (~20 ns); below 2π it returns a itself, exactly,
+    // so the usual sum of two wrapped angles skips it with the same bits.
+    let mut w = if a.abs() < 2.0 * PI {
+        a
+    } else {
+        a % (2.0 * PI)
+    };
     if w > PI {
         w -= 2.0 * PI;
     } else if w <= -PI {
@@ -85,4 +91,42 @@ pub fn is_rotation(r: &Matrix3<f64>, tol: f64) -> bool {
 #[inline]
 pub fn matrix_of(r: &Rotation3<f64>) -> Matrix3<f64> {
     *r.matrix()
+}
+
+#[cfg(test)]
+mod wrap_tests {
+    use super::wrap_angle;
+    use core::f64::consts::PI;
+    use rand::{Rng, SeedableRng};
+
+    fn reference(a: f64) -> f64 {
+        let mut w = a % (2.0 * PI);
+        if w > PI {
+            w -= 2.0 * PI;
+        } else if w <= -PI {
+            w += 2.0 * PI;
+        }
+        w
+    }
+
+    /// The fmod-free path for |a| < 2π gives the fmod version's bits.
+    #[test]
+    fn wrap_angle_equals_the_fmod_version_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        // each edge and its two neighbouring doubles
+        let edges = [PI, -PI, 2.0 * PI, -2.0 * PI, 3.0 * PI, 1e300];
+        let near = |x: f64| {
+            [
+                x,
+                f64::from_bits(x.to_bits() + 1),
+                f64::from_bits(x.to_bits() - 1),
+            ]
+        };
+        let mut cases: Vec<f64> = edges.iter().flat_map(|&e| near(e)).collect();
+        cases.extend([0.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        cases.extend((0..200_000).map(|_| rng.gen_range(-20.0..20.0)));
+        for a in cases {
+            assert_eq!(wrap_angle(a).to_bits(), reference(a).to_bits(), "{a:e}");
+        }
+    }
 }
