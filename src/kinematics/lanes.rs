@@ -134,6 +134,14 @@ mod x86 {
 
     // SAFETY (all intrinsic calls below): the module contract, the caller
     // runs with the type's CPU features.
+    /// Lanes `0..n` set (all bits), the others clear: the mask of a
+    /// partial [`V4`] load or store (n < 4).
+    #[inline(always)]
+    fn tail_mask(n: usize) -> __m256i {
+        // SAFETY: the module contract.
+        unsafe { _mm256_cmpgt_epi64(_mm256_set1_epi64x(n as i64), _mm256_setr_epi64x(0, 1, 2, 3)) }
+    }
+
     impl Lanes for V4 {
         const N: usize = 4;
         #[inline(always)]
@@ -145,20 +153,20 @@ mod x86 {
             if n >= 4 {
                 return V4(unsafe { _mm256_loadu_pd(p) });
             }
-            let mut a = [0.0; 4];
+            // A masked load (masked-off lanes read 0 and never fault), not a
+            // copy of n values: that one is a memcpy call with a vzeroupper,
+            // and every slice's tail takes it.
             // SAFETY: the caller's contract (n < 4 readable values).
-            unsafe { core::ptr::copy_nonoverlapping(p, a.as_mut_ptr(), n) };
-            V4(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+            V4(unsafe { _mm256_maskload_pd(p, tail_mask(n)) })
         }
         #[inline(always)]
         unsafe fn store(self, p: *mut f64, n: usize) {
             if n >= 4 {
                 return unsafe { _mm256_storeu_pd(p, self.0) };
             }
-            let mut a = [0.0; 4];
-            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
-            // SAFETY: the caller's contract (n < 4 writable values).
-            unsafe { core::ptr::copy_nonoverlapping(a.as_ptr(), p, n) };
+            // SAFETY: the caller's contract (n < 4 writable values); the
+            // masked-off lanes are not written.
+            unsafe { _mm256_maskstore_pd(p, tail_mask(n), self.0) }
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
