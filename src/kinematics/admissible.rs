@@ -203,6 +203,15 @@ impl AdmissibleSet {
         self.intervals().iter().map(|i| i.width_rad()).sum()
     }
 
+    /// Empties the set in place (an assignment of `default()` is built
+    /// on the stack and copied by a library call).
+    fn clear(&mut self) {
+        for iv in &mut self.intervals {
+            *iv = ArmAngleInterval::EMPTY;
+        }
+        self.len = 0;
+    }
+
     fn push(&mut self, iv: ArmAngleInterval) {
         if (self.len as usize) < MAX_INTERVALS {
             self.intervals[self.len as usize] = iv;
@@ -290,6 +299,34 @@ pub struct JointFunctions {
 }
 
 impl JointFunctions {
+    /// A placeholder for storage that [`admissible_set_into`] fills.
+    const ZERO: JointFunctions = JointFunctions {
+        atan: [AtanJoint {
+            y: [0.0; 3],
+            x: [0.0; 3],
+            off: 0.0,
+            cos_off: 1.0,
+            sin_off: 0.0,
+            lim: 0.0,
+            cos_lim: 1.0,
+            sin_lim: 0.0,
+            off_inside: false,
+            unlimited: false,
+            joint: 0,
+        }; 4],
+        acos: [AcosJoint {
+            a: 0.0,
+            bc: 0.0,
+            bs: 0.0,
+            cos_lim: 1.0,
+            unlimited: false,
+            joint: 0,
+            side: LimitSide::Upper,
+        }; 2],
+        unlimited: [false; 7],
+        singular_pass: [None; 2],
+    };
+
     /// Builds the closed forms (App. B) of q1, q2, q3, q5, q6, q7 as functions
     /// of λ for pose p on `branch`, with limits q^max − `margin_rad`. No alloc.
     #[inline(always)]
@@ -782,6 +819,7 @@ pub fn admissible_set_with(
 /// a control cycle. Runs as AVX-512 or AVX2 code when the CPU has it
 /// (detected at run time), else portable code, with the same results bit
 /// for bit (no fused operations). No alloc.
+#[inline]
 pub fn admissible_set_prepared(
     limits: &PositionLimits,
     p: &TaskParams,
@@ -789,18 +827,39 @@ pub fn admissible_set_prepared(
     tri: &ElbowTriangle,
     branch: Branch,
 ) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    let mut set = AdmissibleSet::default();
+    let mut jf = JointFunctions::ZERO;
+    admissible_set_into(limits, p, trig, tri, branch, &mut set, &mut jf)?;
+    Ok((set, jf))
+}
+
+/// As [`admissible_set_prepared`], written into `set` and `jf` instead of
+/// returned, so that a caller with its own storage (a control loop) gets the
+/// ~0.8 kB result without a copy (a returned one is copied twice, by
+/// library calls). `jf` may hold any joint functions (from an earlier call,
+/// or [`JointFunctions::new`]); it is overwritten. On `Err`, `set` is empty
+/// and `jf` is unchanged. No alloc.
+pub fn admissible_set_into(
+    limits: &PositionLimits,
+    p: &TaskParams,
+    trig: &ParamTrig,
+    tri: &ElbowTriangle,
+    branch: Branch,
+    set: &mut AdmissibleSet,
+    jf: &mut JointFunctions,
+) -> Result<(), KinError> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the feature was detected at run time.
-            return unsafe { admissible_set_avx512(limits, p, trig, tri, branch) };
+            return unsafe { admissible_set_avx512(limits, p, trig, tri, branch, set, jf) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the feature was detected at run time.
-            return unsafe { admissible_set_avx2(limits, p, trig, tri, branch) };
+            return unsafe { admissible_set_avx2(limits, p, trig, tri, branch, set, jf) };
         }
     }
-    admissible_set_portable(limits, p, trig, tri, branch)
+    admissible_set_portable(limits, p, trig, tri, branch, set, jf)
 }
 
 // Compiled per target so that the per-arc classification (admissible_many)
@@ -813,8 +872,10 @@ unsafe fn admissible_set_avx512(
     trig: &ParamTrig,
     tri: &ElbowTriangle,
     branch: Branch,
-) -> Result<(AdmissibleSet, JointFunctions), KinError> {
-    admissible_set_portable(limits, p, trig, tri, branch)
+    set: &mut AdmissibleSet,
+    jf: &mut JointFunctions,
+) -> Result<(), KinError> {
+    admissible_set_portable(limits, p, trig, tri, branch, set, jf)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -825,8 +886,10 @@ unsafe fn admissible_set_avx2(
     trig: &ParamTrig,
     tri: &ElbowTriangle,
     branch: Branch,
-) -> Result<(AdmissibleSet, JointFunctions), KinError> {
-    admissible_set_portable(limits, p, trig, tri, branch)
+    set: &mut AdmissibleSet,
+    jf: &mut JointFunctions,
+) -> Result<(), KinError> {
+    admissible_set_portable(limits, p, trig, tri, branch, set, jf)
 }
 
 #[inline(always)]
@@ -836,11 +899,15 @@ fn admissible_set_portable(
     trig: &ParamTrig,
     tri: &ElbowTriangle,
     branch: Branch,
-) -> Result<(AdmissibleSet, JointFunctions), KinError> {
+    set: &mut AdmissibleSet,
+    jf_out: &mut JointFunctions,
+) -> Result<(), KinError> {
+    set.clear();
     if !limits.unlimited[3] && tri.q4_abs_rad > limits.lim_rad[3] {
         return Err(KinError::ElbowLimit);
     }
-    let jf = JointFunctions::from_parts(limits, p, trig, tri, branch);
+    *jf_out = JointFunctions::from_parts(limits, p, trig, tri, branch);
+    let jf = &*jf_out;
     let mut ev = [Event {
         lam: 0.0,
         c: 1.0,
@@ -862,12 +929,11 @@ fn admissible_set_portable(
             k -= 1;
         }
     }
-    let mut set = AdmissibleSet::default();
     if ev.is_empty() {
         if jf.admissible_at(1.0, 0.0) {
-            set = AdmissibleSet::full_circle();
+            *set = AdmissibleSet::full_circle();
         }
-        return Ok((set, jf));
+        return Ok(());
     }
     // Arcs between consecutive candidates (cyclic); arc i runs ev[i] → ev[i+1].
     let mut adm = [false; MAX_EVENTS];
@@ -900,7 +966,8 @@ fn admissible_set_portable(
     const ZERO_WIDTH: f64 = 1e-14;
     let real = |i: usize| width[i] > ZERO_WIDTH;
     let Some(start) = (0..n).find(|&i| real(i) && !adm[i]) else {
-        return Ok((AdmissibleSet::full_circle(), jf));
+        *set = AdmissibleSet::full_circle();
+        return Ok(());
     };
     // Walk once around from the first inadmissible arc; the walk ends on that
     // arc again, which closes the last open run.
@@ -943,7 +1010,7 @@ fn admissible_set_portable(
             j -= 1;
         }
     }
-    Ok((set, jf))
+    Ok(())
 }
 
 fn make_interval(lo: f64, lo_b: JointBound, hi: f64, hi_b: JointBound) -> ArmAngleInterval {
@@ -1016,10 +1083,24 @@ mod tests {
     }
 
     #[test]
+    // the test carries the failed call's set in the Err, to check it
+    #[allow(clippy::result_large_err)]
     fn simd_paths_equal_the_portable_one_bit_for_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
         let robot = RobotModel::kuka_iiwa14_r820();
         let mut nonempty = 0;
+        let mut errors = 0;
+        // Each path writes into storage that starts as the full circle; on
+        // Err it must be left empty.
+        type Out = Result<AdmissibleSet, (KinError, AdmissibleSet)>;
+        let call =
+            |f: &dyn Fn(&mut AdmissibleSet, &mut JointFunctions) -> Result<(), KinError>| -> Out {
+                let (mut set, mut jf) = (AdmissibleSet::full_circle(), JointFunctions::ZERO);
+                match f(&mut set, &mut jf) {
+                    Ok(()) => Ok(set),
+                    Err(e) => Err((e, set)),
+                }
+            };
         for k in 0..4000 {
             let p = random_pose(&mut rng, &robot);
             let Ok(tri) = elbow_triangle(&robot, p.r_ref_m) else {
@@ -1027,25 +1108,35 @@ mod tests {
             };
             let (b, m) = (Branch::ALL[k % 8], [0.0, 0.05][k % 2]);
             let (lim, trig) = (PositionLimits::new(&robot, m), p.trig());
-            let want = admissible_set_portable(&lim, &p, &trig, &tri, b).map(|r| r.0);
+            let want = call(&|s, j| admissible_set_portable(&lim, &p, &trig, &tri, b, s, j));
+            if let Err((_, s)) = &want {
+                assert!(s.is_empty(), "case {k}: a failed call leaves the set empty");
+                errors += 1;
+            }
             let got = admissible_set_with(&robot, &p, &tri, b, m).map(|r| r.0);
-            assert_eq!(got, want, "dispatched, case {k}");
+            assert_eq!(got, want.map_err(|e| e.0), "dispatched, case {k}");
+            let got = call(&|s, j| admissible_set_into(&lim, &p, &trig, &tri, b, s, j));
+            assert_eq!(got, want, "into, case {k}");
             #[cfg(target_arch = "x86_64")]
             {
                 if std::arch::is_x86_feature_detected!("avx512f") {
                     // SAFETY: the feature was detected at run time.
-                    let got =
-                        unsafe { admissible_set_avx512(&lim, &p, &trig, &tri, b) }.map(|r| r.0);
+                    let got = call(&|s, j| unsafe {
+                        admissible_set_avx512(&lim, &p, &trig, &tri, b, s, j)
+                    });
                     assert_eq!(got, want, "avx512, case {k}");
                 }
                 if std::arch::is_x86_feature_detected!("avx2") {
                     // SAFETY: the feature was detected at run time.
-                    let got = unsafe { admissible_set_avx2(&lim, &p, &trig, &tri, b) }.map(|r| r.0);
+                    let got = call(&|s, j| unsafe {
+                        admissible_set_avx2(&lim, &p, &trig, &tri, b, s, j)
+                    });
                     assert_eq!(got, want, "avx2, case {k}");
                 }
             }
             nonempty += want.is_ok_and(|s| !s.is_empty()) as usize;
         }
+        assert!(errors > 0, "no elbow-limit case among the poses");
         assert!(nonempty > 500, "{nonempty}");
     }
 }
