@@ -111,10 +111,24 @@ impl NullSpaceCoeffs {
     #[inline(always)]
     pub fn from_cos_sin(robot: &RobotModel, tri_cs_sn: [f64; 4], ang_cs_sn: [f64; 6]) -> Self {
         let [cs, ss, cw, sw] = tri_cs_sn;
-        let [cb, sb, cbe, sbe, cge, sge] = ang_cs_sn;
         // q4 = −(θ_S + θ_W) on the standard branch (KUKA sign).
         let c4 = cs * cw - ss * sw;
         let s4 = -(ss * cw + cs * sw);
+        Self::from_cos_sin_q4(robot, tri_cs_sn, [c4, s4], ang_cs_sn)
+    }
+
+    /// [`NullSpaceCoeffs::from_cos_sin`] with cos q4 and sin q4 given
+    /// (`q4_cs_sn`), for kernels that get them from r_ref directly. No alloc.
+    #[inline(always)]
+    pub(crate) fn from_cos_sin_q4(
+        robot: &RobotModel,
+        tri_cs_sn: [f64; 4],
+        q4_cs_sn: [f64; 2],
+        ang_cs_sn: [f64; 6],
+    ) -> Self {
+        let [cs, ss, cw, sw] = tri_cs_sn;
+        let [c4, s4] = q4_cs_sn;
+        let [cb, sb, cbe, sbe, cge, sge] = ang_cs_sn;
         let (rse, rew) = (robot.d_se_m, robot.d_ew_m);
         let pre = 2.0 * rse * rse * rew * rew * (c4 * c4 - 1.0);
         let s4s = s4 * s4;
@@ -126,19 +140,19 @@ impl NullSpaceCoeffs {
             pre * (rse * rew + rew * rew * c4) * s4, // × c2 s2c3 s6²   (term 5a)
             pre * -(rew * rew),       // × s2² s6²       (term 5b)
         ];
-        // k0 = g²·rse²·s4², k1 = g²·rew²·s4² with g² = −pre ≥ 0 (clamped:
-        // c4 may round past ±1), so k3/√k0 = −g·(rse·c4 + rew)·sgn s4 and
-        // k4/√k1 = −g·(rse + rew·c4)·sgn s4.
-        let g = (-pre).max(0.0).sqrt();
-        let (sk0, sk1) = (g * rse * s4.abs(), g * rew * s4.abs());
-        let sgn = if s4 < 0.0 { -1.0 } else { 1.0 };
+        // k0 = g²·rse²·s4², k1 = g²·rew²·s4² with g² = −pre = 2·rse²·rew²·s4²,
+        // so √k0 = √2·rse²·rew·s4², √k1 = √2·rse·rew²·s4², k3/√k0 =
+        // −√2·rse·rew·s4·(rse·c4 + rew) and k4/√k1 = −√2·rse·rew·s4·(rse +
+        // rew·c4): no square root, and exact where s4 = 0.
+        let g = core::f64::consts::SQRT_2 * rse * rew;
+        let (sk0, sk1) = (g * rse * s4s, g * rew * s4s);
         let fused = [
             sk0 * (sbe * cw),
             sk0 * (-cbe * sw),
             sk1 * (sb * cs),
             sk1 * (-cb * ss),
-            -g * (rse * c4 + rew) * sgn,
-            -g * (rse + rew * c4) * sgn,
+            -g * s4 * (rse * c4 + rew),
+            -g * s4 * (rse + rew * c4),
             k[2] + k[5],
         ];
         NullSpaceCoeffs {
