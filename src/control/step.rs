@@ -14,7 +14,7 @@ use super::trajectory::{
 use super::{
     ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TuningParams,
 };
-use crate::kinematics::admissible::{admissible_set_prepared, JointFunctions, PositionLimits};
+use crate::kinematics::admissible::{admissible_set_into, JointFunctions, PositionLimits};
 use crate::kinematics::fk::{arm_angle_of_elbow, elbow_position_base_m, fk};
 use crate::kinematics::rotation::wrap_angle;
 use crate::kinematics::sweep::sweep;
@@ -108,6 +108,10 @@ pub struct Controller {
     r_base_ref_prev: Option<Matrix3<f64>>,
     sweep: SweepResult,
     sweep_valid: bool,
+    /// The admissible set of the last tracking cycle (its plan's) and its
+    /// joint functions, filled in place: a returned pair is ~0.8 kB to copy.
+    adm_set: AdmissibleSet,
+    joint_fns: JointFunctions,
     last_target_seq: u64,
     /// Since when [ns, running clock] no fresh joint state has arrived
     /// (`None`: fresh now).
@@ -134,9 +138,9 @@ impl core::fmt::Debug for Controller {
 }
 
 /// What the tracking branch of a cycle determined (besides the command).
+/// The plan's admissible set is the controller's `adm_set`.
 struct Plan {
     p: TaskParams,
-    set: AdmissibleSet,
     lambda_goal_rad: f64,
     mu_best_reachable: f64,
 }
@@ -281,6 +285,8 @@ impl Controller {
             r_base_ref_prev: None,
             sweep: SweepResult::default(),
             sweep_valid: false,
+            adm_set: AdmissibleSet::default(),
+            joint_fns: JointFunctions::ZERO,
             last_target_seq: 0,
             stale_since_ns: None,
             clock: RunningClock::default(),
@@ -548,12 +554,21 @@ impl Controller {
             .map_err(HoldReason::Unreachable)?;
         let tri = elbow_triangle(robot, p.r_ref_m).map_err(HoldReason::Unreachable)?;
         let coeffs = NullSpaceCoeffs::with_trig(robot, &trig, tri);
-        let (set, joint_fns) = admissible_set_prepared(&self.limits, &p, &trig, &tri, branch)
-            .map_err(HoldReason::Unreachable)?;
+        admissible_set_into(
+            &self.limits,
+            &p,
+            &trig,
+            &tri,
+            branch,
+            &mut self.adm_set,
+            &mut self.joint_fns,
+        )
+        .map_err(HoldReason::Unreachable)?;
+        let set = &self.adm_set;
         if set.is_empty() {
             return Err(HoldReason::NoAdmissibleArmAngle);
         }
-        sweep(&coeffs, &set, grid, &mut self.sweep);
+        sweep(&coeffs, set, grid, &mut self.sweep);
         self.sweep_valid = true;
 
         // Keep the stored peak angles in step with a turning frame R.
@@ -645,7 +660,7 @@ impl Controller {
             iv.unwrap_into(goal_raw).unwrap_or(goal_raw).clamp(lo, hi)
         };
 
-        let (rate_cap, accel_cap, jerk_cap) = self.swing_caps(&joint_fns, lambda_now, tuning);
+        let (rate_cap, accel_cap, jerk_cap) = self.swing_caps(lambda_now, tuning);
         let mut lambda_next =
             self.lambda_filter
                 .step(lambda_now, lambda_goal, rate_cap, accel_cap, jerk_cap);
@@ -685,7 +700,6 @@ impl Controller {
         self.q_des_prev = Some(q_des);
         Ok(Plan {
             p,
-            set,
             lambda_goal_rad: lambda_goal,
             mu_best_reachable,
         })
@@ -699,16 +713,11 @@ impl Controller {
     /// `|q′|λ⃛ + 3|q″|λ̇λ̈ + |q‴|λ̇³ ≤ fj·j_max`, each budget split between its
     /// terms. The filter's pass-through then follows the swing exactly, so the
     /// TCP stays on the pose. No alloc.
-    fn swing_caps(
-        &self,
-        joint_fns: &JointFunctions,
-        lambda_rad: f64,
-        tuning: &TuningParams,
-    ) -> (f64, f64, f64) {
+    fn swing_caps(&self, lambda_rad: f64, tuning: &TuningParams) -> (f64, f64, f64) {
         let mut rate = tuning.lambda_rate_max_rad_s;
         let mut accel = tuning.lambda_accel_max_rad_s2;
         let mut jerk = LAMBDA_JERK_PER_ACCEL * tuning.lambda_accel_max_rad_s2;
-        let [q1, q2, q3] = joint_fns.lambda_derivatives(lambda_rad);
+        let [q1, q2, q3] = self.joint_fns.lambda_derivatives(lambda_rad);
         let tiny = 1e-9;
         for i in 0..7 {
             let (d1, d2, d3) = (q1[i].abs(), q2[i].abs(), q3[i].abs());
@@ -804,7 +813,7 @@ impl Controller {
             Some(pl) => {
                 let l = arm_angle_of_elbow(robot, &pl.p, &elbow_position_of(robot, &q))
                     .unwrap_or(f64::NAN);
-                (l, pl.lambda_goal_rad, pl.mu_best_reachable, pl.set)
+                (l, pl.lambda_goal_rad, pl.mu_best_reachable, self.adm_set)
             }
             None => (f64::NAN, f64::NAN, f64::NAN, AdmissibleSet::default()),
         };

@@ -300,7 +300,7 @@ pub struct JointFunctions {
 
 impl JointFunctions {
     /// A placeholder for storage that [`admissible_set_into`] fills.
-    const ZERO: JointFunctions = JointFunctions {
+    pub(crate) const ZERO: JointFunctions = JointFunctions {
         atan: [AtanJoint {
             y: [0.0; 3],
             x: [0.0; 3],
