@@ -8,7 +8,10 @@
 //!
 //! Run: `cargo bench --bench cycle` (add `-- --quick` for a short run).
 
-use armangle::kinematics::admissible::{admissible_set_prepared, admissible_set_with};
+use armangle::kinematics::admissible::{
+    admissible_set_into, admissible_set_prepared, admissible_set_with, AdmissibleSet,
+    JointFunctions,
+};
 use armangle::kinematics::batch::{evaluate_mu, BatchInput};
 use armangle::kinematics::reference::mu_reference;
 use armangle::kinematics::sampling::uniform_parameter;
@@ -49,6 +52,14 @@ fn realistic_poses(robot: &RobotModel) -> Vec<Isometry3<f64>> {
     out
 }
 
+/// What a control loop keeps across cycles: the admissible set, its joint
+/// functions and the sweep, filled in place each cycle.
+struct CycleStore {
+    set: AdmissibleSet,
+    jf: JointFunctions,
+    sweep: SweepResult,
+}
+
 /// The closed-form cycle for one pose; returns the chosen μ.
 /// The limits are prepared once, as a controller does.
 #[inline]
@@ -57,7 +68,7 @@ fn cycle(
     limits: &PositionLimits,
     grid: &SweepGrid,
     pose: &Isometry3<f64>,
-    out: &mut SweepResult,
+    st: &mut CycleStore,
 ) -> f64 {
     let Ok((p, trig)) = project_with_trig(robot, pose, 0.0) else {
         return 0.0;
@@ -66,11 +77,20 @@ fn cycle(
         return 0.0;
     };
     let c = NullSpaceCoeffs::with_trig(robot, &trig, tri);
-    let Ok((set, _)) = admissible_set_prepared(limits, &p, &trig, &tri, Branch::STANDARD) else {
+    let into = admissible_set_into(
+        limits,
+        &p,
+        &trig,
+        &tri,
+        Branch::STANDARD,
+        &mut st.set,
+        &mut st.jf,
+    );
+    if into.is_err() {
         return 0.0;
-    };
-    sweep(&c, &set, grid, out);
-    out.global_peak().map_or(0.0, |g| g.mu)
+    }
+    sweep(&c, &st.set, grid, &mut st.sweep);
+    st.sweep.global_peak().map_or(0.0, |g| g.mu)
 }
 
 /// The generic sweep for one pose: at every admissible grid λ, IK then FK +
@@ -110,11 +130,17 @@ fn main() {
         .measurement_time(Duration::from_secs(3));
     let mut out = SweepResult::default();
     let limits = PositionLimits::new(&robot, 0.0);
+    let tri0 = elbow_triangle(&robot, params[0].r_ref_m).unwrap();
+    let mut store = CycleStore {
+        set: AdmissibleSet::default(),
+        jf: JointFunctions::new(&robot, &params[0], &tri0, Branch::STANDARD, 0.0),
+        sweep: SweepResult::default(),
+    };
     crit.bench_function("cycle_1000_poses", |b| {
         b.iter(|| {
             let mut s = 0.0;
             for t in &poses {
-                s += cycle(&robot, &limits, &grid, black_box(t), &mut out);
+                s += cycle(&robot, &limits, &grid, black_box(t), &mut store);
             }
             s
         })
@@ -258,7 +284,7 @@ fn main() {
             let t0 = Instant::now();
             timer.push(t0.elapsed().as_nanos() as f64);
             let t0 = Instant::now();
-            black_box(cycle(&robot, &limits, &grid, black_box(t), &mut out));
+            black_box(cycle(&robot, &limits, &grid, black_box(t), &mut store));
             alone.push(t0.elapsed().as_nanos() as f64);
         }
     }

@@ -844,11 +844,13 @@ unsafe fn scan_interval<const ISA: u8>(
 #[inline(always)]
 fn quartic_peak(f: [f64; 5], s: i32) -> f64 {
     let [fm2, fm1, f0, f1, f2] = f;
-    // p(t) = f0 + c1 t + c2 t² + c3 t³ + c4 t⁴ through t = −2..=2
-    let c1 = (fm2 - 8.0 * fm1 + 8.0 * f1 - f2) / 12.0;
-    let c2 = (-fm2 + 16.0 * fm1 - 30.0 * f0 + 16.0 * f1 - f2) / 24.0;
-    let c3 = (-fm2 + 2.0 * fm1 - 2.0 * f1 + f2) / 12.0;
-    let c4 = (fm2 - 4.0 * fm1 + 6.0 * f0 - 4.0 * f1 + f2) / 24.0;
+    // 24·p(t) = 24·f0 + c1 t + c2 t² + c3 t³ + c4 t⁴ through t = −2..=2:
+    // the Newton step −p′/p″ and the sign of p″ do not change with the
+    // scale, so the coefficients keep the factor 24 and need no division.
+    let c1 = 2.0 * (fm2 - 8.0 * fm1 + 8.0 * f1 - f2);
+    let c2 = -fm2 + 16.0 * fm1 - 30.0 * f0 + 16.0 * f1 - f2;
+    let c3 = 2.0 * (-fm2 + 2.0 * fm1 - 2.0 * f1 + f2);
+    let c4 = fm2 - 4.0 * fm1 + 6.0 * f0 - 4.0 * f1 + f2;
     let s = s.clamp(-1, 1);
     let k = (s + 2) as usize; // index of the peak sample in f
     let (a, b, c) = (f[k - 1], f[k], f[k + 1]);
