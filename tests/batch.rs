@@ -60,6 +60,63 @@ fn batch_mu_equals_the_jacobian_determinant_per_sample() {
     assert_eq!(evaluate_mu(&robot, inp, &mut short), Err(LengthMismatch));
 }
 
+/// At both ends of the elbow triangle's range (stretched arm, elbow folded
+/// back), where the batch kernel's Heron formula and a √(1 − cos²) differ
+/// most, every preset's batch μ equals the Jacobian determinant.
+#[test]
+fn batch_mu_at_the_reach_limits_equals_the_jacobian_determinant() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+    for robot in [
+        RobotModel::kuka_iiwa14_r820(),
+        RobotModel::kuka_iiwa7_r800(),
+        RobotModel::kuka_lwr4plus(),
+    ] {
+        let (a, b) = (robot.d_se_m, robot.d_ew_m);
+        let mut v: [Vec<f64>; 5] = Default::default();
+        for end in [a + b, (a - b).abs()] {
+            let inward = if end > a { -1.0 } else { 1.0 };
+            for d in [0.0, 1e-12, 1e-9, 1e-6, 1e-4, 1e-2] {
+                let r = end + inward * d;
+                if r < 1e-4 {
+                    continue; // a = b: the folded elbow puts the wrist on the shoulder
+                }
+                for _ in 0..200 {
+                    v[0].push(r);
+                    for x in &mut v[1..] {
+                        x.push(rng.gen_range(-3.2..3.2));
+                    }
+                }
+            }
+        }
+        let n = v[0].len();
+        let mut mu = vec![0.0; n];
+        let inp = BatchInput {
+            r_ref_m: &v[0],
+            beta_ref_rad: &v[1],
+            gamma_ee_rad: &v[2],
+            beta_ee_rad: &v[3],
+            lambda_rad: &v[4],
+        };
+        evaluate_mu(&robot, inp, &mut mu).unwrap();
+        for i in 0..n {
+            let p = TaskParams::from_reduced([v[0][i], v[1][i], v[2][i], v[3][i]]);
+            let q = ik(&robot, &p, v[4][i], Branch::STANDARD).unwrap();
+            let r = mu_reference(&robot, &q);
+            // μ² = det(J Jᵀ) compared absolutely (μ of a rounding-noise
+            // determinant at the stretched arm is ~1e-9 either way), μ
+            // relatively where it is not small
+            let sq = (mu[i] * mu[i] - r * r).abs();
+            assert!(
+                sq <= 1e-14 && (r <= 1e-3 || (mu[i] - r).abs() <= 1e-9 * r),
+                "r_ref {}: {} vs {r}",
+                v[0][i],
+                mu[i]
+            );
+        }
+    }
+}
+
 #[test]
 fn batch_admissibility_matches_the_interval_sets() {
     let robot = RobotModel::kuka_iiwa14_r820();
