@@ -728,6 +728,9 @@ fn io_loop(
                 ("slots_lost_platform", rec.slots_lost_platform.to_string()),
                 ("slots_lost_own", rec.slots_lost_own.to_string()),
                 ("cycle", (rec.cycle + 1).to_string()),
+                // that cycle's monotonic time: the clock against which
+                // `cycle` plus the lost slots must account for every period
+                ("cycle_time_s", format!("{:.6}", rec.now_ns as f64 * 1e-9)),
                 ("commands_published", commands_published.to_string()),
                 ("records_dropped", rec.dropped_records.to_string()),
                 ("rejected_frame", get(&c.rejected_frame).to_string()),

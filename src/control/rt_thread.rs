@@ -70,7 +70,10 @@ pub fn thread_cpu_ns() -> i64 {
 /// `done_ns` and used `cpu_ns` of CPU time. Slots passed before the wake-up
 /// were lost by the platform (the thread was not woken in time). Slots
 /// passed during the cycle are its own if its CPU time exceeded a period,
-/// else the platform's (it was preempted or its CPU was taken away). Pure.
+/// else the platform's (it was preempted or its CPU was taken away). After
+/// an overrun [`next_deadline`] re-anchors the grid to the cycle's end, so
+/// the time to the next deadline exceeds the slots counted here by the
+/// overrun's fraction of a period (< 1 period per overrun). Pure.
 pub fn lost_slots(
     deadline_ns: i64,
     wake_ns: i64,

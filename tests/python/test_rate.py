@@ -61,7 +61,22 @@ def test_commands_arrive_at_1khz(probe, stack):
           f"{d1.values.get('cycle_cpu_us_p99')}/{d1.values.get('cycle_cpu_us_max')} us; period error p99/max "
           f"{d1.values.get('period_error_us_p99')}/{d1.values.get('period_error_us_max')} us; "
           f"realtime {d1.values.get('realtime')}")
-    assert abs(span - (t1 - t0)) < 0.1, f"slot count {slots:.0f} does not match the window {t1-t0:.3f} s"
+    # Every period between the two records is a cycle or a lost slot, by the
+    # node's clock, except that an overrun re-anchors the deadline grid to
+    # its end + one period (no catch-up burst), which delays the grid by the
+    # overrun's fraction of a period beyond its whole lost slots: the
+    # window may exceed the slots by < 1 period per overrun. The cycle times
+    # differ from their deadlines by the wake-up latency (a few ms); the
+    # receiver's window adds the delivery of two diagnostics messages into
+    # Python (~100 ms on a loaded host).
+    node_window = d1.f("cycle_time_s") - d0.f("cycle_time_s")
+    shift_max = delta("overruns") * 1e-3
+    print(f"node window {node_window:.4f} s, receiver window {t1 - t0:.4f} s, {delta('overruns'):.0f} overruns")
+    assert -0.03 < node_window - span < shift_max + 0.03, (
+        f"slot count {slots:.0f} does not match the node's window {node_window:.4f} s "
+        f"({delta('overruns'):.0f} overruns)")
+    assert -0.3 < (t1 - t0) - span < shift_max + 0.3, (
+        f"slot count {slots:.0f} does not match the window {t1-t0:.3f} s")
     assert lost_own <= (1 - REQUIRED) * slots, f"{lost_own:.0f} slots lost to the node's own overruns"
     assert pub >= REQUIRED * cycles, f"the node published {pub:.0f} commands in {cycles:.0f} cycles"
     assert n >= REQUIRED * available, (f"{n} commands arrived in {available:.0f} slots the platform left "
@@ -76,11 +91,17 @@ def test_commands_arrive_at_1khz(probe, stack):
 
 
 def test_joint_states_arrive_at_1khz(probe, stack):
+    # Counted by their header stamps (the simulator's publish times), with
+    # 0.5 s more for the last ones to arrive: on a loaded host the probe's
+    # own Python thread takes them late, in bursts, and a count by receive
+    # time measured that thread (500-600/s) instead of the stream.
     t0 = time.monotonic()
-    time.sleep(3.0)
-    n = probe.joint_states.count_since(t0)
+    time.sleep(3.5)
+    n = len(probe.js_stamped.since(t0, t0 + 3.0))
+    n_recv = probe.joint_states.count_since(t0)
+    print(f"{n / 3.0:.0f} joint states/s by stamp; {n_recv / (time.monotonic() - t0):.0f}/s by receive time")
     # (srs_sim's loop is a periodic thread like the node's: gross loss only)
-    assert n / (time.monotonic() - t0) >= 700.0, f"only {n/3:.0f} joint states/s"
+    assert n / 3.0 >= 700.0, f"only {n / 3.0:.0f} joint states/s"
 
 
 def test_telemetry_rates(probe, stack):
