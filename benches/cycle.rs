@@ -9,8 +9,7 @@
 //! Run: `cargo bench --bench cycle` (add `-- --quick` for a short run).
 
 use armangle::kinematics::admissible::{
-    admissible_set_into, admissible_set_prepared, admissible_set_with, AdmissibleSet,
-    JointFunctions,
+    admissible_set_into, admissible_set_with, AdmissibleSet, JointFunctions,
 };
 use armangle::kinematics::batch::{evaluate_mu, BatchInput};
 use armangle::kinematics::reference::mu_reference;
@@ -197,15 +196,18 @@ fn main() {
     st.bench_function("admissible", |b| {
         b.iter(|| {
             let mut s = 0usize;
+            // into storage, as the cycle above and a controller do
             for ((p, c), t) in params.iter().zip(&coeffs).zip(&trigs) {
-                s += admissible_set_prepared(
+                let r = admissible_set_into(
                     &limits,
                     black_box(p),
                     t,
                     &c.triangle,
                     Branch::STANDARD,
-                )
-                .map_or(0, |r| r.0.intervals().len());
+                    &mut store.set,
+                    &mut store.jf,
+                );
+                s += r.map_or(0, |_| store.set.intervals().len());
             }
             s
         })
