@@ -538,8 +538,10 @@ impl Controller {
         }
     }
 
-    /// The tracking part of a cycle; on `Err` nothing but the selector
-    /// history (frame) may have changed, and the caller holds.
+    /// The tracking part of a cycle; on `Err` the caller holds. An `Err`
+    /// may leave the selector history (frame) and the plan storage
+    /// (`adm_set`, `joint_fns`) changed; the latter is read only through an
+    /// `Ok` plan.
     fn track(
         &mut self,
         robot: &RobotModel,
