@@ -16,6 +16,7 @@ Exit status: 0 if every verdict is PASS.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import random
@@ -625,9 +626,17 @@ def f_flood(st, probe):
     rss_warm = rss_kib(st.node.pid)
     d0 = st.node_diag(fresh_after=time.monotonic())
     recv0 = d0.f("targets_received")
+    # The bare 1 kHz sleeper (the node's wake-up loop and real-time setup,
+    # no work) alongside: what the flooded platform leaves any periodic
+    # thread. One CI run on a loaded host lost 5.1 % of the node's cycles
+    # during the flood against a 5 % limit relative to the 2.5 s before.
+    base = subprocess.Popen([str(rosprobe.BIN / "armangle"), "rt-latency", "--json", "--seconds", "5.0"],
+                            stdout=subprocess.PIPE, text=True)
     t0 = time.monotonic()
     n = flood(5.0)
     t1 = time.monotonic()
+    out, _ = base.communicate(timeout=30)
+    baseline = json.loads(out.strip().splitlines()[-1])
     d1 = st.node_diag(fresh_after=t1)
     rss_after = rss_kib(st.node.pid)
     probe.node.destroy_publisher(pub)
@@ -635,14 +644,27 @@ def f_flood(st, probe):
     got = d1.f("targets_received") - recv0
     cyc_before = _cycles_rate(st, probe, t_b0 - 1.0, t_b1 + 0.5)
     cyc_during = (d1.f("cycles") - d0.f("cycles")) / max(1e-3, d1.t - d0.t)
+    dd = lambda k: d1.f(k) - d0.f(k)  # noqa: E731
+    slots = dd("cycles") + dd("slots_lost_platform") + dd("slots_lost_own")
+    lost_own = dd("slots_lost_own")
     cmds = probe.commands.since(t0 + 0.5, t1)
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     _track_here(st, probe)
     ok_s, det = commands_smooth(probe, t0, time.monotonic())
     growth = rss_after - rss_warm
-    ok = (ok_s and rate_sent >= 9_000 and cyc_during >= 0.95 * cyc_before and growth <= 1024 and st.node.alive())
+    # The flood may not cost the node's own work its period (own-overrun
+    # slots, e.g. from contention with the I/O thread), nor leave the node
+    # much less of the platform than the bare sleeper got meanwhile (the
+    # same 0.9 as test_rate.py). Or: the node ran at >= 95 % of its rate
+    # before the flood.
+    ok_cycles = cyc_during >= 0.95 * cyc_before or cyc_during >= 0.9 * baseline["wakeups_per_s"]
+    ok = (ok_s and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
+          and st.node.alive())
     return ok, (f"sent {n} targets at {rate_sent:.0f}/s, node accepted {got:.0f}; node cycles/s before "
-                f"{cyc_before:.0f}, during {cyc_during:.0f}; commands received {cmd_rate:.0f}/s; overruns "
+                f"{cyc_before:.0f}, during {cyc_during:.0f} (a bare 1 kHz sleeper alongside "
+                f"{baseline['wakeups_per_s']:.0f}/s, late p99 {baseline['period_error_us_p99']:.0f} us); slots "
+                f"{slots:.0f}, lost {dd('slots_lost_platform'):.0f} to the platform and {lost_own:.0f} to own "
+                f"overruns; commands received {cmd_rate:.0f}/s; overruns "
                 f"{d0.f('overruns'):.0f} -> {d1.f('overruns'):.0f}; node RSS {rss_before} KiB before, {rss_warm} "
                 f"after a 5 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}")
 
