@@ -77,23 +77,22 @@ fn one(
     (mu, adm)
 }
 
-/// μ of one sample without branches (NaN when r_ref has no elbow triangle),
-/// written so that a loop over it vectorizes: the elbow triangle by the laws
-/// of cosines and sines (eqs. 33–38) without inverse trigonometry, four
-/// branch-free sin/cos.
+/// The first stage of μ for one sample, without branches: the elbow
+/// triangle by the laws of cosines and sines (eqs. 33–38) without inverse
+/// trigonometry, four branch-free sin/cos, and the coefficients; returns
+/// the seven inputs of [`NullSpaceCoeffs::mu_squared_stage2`] (the four
+/// linear quantities, then its three coefficients). Written so that a loop
+/// over it vectorizes.
 #[inline(always)]
-fn mu_kernel(
+fn mu_stage1(
     robot: &RobotModel,
     r: f64,
     beta_ref: f64,
     gamma_ee: f64,
     beta_ee: f64,
     lambda: f64,
-) -> f64 {
+) -> [f64; 7] {
     let (a, b) = (robot.d_se_m, robot.d_ew_m);
-    let reach = r <= a + b + super::ik::REACH_TOL_M
-        && r >= (a - b).abs() - super::ik::REACH_TOL_M
-        && r > 0.0;
     // The triangle as two short parallel chains, not a serial division →
     // square root (5–7 % off the batch here): 1/r, and sin φ of the elbow's
     // interior angle φ = π − θ_S − θ_W by Heron's formula (well conditioned
@@ -119,13 +118,33 @@ fn mu_kernel(
         [c4, -sphi],
         [cb, sb, cbe, sbe, cge, sge],
     );
-    let mu = c.mu_squared_fma(cl, sl).max(0.0).sqrt();
+    let [c2, u, c6, w] = c.stage1_lanes(cl, sl);
+    let [k3, k4, k25] = c.stage2_coeffs();
+    [c2, u, c6, w, k3, k4, k25]
+}
+
+/// The second stage of μ for one sample: μ from [`mu_stage1`]'s values, NaN
+/// when r has no elbow triangle.
+#[inline(always)]
+fn mu_stage2(robot: &RobotModel, r: f64, st: [f64; 7]) -> f64 {
+    let (a, b) = (robot.d_se_m, robot.d_ew_m);
+    let reach = r <= a + b + super::ik::REACH_TOL_M
+        && r >= (a - b).abs() - super::ik::REACH_TOL_M
+        && r > 0.0;
+    let [c2, u, c6, w, k3, k4, k25] = st;
+    let mu = NullSpaceCoeffs::mu_squared_stage2([c2, u, c6, w], [k3, k4, k25])
+        .max(0.0)
+        .sqrt();
     if reach {
         mu
     } else {
         f64::NAN
     }
 }
+
+/// Samples per block of the two-stage loop (its staging arrays, 7 × 8 × 64
+/// bytes, stay in L1).
+const BLOCK: usize = 64;
 
 // The kernel's fused multiply-adds make every path give the same bits; the
 // cost is that this portable path is slow on x86-64 CPUs without FMA (a
@@ -155,8 +174,34 @@ fn mu_chunk_portable(
         &l[..n],
         &mut out[..n],
     );
-    for i in 0..n {
-        out[i] = mu_kernel(robot, r[i], br[i], ge[i], be[i], l[i]);
+    // Two loops per block instead of one: each sample's chain (square root,
+    // coefficients, then the division and square root of μ) is ~100 cycles
+    // long and ~85 instructions per sample, more than the out-of-order window
+    // overlaps across iterations; split in two, each loop's chain is short
+    // enough for the window to hold several iterations.
+    let mut st = [[0.0f64; BLOCK]; 7];
+    let mut b0 = 0;
+    while b0 < n {
+        let m = (n - b0).min(BLOCK);
+        let (r, br, ge, be, l) = (
+            &r[b0..b0 + m],
+            &br[b0..b0 + m],
+            &ge[b0..b0 + m],
+            &be[b0..b0 + m],
+            &l[b0..b0 + m],
+        );
+        for i in 0..m {
+            let v = mu_stage1(robot, r[i], br[i], ge[i], be[i], l[i]);
+            for (k, x) in v.into_iter().enumerate() {
+                st[k][i] = x;
+            }
+        }
+        let out = &mut out[b0..b0 + m];
+        for i in 0..m {
+            let v = core::array::from_fn(|k| st[k][i]);
+            out[i] = mu_stage2(robot, r[i], v);
+        }
+        b0 += m;
     }
 }
 

@@ -226,11 +226,40 @@ impl NullSpaceCoeffs {
     pub(crate) fn mu_squared_lanes<L: Lanes>(&self, cl: L, sl: L) -> L {
         let v = L::splat;
         let f = &self.fused;
+        Self::mu_squared_stage2(self.stage1_lanes(cl, sl), [v(f[4]), v(f[5]), v(f[6])])
+    }
+
+    /// The first stage of [`NullSpaceCoeffs::mu_squared_lanes`]: the four
+    /// quantities linear in cos λ and cos(γ_EE − λ), `[c2, u, c6, w]`
+    /// (c2 = a2 + b2·cλ, u = √k1·s2c3, c6 = a6 + b6·cg, w = √k0·s6c5).
+    /// Split out so that a batch kernel can run the stages as two loops,
+    /// each with a short dependency chain. No alloc.
+    #[inline(always)]
+    pub(crate) fn stage1_lanes<L: Lanes>(&self, cl: L, sl: L) -> [L; 4] {
+        let v = L::splat;
+        let f = &self.fused;
         let c2 = v(self.b2).mul_add(cl, v(self.a2));
         let u = v(f[2]).mul_add(cl, v(f[3]));
         let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
         let c6 = v(self.b6).mul_add(cg, v(self.a6));
         let w = v(f[0]).mul_add(cg, v(f[1]));
+        [c2, u, c6, w]
+    }
+
+    /// The coefficients of the second stage of
+    /// [`NullSpaceCoeffs::mu_squared_lanes`], `[k3/√k0, k4/√k1, k2 + k5]`.
+    #[inline(always)]
+    pub(crate) fn stage2_coeffs(&self) -> [f64; 3] {
+        [self.fused[4], self.fused[5], self.fused[6]]
+    }
+
+    /// The second stage of [`NullSpaceCoeffs::mu_squared_lanes`]: μ² from
+    /// [`NullSpaceCoeffs::stage1_lanes`] and
+    /// [`NullSpaceCoeffs::stage2_coeffs`]. No alloc.
+    #[inline(always)]
+    pub(crate) fn mu_squared_stage2<L: Lanes>(lin: [L; 4], k: [L; 3]) -> L {
+        let v = L::splat;
+        let [c2, u, c6, w] = lin;
         let one = v(1.0);
         let s2s = c2.neg().mul_add(c2, one);
         let s6s = c6.neg().mul_add(c6, one);
@@ -238,8 +267,7 @@ impl NullSpaceCoeffs {
         let b = c2.mul(u).mul(s6s);
         let d = s2s.mul(s6s);
         let ratio = a.mul_add(a, b.mul(b)).div(d.max(v(D_FLOOR)));
-        v(f[5])
-            .mul_add(b, v(f[4]).mul_add(a, v(f[6]).mul_add(d, ratio)))
+        k[1].mul_add(b, k[0].mul_add(a, k[2].mul_add(d, ratio)))
             .max(v(0.0))
     }
 
