@@ -346,16 +346,38 @@ impl NullSpaceCoeffs {
         // calls.)
         let n = out.len().min(cos_tab.len()).min(sin_tab.len());
         let mut i = 0;
-        while i < n {
-            let k = (n - i).min(L::N);
-            // SAFETY: i + k ≤ n, within all three slices; the caller's contract.
-            unsafe {
-                let c = L::load(cos_tab.as_ptr().add(i), k);
-                let s = L::load(sin_tab.as_ptr().add(i), k);
-                let r = self.mu_squared_lanes(c, s);
-                r.store(out.as_mut_ptr().add(i), k);
-            }
-            i += k;
+        // Full vectors, then one partial: the lane count a constant in the
+        // loop, so that its loads and stores carry no tail test.
+        while i + L::N <= n {
+            // SAFETY: i + N ≤ n, within all three slices; the caller's contract.
+            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, i, L::N) };
+            i += L::N;
+        }
+        if i < n {
+            // SAFETY: as above, with n − i < N lanes.
+            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, i, n - i) };
+        }
+    }
+
+    /// μ² at `k` ≤ N entries from `i` of the tables into `out`.
+    ///
+    /// # Safety
+    /// The CPU has `L`'s features; i + k is within all three slices.
+    #[inline(always)]
+    unsafe fn mu_lanes_at<L: Lanes>(
+        &self,
+        cos_tab: &[f64],
+        sin_tab: &[f64],
+        out: &mut [f64],
+        i: usize,
+        k: usize,
+    ) {
+        // SAFETY: the caller's contract.
+        unsafe {
+            let c = L::load(cos_tab.as_ptr().add(i), k);
+            let s = L::load(sin_tab.as_ptr().add(i), k);
+            let r = self.mu_squared_lanes(c, s);
+            r.store(out.as_mut_ptr().add(i), k);
         }
     }
 

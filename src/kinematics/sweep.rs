@@ -290,6 +290,32 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
         let last = v.len().saturating_sub(1);
         let p = v.as_ptr();
         let mut j = 1;
+        let n = L::N;
+        // Two full vectors per step, one branch on their joint mask: peaks
+        // are rare (~4 in 360 samples), and this loop's count, not its
+        // arithmetic, is its cost.
+        while j + 2 * n <= last {
+            // SAFETY: the highest lane read is j + 2n ≤ last < len.
+            let bits = unsafe {
+                let m0 = L::peak_mask(
+                    L::load(p.add(j - 1), n),
+                    L::load(p.add(j), n),
+                    L::load(p.add(j + 1), n),
+                );
+                let m1 = L::peak_mask(
+                    L::load(p.add(j - 1 + n), n),
+                    L::load(p.add(j + n), n),
+                    L::load(p.add(j + 1 + n), n),
+                );
+                m0 | (m1 << n)
+            };
+            let mut bits = bits;
+            while bits != 0 {
+                f(j + bits.trailing_zeros() as usize);
+                bits &= bits - 1;
+            }
+            j += 2 * n;
+        }
         while j < last {
             let k = (last - j).min(L::N);
             // SAFETY: j − 1 + k + 1 ≤ last + 1 = len: every lane read is in v.
@@ -334,15 +360,31 @@ unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f
         // a loop, not a closure, as in `NullSpaceCoeffs::mu_slice_isa`
         let n = lam.len().min(out.len());
         let mut i = 0;
-        while i < n {
-            let k = (n - i).min(L::N);
+        // The lane count a constant in the loop (no tail test), then one
+        // partial vector. A function, not a closure (see `mu_lanes`).
+        #[inline(always)]
+        unsafe fn one<L: Lanes>(
+            c: &NullSpaceCoeffs,
+            lam: &[f64],
+            out: &mut [f64],
+            i: usize,
+            k: usize,
+        ) {
             // SAFETY: i + k ≤ n, within both slices; the caller's contract.
             unsafe {
                 let (s, co) = sin_cos_fma_lanes(L::load(lam.as_ptr().add(i), k));
                 let r = c.mu_squared_lanes(co, s);
                 r.store(out.as_mut_ptr().add(i), k);
             }
-            i += k;
+        }
+        while i + L::N <= n {
+            // SAFETY: the caller's contract.
+            unsafe { one::<L>(c, lam, out, i, L::N) };
+            i += L::N;
+        }
+        if i < n {
+            // SAFETY: the caller's contract.
+            unsafe { one::<L>(c, lam, out, i, n - i) };
         }
     }
     #[cfg(target_arch = "x86_64")]
