@@ -619,14 +619,13 @@ unsafe fn sweep_isa<const ISA: u8>(
 /// Appends a grid peak to the found list; when full, it replaces the lowest
 /// if higher, and the result is marked truncated.
 #[inline(always)]
-fn note_found(out: &mut SweepResult, nf: &mut usize, f: Found) {
+fn note_found(found: &mut [Found; FOUND_CAP], truncated: &mut bool, nf: &mut usize, f: Found) {
     if *nf < FOUND_CAP {
-        out.scratch.found[*nf] = f;
+        found[*nf] = f;
         *nf += 1;
         return;
     }
-    out.truncated = true;
-    let found = &mut out.scratch.found[..FOUND_CAP];
+    *truncated = true;
     let mut low = 0;
     for j in 1..FOUND_CAP {
         if found[j].tri[1].mu < found[low].tri[1].mu {
@@ -748,7 +747,8 @@ unsafe fn scan_interval<const ISA: u8>(
                 },
             ];
             note_found(
-                out,
+                &mut out.scratch.found,
+                &mut out.truncated,
                 nf,
                 Found {
                     interval: index,
@@ -796,6 +796,8 @@ unsafe fn scan_interval<const ISA: u8>(
         }
     }
     let mid = [mu_mid];
+    // disjoint borrows: the samples read, the found list written
+    let (found, truncated) = (&mut out.scratch.found, &mut out.truncated);
     let inner_vals: &[f64] = if inner == 0 {
         &mid
     } else if k1 <= n {
@@ -835,32 +837,31 @@ unsafe fn scan_interval<const ISA: u8>(
     if mu_hi > inner_vals[mi - 1] {
         note(m - 1, PeakKind::AtUpperEnd);
     }
-    let mut tris = [[Sample::ZERO; 3]; PEAKS_PER_INTERVAL];
-    let mut quartics = [f64::NAN; PEAKS_PER_INTERVAL];
-    for (q, &(i, kind)) in quartics.iter_mut().zip(&hits[..nh]) {
+    // One pass over the peaks, each written straight into the found list
+    // (no staging arrays to initialize per interval).
+    for &(i, kind) in &hits[..nh] {
         // Samples 1..=m−2 are grid points one step apart: five of them
         // around i (shifted inward near an end) if i's neighbours are.
-        if kind == PeakKind::Interior && i >= 2 && i + 3 <= m && m >= 7 {
+        let quartic = if kind == PeakKind::Interior && i >= 2 && i + 3 <= m && m >= 7 {
             let c = i.clamp(3, m - 4);
             let s = i as i32 - c as i32;
             let f = [v(c - 2), v(c - 1), v(c), v(c + 1), v(c + 2)];
-            *q = lam_at(c) + step * quartic_peak(f, s);
-        }
-    }
-    for (t, &(i, kind)) in tris.iter_mut().zip(&hits[..nh]) {
+            lam_at(c) + step * quartic_peak(f, s)
+        } else {
+            f64::NAN
+        };
         let smp = |j: usize| Sample {
             lambda: lam_at(j),
             mu: v(j),
         };
-        *t = if kind == PeakKind::Interior {
+        let tri = if kind == PeakKind::Interior {
             [smp(i - 1), smp(i), smp(i + 1)]
         } else {
             [smp(i); 3]
         };
-    }
-    for ((t, &(_, kind)), &quartic) in tris.iter().zip(&hits[..nh]).zip(&quartics) {
         note_found(
-            out,
+            found,
+            truncated,
             nf,
             Found {
                 interval: index,
@@ -869,8 +870,8 @@ unsafe fn scan_interval<const ISA: u8>(
                 active: kind == PeakKind::Interior,
                 quartic,
                 evals: 0,
-                tri: *t,
-                best: t[1],
+                tri,
+                best: tri[1],
             },
         );
     }
