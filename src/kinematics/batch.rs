@@ -79,7 +79,7 @@ fn one(
 
 /// The first stage of μ for one sample, without branches: the elbow
 /// triangle by the laws of cosines and sines (eqs. 33–38) without inverse
-/// trigonometry, four branch-free sin/cos, and the coefficients; returns
+/// trigonometry, branch-free sines and cosines, and the coefficients; returns
 /// the seven inputs of [`NullSpaceCoeffs::mu_squared_stage2`] (the four
 /// linear quantities, then its three coefficients). Written so that a loop
 /// over it vectorizes.
@@ -110,15 +110,17 @@ fn mu_stage1(
     let sw = sphi * (a * inv_r);
     let (sb, cb) = super::trig::sin_cos_fma(beta_ref);
     let (sbe, cbe) = super::trig::sin_cos_fma(beta_ee);
-    let (sge, cge) = super::trig::sin_cos_fma(gamma_ee);
-    let (sl, cl) = super::trig::sin_cos_fma(lambda);
+    // γ_EE and λ enter only through cos λ and cos(γ_EE − λ): two cosines
+    // instead of two sine/cosine pairs and their angle-difference products.
+    let cl = super::trig::sin_cos_fma(lambda).1;
+    let cg = super::trig::sin_cos_fma(gamma_ee - lambda).1;
     let c = NullSpaceCoeffs::from_cos_sin_q4(
         robot,
         [cs, ss, cw, sw],
         [c4, -sphi],
-        [cb, sb, cbe, sbe, cge, sge],
+        [cb, sb, cbe, sbe, 1.0, 0.0],
     );
-    let [c2, u, c6, w] = c.stage1_lanes(cl, sl);
+    let [c2, u, c6, w] = c.stage1_from_cg(cl, cg);
     let [k3, k4, k25] = c.stage2_coeffs();
     [c2, u, c6, w, k3, k4, k25]
 }

@@ -237,10 +237,18 @@ impl NullSpaceCoeffs {
     #[inline(always)]
     pub(crate) fn stage1_lanes<L: Lanes>(&self, cl: L, sl: L) -> [L; 4] {
         let v = L::splat;
+        let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
+        self.stage1_from_cg(cl, cg)
+    }
+
+    /// [`NullSpaceCoeffs::stage1_lanes`] from cos λ and cg = cos(γ_EE − λ)
+    /// (for a caller that has the latter directly; γ_EE is then not used).
+    #[inline(always)]
+    pub(crate) fn stage1_from_cg<L: Lanes>(&self, cl: L, cg: L) -> [L; 4] {
+        let v = L::splat;
         let f = &self.fused;
         let c2 = v(self.b2).mul_add(cl, v(self.a2));
         let u = v(f[2]).mul_add(cl, v(f[3]));
-        let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
         let c6 = v(self.b6).mul_add(cg, v(self.a6));
         let w = v(f[0]).mul_add(cg, v(f[1]));
         [c2, u, c6, w]
