@@ -176,11 +176,12 @@ fn mu_chunk_portable(
         &l[..n],
         &mut out[..n],
     );
-    // Two loops per block instead of one: each sample's chain (square root,
-    // coefficients, then the division and square root of μ) is ~100 cycles
-    // long and ~85 instructions per sample, more than the out-of-order window
-    // overlaps across iterations; split in two, each loop's chain is short
-    // enough for the window to hold several iterations.
+    // Two loops per block instead of one (7–12 % faster here, alternated):
+    // a sample's dependency chain (square root, coefficients, then the
+    // division and square root of μ) is long, and one loop of ~340
+    // instructions per 4 samples leaves the out-of-order window little room
+    // to overlap iterations; each of two shorter loops leaves it more. Three
+    // loops (the sines and cosines apart) were slower.
     let mut st = [[0.0f64; BLOCK]; 7];
     let mut b0 = 0;
     while b0 < n {
