@@ -126,9 +126,13 @@ pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
     const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
     let (ay, ax) = (y.abs(), x.abs());
     let swap = ay > ax;
-    let (mn, mx) = if swap { (ax, ay) } else { (ay, ax) };
+    // Selections without branches: scalar code compiled the ifs as
+    // branches, and which way each goes changes from call to call (~8
+    // mispredictions per control cycle, in the projection's ZYZ angles,
+    // the elbow triangle and the admissible set).
+    let (mn, mx) = (select(swap, ax, ay), select(swap, ay, ax));
     let big = mn > 0.66 * mx;
-    let (num, den) = if big { (mn - mx, mn + mx) } else { (mn, mx) };
+    let (num, den) = (select(big, mn - mx, mn), select(big, mn + mx, mx));
     let u = num / den;
     let z = u * u;
     let p = (((-0.875_060_860_003_190_4 * z - 16.157_537_187_333_652) * z - 75.008_557_923_147_05)
@@ -143,14 +147,17 @@ pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
         * z
         + 194.550_657_148_261_4;
     let at = u + u * z * (p / q);
-    let mut a = if big { PIO4 + (at + 0.5 * PIO2_LO) } else { at };
-    if swap {
-        a = (PIO2 - a) + PIO2_LO;
-    }
-    if x.is_sign_negative() {
-        a = (PI - a) + PI_LO;
-    }
+    let a = select(big, PIO4 + (at + 0.5 * PIO2_LO), at);
+    let a = select(swap, (PIO2 - a) + PIO2_LO, a);
+    let a = select(x.is_sign_negative(), (PI - a) + PI_LO, a);
     a.copysign(y)
+}
+
+/// `if c { a } else { b }`, compiled without a branch (a bit-mask
+/// formulation was turned back into one). No alloc.
+#[inline(always)]
+fn select(c: bool, a: f64, b: f64) -> f64 {
+    core::hint::select_unpredictable(c, a, b)
 }
 
 /// Beyond this |x| \[rad\] [`sin_cos`] is not accurate (and for huge x its
