@@ -590,12 +590,10 @@ unsafe fn sweep_isa<const ISA: u8>(
     }
     for j in 0..nf {
         let f = out.scratch.found[j];
-        let (l, mu2) = if f.kind == PeakKind::Interior {
-            out.evaluations += f.evals as u32;
-            (f.best.lambda, f.best.mu)
-        } else {
-            (f.tri[1].lambda, f.tri[1].mu)
-        };
+        // An end is never refined: its best is its own sample (tri[1]) and
+        // its evals 0, so no branch on the kind (which mispredicts).
+        out.evaluations += f.evals as u32;
+        let (l, mu2) = (f.best.lambda, f.best.mu);
         out.push_peak(Peak {
             lambda_rad: if f.wrap {
                 super::rotation::wrap_angle(l)
