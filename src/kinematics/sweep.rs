@@ -878,8 +878,8 @@ unsafe fn scan_interval<const ISA: u8>(
 /// The maximum of the quartic through five samples `f` at t = −2..=2 (in
 /// grid steps) around a grid peak at t = `s` ∈ {−1, 0, 1} (f at s is above
 /// its left and not below its right neighbour), searched in [s − 1, s + 1]
-/// by Newton steps on the quartic's derivative from the parabola vertex of
-/// the three samples around s; NaN if the quartic is not concave there.
+/// by one Newton step on the quartic's derivative from the parabola vertex
+/// of the three samples around s; NaN if the quartic is not concave there.
 /// Its error in λ is O(step⁴), so one μ evaluation at it refines a peak as
 /// far as two parabola steps, which need two evaluations in a row.
 #[inline(always)]
@@ -900,16 +900,17 @@ fn quartic_peak(f: [f64; 5], s: i32) -> f64 {
         return f64::NAN;
     }
     let (lo, hi) = (s as f64 - 1.0, s as f64 + 1.0);
-    let mut t = (s as f64 + 0.5 * (a - c) / d2).clamp(lo, hi);
-    for _ in 0..3 {
-        let g = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * 4.0 * c4));
-        let h = 2.0 * c2 + t * (6.0 * c3 + t * 12.0 * c4);
-        if h.is_nan() || h >= 0.0 {
-            return f64::NAN;
-        }
-        t = (t - g / h).clamp(lo, hi);
+    let t = (s as f64 + 0.5 * (a - c) / d2).clamp(lo, hi);
+    // One Newton step: the quartic's own error (O(step⁴)) dominates after
+    // it. Against a golden-section search (the refinement test), one, two
+    // and three steps gave the same median errors (6e-16 in μ, 6e-8 rad
+    // in λ), and each further step is a division on the peak's path.
+    let g = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * 4.0 * c4));
+    let h = 2.0 * c2 + t * (6.0 * c3 + t * 12.0 * c4);
+    if h.is_nan() || h >= 0.0 {
+        return f64::NAN;
     }
-    t
+    (t - g / h).clamp(lo, hi)
 }
 
 /// Vertex of the parabola through three points (λ ascending), clamped to
