@@ -80,6 +80,10 @@ pub struct ArmAngleInterval {
     pub lo_bound: Option<JointBound>,
     /// Limit at `hi_rad`; `None` for the whole circle.
     pub hi_bound: Option<JointBound>,
+    /// (cos, sin) of `lo_rad` and of `hi_rad`, as the limit equations gave
+    /// them (eq. 56's roots are found as directions; λ is their atan2), so
+    /// that the sweep evaluates μ at the ends without trigonometry.
+    ends_cs: [[f64; 2]; 2],
 }
 
 impl ArmAngleInterval {
@@ -88,12 +92,19 @@ impl ArmAngleInterval {
         hi_rad: 0.0,
         lo_bound: None,
         hi_bound: None,
+        ends_cs: [[1.0, 0.0]; 2],
     };
 
     /// Width \[rad\].
     #[inline]
     pub fn width_rad(&self) -> f64 {
         self.hi_rad - self.lo_rad
+    }
+
+    /// (cos, sin) of `lo_rad` and of `hi_rad` (unit vectors to rounding).
+    #[inline]
+    pub fn ends_cos_sin(&self) -> [[f64; 2]; 2] {
+        self.ends_cs
     }
 
     /// True for the unbounded whole circle.
@@ -174,6 +185,7 @@ impl AdmissibleSet {
             hi_rad: PI,
             lo_bound: None,
             hi_bound: None,
+            ends_cs: [[-1.0, 0.0]; 2],
         };
         s.len = 1;
         s
@@ -981,7 +993,7 @@ fn admissible_set_portable(
             e.bound
         }
     };
-    let mut run_lo: Option<(f64, JointBound)> = None;
+    let mut run_lo: Option<(f64, JointBound, [f64; 2])> = None;
     let mut last_bad = start;
     for step in 1..=n {
         let idx = start + step;
@@ -992,12 +1004,15 @@ fn admissible_set_portable(
         let lam = ev[i].lam + if idx >= n { 2.0 * PI } else { 0.0 };
         if adm[i] {
             if run_lo.is_none() {
-                run_lo = Some((lam, label(&ev[i], last_bad)));
+                run_lo = Some((lam, label(&ev[i], last_bad), [ev[i].c, ev[i].s]));
             }
         } else {
             last_bad = i;
-            if let Some((lo, lo_b)) = run_lo.take() {
-                set.push(make_interval(lo, lo_b, lam, label(&ev[i], i)));
+            if let Some((lo, lo_b, lo_cs)) = run_lo.take() {
+                set.push(make_interval(
+                    (lo, lo_b, lo_cs),
+                    (lam, label(&ev[i], i), [ev[i].c, ev[i].s]),
+                ));
             }
         }
     }
@@ -1013,7 +1028,11 @@ fn admissible_set_portable(
     Ok(())
 }
 
-fn make_interval(lo: f64, lo_b: JointBound, hi: f64, hi_b: JointBound) -> ArmAngleInterval {
+/// An interval from its ends: (λ, bound, (cos λ, sin λ)) each.
+fn make_interval(
+    (lo, lo_b, lo_cs): (f64, JointBound, [f64; 2]),
+    (hi, hi_b, hi_cs): (f64, JointBound, [f64; 2]),
+) -> ArmAngleInterval {
     // normalize lo into [−π, π), keep the width
     let w = hi - lo;
     let mut l = lo;
@@ -1028,6 +1047,7 @@ fn make_interval(lo: f64, lo_b: JointBound, hi: f64, hi_b: JointBound) -> ArmAng
         hi_rad: l + w,
         lo_bound: Some(lo_b),
         hi_bound: Some(hi_b),
+        ends_cs: [lo_cs, hi_cs],
     }
 }
 
@@ -1046,6 +1066,31 @@ mod tests {
             beta_ee_rad: rng.gen_range(0.0..3.2),
             psi_ee_rad: rng.gen_range(-3.2..3.2),
         }
+    }
+
+    #[test]
+    fn interval_end_directions_are_those_of_their_angles() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut ends = 0;
+        for k in 0..4000 {
+            let p = random_pose(&mut rng, &robot);
+            let Ok(set) = admissible_set(&robot, &p, Branch::ALL[k % 8], [0.0, 0.05][k % 2]) else {
+                continue;
+            };
+            for iv in set.intervals() {
+                let [lo, hi] = iv.ends_cos_sin();
+                for ([c, s], lam) in [(lo, iv.lo_rad), (hi, iv.hi_rad)] {
+                    let (ws, wc) = lam.sin_cos();
+                    assert!(
+                        (c - wc).abs() < 1e-12 && (s - ws).abs() < 1e-12,
+                        "case {k}: ({c}, {s}) at λ = {lam}"
+                    );
+                    ends += !iv.is_full_circle() as usize;
+                }
+            }
+        }
+        assert!(ends > 2000, "{ends}");
     }
 
     #[test]

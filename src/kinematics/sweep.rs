@@ -497,8 +497,9 @@ unsafe fn sweep_isa<const ISA: u8>(
     out.truncated = false;
     out.evaluations = 0;
     let ivs = set.intervals();
-    // Phase 1: interval ends (3 slots per interval: lo, hi, midpoint).
-    let mut ends = [0.0f64; 3 * MAX_INTERVALS];
+    // Phase 1: interval ends (3 slots per interval: lo, hi, midpoint), at
+    // the directions the admissible set found them as: no trigonometry.
+    let (mut ends_c, mut ends_s) = ([0.0f64; 3 * MAX_INTERVALS], [0.0f64; 3 * MAX_INTERVALS]);
     let mut ranges = [(0usize, 0usize); MAX_INTERVALS];
     for (i, iv) in ivs.iter().enumerate() {
         let (k0, k1) = if iv.is_full_circle() {
@@ -507,9 +508,19 @@ unsafe fn sweep_isa<const ISA: u8>(
             grid_range(iv, grid)
         };
         ranges[i] = (k0, k1);
-        ends[3 * i] = iv.lo_rad;
-        ends[3 * i + 1] = iv.hi_rad;
-        ends[3 * i + 2] = 0.5 * (iv.lo_rad + iv.hi_rad);
+        let [[c0, s0], [c1, s1]] = iv.ends_cos_sin();
+        // The midpoint is sampled only when no grid point falls inside: the
+        // arc is then narrower than the step (≤ π/2), so the normalized sum
+        // of the end directions is its middle direction, with norm ≥ √2.
+        let (cm, sm) = if k1 == k0 {
+            let (c, s) = (c0 + c1, s0 + s1);
+            let inv = 1.0 / (c * c + s * s).sqrt();
+            (c * inv, s * inv)
+        } else {
+            (c0, s0)
+        };
+        ends_c[3 * i..3 * i + 3].copy_from_slice(&[c0, c1, cm]);
+        ends_s[3 * i..3 * i + 3].copy_from_slice(&[s0, s1, sm]);
     }
     // NaN on the grid points outside the intervals (the intervals are
     // sorted and disjoint; only the last can wrap past +π).
@@ -529,7 +540,7 @@ unsafe fn sweep_isa<const ISA: u8>(
     let m = 3 * ivs.len();
     let mut ends_mu = [0.0f64; 3 * MAX_INTERVALS];
     // SAFETY: the caller's contract.
-    unsafe { mu2_many::<ISA>(coeffs, &ends[..m], &mut ends_mu[..m]) };
+    unsafe { coeffs.mu_slice_isa::<ISA>(&ends_c[..m], &ends_s[..m], &mut ends_mu[..m]) };
     // Phase 2: profiles and grid peaks.
     let mut nf = 0usize;
     for (i, iv) in ivs.iter().enumerate() {
