@@ -286,6 +286,44 @@ struct AtanJoint {
     joint: u8,
 }
 
+// The joint functions' arithmetic is fused (`mul_add`): fewer operations,
+// and the same bits on every target (a fused multiply-add rounds once
+// wherever it runs; the portable build calls libm's for it).
+impl AtanJoint {
+    /// (x, y) at the arm angle (c, s): q = off + atan2(y, x).
+    #[inline(always)]
+    fn xy(&self, c: f64, s: f64) -> (f64, f64) {
+        let x = self.x[0].mul_add(s, self.x[1].mul_add(c, self.x[2]));
+        let y = self.y[0].mul_add(s, self.y[1].mul_add(c, self.y[2]));
+        (x, y)
+    }
+
+    /// True if |q| ≤ lim at the arm angle (c, s) (`unlimited` is the
+    /// caller's to apply): (x, y) rotated by off has angle q, within the
+    /// limit iff its x is at least ρ·cos lim; at (x, y) = 0 the angle is off.
+    #[inline(always)]
+    fn inside_at(&self, c: f64, s: f64) -> bool {
+        let (x, y) = self.xy(c, s);
+        // rotate (x, y) by off: the angle becomes off + atan2(y, x)
+        let xr = x.mul_add(self.cos_off, -(y * self.sin_off));
+        let yr = x.mul_add(self.sin_off, y * self.cos_off);
+        let rho = xr.mul_add(xr, yr * yr).sqrt();
+        if rho > 0.0 {
+            xr >= rho * self.cos_lim
+        } else {
+            self.off_inside
+        }
+    }
+}
+
+impl AcosJoint {
+    /// cos q at the arm angle (c, s).
+    #[inline(always)]
+    fn at(&self, c: f64, s: f64) -> f64 {
+        self.bc.mul_add(c, self.bs.mul_add(s, self.a))
+    }
+}
+
 /// `|q| = acos(a + bc·c + bs·s)`, |q| ≤ lim; `side` is the limit hit.
 #[derive(Clone, Copy, Debug)]
 struct AcosJoint {
@@ -572,8 +610,7 @@ impl JointFunctions {
             if self.unlimited[j.joint as usize - 1] {
                 continue;
             }
-            let y = j.y[0] * s + j.y[1] * c + j.y[2];
-            let x = j.x[0] * s + j.x[1] * c + j.x[2];
+            let (x, y) = j.xy(c, s);
             let q = super::rotation::wrap_angle(j.off + y.atan2(x));
             if q.abs() > j.lim {
                 let side = if q > 0.0 {
@@ -606,18 +643,7 @@ impl JointFunctions {
             if self.unlimited[j.joint as usize - 1] {
                 continue;
             }
-            let y = j.y[0] * s + j.y[1] * c + j.y[2];
-            let x = j.x[0] * s + j.x[1] * c + j.x[2];
-            // rotate (x, y) by off: the angle becomes off + atan2(y, x)
-            let xr = x * j.cos_off - y * j.sin_off;
-            let yr = x * j.sin_off + y * j.cos_off;
-            let rho = (xr * xr + yr * yr).sqrt();
-            let inside = if rho > 0.0 {
-                xr >= rho * j.cos_lim
-            } else {
-                super::rotation::wrap_angle(j.off).abs() <= j.lim
-            };
-            if !inside {
+            if !j.inside_at(c, s) {
                 return false;
             }
         }
@@ -625,7 +651,7 @@ impl JointFunctions {
             if self.unlimited[j.joint as usize - 1] {
                 continue;
             }
-            if j.a + j.bc * c + j.bs * s < j.cos_lim {
+            if j.at(c, s) < j.cos_lim {
                 return false;
             }
         }
@@ -639,21 +665,11 @@ impl JointFunctions {
         for ((o, &c), &s) in out.iter_mut().zip(c).zip(s) {
             let mut ok = true;
             for j in &self.atan {
-                let y = j.y[0] * s + j.y[1] * c + j.y[2];
-                let x = j.x[0] * s + j.x[1] * c + j.x[2];
-                let xr = x * j.cos_off - y * j.sin_off;
-                let yr = x * j.sin_off + y * j.cos_off;
-                let rho = (xr * xr + yr * yr).sqrt();
-                let inside = if rho > 0.0 {
-                    xr >= rho * j.cos_lim
-                } else {
-                    j.off_inside
-                };
-                ok &= inside | j.unlimited;
+                ok &= j.inside_at(c, s) | j.unlimited;
             }
             for j in &self.acos {
                 // NaN counts as inside, as in admissible_at
-                let v = j.a + j.bc * c + j.bs * s;
+                let v = j.at(c, s);
                 ok &= (v >= j.cos_lim) | v.is_nan() | j.unlimited;
             }
             *o = ok;
@@ -684,20 +700,27 @@ impl JointFunctions {
             // sin and cos of c0 = ±lim − off, by the angle-difference identities
             let (sl, cl, so, co) = (j.sin_lim, j.cos_lim, j.sin_off, j.cos_off);
             let targets = [
-                (sl * co - cl * so, cl * co + sl * so, LimitSide::Upper),
-                (-sl * co - cl * so, cl * co - sl * so, LimitSide::Lower),
+                (
+                    sl.mul_add(co, -(cl * so)),
+                    cl.mul_add(co, sl * so),
+                    LimitSide::Upper,
+                ),
+                (
+                    (-sl).mul_add(co, -(cl * so)),
+                    cl.mul_add(co, -(sl * so)),
+                    LimitSide::Lower,
+                ),
             ];
             for (sc, cc, side) in targets {
                 // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
-                let a = j.y[0] * cc - j.x[0] * sc;
-                let b = j.y[1] * cc - j.x[1] * sc;
-                let d = j.x[2] * sc - j.y[2] * cc;
+                let a = j.y[0].mul_add(cc, -(j.x[0] * sc));
+                let b = j.y[1].mul_add(cc, -(j.x[1] * sc));
+                let d = j.x[2].mul_add(sc, -(j.y[2] * cc));
                 let (roots, ok) = solve_linear_trig(a, b, d);
                 for (cl, sl) in roots {
-                    let y = j.y[0] * sl + j.y[1] * cl + j.y[2];
-                    let x = j.x[0] * sl + j.x[1] * cl + j.x[2];
+                    let (x, y) = j.xy(cl, sl);
                     push(
-                        ok & (x * cc + y * sc > 0.0),
+                        ok & (x.mul_add(cc, y * sc) > 0.0),
                         cl,
                         sl,
                         JointBound {
@@ -765,7 +788,7 @@ struct Event {
 #[inline(always)]
 fn fill_lambdas(ev: &mut [Event]) {
     for e in ev {
-        e.lam = super::trig::atan2_nonzero(e.s, e.c);
+        e.lam = super::trig::atan2_nonzero_fma(e.s, e.c);
     }
 }
 
@@ -773,16 +796,16 @@ fn fill_lambdas(ev: &mut [Event]) {
 /// and whether they exist; computed either way, without a branch.
 #[inline(always)]
 fn solve_linear_trig(a: f64, b: f64, d: f64) -> ([(f64, f64); 2], bool) {
-    let r2 = a * a + b * b;
-    let disc = r2 - d * d;
+    let r2 = a.mul_add(a, b * b);
+    let disc = (-d).mul_add(d, r2);
     let ok = (r2 >= 1e-24) & (disc >= 0.0);
     let k = disc.max(0.0).sqrt();
     let inv = 1.0 / r2; // one division for the four quotients
-    let (bd, ak, ad, bk) = (b * d, a * k, a * d, b * k);
+    let (bd, ad) = (b * d, a * d);
     (
         [
-            ((bd + ak) * inv, (ad - bk) * inv),
-            ((bd - ak) * inv, (ad + bk) * inv),
+            (a.mul_add(k, bd) * inv, (-b).mul_add(k, ad) * inv),
+            ((-a).mul_add(k, bd) * inv, b.mul_add(k, ad) * inv),
         ],
         ok,
     )
@@ -828,9 +851,10 @@ pub fn admissible_set_with(
 
 /// As [`admissible_set_with`], from prepared limits and the sines and
 /// cosines of p's angles (see [`JointFunctions::from_parts`]): the form for
-/// a control cycle. Runs as AVX-512 or AVX2 code when the CPU has it
-/// (detected at run time), else portable code, with the same results bit
-/// for bit (no fused operations). No alloc.
+/// a control cycle. Runs as AVX-512 or AVX2 code (with FMA) when the CPU
+/// has it (detected at run time), else portable code, with the same
+/// results bit for bit (the fused operations are explicit `mul_add`s,
+/// which libm computes in the portable build). No alloc.
 #[inline]
 pub fn admissible_set_prepared(
     limits: &PositionLimits,
@@ -862,12 +886,13 @@ pub fn admissible_set_into(
 ) -> Result<(), KinError> {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the feature was detected at run time.
+        let fma = std::arch::is_x86_feature_detected!("fma");
+        if fma && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the features were detected at run time.
             return unsafe { admissible_set_avx512(limits, p, trig, tri, branch, set, jf) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the feature was detected at run time.
+        if fma && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the features were detected at run time.
             return unsafe { admissible_set_avx2(limits, p, trig, tri, branch, set, jf) };
         }
     }
@@ -877,7 +902,7 @@ pub fn admissible_set_into(
 // Compiled per target so that the per-arc classification (admissible_many)
 // and the candidates' atan2 run as vector code.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 unsafe fn admissible_set_avx512(
     limits: &PositionLimits,
     p: &TaskParams,
@@ -891,7 +916,7 @@ unsafe fn admissible_set_avx512(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn admissible_set_avx2(
     limits: &PositionLimits,
     p: &TaskParams,
@@ -1164,15 +1189,16 @@ mod tests {
             assert_eq!(got, want, "into, case {k}");
             #[cfg(target_arch = "x86_64")]
             {
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the feature was detected at run time.
+                let fma = std::arch::is_x86_feature_detected!("fma");
+                if fma && std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the features were detected at run time.
                     let got = call(&|s, j| unsafe {
                         admissible_set_avx512(&lim, &p, &trig, &tri, b, s, j)
                     });
                     assert_eq!(got, want, "avx512, case {k}");
                 }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the feature was detected at run time.
+                if fma && std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the features were detected at run time.
                     let got = call(&|s, j| unsafe {
                         admissible_set_avx2(&lim, &p, &trig, &tri, b, s, j)
                     });

@@ -118,6 +118,20 @@ pub fn atan2(y: f64, x: f64) -> f64 {
 /// vectorizes. Zeros give NaN, infinities garbage. No alloc.
 #[inline(always)]
 pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
+    atan2_nonzero_impl::<false>(y, x)
+}
+
+/// [`atan2_nonzero`] with its polynomials' products and sums fused
+/// (`f64::mul_add`): fewer operations and shorter chains, the same bits on
+/// every target, within 2 ulp of `f64::atan2` (tested). Fast only where FMA
+/// is in hardware (a libm call each otherwise). No alloc.
+#[inline(always)]
+pub fn atan2_nonzero_fma(y: f64, x: f64) -> f64 {
+    atan2_nonzero_impl::<true>(y, x)
+}
+
+#[inline(always)]
+fn atan2_nonzero_impl<const FMA: bool>(y: f64, x: f64) -> f64 {
     const PIO2: f64 = core::f64::consts::FRAC_PI_2;
     const PIO4: f64 = core::f64::consts::FRAC_PI_4;
     const PI: f64 = core::f64::consts::PI;
@@ -135,18 +149,45 @@ pub fn atan2_nonzero(y: f64, x: f64) -> f64 {
     let (num, den) = (select(big, mn - mx, mn), select(big, mn + mx, mx));
     let u = num / den;
     let z = u * u;
-    let p = (((-0.875_060_860_003_190_4 * z - 16.157_537_187_333_652) * z - 75.008_557_923_147_05)
-        * z
-        - 122.886_668_449_013_61)
-        * z
-        - 64.850_219_049_420_25;
-    let q = ((((z + 24.858_464_901_423_062) * z + 165.027_009_831_698_85) * z
-        + 432.881_060_491_290_27)
-        * z
-        + 485.390_399_635_913_7)
-        * z
-        + 194.550_657_148_261_4;
-    let at = u + u * z * (p / q);
+    let at = if FMA {
+        // a·z + b, Horner's steps fused
+        let h = |a: f64, b: f64| a.mul_add(z, b);
+        let p = h(
+            h(
+                h(
+                    h(-0.875_060_860_003_190_4, -16.157_537_187_333_652),
+                    -75.008_557_923_147_05,
+                ),
+                -122.886_668_449_013_61,
+            ),
+            -64.850_219_049_420_25,
+        );
+        let q = h(
+            h(
+                h(
+                    h(z + 24.858_464_901_423_062, 165.027_009_831_698_85),
+                    432.881_060_491_290_27,
+                ),
+                485.390_399_635_913_7,
+            ),
+            194.550_657_148_261_4,
+        );
+        (u * z).mul_add(p / q, u)
+    } else {
+        let p = (((-0.875_060_860_003_190_4 * z - 16.157_537_187_333_652) * z
+            - 75.008_557_923_147_05)
+            * z
+            - 122.886_668_449_013_61)
+            * z
+            - 64.850_219_049_420_25;
+        let q = ((((z + 24.858_464_901_423_062) * z + 165.027_009_831_698_85) * z
+            + 432.881_060_491_290_27)
+            * z
+            + 485.390_399_635_913_7)
+            * z
+            + 194.550_657_148_261_4;
+        u + u * z * (p / q)
+    };
     let a = select(big, PIO4 + (at + 0.5 * PIO2_LO), at);
     let a = select(swap, (PIO2 - a) + PIO2_LO, a);
     let a = select(x.is_sign_negative(), (PI - a) + PI_LO, a);
@@ -243,6 +284,10 @@ mod tests {
             }
             let ulp = f64::EPSILON * b.abs();
             worst_ulps = worst_ulps.max((a - b).abs() / ulp);
+            if y.is_finite() && x.is_finite() {
+                let f = super::atan2_nonzero_fma(y, x);
+                worst_ulps = worst_ulps.max((f - b).abs() / ulp);
+            }
         };
         for _ in 0..1_000_000 {
             let (y, x): (f64, f64) = (rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
