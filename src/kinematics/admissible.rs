@@ -637,7 +637,7 @@ impl JointFunctions {
 
     /// True if every joint is within its limit at the arm angle with cosine
     /// `c` and sine `s`. No alloc, no inverse trigonometry.
-    #[inline]
+    #[inline(always)]
     pub fn admissible_at(&self, c: f64, s: f64) -> bool {
         for j in &self.atan {
             if self.unlimited[j.joint as usize - 1] {

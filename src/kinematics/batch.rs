@@ -49,7 +49,7 @@ impl<'a> BatchInput<'a> {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn one(
     robot: &RobotModel,
     limits: &PositionLimits,
@@ -70,10 +70,15 @@ fn one(
     let c = NullSpaceCoeffs::with_trig(robot, &trig, tri);
     let (s, cl) = super::trig::sin_cos(inp.lambda_rad[i]);
     let mu = c.mu_squared(cl, s).max(0.0).sqrt();
-    let adm = branch.is_some_and(|b| {
-        tri.q4_abs_rad <= robot.limits.position_rad[3]
-            && JointFunctions::from_parts(limits, &p, &trig, &tri, b).admissible_at(cl, s)
-    });
+    // a match, not a closure: a closure need not be inlined into the FMA
+    // build, and outside it each mul_add would be a libm call
+    let adm = match branch {
+        Some(b) => {
+            tri.q4_abs_rad <= robot.limits.position_rad[3]
+                && JointFunctions::from_parts(limits, &p, &trig, &tri, b).admissible_at(cl, s)
+        }
+        None => false,
+    };
     (mu, adm)
 }
 
@@ -311,15 +316,59 @@ pub fn evaluate_mu_admissible(
         .par_chunks_mut(CHUNK)
         .zip(admissible_out.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, (m, a))| {
-            let base = ci * CHUNK;
-            for j in 0..m.len() {
-                let (mu, adm) = one(robot, &limits, &inp, base + j, Some(branch));
-                m[j] = mu;
-                a[j] = adm;
-            }
-        });
+        .for_each(|(ci, (m, a))| admissible_chunk(robot, &limits, &inp, ci * CHUNK, branch, m, a));
     Ok(())
+}
+
+/// Samples `base..base + m.len()` of [`evaluate_mu_admissible`]: μ into `m`,
+/// the verdicts into `a`. The joint functions' arithmetic is fused
+/// (`mul_add`), so this runs as FMA code where the CPU has it (detected at
+/// run time), with the same results as the portable code.
+fn admissible_chunk(
+    robot: &RobotModel,
+    limits: &PositionLimits,
+    inp: &BatchInput,
+    base: usize,
+    branch: Branch,
+    m: &mut [f64],
+    a: &mut [bool],
+) {
+    #[inline(always)]
+    fn run(
+        robot: &RobotModel,
+        limits: &PositionLimits,
+        inp: &BatchInput,
+        base: usize,
+        branch: Branch,
+        m: &mut [f64],
+        a: &mut [bool],
+    ) {
+        for (j, (m, a)) in m.iter_mut().zip(a.iter_mut()).enumerate() {
+            (*m, *a) = one(robot, limits, inp, base + j, Some(branch));
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_fma(
+        robot: &RobotModel,
+        limits: &PositionLimits,
+        inp: &BatchInput,
+        base: usize,
+        branch: Branch,
+        m: &mut [f64],
+        a: &mut [bool],
+    ) {
+        run(robot, limits, inp, base, branch, m, a)
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the features were detected at run time.
+            return unsafe { run_fma(robot, limits, inp, base, branch, m, a) };
+        }
+    }
+    run(robot, limits, inp, base, branch, m, a)
 }
 
 #[cfg(test)]

@@ -476,10 +476,11 @@ unsafe fn sweep_avx2(
 
 /// The sweep, calling the μ kernel of instruction set `ISA`. Three
 /// phases: the μ² of every bounded interval's ends (and midpoint, when no
-/// grid point falls inside) in one batch; per interval the profile and its
+/// grid point falls inside) in one batch, at the ends' directions from the
+/// admissible set (no sine or cosine); per interval the profile and its
 /// grid peaks; the refinement of all interior peaks, each round one batch
-/// (usually one round). Batching turns a dozen scalar sine/cosine + μ² evaluations
-/// into a few vector ones.
+/// (usually one round). Batching turns a dozen scalar evaluations into a
+/// few vector ones.
 ///
 /// # Safety
 /// As [`NullSpaceCoeffs::mu_slice_isa`]: the CPU has `ISA`'s features.
