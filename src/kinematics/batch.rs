@@ -316,59 +316,61 @@ pub fn evaluate_mu_admissible(
         .par_chunks_mut(CHUNK)
         .zip(admissible_out.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, (m, a))| admissible_chunk(robot, &limits, &inp, ci * CHUNK, branch, m, a));
+        .for_each(|(ci, (m, a))| {
+            let chunk = AdmissibleChunk {
+                robot,
+                limits: &limits,
+                inp: &inp,
+                branch,
+                base: ci * CHUNK,
+            };
+            chunk.run(m, a)
+        });
     Ok(())
 }
 
-/// Samples `base..base + m.len()` of [`evaluate_mu_admissible`]: μ into `m`,
-/// the verdicts into `a`. The joint functions' arithmetic is fused
-/// (`mul_add`), so this runs as FMA code where the CPU has it (detected at
-/// run time), with the same results as the portable code.
-fn admissible_chunk(
-    robot: &RobotModel,
-    limits: &PositionLimits,
-    inp: &BatchInput,
-    base: usize,
+/// One chunk of [`evaluate_mu_admissible`]: the model, limits, inputs,
+/// branch, and the index of the chunk's first sample.
+#[derive(Clone, Copy)]
+struct AdmissibleChunk<'a> {
+    robot: &'a RobotModel,
+    limits: &'a PositionLimits,
+    inp: &'a BatchInput<'a>,
     branch: Branch,
-    m: &mut [f64],
-    a: &mut [bool],
-) {
-    #[inline(always)]
-    fn run(
-        robot: &RobotModel,
-        limits: &PositionLimits,
-        inp: &BatchInput,
-        base: usize,
-        branch: Branch,
-        m: &mut [f64],
-        a: &mut [bool],
-    ) {
-        for (j, (m, a)) in m.iter_mut().zip(a.iter_mut()).enumerate() {
-            (*m, *a) = one(robot, limits, inp, base + j, Some(branch));
+    base: usize,
+}
+
+impl AdmissibleChunk<'_> {
+    /// μ into `m` and the verdicts into `a` for samples `base..base +
+    /// m.len()`. The joint functions' arithmetic is fused (`mul_add`), so
+    /// this runs as FMA code where the CPU has it (detected at run time),
+    /// with the same results as the portable code.
+    fn run(self, m: &mut [f64], a: &mut [bool]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the features were detected at run time.
+                return unsafe { self.run_fma(m, a) };
+            }
         }
+        self.run_portable(m, a)
     }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn run_fma(
-        robot: &RobotModel,
-        limits: &PositionLimits,
-        inp: &BatchInput,
-        base: usize,
-        branch: Branch,
-        m: &mut [f64],
-        a: &mut [bool],
-    ) {
-        run(robot, limits, inp, base, branch, m, a)
+    unsafe fn run_fma(self, m: &mut [f64], a: &mut [bool]) {
+        self.run_portable(m, a)
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the features were detected at run time.
-            return unsafe { run_fma(robot, limits, inp, base, branch, m, a) };
+
+    #[inline(always)]
+    fn run_portable(self, m: &mut [f64], a: &mut [bool]) {
+        let c = self;
+        for (j, (m, a)) in m.iter_mut().zip(a.iter_mut()).enumerate() {
+            (*m, *a) = one(c.robot, c.limits, c.inp, c.base + j, Some(c.branch));
         }
     }
-    run(robot, limits, inp, base, branch, m, a)
 }
 
 #[cfg(test)]
