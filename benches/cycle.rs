@@ -16,7 +16,7 @@ use armangle::kinematics::reference::mu_reference;
 use armangle::kinematics::sampling::uniform_parameter;
 use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::{
-    elbow_triangle, ik, project, project_with_trig, surject, Branch, NullSpaceCoeffs,
+    elbow_triangle, ik, project, project_with_triangle, surject, Branch, NullSpaceCoeffs,
     PositionLimits, RobotModel, SweepGrid, SweepResult, TaskParams,
 };
 use criterion::{black_box, Criterion};
@@ -69,10 +69,7 @@ fn cycle(
     pose: &Isometry3<f64>,
     st: &mut CycleStore,
 ) -> f64 {
-    let Ok((p, trig)) = project_with_trig(robot, pose, 0.0) else {
-        return 0.0;
-    };
-    let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
+    let Ok((p, trig, Ok(tri))) = project_with_triangle(robot, pose, 0.0) else {
         return 0.0;
     };
     let c = NullSpaceCoeffs::with_trig(robot, &trig, tri);
@@ -173,11 +170,12 @@ fn main() {
     );
     let mut st = crit.benchmark_group("stages_1000_poses");
     let trigs: Vec<_> = params.iter().map(|p| p.trig()).collect();
+    let tris: Vec<_> = coeffs.iter().map(|c| c.triangle).collect();
     st.bench_function("projection", |b| {
         b.iter(|| {
             let mut s = 0.0;
             for t in &poses {
-                s += project_with_trig(&robot, black_box(t), 0.0).map_or(0.0, |p| p.0.r_ref_m);
+                s += project_with_triangle(&robot, black_box(t), 0.0).map_or(0.0, |p| p.0.r_ref_m);
             }
             s
         })
@@ -185,10 +183,9 @@ fn main() {
     st.bench_function("coefficients", |b| {
         b.iter(|| {
             let mut s = 0.0;
-            for (p, t) in params.iter().zip(&trigs) {
-                if let Ok(tri) = elbow_triangle(&robot, black_box(p).r_ref_m) {
-                    s += NullSpaceCoeffs::with_trig(&robot, t, tri).a2;
-                }
+            for ((p, t), tri) in params.iter().zip(&trigs).zip(&tris) {
+                black_box(p);
+                s += NullSpaceCoeffs::with_trig(&robot, t, *tri).a2;
             }
             s
         })

@@ -3,7 +3,7 @@
 //! while armed, and the test fails on any.
 //!
 //! Covered: `project` + `admissible_set` + `NullSpaceCoeffs` + `sweep`, and
-//! the cycle's form (`project_with_trig` + `admissible_set_prepared`)
+//! the cycle's form (`project_with_triangle` + `admissible_set_prepared`)
 //! (kinematics), `Controller::step` over thousands of cycles with moving
 //! targets, target jumps, NaN / unreachable / stale targets and stale joint
 //! states (after one warm-up cycle), and the real-time side of the hand-offs.
@@ -16,8 +16,8 @@ use armangle::control::{
 use armangle::kinematics::admissible::{admissible_set, admissible_set_prepared};
 use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::{
-    elbow_triangle, fk, project, project_with_trig, Branch, Joints, NullSpaceCoeffs,
-    PositionLimits, RobotModel, SweepGrid, SweepResult,
+    fk, project, project_with_triangle, Branch, Joints, NullSpaceCoeffs, PositionLimits,
+    RobotModel, SweepGrid, SweepResult,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -129,10 +129,7 @@ fn kinematics_cycle_is_allocation_free() {
                 peaks += res.peaks().len();
             }
             // the control cycle's form: prepared limits, trig from the projection
-            let Ok((p, trig)) = project_with_trig(&robot, pose, hint) else {
-                continue;
-            };
-            let Ok(tri) = elbow_triangle(&robot, p.r_ref_m) else {
+            let Ok((p, trig, Ok(tri))) = project_with_triangle(&robot, pose, hint) else {
                 continue;
             };
             let c = NullSpaceCoeffs::with_trig(&robot, &trig, tri);

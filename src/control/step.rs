@@ -19,8 +19,8 @@ use crate::kinematics::fk::{arm_angle_of_elbow, elbow_position_base_m, fk};
 use crate::kinematics::rotation::wrap_angle;
 use crate::kinematics::sweep::sweep;
 use crate::kinematics::{
-    elbow_triangle, ik, mu_from_joints, project_with_trig, AdmissibleSet, Branch, Joints,
-    NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams, MAX_PEAKS,
+    ik, mu_from_joints, project_with_triangle, AdmissibleSet, Branch, Joints, NullSpaceCoeffs,
+    RobotModel, SweepGrid, SweepResult, TaskParams, MAX_PEAKS,
 };
 use nalgebra::{Matrix3, Vector3};
 
@@ -552,9 +552,10 @@ impl Controller {
         branch: Branch,
     ) -> Result<Plan, HoldReason> {
         let dt = self.safety.cycle_period_s;
-        let (p, trig) = project_with_trig(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
-            .map_err(HoldReason::Unreachable)?;
-        let tri = elbow_triangle(robot, p.r_ref_m).map_err(HoldReason::Unreachable)?;
+        let (p, trig, tri) =
+            project_with_triangle(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
+                .map_err(HoldReason::Unreachable)?;
+        let tri = tri.map_err(HoldReason::Unreachable)?;
         let coeffs = NullSpaceCoeffs::with_trig(robot, &trig, tri);
         admissible_set_into(
             &self.limits,

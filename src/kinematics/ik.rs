@@ -160,6 +160,20 @@ pub const REACH_TOL_M: f64 = 1e-12;
 /// Errors: [`KinError::OutOfReach`], [`KinError::TooClose`], [`KinError::NonFinite`].
 /// The stretched arm (r_ref = r_SE + r_EW) is valid: θ_S = θ_W = q4 = 0. No alloc.
 pub fn elbow_triangle(robot: &RobotModel, r_ref_m: f64) -> Result<ElbowTriangle, KinError> {
+    let cs_sn = elbow_triangle_cs_sn(robot, r_ref_m)?;
+    let [cs, ss, cw, sw] = cs_sn;
+    Ok(ElbowTriangle::from_angles(
+        cs_sn,
+        super::trig::atan2(ss, cs),
+        super::trig::atan2(sw, cw),
+    ))
+}
+
+/// The algebraic part of [`elbow_triangle`]: `[cos θ_S, sin θ_S, cos θ_W,
+/// sin θ_W]`, with its errors; for a caller that takes the two angles'
+/// atan2 together with others (the projection). No alloc.
+#[inline(always)]
+pub(crate) fn elbow_triangle_cs_sn(robot: &RobotModel, r_ref_m: f64) -> Result<[f64; 4], KinError> {
     if !r_ref_m.is_finite() {
         return Err(KinError::NonFinite);
     }
@@ -175,14 +189,21 @@ pub fn elbow_triangle(robot: &RobotModel, r_ref_m: f64) -> Result<ElbowTriangle,
     let cw = ((r * r + b * b - a * a) / (2.0 * r * b)).clamp(-1.0, 1.0);
     let ss = (1.0 - cs * cs).max(0.0).sqrt();
     let sw = (1.0 - cw * cw).max(0.0).sqrt();
-    let theta_s_rad = super::trig::atan2(ss, cs);
-    let theta_w_rad = super::trig::atan2(sw, cw);
-    Ok(ElbowTriangle {
-        theta_s_rad,
-        theta_w_rad,
-        q4_abs_rad: theta_s_rad + theta_w_rad,
-        cs_sn: [cs, ss, cw, sw],
-    })
+    Ok([cs, ss, cw, sw])
+}
+
+impl ElbowTriangle {
+    /// The triangle from its cosines and sines (`cs_sn`, as in the field)
+    /// and θ_S, θ_W \[rad\] (atan2 of them). No alloc.
+    #[inline(always)]
+    pub(crate) fn from_angles(cs_sn: [f64; 4], theta_s_rad: f64, theta_w_rad: f64) -> Self {
+        ElbowTriangle {
+            theta_s_rad,
+            theta_w_rad,
+            q4_abs_rad: theta_s_rad + theta_w_rad,
+            cs_sn,
+        }
+    }
 }
 
 /// Inverse kinematics (eqs. 39–42, App. B) on a given branch (eq. 29).

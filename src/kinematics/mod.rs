@@ -51,7 +51,10 @@ pub use ik::{elbow_triangle, ik, Branch, ElbowTriangle, Sign};
 pub use manipulability::{mu_from_joints, NullSpaceCoeffs};
 pub use robot::{JointLimits, RobotModel, Tool};
 pub use sweep::{Peak, SweepGrid, SweepResult, MAX_GRID_POINTS, MAX_PEAKS};
-pub use tsp::{project, project_with_trig, surject, ParamTrig, TaskParams};
+pub use tsp::{
+    project, project_with_triangle, project_with_trig, surject, ParamTrig, ProjectionWithTriangle,
+    TaskParams,
+};
 
 /// Seven joint values \[rad\], KUKA convention.
 pub type Joints = nalgebra::SVector<f64, 7>;

@@ -113,6 +113,28 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     atan2_nonzero(y, x)
 }
 
+/// [`atan2`] of N argument pairs `(y[i], x[i])`, the same bits per pair.
+/// Branch-free unless some pair has a zero or non-finite largest
+/// magnitude (then every pair takes [`atan2`]), so that, compiled for a
+/// vector target, the pairs run in vector lanes. No alloc.
+#[inline(always)]
+pub(crate) fn atan2_many<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
+    let mut out = [0.0; N];
+    let mut regular = true;
+    for i in 0..N {
+        out[i] = atan2_nonzero(y[i], x[i]);
+        let mx = y[i].abs().max(x[i].abs());
+        // the test of `atan2`, as a bit and not a branch
+        regular &= (mx > 0.0) & (mx < f64::INFINITY);
+    }
+    if !regular {
+        for i in 0..N {
+            out[i] = atan2(y[i], x[i]);
+        }
+    }
+    out
+}
+
 /// [`atan2`] without its checks, for finite (y, x) ≠ (0, 0) (e.g. unit
 /// vectors), where it gives the same bits; branch-free, so a loop over it
 /// vectorizes. Zeros give NaN, infinities garbage. No alloc.

@@ -7,8 +7,9 @@
 //! `R_r_7 = rot_z(γ_EE) · rot_y(β_EE) · rot_z(ψ_EE)` (eq. 18).
 
 use super::error::KinError;
+use super::ik::{elbow_triangle_cs_sn, ElbowTriangle};
 use super::robot::RobotModel;
-use super::rotation::{rot_y, rot_z, zyz_from_matrix, zyz_matrix, SINGULAR_SIN};
+use super::rotation::{rot_y, rot_z, wrap_angle, zyz_matrix, SINGULAR_SIN};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 /// The task-space parameter vector p (eq. 20). Angles \[rad\], r_ref \[m\].
@@ -136,6 +137,55 @@ pub fn project_with_trig(
     t_base_tcp: &Isometry3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<(TaskParams, ParamTrig), KinError> {
+    let (p, trig, _) = project_with_triangle(robot, t_base_tcp, gamma_ref_hint_rad)?;
+    Ok((p, trig))
+}
+
+/// [`project_with_trig`], also returning the elbow triangle of r_ref (what
+/// [`elbow_triangle`] returns for `p.r_ref_m`, bit for bit, or its error):
+/// the front end of a control cycle. Its seven angles (five of p, θ_S and
+/// θ_W) are taken as one batch of atan2 in vector lanes. Runs as AVX2 code
+/// when the CPU has it (detected at run time), else portable code, with the
+/// same results bit for bit. Errors: those of [`project`]. No alloc.
+pub fn project_with_triangle(
+    robot: &RobotModel,
+    t_base_tcp: &Isometry3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<ProjectionWithTriangle, KinError> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the features were detected at run time.
+            return unsafe { project_avx2(robot, t_base_tcp, gamma_ref_hint_rad) };
+        }
+    }
+    project_quaternion(robot, t_base_tcp, gamma_ref_hint_rad)
+}
+
+/// What [`project_with_triangle`] returns: p, the sines and cosines of its
+/// angles, and the elbow triangle of r_ref or why it has none.
+pub type ProjectionWithTriangle = (TaskParams, ParamTrig, Result<ElbowTriangle, KinError>);
+
+// Compiled for AVX2 so that the batch of atan2 runs in vector lanes and its
+// selections are blends: as portable code they are branches, which go
+// either way from pose to pose. No fused operation: the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn project_avx2(
+    robot: &RobotModel,
+    t_base_tcp: &Isometry3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<ProjectionWithTriangle, KinError> {
+    project_quaternion(robot, t_base_tcp, gamma_ref_hint_rad)
+}
+
+#[inline(always)]
+fn project_quaternion(
+    robot: &RobotModel,
+    t_base_tcp: &Isometry3<f64>,
+    gamma_ref_hint_rad: f64,
+) -> Result<ProjectionWithTriangle, KinError> {
     let q = &t_base_tcp.rotation;
     let r_base_tcp = q.to_rotation_matrix().into_inner();
     // nalgebra's matrix of q is |q|²·R(q/|q|): its RᵀR − I and det − 1 are
@@ -180,11 +230,13 @@ pub fn project_parts_trig(
     r_base_tcp: &Matrix3<f64>,
     gamma_ref_hint_rad: f64,
 ) -> Result<(TaskParams, ParamTrig), KinError> {
-    project_parts_checked(robot, p_base_tcp_m, r_base_tcp, gamma_ref_hint_rad, false)
+    let (p, trig, _) =
+        project_parts_checked(robot, p_base_tcp_m, r_base_tcp, gamma_ref_hint_rad, false)?;
+    Ok((p, trig))
 }
 
-/// [`project_parts_trig`]; `is_rotation_known` skips the rotation test
-/// (the caller has shown that it would pass).
+/// [`project_parts_trig`] with the elbow triangle; `is_rotation_known` skips
+/// the rotation test (the caller has shown that it would pass).
 #[inline(always)]
 fn project_parts_checked(
     robot: &RobotModel,
@@ -192,7 +244,7 @@ fn project_parts_checked(
     r_base_tcp: &Matrix3<f64>,
     gamma_ref_hint_rad: f64,
     is_rotation_known: bool,
-) -> Result<(TaskParams, ParamTrig), KinError> {
+) -> Result<ProjectionWithTriangle, KinError> {
     if !(p_base_tcp_m.iter().all(|v| v.is_finite())
         && r_base_tcp.iter().all(|v| v.is_finite())
         && gamma_ref_hint_rad.is_finite())
@@ -214,44 +266,69 @@ fn project_parts_checked(
     }
     // (x² + y² ≤ r_ref², which did not overflow: no need for libm's hypot)
     let horiz = (r_sw_base.x * r_sw_base.x + r_sw_base.y * r_sw_base.y).sqrt();
-    let beta_ref_rad = super::trig::atan2(horiz, r_sw_base.z); // eq. 25c (polar angle)
     let beta_ref = unit(horiz, r_sw_base.z);
-    let (gamma_ref_rad, gamma_ref) = if horiz > BASE_AXIS_EPS_M {
-        (
-            super::trig::atan2(r_sw_base.y, r_sw_base.x),
-            (r_sw_base.y / horiz, r_sw_base.x / horiz),
-        )
+    let on_axis = horiz <= BASE_AXIS_EPS_M;
+    let gamma_ref = if on_axis {
+        super::trig::sin_cos_any(gamma_ref_hint_rad)
     } else {
-        (
-            gamma_ref_hint_rad,
-            super::trig::sin_cos_any(gamma_ref_hint_rad),
-        )
+        (r_sw_base.y / horiz, r_sw_base.x / horiz)
     }; // eq. 25d
        // R_b_r = rot_z(γ_ref) · rot_y(β_ref) (eq. 17), from the sines and cosines
     let ((sg, cg), (sb, cb)) = (gamma_ref, beta_ref);
     let r_base_ref = Matrix3::new(cg * cb, -sg, cg * sb, sg * cb, cg, sg * sb, -sb, 0.0, cb);
-    let r_ref_flange = r_base_ref.transpose() * r_base_flange; // eq. 27 (A_7R^T)
-    let (gamma_ee_rad, beta_ee_rad, psi_ee_rad) = zyz_from_matrix(&r_ref_flange, 0.0);
-    // In the gimbal case zyz_from_matrix returned (0, b, γ+ψ); give the
-    // rotation to γ_EE instead, so ψ_EE = 0 (documented above).
-    // The same sin β_EE as `zyz_from_matrix` computes, so both take the same branch.
-    let m = &r_ref_flange;
+    let m = r_base_ref.transpose() * r_base_flange; // eq. 27 (A_7R^T)
+                                                    // ZYZ angles of m (eq. 25e) as `zyz_from_matrix(m, 0)` takes them: sin β_EE
+                                                    // computed alike, so that both take the same branch.
     let sb_ee = (m[(0, 2)] * m[(0, 2)] + m[(1, 2)] * m[(1, 2)]).sqrt();
+    let gimbal = sb_ee <= SINGULAR_SIN;
+    let up = m[(2, 2)] > 0.0;
+    let tri = elbow_triangle_cs_sn(robot, r_ref_m);
+    let [cs, ss, cw, sw] = *tri.as_ref().unwrap_or(&[1.0, 0.0, 1.0, 0.0]);
+    // The seven angles in one batch (eqs. 25c–e, and θ_S, θ_W of eqs.
+    // 33–38); lane 5 is the gimbal case's rotation about z (m ≈ rot_z(a+c)
+    // when cos β_EE > 0, else rot_z(a)·rot_y(π)·rot_z(c)).
+    let (gy, gx) = if up {
+        (m[(1, 0)], m[(0, 0)])
+    } else {
+        (-m[(1, 0)], -m[(0, 0)])
+    };
+    let [beta_ref_rad, gamma_ref_atan, beta_ee_rad, gamma_ee_atan, psi_ee_atan, z_rad, theta_s, theta_w] =
+        super::trig::atan2_many(
+            [horiz, r_sw_base.y, sb_ee, m[(1, 2)], m[(2, 1)], gy, ss, sw],
+            [
+                r_sw_base.z,
+                r_sw_base.x,
+                m[(2, 2)],
+                m[(0, 2)],
+                -m[(2, 0)],
+                gx,
+                cs,
+                cw,
+            ],
+        );
+    let gamma_ref_rad = if on_axis {
+        gamma_ref_hint_rad
+    } else {
+        gamma_ref_atan
+    };
     let beta_ee = unit(sb_ee, m[(2, 2)]);
-    let (gamma_ee_rad, psi_ee_rad, gamma_ee, psi_ee) = if sb_ee > SINGULAR_SIN {
+    let (gamma_ee_rad, psi_ee_rad, gamma_ee, psi_ee) = if gimbal {
+        // Only γ_EE + ψ_EE (or their difference) is defined: γ_EE takes the
+        // whole rotation about z and ψ_EE = 0 (documented above), as
+        // `zyz_from_matrix(m, 0)`'s (0, b, c) turned into (±c, b, 0).
+        let g = if up {
+            wrap_angle(z_rad)
+        } else {
+            -wrap_angle(0.0 - z_rad)
+        };
+        (g, 0.0, super::trig::sin_cos_any(g), (0.0, 1.0))
+    } else {
         (
-            gamma_ee_rad,
-            psi_ee_rad,
+            gamma_ee_atan,
+            psi_ee_atan,
             (m[(1, 2)] / sb_ee, m[(0, 2)] / sb_ee),
             unit(m[(2, 1)], -m[(2, 0)]),
         )
-    } else {
-        let g = if m[(2, 2)] > 0.0 {
-            psi_ee_rad
-        } else {
-            -psi_ee_rad
-        };
-        (g, 0.0, super::trig::sin_cos_any(g), (0.0, 1.0))
     };
     Ok((
         TaskParams {
@@ -269,6 +346,7 @@ fn project_parts_checked(
             beta_ee,
             psi_ee,
         },
+        tri.map(|cs_sn| ElbowTriangle::from_angles(cs_sn, theta_s, theta_w)),
     ))
 }
 
@@ -290,8 +368,147 @@ pub fn surject(robot: &RobotModel, p: &TaskParams) -> Isometry3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::PI;
     use nalgebra::{Quaternion, Translation3, UnitQuaternion};
     use rand::{Rng, SeedableRng};
+
+    /// Random TCP poses of the iiwa 14: anywhere in a box around the arm
+    /// (some out of reach, some too close), and one in four from p with
+    /// the wrist on the base axis and/or β_EE ∈ {0, π} (the gimbal case).
+    fn random_poses(n: usize, seed: u64) -> Vec<Isometry3<f64>> {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let ang = |rng: &mut rand_chacha::ChaCha8Rng| rng.gen_range(-PI..PI);
+        (0..n)
+            .map(|i| {
+                if i % 4 == 0 {
+                    let pick = |rng: &mut rand_chacha::ChaCha8Rng, v: f64| {
+                        [0.0, PI, v][rng.gen_range(0..3)]
+                    };
+                    let p = TaskParams {
+                        r_ref_m: rng.gen_range(0.05..0.9),
+                        gamma_ref_rad: ang(&mut rng),
+                        beta_ref_rad: {
+                            let v = ang(&mut rng).abs();
+                            pick(&mut rng, v)
+                        },
+                        gamma_ee_rad: ang(&mut rng),
+                        beta_ee_rad: {
+                            let v = ang(&mut rng).abs();
+                            pick(&mut rng, v)
+                        },
+                        psi_ee_rad: ang(&mut rng),
+                    };
+                    surject(&robot, &p)
+                } else {
+                    let q = UnitQuaternion::from_euler_angles(
+                        ang(&mut rng),
+                        ang(&mut rng),
+                        ang(&mut rng),
+                    );
+                    let v = Translation3::new(
+                        rng.gen_range(-1.2..1.2),
+                        rng.gen_range(-1.2..1.2),
+                        rng.gen_range(-0.9..1.6),
+                    );
+                    Isometry3::from_parts(v, q)
+                }
+            })
+            .collect()
+    }
+
+    /// The batched projection gives, bit for bit, what the scalar forms
+    /// give: β_ref, γ_ref by `atan2` (eq. 25c–d), the ZYZ angles by
+    /// `zyz_from_matrix(·, 0)` with γ_EE taking the whole rotation in the
+    /// gimbal case, and the triangle (or its error) by `elbow_triangle`.
+    #[test]
+    fn batched_angles_equal_the_scalar_forms() {
+        use super::super::ik::elbow_triangle;
+        use super::super::rotation::zyz_from_matrix;
+        use super::super::trig::atan2;
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let (mut gimbal, mut axis, mut no_tri) = (0, 0, 0);
+        for t in random_poses(40_000, 11) {
+            let Ok((p, trig, tri)) = project_with_triangle(&robot, &t, 0.3) else {
+                continue;
+            };
+            let r_base_flange =
+                t.rotation.to_rotation_matrix().into_inner() * robot.tool.r_flange_tcp.transpose();
+            let r_sw = t.translation.vector
+                - r_base_flange.column(2) * robot.d_wt_m()
+                - robot.shoulder_base_m();
+            let horiz = (r_sw.x * r_sw.x + r_sw.y * r_sw.y).sqrt();
+            assert_eq!(p.beta_ref_rad.to_bits(), atan2(horiz, r_sw.z).to_bits());
+            let g = if horiz > BASE_AXIS_EPS_M {
+                atan2(r_sw.y, r_sw.x)
+            } else {
+                axis += 1;
+                0.3
+            };
+            assert_eq!(p.gamma_ref_rad.to_bits(), g.to_bits());
+            let r_base_ref = Matrix3::new(
+                trig.gamma_ref.1 * trig.beta_ref.1,
+                -trig.gamma_ref.0,
+                trig.gamma_ref.1 * trig.beta_ref.0,
+                trig.gamma_ref.0 * trig.beta_ref.1,
+                trig.gamma_ref.1,
+                trig.gamma_ref.0 * trig.beta_ref.0,
+                -trig.beta_ref.0,
+                0.0,
+                trig.beta_ref.1,
+            );
+            let m = r_base_ref.transpose() * r_base_flange;
+            let (a, b, c) = zyz_from_matrix(&m, 0.0);
+            let sb = (m[(0, 2)] * m[(0, 2)] + m[(1, 2)] * m[(1, 2)]).sqrt();
+            let want = if sb > SINGULAR_SIN {
+                (a, b, c)
+            } else {
+                gimbal += 1;
+                (if m[(2, 2)] > 0.0 { c } else { -c }, b, 0.0)
+            };
+            let got = (p.gamma_ee_rad, p.beta_ee_rad, p.psi_ee_rad);
+            assert_eq!(
+                [got.0.to_bits(), got.1.to_bits(), got.2.to_bits()],
+                [want.0.to_bits(), want.1.to_bits(), want.2.to_bits()],
+                "{got:?} {want:?}"
+            );
+            let reference = elbow_triangle(&robot, p.r_ref_m);
+            no_tri += reference.is_err() as usize;
+            assert_eq!(tri, reference);
+        }
+        assert!(
+            gimbal > 2000 && axis > 2000 && no_tri > 2000,
+            "{gimbal} {axis} {no_tri}"
+        );
+    }
+
+    /// The AVX2 build of the projection gives the portable one's bits.
+    #[test]
+    fn dispatched_projection_equals_the_portable_one_bit_for_bit() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let bits = |r: Result<ProjectionWithTriangle, KinError>| {
+            r.map(|(p, t, tri)| {
+                let tri = tri.map(|x| {
+                    let [a, b, c, d] = x.cs_sn;
+                    [x.theta_s_rad, x.theta_w_rad, x.q4_abs_rad, a, b, c, d].map(f64::to_bits)
+                });
+                let pv = [p.r_ref_m, p.gamma_ref_rad, p.beta_ref_rad, p.gamma_ee_rad];
+                let tv = [t.gamma_ref, t.beta_ref, t.gamma_ee, t.beta_ee, t.psi_ee];
+                (
+                    pv.map(f64::to_bits),
+                    [p.beta_ee_rad, p.psi_ee_rad].map(f64::to_bits),
+                    tv.map(|(s, c)| [s.to_bits(), c.to_bits()]),
+                    tri,
+                )
+            })
+        };
+        for t in random_poses(20_000, 12) {
+            assert_eq!(
+                bits(project_with_triangle(&robot, &t, -0.4)),
+                bits(project_quaternion(&robot, &t, -0.4))
+            );
+        }
+    }
 
     /// The quaternion-norm shortcut of `project_with_trig` gives what the
     /// matrix test gives: the same verdict and the same bits, for unit
