@@ -523,21 +523,11 @@ unsafe fn sweep_isa<const ISA: u8>(
         ends_c[3 * i..3 * i + 3].copy_from_slice(&[c0, c1, cm]);
         ends_s[3 * i..3 * i + 3].copy_from_slice(&[s0, s1, sm]);
     }
-    // NaN on the grid points outside the intervals (the intervals are
-    // sorted and disjoint; only the last can wrap past +π).
-    let mut cursor = match ranges[..ivs.len()].last() {
-        Some(&(_, k1)) if k1 > n => k1 - n,
-        _ => 0,
-    };
-    for &(k0, k1) in &ranges[..ivs.len()] {
-        if k0 > cursor {
-            out.profile_mu_sq[cursor..k0.min(n)].fill(f64::NAN);
-        }
-        cursor = cursor.max(k1.min(n));
-    }
-    if cursor < n {
-        out.profile_mu_sq[cursor..n].fill(f64::NAN);
-    }
+    // NaN on the grid points outside the intervals: the whole profile, which
+    // the intervals' samples then overwrite. One loop of a fixed count per
+    // grid, which the branch predictor learns, instead of one per gap,
+    // whose variable counts it mispredicts.
+    out.profile_mu_sq[..n].fill(f64::NAN);
     let m = 3 * ivs.len();
     let mut ends_mu = [0.0f64; 3 * MAX_INTERVALS];
     // SAFETY: the caller's contract.
