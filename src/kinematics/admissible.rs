@@ -18,13 +18,19 @@
 //! a joint beyond its limit without any root (found by fuzzing). Appendix D's printed expressions are partly
 //! unreadable; these are re-derived from Appendix B and tested against
 //! dense brute-force sampling. Instead of the derivative-sign test of
-//! eq. 57, each arc between consecutive candidates is classified by
-//! evaluating the joints at its midpoint (a few multiplications and one
-//! square root per joint, no inverse trigonometry); that is exact, since no
-//! joint crosses a limit inside an arc, and it stays right at the shoulder
-//! and wrist singularities (q2 = 0, q6 = 0), where eq. 57's derivatives do not
-//! exist. Admissible arcs are merged into maximal intervals (eq. 59), each end
-//! labelled with the joint limit that bounds it.
+//! eq. 57, the arcs between consecutive candidates are classified by
+//! crossings: the joints are evaluated once, inside the widest arc (a few
+//! multiplications and one square root per joint, no inverse
+//! trigonometry), and each candidate toggles its own joint, since a joint
+//! crosses its limit at each root of its limit equation and nowhere else.
+//! At a singular pass, or where the toggles do not add up around the circle
+//! (a root lost or gained to rounding), every arc is classified at its
+//! midpoint instead, as are arcs narrower than the roots' rounding; that is
+//! exact, since no joint crosses a limit inside an arc, and it stays right
+//! at the shoulder and wrist singularities (q2 = 0, q6 = 0), where eq. 57's
+//! derivatives do not exist. Both give the same sets (tested). Admissible
+//! arcs are merged into maximal intervals (eq. 59), each end labelled with
+//! the joint limit that bounds it.
 
 use super::error::KinError;
 use super::ik::{elbow_triangle, Branch, ElbowTriangle};
@@ -658,6 +664,64 @@ impl JointFunctions {
         true
     }
 
+    /// The joints beyond their limit at the arm angle with cosine `c` and
+    /// sine `s`, as bit `joint` (1..=7) set; 0 iff [`Self::admissible_at`].
+    #[inline(always)]
+    fn outside_mask(&self, c: f64, s: f64) -> u8 {
+        let mut m = 0u8;
+        for j in &self.atan {
+            let out = !j.inside_at(c, s) & !self.unlimited[j.joint as usize - 1];
+            m |= (out as u8) << j.joint;
+        }
+        for j in &self.acos {
+            let out = (j.at(c, s) < j.cos_lim) & !self.unlimited[j.joint as usize - 1];
+            m |= (out as u8) << j.joint;
+        }
+        m
+    }
+
+    /// Classifies the arcs between the sorted candidates `ev` (arc i runs
+    /// from `ev[i]` to `ev[i + 1]`, cyclically; `width` their widths) into
+    /// `adm` by crossings: the joints are evaluated once, inside the widest
+    /// arc, and each candidate after it toggles its own joint, since a
+    /// joint crosses its limit at each root of its limit equation and
+    /// nowhere else (a tangency gives a double root: two toggles). Valid
+    /// only without singular passes, where a joint jumps instead. Around
+    /// the circle every joint must toggle an even number of times; if not
+    /// (a root lost or gained to rounding) it returns false and `adm` is
+    /// to be ignored. No alloc.
+    #[inline(always)]
+    fn classify_by_crossings(&self, ev: &[Event], width: &[f64], adm: &mut [bool]) -> bool {
+        let n = ev.len().min(width.len()).min(adm.len());
+        if n == 0 {
+            return false;
+        }
+        let next = |i: usize| if i + 1 < n { i + 1 } else { 0 };
+        let mut w0 = 0;
+        for i in 1..n {
+            w0 = if width[i] > width[w0] { i } else { w0 };
+        }
+        let (c, s) = arc_midpoint(&ev[w0], &ev[next(w0)], width[w0]);
+        let start = self.outside_mask(c, s);
+        let mut out = start;
+        let mut i = w0;
+        for _ in 0..n {
+            // An arc this narrow lies within the rounding of its ends' roots
+            // (near a tangency, or where two joints reach limits together),
+            // where the crossings' verdict and the midpoint's can differ:
+            // the midpoint's is taken, as elsewhere in this module.
+            adm[i] = if width[i] < NARROW_ARC_RAD {
+                let (c, s) = arc_midpoint(&ev[i], &ev[next(i)], width[i]);
+                self.admissible_at(c, s)
+            } else {
+                out == 0
+            };
+            i = next(i);
+            out ^= 1u8 << (ev[i].bound.joint & 7);
+        }
+        out == start
+    }
+
     /// `out[i] = admissible_at(c[i], s[i])` over the shortest slice, the same
     /// verdicts, branch-free so that the loop vectorizes.
     #[inline(always)]
@@ -792,6 +856,27 @@ fn fill_lambdas(ev: &mut [Event]) {
     }
 }
 
+/// Arcs narrower than this \[rad\] are classified at their midpoint even
+/// by crossings (see [`JointFunctions::classify_by_crossings`]).
+const NARROW_ARC_RAD: f64 = 1e-6;
+
+/// The middle direction (cos, sin) of the arc of width `w` \[rad\] from
+/// candidate `a` to candidate `b`: the normalized sum of their directions
+/// (negated for arcs wider than π), no trigonometry except near w = π,
+/// where that sum vanishes.
+#[inline(always)]
+fn arc_midpoint(a: &Event, b: &Event, w: f64) -> (f64, f64) {
+    let (sc, ss) = (a.c + b.c, a.s + b.s);
+    let norm = (sc * sc + ss * ss).sqrt();
+    if (w - PI).abs() > 1e-3 && norm > 1e-6 {
+        let k = if w < PI { 1.0 / norm } else { -1.0 / norm };
+        (sc * k, ss * k)
+    } else {
+        let (s, c) = super::trig::sin_cos(a.lam + 0.5 * w);
+        (c, s)
+    }
+}
+
 /// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d` (equal at tangency),
 /// and whether they exist; computed either way, without a branch.
 #[inline(always)]
@@ -896,7 +981,7 @@ pub fn admissible_set_into(
             return unsafe { admissible_set_avx2(limits, p, trig, tri, branch, set, jf) };
         }
     }
-    admissible_set_portable(limits, p, trig, tri, branch, set, jf)
+    admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
 }
 
 // Compiled per target so that the per-arc classification (admissible_many)
@@ -912,7 +997,7 @@ unsafe fn admissible_set_avx512(
     set: &mut AdmissibleSet,
     jf: &mut JointFunctions,
 ) -> Result<(), KinError> {
-    admissible_set_portable(limits, p, trig, tri, branch, set, jf)
+    admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -926,11 +1011,13 @@ unsafe fn admissible_set_avx2(
     set: &mut AdmissibleSet,
     jf: &mut JointFunctions,
 ) -> Result<(), KinError> {
-    admissible_set_portable(limits, p, trig, tri, branch, set, jf)
+    admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
 }
 
+/// The admissible set; `CROSSINGS` = false classifies every arc at its
+/// midpoint (the reference of the default, by crossings, in tests).
 #[inline(always)]
-fn admissible_set_portable(
+fn admissible_set_portable<const CROSSINGS: bool>(
     limits: &PositionLimits,
     p: &TaskParams,
     trig: &ParamTrig,
@@ -973,32 +1060,26 @@ fn admissible_set_portable(
         return Ok(());
     }
     // Arcs between consecutive candidates (cyclic); arc i runs ev[i] → ev[i+1].
-    let mut adm = [false; MAX_EVENTS];
     let mut width = [0.0; MAX_EVENTS];
-    let (mut mid_c, mut mid_s) = ([0.0; MAX_EVENTS], [0.0; MAX_EVENTS]);
     for i in 0..n {
-        let a = ev[i];
-        let b = if i + 1 < n { ev[i + 1] } else { ev[0] };
-        let w = if i + 1 < n {
-            b.lam - a.lam
+        width[i] = if i + 1 < n {
+            ev[i + 1].lam - ev[i].lam
         } else {
-            b.lam + 2.0 * PI - a.lam
+            ev[0].lam + 2.0 * PI - ev[i].lam
         };
-        width[i] = w;
-        // The arc's midpoint direction is the normalized sum of its end
-        // directions (negated for arcs wider than π): no trigonometry.
-        let (sc, ss) = (a.c + b.c, a.s + b.s);
-        let norm = (sc * sc + ss * ss).sqrt();
-        let (c, s) = if (w - PI).abs() > 1e-3 && norm > 1e-6 {
-            let k = if w < PI { 1.0 / norm } else { -1.0 / norm };
-            (sc * k, ss * k)
-        } else {
-            let (s, c) = super::trig::sin_cos(a.lam + 0.5 * w);
-            (c, s)
-        };
-        (mid_c[i], mid_s[i]) = (c, s);
     }
-    jf.admissible_many(&mid_c[..n], &mid_s[..n], &mut adm[..n]);
+    let mut adm = [false; MAX_EVENTS];
+    let (mut mid_c, mut mid_s) = ([0.0; MAX_EVENTS], [0.0; MAX_EVENTS]);
+    let singular = jf.singular_pass.iter().any(Option::is_some);
+    // By crossings (one evaluation of the joints), else, at a singular pass
+    // or if the crossings do not add up, each arc at its midpoint.
+    if !CROSSINGS || singular || !jf.classify_by_crossings(ev, &width[..n], &mut adm[..n]) {
+        for i in 0..n {
+            let b = if i + 1 < n { &ev[i + 1] } else { &ev[0] };
+            (mid_c[i], mid_s[i]) = arc_midpoint(&ev[i], b, width[i]);
+        }
+        jf.admissible_many(&mid_c[..n], &mid_s[..n], &mut adm[..n]);
+    }
     // Zero-width arcs (coincident candidates) neither split nor extend an interval.
     const ZERO_WIDTH: f64 = 1e-14;
     let real = |i: usize| width[i] > ZERO_WIDTH;
@@ -1118,6 +1199,71 @@ mod tests {
         assert!(ends > 2000, "{ends}");
     }
 
+    /// Classifying the arcs by crossings gives the sets that classifying
+    /// every arc at its midpoint gives, on all branches, with and without a
+    /// margin, on the three presets and on a robot with two joints unlimited.
+    #[test]
+    fn crossings_classify_as_the_midpoints_do() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(47);
+        let mut partly = RobotModel::kuka_iiwa14_r820();
+        partly.limits.position_rad[0] = PI; // q1 unlimited
+        partly.limits.position_rad[5] = PI; // q6 unlimited
+        let robots = [
+            RobotModel::kuka_iiwa14_r820(),
+            RobotModel::kuka_iiwa7_r800(),
+            RobotModel::kuka_lwr4plus(),
+            partly,
+        ];
+        let (mut compared, mut bounded) = (0, 0);
+        for k in 0..200_000 {
+            let robot = &robots[k % 4];
+            let (b, m) = (Branch::ALL[(k / 4) % 8], [0.0, 0.05][(k / 32) % 2]);
+            // Every other pose from joints with one or two of them exactly at
+            // a limit (less the margin): candidates at a configuration's own
+            // λ, coincident ones when two joints are at limits together.
+            let p = if k % 8 < 4 {
+                random_pose(&mut rng, robot)
+            } else {
+                let mut q = Joints::from_fn(|i, _| {
+                    let l = robot.limits.position_rad[i].min(3.0);
+                    rng.gen_range(-l..l)
+                });
+                for _ in 0..rng.gen_range(1..=2) {
+                    let i = [0, 1, 2, 4, 5, 6][rng.gen_range(0..6)];
+                    let l = robot.limits.position_rad[i] - m;
+                    q[i] = if rng.gen_bool(0.5) { l } else { -l };
+                }
+                let t = super::super::reference::chain(robot, &q).t_base_tcp;
+                match super::super::tsp::project(robot, &t, 0.0) {
+                    Ok(p) => p,
+                    Err(_) => continue,
+                }
+            };
+            let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
+                continue;
+            };
+            let (lim, trig) = (PositionLimits::new(robot, m), p.trig());
+            let run = |crossings: bool| {
+                let (mut set, mut jf) = (AdmissibleSet::default(), JointFunctions::ZERO);
+                let r = if crossings {
+                    admissible_set_portable::<true>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
+                } else {
+                    admissible_set_portable::<false>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
+                };
+                r.map(|()| set)
+            };
+            let want = run(false);
+            assert_eq!(run(true), want, "case {k}");
+            compared += 1;
+            bounded +=
+                want.is_ok_and(|s| !s.is_empty() && !s.intervals()[0].is_full_circle()) as usize;
+        }
+        assert!(
+            compared > 150_000 && bounded > 50_000,
+            "{compared} {bounded}"
+        );
+    }
+
     #[test]
     fn vector_classification_equals_admissible_at() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
@@ -1178,7 +1324,8 @@ mod tests {
             };
             let (b, m) = (Branch::ALL[k % 8], [0.0, 0.05][k % 2]);
             let (lim, trig) = (PositionLimits::new(&robot, m), p.trig());
-            let want = call(&|s, j| admissible_set_portable(&lim, &p, &trig, &tri, b, s, j));
+            let want =
+                call(&|s, j| admissible_set_portable::<true>(&lim, &p, &trig, &tri, b, s, j));
             if let Err((_, s)) = &want {
                 assert!(s.is_empty(), "case {k}: a failed call leaves the set empty");
                 errors += 1;
