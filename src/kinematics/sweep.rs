@@ -133,10 +133,16 @@ impl Peak {
 /// Everything one sweep found. Fixed capacity; fill with [`sweep`].
 #[derive(Clone, Debug)]
 pub struct SweepResult {
-    /// μ² at grid point k, NaN where λ_k is inadmissible (first
-    /// [`SweepResult::n_grid`] entries); see [`SweepResult::mu_at_grid`].
-    pub profile_mu_sq: [f64; MAX_GRID_POINTS],
-    /// Number of valid entries in `profile_mu_sq`.
+    /// μ² at the admissible grid points (the `ranges`); the entries at the
+    /// others are stale, hidden by [`SweepResult::mu_sq_at_grid`], so that
+    /// the sweep writes no NaN over the gaps.
+    profile_mu_sq: [f64; MAX_GRID_POINTS],
+    /// The admissible grid indices, per interval `k0..k1` (unwrapped: an
+    /// interval across +π has k1 > n_grid, its indices taken mod n_grid).
+    ranges: [(u16, u16); MAX_INTERVALS],
+    /// Number of intervals in `ranges`.
+    n_ranges: u8,
+    /// Number of grid points of the sweep's grid.
     pub n_grid: usize,
     peaks: [Peak; MAX_PEAKS],
     n_peaks: u8,
@@ -209,6 +215,8 @@ impl Default for SweepResult {
     fn default() -> Self {
         SweepResult {
             profile_mu_sq: [f64::NAN; MAX_GRID_POINTS],
+            ranges: [(0, 0); MAX_INTERVALS],
+            n_ranges: 0,
             n_grid: 0,
             peaks: [Peak::NONE; MAX_PEAKS],
             n_peaks: 0,
@@ -229,8 +237,23 @@ impl SweepResult {
     /// μ at grid point k (NaN if inadmissible or out of range).
     #[inline]
     pub fn mu_at_grid(&self, k: usize) -> f64 {
-        if k < self.n_grid {
-            self.profile_mu_sq[k].sqrt()
+        self.mu_sq_at_grid(k).sqrt()
+    }
+
+    /// μ² at grid point k, as the sweep computed and compared it (NaN if
+    /// inadmissible or out of range).
+    #[inline]
+    pub fn mu_sq_at_grid(&self, k: usize) -> f64 {
+        let n = self.n_grid;
+        let inside = k < n
+            && self.ranges[..self.n_ranges as usize]
+                .iter()
+                .any(|&(k0, k1)| {
+                    let (k0, k1) = (k0 as usize, k1 as usize);
+                    (k0..k1).contains(&k) || (k0..k1).contains(&(k + n))
+                });
+        if inside {
+            self.profile_mu_sq[k]
         } else {
             f64::NAN
         }
@@ -523,11 +546,14 @@ unsafe fn sweep_isa<const ISA: u8>(
         ends_c[3 * i..3 * i + 3].copy_from_slice(&[c0, c1, cm]);
         ends_s[3 * i..3 * i + 3].copy_from_slice(&[s0, s1, sm]);
     }
-    // NaN on the grid points outside the intervals: the whole profile, which
-    // the intervals' samples then overwrite. One loop of a fixed count per
-    // grid, which the branch predictor learns, instead of one per gap,
-    // whose variable counts it mispredicts.
-    out.profile_mu_sq[..n].fill(f64::NAN);
+    // The grid points outside the ranges are not written (see
+    // `mu_sq_at_grid`): filling the gaps with NaN cost a loop per gap,
+    // whose variable counts mispredict, or one over the whole grid.
+    for (r, &(k0, k1)) in out.ranges.iter_mut().zip(&ranges[..ivs.len()]) {
+        // k1 ≤ 2n ≤ 2·MAX_GRID_POINTS < 2^16
+        *r = (k0 as u16, k1 as u16);
+    }
+    out.n_ranges = ivs.len() as u8;
     let m = 3 * ivs.len();
     let mut ends_mu = [0.0f64; 3 * MAX_INTERVALS];
     // SAFETY: the caller's contract.
@@ -987,9 +1013,13 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     fn same(a: &SweepResult, b: &SweepResult) -> bool {
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let bits = |r: &SweepResult| {
+            (0..r.n_grid)
+                .map(|k| r.mu_sq_at_grid(k).to_bits())
+                .collect::<Vec<_>>()
+        };
         a.n_grid == b.n_grid
-            && bits(&a.profile_mu_sq[..a.n_grid]) == bits(&b.profile_mu_sq[..b.n_grid])
+            && bits(a) == bits(b)
             && a.peaks() == b.peaks()
             && a.global == b.global
             && a.evaluations == b.evaluations
