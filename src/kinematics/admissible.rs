@@ -1032,9 +1032,11 @@ fn admissible_set_portable<const CROSSINGS: bool>(
     }
     *jf_out = JointFunctions::from_parts(limits, p, trig, tri, branch);
     let jf = &*jf_out;
+    // (all-zero bits: initialized by plain vector stores; only the slots
+    // that `events` fills are read)
     let mut ev = [Event {
         lam: 0.0,
-        c: 1.0,
+        c: 0.0,
         s: 0.0,
         bound: JointBound {
             joint: 0,
