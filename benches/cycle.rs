@@ -171,6 +171,8 @@ fn main() {
     let mut st = crit.benchmark_group("stages_1000_poses");
     let trigs: Vec<_> = params.iter().map(|p| p.trig()).collect();
     let tris: Vec<_> = coeffs.iter().map(|c| c.triangle).collect();
+    // the projection with the elbow triangle, as the cycle takes it (the
+    // coefficients below are then from the triangle, not including it)
     st.bench_function("projection", |b| {
         b.iter(|| {
             let mut s = 0.0;
@@ -319,7 +321,7 @@ fn main() {
         .map(|k| median_ns(&format!("stages_1000_poses/{k}")).map(|v| v / 1000.0));
     if let [Some(a), Some(b), Some(c), Some(d)] = stages {
         println!(
-            "    stages per pose: projection {a:.0} ns, coefficients {b:.0} ns, admissible {c:.0} ns, sweep {d:.0} ns"
+            "    stages per pose: projection with the elbow triangle {a:.0} ns, coefficients {b:.0} ns, admissible {c:.0} ns, sweep {d:.0} ns"
         );
     }
     if let Some(m) = median_ns("stages_1000_poses/sweep_full_circle") {
