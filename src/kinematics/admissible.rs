@@ -645,27 +645,12 @@ impl JointFunctions {
     /// `c` and sine `s`. No alloc, no inverse trigonometry.
     #[inline(always)]
     pub fn admissible_at(&self, c: f64, s: f64) -> bool {
-        for j in &self.atan {
-            if self.unlimited[j.joint as usize - 1] {
-                continue;
-            }
-            if !j.inside_at(c, s) {
-                return false;
-            }
-        }
-        for j in &self.acos {
-            if self.unlimited[j.joint as usize - 1] {
-                continue;
-            }
-            if j.at(c, s) < j.cos_lim {
-                return false;
-            }
-        }
-        true
+        self.outside_mask(c, s) == 0
     }
 
     /// The joints beyond their limit at the arm angle with cosine `c` and
-    /// sine `s`, as bit `joint` (1..=7) set; 0 iff [`Self::admissible_at`].
+    /// sine `s`, as bit `joint` (1..=7) set (never an unlimited joint; NaN
+    /// counts as inside).
     #[inline(always)]
     fn outside_mask(&self, c: f64, s: f64) -> u8 {
         let mut m = 0u8;
