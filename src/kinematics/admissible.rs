@@ -725,21 +725,17 @@ impl JointFunctions {
         }
     }
 
-    /// The candidates into `out`, λ not yet filled in (see `fill_lambdas`).
+    /// The candidates into `out` (see [`sorted_by_lambda`]); returns their
+    /// number.
     #[inline(always)]
-    fn events(&self, out: &mut [Event; MAX_EVENTS]) -> usize {
+    fn events(&self, out: &mut Candidates) -> usize {
         let mut n = 0;
         // Branch-free: each root is written, and kept only if it passes its
         // tests, which go either way from pose to pose (a branch on them
         // mispredicts). At most 20 roots: out[n] is always in bounds.
         let mut push = |keep: bool, c: f64, s: f64, bound: JointBound| {
-            out[n.min(MAX_EVENTS - 1)] = Event {
-                lam: 0.0,
-                c,
-                s,
-                bound,
-                singular: false,
-            };
+            let i = n.min(MAX_EVENTS - 1);
+            (out.c[i], out.s[i], out.bound[i]) = (c, s, bound);
             n += keep as usize;
         };
         for j in &self.atan {
@@ -801,17 +797,13 @@ impl JointFunctions {
             let pair = if k == 0 { [1u8, 3] } else { [5, 7] };
             if let Some((c, s)) = *sp {
                 if n < MAX_EVENTS && pair.iter().any(|&j| !self.unlimited[j as usize - 1]) {
-                    out[n] = Event {
-                        lam: 0.0,
-                        c,
-                        s,
-                        // relabelled from the adjacent inadmissible arc
-                        bound: JointBound {
-                            joint: pair[1],
-                            side: LimitSide::Upper,
-                        },
-                        singular: true,
+                    (out.c[n], out.s[n]) = (c, s);
+                    // relabelled from the adjacent inadmissible arc
+                    out.bound[n] = JointBound {
+                        joint: pair[1],
+                        side: LimitSide::Upper,
                     };
+                    out.singular |= 1 << n;
                     n += 1;
                 }
             }
@@ -831,14 +823,92 @@ struct Event {
     singular: bool,
 }
 
-/// λ of each candidate, in a loop of its own: the candidates' directions
-/// are unit vectors, so the branch-free atan2 applies and the iterations
-/// overlap instead of waiting on each other.
+impl Event {
+    /// All-zero bits, so that arrays of it are set by plain vector stores.
+    const ZERO: Event = Event {
+        lam: 0.0,
+        c: 0.0,
+        s: 0.0,
+        bound: JointBound {
+            joint: 0,
+            side: LimitSide::Lower,
+        },
+        singular: false,
+    };
+}
+
+/// Lanes of the candidates' vector loops in [`sorted_by_lambda`].
+const EV_LANES: usize = 4;
+/// [`MAX_EVENTS`] rounded up to whole vectors of [`EV_LANES`].
+const EV_PADDED: usize = MAX_EVENTS.div_ceil(EV_LANES) * EV_LANES;
+
+/// The candidates as [`JointFunctions::events`] finds them, in arrays (so
+/// that their λ are computed in whole vectors), unsorted. Slots from the
+/// count on are unused.
+#[derive(Clone, Copy)]
+struct Candidates {
+    /// cos λ.
+    c: [f64; EV_PADDED],
+    /// sin λ.
+    s: [f64; EV_PADDED],
+    /// The joint limit each one is a root of.
+    bound: [JointBound; EV_PADDED],
+    /// Bit i set: candidate i is a singular pass.
+    singular: u32,
+}
+
+/// The candidates `raw[..n]` with λ filled in, sorted by λ into `out[..n]`
+/// (returns `n`, at most [`MAX_EVENTS`]); equal λ keep their order, as in
+/// a stable sort.
+///
+/// Without a branch that depends on the data: λ by the branch-free atan2
+/// (the directions are unit vectors) in whole vectors, and each
+/// candidate's place is its rank, the number of candidates before it in
+/// (λ, index) order, counted by vector compares. An insertion sort's
+/// compares and the scalar atan2's selections went either way from pose to
+/// pose (~9 mispredicted branches per cycle). Slots of `raw` from `n` on
+/// are read but ignored.
 #[inline(always)]
-fn fill_lambdas(ev: &mut [Event]) {
-    for e in ev {
-        e.lam = super::trig::atan2_nonzero_fma(e.s, e.c);
+fn sorted_by_lambda(raw: &Candidates, n: usize, out: &mut [Event; MAX_EVENTS]) -> usize {
+    let n = n.min(MAX_EVENTS);
+    let chunks = n.div_ceil(EV_LANES);
+    // λ, and +∞ beyond n, so that those slots rank after every candidate
+    let mut key = [f64::INFINITY; EV_PADDED];
+    for k in 0..chunks {
+        for l in 0..EV_LANES {
+            let i = k * EV_LANES + l;
+            let lam = super::trig::atan2_nonzero_fma(raw.s[i], raw.c[i]);
+            key[i] = if i < n { lam } else { f64::INFINITY };
+        }
     }
+    // rank[i] = #{j : (λ_j, j) < (λ_i, i)}, one candidate j at a time
+    // against whole vectors of i
+    // against whole vectors of i; in f64, indices included, since LLVM
+    // packs boolean lanes through scalar code
+    let index: [f64; EV_PADDED] = core::array::from_fn(|i| i as f64);
+    let mut rank = [0.0f64; EV_PADDED];
+    for j in 0..n {
+        let (kj, jf) = (key[j], j as f64);
+        for k in 0..chunks {
+            for l in 0..EV_LANES {
+                let i = k * EV_LANES + l;
+                let before = (kj < key[i]) | ((kj == key[i]) & (jf < index[i]));
+                rank[i] += if before { 1.0 } else { 0.0 };
+            }
+        }
+    }
+    for i in 0..n {
+        // the ranks are a permutation of 0..n (no λ is NaN: the directions
+        // are finite); the bound only keeps the index in range regardless
+        out[(rank[i] as usize).min(MAX_EVENTS - 1)] = Event {
+            lam: key[i],
+            c: raw.c[i],
+            s: raw.s[i],
+            bound: raw.bound[i],
+            singular: raw.singular & (1 << i) != 0,
+        };
+    }
+    n
 }
 
 /// Arcs narrower than this \[rad\] are classified at their midpoint even
@@ -1019,27 +1089,16 @@ fn admissible_set_portable<const CROSSINGS: bool>(
     let jf = &*jf_out;
     // (all-zero bits: initialized by plain vector stores; only the slots
     // that `events` fills are read)
-    let mut ev = [Event {
-        lam: 0.0,
-        c: 0.0,
-        s: 0.0,
-        bound: JointBound {
-            joint: 0,
-            side: LimitSide::Lower,
-        },
-        singular: false,
-    }; MAX_EVENTS];
-    let n = jf.events(&mut ev);
-    let ev = &mut ev[..n];
-    fill_lambdas(ev);
-    // insertion sort: n ≤ 20
-    for i in 1..ev.len() {
-        let mut k = i;
-        while k > 0 && ev[k - 1].lam > ev[k].lam {
-            ev.swap(k - 1, k);
-            k -= 1;
-        }
-    }
+    let mut raw = Candidates {
+        c: [0.0; EV_PADDED],
+        s: [0.0; EV_PADDED],
+        bound: [Event::ZERO.bound; EV_PADDED],
+        singular: 0,
+    };
+    let n = jf.events(&mut raw);
+    let mut ev = [Event::ZERO; MAX_EVENTS];
+    let n = sorted_by_lambda(&raw, n, &mut ev);
+    let ev = &ev[..n];
     if ev.is_empty() {
         if jf.admissible_at(1.0, 0.0) {
             *set = AdmissibleSet::full_circle();
@@ -1158,6 +1217,76 @@ mod tests {
             gamma_ee_rad: rng.gen_range(-3.2..3.2),
             beta_ee_rad: rng.gen_range(0.0..3.2),
             psi_ee_rad: rng.gen_range(-3.2..3.2),
+        }
+    }
+
+    /// The rank sort against the standard library's stable sort, on
+    /// candidate sets of every size with exact ties (repeated directions,
+    /// ±0 and ±π among them), each candidate tagged by its index.
+    #[test]
+    fn candidates_sort_as_a_stable_sort_does() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let special = [0.0, -0.0, PI, -PI, 1.0, -1.0];
+        for k in 0..20_000 {
+            let n = k % (MAX_EVENTS + 1);
+            let mut raw = Candidates {
+                c: [0.0; EV_PADDED],
+                s: [0.0; EV_PADDED],
+                bound: [Event::ZERO.bound; EV_PADDED],
+                singular: rng.gen::<u32>() & ((1 << MAX_EVENTS) - 1),
+            };
+            for i in 0..n {
+                let lam = match rng.gen_range(0..4) {
+                    // a copy of an earlier candidate: an exact tie
+                    0 if i > 0 => {
+                        let j = rng.gen_range(0..i);
+                        raw.c[i] = raw.c[j];
+                        raw.s[i] = raw.s[j];
+                        None
+                    }
+                    1 => Some(special[rng.gen_range(0..special.len())]),
+                    _ => Some(rng.gen_range(-PI..PI)),
+                };
+                if let Some(l) = lam {
+                    (raw.s[i], raw.c[i]) = l.sin_cos();
+                    // −0: sin −0 = −0, so the tie with +0 is exact in λ
+                }
+                raw.bound[i] = JointBound {
+                    joint: i as u8,
+                    side: LimitSide::Upper,
+                };
+            }
+            // unused slots hold junk, which must not matter
+            for i in n..EV_PADDED {
+                (raw.c[i], raw.s[i]) = (rng.gen_range(-1.0..1.0), f64::NAN);
+            }
+            let mut want: Vec<(f64, u8, bool)> = (0..n)
+                .map(|i| {
+                    let lam = crate::kinematics::trig::atan2_nonzero_fma(raw.s[i], raw.c[i]);
+                    (lam, i as u8, raw.singular & (1 << i) != 0)
+                })
+                .collect();
+            want.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+            let mut out = [Event::ZERO; MAX_EVENTS];
+            assert_eq!(sorted_by_lambda(&raw, n, &mut out), n);
+            let got: Vec<(f64, u8, bool)> = out[..n]
+                .iter()
+                .map(|e| (e.lam, e.bound.joint, e.singular))
+                .collect();
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    g.0.to_bits() == w.0.to_bits() && g.1 == w.1 && g.2 == w.2,
+                    "n = {n}: {got:?} against {want:?}"
+                );
+            }
+            for e in &out[..n] {
+                let i = e.bound.joint as usize;
+                assert_eq!(
+                    (e.c.to_bits(), e.s.to_bits()),
+                    (raw.c[i].to_bits(), raw.s[i].to_bits())
+                );
+            }
         }
     }
 
