@@ -898,9 +898,13 @@ fn sorted_by_lambda(raw: &Candidates, n: usize, out: &mut [Event; MAX_EVENTS]) -
         }
     }
     for i in 0..n {
-        // the ranks are a permutation of 0..n (no λ is NaN: the directions
-        // are finite); the bound only keeps the index in range regardless
-        out[(rank[i] as usize).min(MAX_EVENTS - 1)] = Event {
+        // The rank as an integer from the low mantissa bits of 2^52 + rank
+        // (exact for 0 ≤ rank < 2^52), not by `as`, whose saturating
+        // conversion to usize costs ~10 instructions here. The ranks are a
+        // permutation of 0..n (no λ is NaN: the directions are finite); the
+        // bound only keeps the index in range regardless.
+        let r = ((rank[i] + 4_503_599_627_370_496.0).to_bits() & 0xff) as usize;
+        out[r.min(MAX_EVENTS - 1)] = Event {
             lam: key[i],
             c: raw.c[i],
             s: raw.s[i],
