@@ -684,7 +684,8 @@ impl JointFunctions {
         let next = |i: usize| if i + 1 < n { i + 1 } else { 0 };
         let mut w0 = 0;
         for i in 1..n {
-            w0 = if width[i] > width[w0] { i } else { w0 };
+            // a select, not a branch: which arc is widest varies from pose to pose
+            w0 = core::hint::select_unpredictable(width[i] > width[w0], i, w0);
         }
         let (c, s) = arc_midpoint(&ev[w0], &ev[next(w0)], width[w0]);
         let start = self.outside_mask(c, s);
