@@ -353,17 +353,26 @@ impl NullSpaceCoeffs {
         // outside the caller's target features the lanes' intrinsics become
         // calls.)
         let n = out.len().min(cos_tab.len()).min(sin_tab.len());
+        if n < L::N {
+            // SAFETY: n < N lanes, within all three slices; the caller's contract.
+            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, 0, n) };
+            return;
+        }
+        // Full vectors only, the lane count a constant (no tail test), and
+        // then one more, ending at n: it overlaps the one before (its lanes
+        // get the same bits again), or repeats it when N divides n. No
+        // partial vector, so no branch on n mod N, which goes either way
+        // from slice to slice.
         let mut i = 0;
-        // Full vectors, then one partial: the lane count a constant in the
-        // loop, so that its loads and stores carry no tail test.
         while i + L::N <= n {
             // SAFETY: i + N ≤ n, within all three slices; the caller's contract.
             unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, i, L::N) };
             i += L::N;
         }
-        if i < n {
-            // SAFETY: as above, with n − i < N lanes.
-            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, i, n - i) };
+        // (one lane, N = 1, divides every n: nothing is left)
+        if L::N > 1 {
+            // SAFETY: N ≤ n: lanes n − N..n, as above.
+            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, n - L::N, L::N) };
         }
     }
 
@@ -481,6 +490,10 @@ mod tests {
             // fused and unfused μ² agree to rounding of A1's terms (~1e-2 m⁴
             // on this arm), which cancel where μ is small
             for i in 0..n {
+                // each entry is the scalar kernel's (the slice's vectors,
+                // overlapping at its end, write every entry once or twice)
+                let scalar = c.mu_squared_fma(cs[i], sn[i]);
+                assert_eq!(want[i].to_bits(), scalar.to_bits(), "entry {i} of {n}");
                 let u = c.mu_squared(cs[i], sn[i]).max(0.0);
                 assert!(
                     (want[i] - u).abs() <= 1e-13 + 1e-12 * u,

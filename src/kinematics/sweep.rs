@@ -314,12 +314,16 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
         let p = v.as_ptr();
         let mut j = 1;
         let n = L::N;
-        // Two full vectors per step, one branch on their joint mask: peaks
-        // are rare (~4 in 360 samples), and this loop's count, not its
-        // arithmetic, is its cost.
-        while j + 2 * n <= last {
-            // SAFETY: the highest lane read is j + 2n ≤ last < len.
-            let bits = unsafe {
+        /// Two full vectors from j: the peak bits of j..j + 2N. A function,
+        /// not a closure (see `NullSpaceCoeffs::mu_lanes`).
+        ///
+        /// # Safety
+        /// j ≥ 1 and j + 2N < p's length: every lane read is in it.
+        #[inline(always)]
+        unsafe fn step<L: Lanes>(p: *const f64, j: usize) -> u32 {
+            let n = L::N;
+            // SAFETY: the contract.
+            unsafe {
                 let m0 = L::peak_mask(
                     L::load(p.add(j - 1), n),
                     L::load(p.add(j), n),
@@ -331,13 +335,33 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
                     L::load(p.add(j + 1 + n), n),
                 );
                 m0 | (m1 << n)
-            };
-            let mut bits = bits;
+            }
+        }
+        // Two full vectors per step, one branch on their joint mask: peaks
+        // are rare (~4 in 360 samples), and this loop's count, not its
+        // arithmetic, is its cost.
+        while j + 2 * n <= last {
+            // SAFETY: j ≥ 1 and j + 2n ≤ last < len.
+            let mut bits = unsafe { step::<L>(p, j) };
             while bits != 0 {
                 f(j + bits.trailing_zeros() as usize);
                 bits &= bits - 1;
             }
             j += 2 * n;
+        }
+        if last > 2 * n {
+            // The rest (j..last, fewer than 2n) as one more full step, the
+            // one ending at last: it starts at w = last − 2n < j (≥ 1), and
+            // its bits before j, already seen, are dropped. No partial
+            // vectors, whose count goes either way from call to call.
+            let w = last - 2 * n;
+            // SAFETY: w ≥ 1 and w + 2n = last < len.
+            let mut bits = unsafe { step::<L>(p, w) } & (u32::MAX << (j - w));
+            while bits != 0 {
+                f(w + bits.trailing_zeros() as usize);
+                bits &= bits - 1;
+            }
+            return;
         }
         while j < last {
             let k = (last - j).min(L::N);
@@ -1024,6 +1048,62 @@ mod tests {
             && a.global == b.global
             && a.evaluations == b.evaluations
             && a.truncated == b.truncated
+    }
+
+    /// The vector peak scan against the definition, sample by sample, in
+    /// every instruction set the CPU has: all lengths up to 80 (so every
+    /// split into whole steps and a final overlapping one), values from a
+    /// small set so that plateaus and ties abound.
+    #[test]
+    fn inner_peaks_are_the_samples_above_left_and_not_below_right() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let mut isas = vec![ISA_PORTABLE];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                isas.push(ISA_AVX512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                isas.push(ISA_AVX2);
+            }
+        }
+        let mut peaks = 0;
+        for k in 0..20_000 {
+            let len: usize = k % 81;
+            let levels = 2 + k % 5;
+            let v: Vec<f64> = (0..len).map(|_| rng.gen_range(0..levels) as f64).collect();
+            let want: Vec<usize> = (1..len.saturating_sub(1))
+                .filter(|&j| v[j] > v[j - 1] && v[j] >= v[j + 1])
+                .collect();
+            peaks += want.len();
+            for &isa in &isas {
+                let mut got = Vec::new();
+                // SAFETY: the instruction sets were detected at run time.
+                unsafe {
+                    match isa {
+                        ISA_PORTABLE => for_each_inner_peak::<ISA_PORTABLE>(&v, |j| got.push(j)),
+                        ISA_AVX2 => avx2_peaks(&v, &mut got),
+                        _ => avx512_peaks(&v, &mut got),
+                    }
+                }
+                assert_eq!(got, want, "isa {isa}, {v:?}");
+            }
+        }
+        assert!(peaks > 50_000, "{peaks}");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn avx2_peaks(v: &[f64], got: &mut Vec<usize>) {
+        // SAFETY: this function's own features.
+        unsafe { for_each_inner_peak::<ISA_AVX2>(v, |j| got.push(j)) }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn avx512_peaks(v: &[f64], got: &mut Vec<usize>) {
+        // SAFETY: this function's own features.
+        unsafe { for_each_inner_peak::<ISA_AVX512>(v, |j| got.push(j)) }
     }
 
     #[test]
