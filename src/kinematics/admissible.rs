@@ -883,7 +883,6 @@ fn sorted_by_lambda(raw: &Candidates, n: usize, out: &mut [Event; MAX_EVENTS]) -
         }
     }
     // rank[i] = #{j : (λ_j, j) < (λ_i, i)}, one candidate j at a time
-    // against whole vectors of i
     // against whole vectors of i; in f64, indices included, since LLVM
     // packs boolean lanes through scalar code
     let index: [f64; EV_PADDED] = core::array::from_fn(|i| i as f64);
@@ -1092,8 +1091,8 @@ fn admissible_set_portable<const CROSSINGS: bool>(
     }
     *jf_out = JointFunctions::from_parts(limits, p, trig, tri, branch);
     let jf = &*jf_out;
-    // (all-zero bits: initialized by plain vector stores; only the slots
-    // that `events` fills are read)
+    // (initialized by plain vector stores; only the slots that `events`
+    // fills are used)
     let mut raw = Candidates {
         c: [0.0; EV_PADDED],
         s: [0.0; EV_PADDED],
