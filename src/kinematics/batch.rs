@@ -117,8 +117,8 @@ fn mu_stage1(
     let (sbe, cbe) = super::trig::sin_cos_fma(beta_ee);
     // γ_EE and λ enter only through cos λ and cos(γ_EE − λ): two cosines
     // instead of two sine/cosine pairs and their angle-difference products.
-    let cl = super::trig::sin_cos_fma(lambda).1;
-    let cg = super::trig::sin_cos_fma(gamma_ee - lambda).1;
+    let cl = super::trig::cos_fma(lambda);
+    let cg = super::trig::cos_fma(gamma_ee - lambda);
     let c = NullSpaceCoeffs::from_cos_sin_q4(
         robot,
         [cs, ss, cw, sw],

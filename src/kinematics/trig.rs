@@ -7,7 +7,10 @@
 //! kinematics only feeds it angles of a few turns. Being branch-free, loops
 //! over it vectorize. [`sin_cos_fma`] is the same with minimax polynomials
 //! and fused operations, for the FMA-compiled kernels; [`atan2`] replaces
-//! libm's (correctly rounded, several times slower) one on the hot paths.
+//! libm's (correctly rounded, several times slower) one on the hot paths;
+//! [`cos_fma`] is a cosine alone for the batch kernel. The FMA forms are
+//! written for latency (two-part reduction, Estrin's scheme): the batch
+//! loop is bound by its dependency chains, not its operation count.
 
 use super::lanes::Lanes;
 
@@ -55,10 +58,11 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     <f64 as Lanes>::quadrant(t, s, c)
 }
 
-/// (sin x, cos x) as [`sin_cos`] (same reduction, same accuracy bound),
+/// (sin x, cos x) as [`sin_cos`] (same quadrants, same accuracy bound),
 /// but with Cephes' minimax polynomials (degree 13 / 14) evaluated by fused
-/// multiply-adds: about half the operations, for the batch kernels that
-/// are throughput bound. `f64::mul_add` rounds once wherever it runs, so
+/// multiply-adds in Estrin's scheme, and the reduction in two parts: about
+/// half the operations, in chains about half as long, for the batch
+/// kernels. `f64::mul_add` rounds once wherever it runs, so
 /// the result is the same bit for bit on every target; it is only fast
 /// where FMA is in hardware (the batch kernels' AVX2/AVX-512 paths), so
 /// the scalar hot paths keep [`sin_cos`]. No alloc.
@@ -75,26 +79,74 @@ pub(crate) fn sin_cos_fma_lanes<L: Lanes>(x: L) -> (L, L) {
     let t = x.mul_add(k(core::f64::consts::FRAC_2_PI), shift);
     let q = t.sub(shift);
     let nq = q.neg();
-    let r = nq.mul_add(k(P3), nq.mul_add(k(P2), nq.mul_add(k(P1), x)));
+    // Two parts suffice with fused operations: q·(π/2 in f64) is exact in
+    // the FMA, and x − q·(π/2) is a multiple of 2^-53 below 1 in magnitude,
+    // so exact too; P3 is the rest of π/2 (P1 + P2 is π/2 in f64). One
+    // dependent operation less than Cody–Waite's three (4 % off the batch).
+    let r = nq.mul_add(k(P3), nq.mul_add(k(core::f64::consts::FRAC_PI_2), x));
     let z = r.mul(r);
-    let sp = z
-        .mul_add(
-            k(1.589_623_015_765_465_6e-10),
-            k(-2.505_074_776_285_780_7e-8),
-        )
-        .mul_add(z, k(2.755_731_362_138_572_2e-6))
-        .mul_add(z, k(-1.984_126_982_958_954e-4))
-        .mul_add(z, k(8.333_333_333_322_118e-3))
-        .mul_add(z, k(-0.166_666_666_666_666_3));
-    let cp = z
-        .mul_add(k(-1.135_853_652_138_768_2e-11), k(2.087_570_084_197_473e-9))
-        .mul_add(z, k(-2.755_731_417_929_674e-7))
-        .mul_add(z, k(2.480_158_728_885_170_4e-5))
-        .mul_add(z, k(-1.388_888_888_887_305_6e-3))
-        .mul_add(z, k(4.166_666_666_666_659_5e-2));
+    // Estrin's scheme for both polynomials (degree 5 in z): the same five
+    // fused operations each as Horner's, in a chain of three instead of
+    // five, for the batch loops bound by their chains' latency
+    let z2 = z.mul(z);
+    let sp = z2.mul_add(
+        z2.mul_add(
+            z.mul_add(
+                k(1.589_623_015_765_465_6e-10),
+                k(-2.505_074_776_285_780_7e-8),
+            ),
+            z.mul_add(k(2.755_731_362_138_572_2e-6), k(-1.984_126_982_958_954e-4)),
+        ),
+        z.mul_add(k(8.333_333_333_322_118e-3), k(-0.166_666_666_666_666_3)),
+    );
+    let cp = z2.mul_add(
+        z2.mul_add(
+            z.mul_add(k(-1.135_853_652_138_768_2e-11), k(2.087_570_084_197_473e-9)),
+            z.mul_add(k(-2.755_731_417_929_674e-7), k(2.480_158_728_885_170_4e-5)),
+        ),
+        z.mul_add(
+            k(-1.388_888_888_887_305_6e-3),
+            k(4.166_666_666_666_659_5e-2),
+        ),
+    );
     let s = r.mul(z).mul_add(sp, r);
-    let c = z.mul(z).mul_add(cp, k(-0.5).mul_add(z, k(1.0)));
+    let c = z2.mul_add(cp, k(-0.5).mul_add(z, k(1.0)));
     L::quadrant(t, s, c)
+}
+
+/// cos x alone, for kernels that need no sine: reduction by π, not π/2
+/// (q = round(x/π), r = x − qπ ∈ [−π/2, π/2], cos x = (−1)^q cos r), so
+/// there is no quadrant swap and so no sine polynomial to compute; cos r
+/// is one even polynomial of degree 16 (Chebyshev fit of cos √z on
+/// z ∈ [0, (π/2)²], error 4e-18 before its coefficients are rounded to
+/// f64, 6e-17 after) by fused operations. Absolute error ≤ 2e-15 for
+/// |x| ≤ 1e5 (tested), as [`sin_cos_fma`]; 14 multiplies and FMAs
+/// against its 19 and its quadrant blends. The same bits on every target.
+/// No alloc.
+#[inline(always)]
+pub fn cos_fma(x: f64) -> f64 {
+    let shift = 6_755_399_441_055_744.0;
+    let t = x.mul_add(core::f64::consts::FRAC_1_PI, shift);
+    let q = t - shift;
+    let nq = -q;
+    // π in two parts, exact as in [`sin_cos_fma_lanes`] (both doubled)
+    let r = nq.mul_add(2.0 * P3, nq.mul_add(core::f64::consts::PI, x));
+    let z = r * r;
+    // Estrin's scheme, not Horner's: a chain of 5 dependent operations
+    // instead of 8, for two more multiplies; the batch loop that calls
+    // this is bound by its chains' latency (5 % faster here)
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let p01 = z.mul_add(-0.499_999_999_999_999_7, 1.0);
+    let p23 = z.mul_add(-1.388_888_888_877_298_8e-3, 4.166_666_666_666_388e-2);
+    let p45 = z.mul_add(-2.755_731_639_101_142e-7, 2.480_158_727_741_477e-5);
+    let p68 = z2.mul_add(
+        4.608_976_789_597_796e-14,
+        z.mul_add(-1.146_290_188_200_937_1e-11, 2.087_656_183_919_406e-9),
+    );
+    let c = z4.mul_add(z2.mul_add(p68, p45), z2.mul_add(p23, p01));
+    // t = 1.5·2^52 + q: its lowest mantissa bit is q mod 2, the sign flip
+    f64::from_bits(c.to_bits() ^ (t.to_bits() << 63))
 }
 
 /// atan2(y, x) ∈ [−π, π], within 2 ulp of `f64::atan2` (tested) and
@@ -352,5 +404,27 @@ mod tests {
         assert!(worst < 2e-15 && rel < 4e-16, "worst {worst:e}, rel {rel:e}");
         let (s, c) = super::sin_cos_fma(0.0);
         assert_eq!((s, c), (0.0, 1.0));
+    }
+
+    #[test]
+    fn cos_fma_agrees_with_std() {
+        let worst = worst_abs_error(|x| (x.sin(), super::cos_fma(x)));
+        // and next to the multiples of π/2 (its reduction's boundaries are
+        // the odd ones), where q may round either way
+        let mut near = 0.0f64;
+        for k in -4000..4000 {
+            let x0 = k as f64 * core::f64::consts::FRAC_PI_2;
+            let mut x = x0;
+            for _ in 0..64 {
+                near = near.max((super::cos_fma(x) - x.cos()).abs());
+                x = f64::from_bits(x.to_bits() + 1);
+            }
+        }
+        assert!(
+            worst < 2e-15 && near < 2e-15,
+            "worst {worst:e}, near {near:e}"
+        );
+        assert_eq!(super::cos_fma(0.0), 1.0);
+        assert!(super::cos_fma(f64::NAN).is_nan());
     }
 }
