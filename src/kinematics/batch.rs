@@ -84,10 +84,12 @@ fn one(
 
 /// The first stage of μ for one sample, without branches: the elbow
 /// triangle by the laws of cosines and sines (eqs. 33–38) without inverse
-/// trigonometry, branch-free sines and cosines, and the coefficients; returns
-/// the seven inputs of [`NullSpaceCoeffs::mu_squared_stage2`] (the four
-/// linear quantities, then its three coefficients). Written so that a loop
-/// over it vectorizes.
+/// trigonometry, branch-free sines and cosines, and the coefficients of
+/// [`NullSpaceCoeffs::from_cos_sin_q4`] with A3–A7 substituted, as
+/// [`NullSpaceCoeffs::stage1_from_cg`] gives them; returns the seven inputs
+/// of [`NullSpaceCoeffs::mu_squared_stage2`] (the four linear quantities,
+/// then its three coefficients). Written so that a loop over it vectorizes,
+/// and for short dependency chains: the loop is bound by their latency.
 #[inline(always)]
 fn mu_stage1(
     robot: &RobotModel,
@@ -101,32 +103,46 @@ fn mu_stage1(
     // The triangle as two short parallel chains, not a serial division →
     // square root (5–7 % off the batch here): 1/r, and sin φ of the elbow's
     // interior angle φ = π − θ_S − θ_W by Heron's formula (well conditioned
-    // at both reach limits, unlike √(1 − c²)). Then q4 = −(θ_S + θ_W) has
-    // c4 = −cos φ = (r² − a² − b²)/(2ab) (law of cosines) and s4 = −sin φ,
-    // and the law of sines gives sθ_S = b·sin φ/r and sθ_W = a·sin φ/r.
+    // at both reach limits, unlike √(1 − c²)): sin φ = √h·κ with κ =
+    // 1/(2ab). Then q4 = −(θ_S + θ_W) has c4 = −cos φ = (r² − a² − b²)·κ
+    // (law of cosines) and s4 = −sin φ, and the law of sines gives sθ_S =
+    // b·sin φ/r and sθ_W = a·sin φ/r.
+    let kappa = 0.5 / (a * b);
     let r2 = r * r;
     let h = ((a + b - r) * (a + b + r) * ((r - a + b) * (r + a - b))).max(0.0);
-    let sphi = h.sqrt() * (0.5 / (a * b));
-    let c4 = ((r2 - a * a - b * b) * (0.5 / (a * b))).clamp(-1.0, 1.0);
+    let rh = h.sqrt();
+    let c4 = ((r2 - a * a - b * b) * kappa).clamp(-1.0, 1.0);
     let inv_r = 1.0 / r;
     let cs = ((r2 + a * a - b * b) * inv_r * (0.5 / a)).clamp(-1.0, 1.0);
     let cw = ((r2 + b * b - a * a) * inv_r * (0.5 / b)).clamp(-1.0, 1.0);
-    let ss = sphi * (b * inv_r);
-    let sw = sphi * (a * inv_r);
+    // sθ_S = √h·ks, sθ_W = √h·kw
+    let ks = kappa * b * inv_r;
+    let kw = kappa * a * inv_r;
     let (sb, cb) = super::trig::sin_cos_fma(beta_ref);
     let (sbe, cbe) = super::trig::sin_cos_fma(beta_ee);
     // γ_EE and λ enter only through cos λ and cos(γ_EE − λ): two cosines
     // instead of two sine/cosine pairs and their angle-difference products.
     let cl = super::trig::cos_fma(lambda);
     let cg = super::trig::cos_fma(gamma_ee - lambda);
-    let c = NullSpaceCoeffs::from_cos_sin_q4(
-        robot,
-        [cs, ss, cw, sw],
-        [c4, -sphi],
-        [cb, sb, cbe, sbe, 1.0, 0.0],
-    );
-    let [c2, u, c6, w] = c.stage1_from_cg(cl, cg);
-    let [k3, k4, k25] = c.stage2_coeffs();
+    // The coefficients of `from_cos_sin_q4` (s4² = h·κ² needs no root; g =
+    // √2·a·b, √k0 = g·a·s4², √k1 = g·b·s4²), each output arranged as
+    // √h·x + y with x, y free of √h: the square root, the longest latency
+    // in the loop, is then one fused operation from every output instead
+    // of three or four.
+    let s4s = h * (kappa * kappa);
+    let g = core::f64::consts::SQRT_2 * a * b;
+    let (sk0, sk1) = (g * a * s4s, g * b * s4s);
+    // c2 = cβ cθ_S + sβ sθ_S cλ (A3), u = √k1·(sβ cθ_S cλ − cβ sθ_S) (A4)
+    let c2 = rh.mul_add(ks * sb * cl, cb * cs);
+    let u = rh.mul_add(-(sk1 * cb * ks), sk1 * sb * cs * cl);
+    // c6 = cβ_EE cθ_W + sβ_EE sθ_W cg (A7), w = √k0·(sβ_EE cθ_W cg − cβ_EE sθ_W) (A6)
+    let c6 = rh.mul_add(kw * sbe * cg, cbe * cw);
+    let w = rh.mul_add(-(sk0 * cbe * kw), sk0 * sbe * cw * cg);
+    // k3/√k0 = g·sin φ·(a·c4 + b), k4/√k1 = g·sin φ·(a + b·c4), and
+    // k2 + k5 = −2a²b²(c4² − 1)·(a² + b² + 2ab·c4)
+    let k3 = rh * (g * kappa * a.mul_add(c4, b));
+    let k4 = rh * (g * kappa * b.mul_add(c4, a));
+    let k25 = 2.0 * a * a * b * b * c4.mul_add(-c4, 1.0) * (a * a + b * b + 2.0 * a * b * c4);
     [c2, u, c6, w, k3, k4, k25]
 }
 

@@ -254,16 +254,9 @@ impl NullSpaceCoeffs {
         [c2, u, c6, w]
     }
 
-    /// The coefficients of the second stage of
-    /// [`NullSpaceCoeffs::mu_squared_lanes`], `[k3/√k0, k4/√k1, k2 + k5]`.
-    #[inline(always)]
-    pub(crate) fn stage2_coeffs(&self) -> [f64; 3] {
-        [self.fused[4], self.fused[5], self.fused[6]]
-    }
-
     /// The second stage of [`NullSpaceCoeffs::mu_squared_lanes`]: μ² from
     /// [`NullSpaceCoeffs::stage1_lanes`] and
-    /// [`NullSpaceCoeffs::stage2_coeffs`]. No alloc.
+    /// `[k3/√k0, k4/√k1, k2 + k5]` (`fused[4..7]`). No alloc.
     #[inline(always)]
     pub(crate) fn mu_squared_stage2<L: Lanes>(lin: [L; 4], k: [L; 3]) -> L {
         let v = L::splat;
