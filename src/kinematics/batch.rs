@@ -132,17 +132,22 @@ fn mu_stage1(
     let s4s = h * (kappa * kappa);
     let g = core::f64::consts::SQRT_2 * a * b;
     let (sk0, sk1) = (g * a * s4s, g * b * s4s);
-    // c2 = cβ cθ_S + sβ sθ_S cλ (A3), u = √k1·(sβ cθ_S cλ − cβ sθ_S) (A4)
-    let c2 = rh.mul_add(ks * sb * cl, cb * cs);
-    let u = rh.mul_add(-(sk1 * cb * ks), sk1 * sb * cs * cl);
+    // c2 = cβ cθ_S + sβ sθ_S cλ (A3), u = √k1·(sβ cθ_S cλ − cβ sθ_S) (A4);
+    // the products grouped so that sβ·cλ (and below sβ_EE·cg) is shared
+    // and the constants fold: the loop's multiply ports are its other limit
+    let (x, y) = (sb * cl, sbe * cg);
+    let c2 = rh.mul_add(ks * x, cb * cs);
+    let u = rh.mul_add(-(sk1 * ks) * cb, (sk1 * cs) * x);
     // c6 = cβ_EE cθ_W + sβ_EE sθ_W cg (A7), w = √k0·(sβ_EE cθ_W cg − cβ_EE sθ_W) (A6)
-    let c6 = rh.mul_add(kw * sbe * cg, cbe * cw);
-    let w = rh.mul_add(-(sk0 * cbe * kw), sk0 * sbe * cw * cg);
+    let c6 = rh.mul_add(kw * y, cbe * cw);
+    let w = rh.mul_add(-(sk0 * kw) * cbe, (sk0 * cw) * y);
     // k3/√k0 = g·sin φ·(a·c4 + b), k4/√k1 = g·sin φ·(a + b·c4), and
     // k2 + k5 = −2a²b²(c4² − 1)·(a² + b² + 2ab·c4)
-    let k3 = rh * (g * kappa * a.mul_add(c4, b));
-    let k4 = rh * (g * kappa * b.mul_add(c4, a));
-    let k25 = 2.0 * a * a * b * b * c4.mul_add(-c4, 1.0) * (a * a + b * b + 2.0 * a * b * c4);
+    let gk = g * kappa;
+    let k3 = rh * (gk * a).mul_add(c4, gk * b);
+    let k4 = rh * (gk * b).mul_add(c4, gk * a);
+    let e = 2.0 * a * a * b * b;
+    let k25 = c4.mul_add(-c4, 1.0) * (e * 2.0 * a * b).mul_add(c4, e * (a * a + b * b));
     [c2, u, c6, w, k3, k4, k25]
 }
 
@@ -155,9 +160,8 @@ fn mu_stage2(robot: &RobotModel, r: f64, st: [f64; 7]) -> f64 {
         && r >= (a - b).abs() - super::ik::REACH_TOL_M
         && r > 0.0;
     let [c2, u, c6, w, k3, k4, k25] = st;
-    let mu = NullSpaceCoeffs::mu_squared_stage2([c2, u, c6, w], [k3, k4, k25])
-        .max(0.0)
-        .sqrt();
+    // (`mu_squared_stage2` clamps at 0 itself)
+    let mu = NullSpaceCoeffs::mu_squared_stage2([c2, u, c6, w], [k3, k4, k25]).sqrt();
     if reach {
         mu
     } else {
