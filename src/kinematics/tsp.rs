@@ -266,7 +266,15 @@ fn project_parts_checked(
     }
     // (x² + y² ≤ r_ref², which did not overflow: no need for libm's hypot)
     let horiz = (r_sw_base.x * r_sw_base.x + r_sw_base.y * r_sw_base.y).sqrt();
-    let beta_ref = unit(horiz, r_sw_base.z);
+    // (sin, cos) of β_ref by r_ref, which is computed alongside horiz, and
+    // not by `unit`, whose second root would follow horiz's on the path to
+    // m (eq. 27) and the angles: a square root less in the chain
+    let inv_r = 1.0 / r_ref_m;
+    let beta_ref = core::hint::select_unpredictable(
+        r_ref_m > 0.0,
+        (horiz * inv_r, r_sw_base.z * inv_r),
+        (0.0, 1.0),
+    );
     let on_axis = horiz <= BASE_AXIS_EPS_M;
     let gamma_ref = if on_axis {
         super::trig::sin_cos_any(gamma_ref_hint_rad)
