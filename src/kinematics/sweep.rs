@@ -640,27 +640,38 @@ unsafe fn sweep_isa<const ISA: u8>(
         }
         steps += 1;
     }
+    // The global maximum is tracked as the peaks are appended (the first
+    // of the highest, as a scan of `peaks()` finds it): one loop fewer,
+    // whose pose-dependent count mispredicts its exit. Only if the list
+    // overflowed (peaks replaced, never in practice) is it scanned after.
+    let mut best: Option<(usize, f64)> = None;
     for j in 0..nf {
         let f = out.scratch.found[j];
         // An end is never refined: its best is its own sample (tri[1]) and
         // its evals 0, so no branch on the kind (which mispredicts).
         out.evaluations += f.evals as u32;
         let (l, mu2) = (f.best.lambda, f.best.mu);
+        let (i, mu) = (out.n_peaks as usize, mu2.sqrt());
         out.push_peak(Peak {
             lambda_rad: if f.wrap {
                 super::rotation::wrap_angle(l)
             } else {
                 l
             },
-            mu: mu2.sqrt(),
+            mu,
             interval: f.interval,
             kind: f.kind,
         });
+        if best.is_none_or(|b| mu > b.1) {
+            best = Some((i, mu));
+        }
     }
-    let mut best: Option<(usize, f64)> = None;
-    for (i, p) in out.peaks().iter().enumerate() {
-        if best.is_none_or(|b| p.mu > b.1) {
-            best = Some((i, p.mu));
+    if out.truncated {
+        best = None;
+        for (i, p) in out.peaks().iter().enumerate() {
+            if best.is_none_or(|b| p.mu > b.1) {
+                best = Some((i, p.mu));
+            }
         }
     }
     out.global = best.map(|b| b.0 as u8);
