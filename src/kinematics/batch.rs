@@ -156,17 +156,16 @@ fn mu_stage1(
 #[inline(always)]
 fn mu_stage2(robot: &RobotModel, r: f64, st: [f64; 7]) -> f64 {
     let (a, b) = (robot.d_se_m, robot.d_ew_m);
-    let reach = r <= a + b + super::ik::REACH_TOL_M
-        && r >= (a - b).abs() - super::ik::REACH_TOL_M
-        && r > 0.0;
+    let reach = (r <= a + b + super::ik::REACH_TOL_M)
+        & (r >= (a - b).abs() - super::ik::REACH_TOL_M)
+        & (r > 0.0);
     let [c2, u, c6, w, k3, k4, k25] = st;
     // (`mu_squared_stage2` clamps at 0 itself)
     let mu = NullSpaceCoeffs::mu_squared_stage2([c2, u, c6, w], [k3, k4, k25]).sqrt();
-    if reach {
-        mu
-    } else {
-        f64::NAN
-    }
+    // NaN out of reach by OR-ing a quiet NaN's bits into μ ≥ 0, not by a
+    // select: with one, the vectorized loop loaded its inputs masked
+    let nan = (!reach as u64).wrapping_neg() & f64::NAN.to_bits();
+    f64::from_bits(mu.to_bits() | nan)
 }
 
 /// Samples per block of the two-stage loop (its staging arrays, 7 × 8 × 64
