@@ -846,7 +846,6 @@ const EV_PADDED: usize = MAX_EVENTS.div_ceil(EV_LANES) * EV_LANES;
 /// The candidates as [`JointFunctions::events`] finds them, in arrays (so
 /// that their λ are computed in whole vectors), unsorted. Slots from the
 /// count on are unused.
-#[derive(Clone, Copy)]
 struct Candidates {
     /// cos λ.
     c: [f64; EV_PADDED],
