@@ -133,7 +133,7 @@ fn batch_admissibility_matches_the_interval_sets() {
     evaluate_mu_admissible(&robot, inp, Branch::STANDARD, &mut mu, &mut adm).unwrap();
     let mut agree = 0;
     let mut some = 0;
-    for i in 0..n {
+    for (i, &a) in adm.iter().enumerate() {
         let p = TaskParams::from_reduced([
             s.r_ref_m[i],
             s.beta_ref_rad[i],
@@ -143,8 +143,8 @@ fn batch_admissibility_matches_the_interval_sets() {
         let inside = admissible_set(&robot, &p, Branch::STANDARD, 0.0)
             .map(|set| set.containing(s.lambda_rad[i]).is_some())
             .unwrap_or(false);
-        agree += (inside == adm[i]) as usize;
-        some += adm[i] as usize;
+        agree += (inside == a) as usize;
+        some += a as usize;
     }
     // equal except for samples within rounding of an interval end
     assert!(agree >= n - 2, "{agree} of {n} agree");

@@ -535,6 +535,9 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
     lp.assert_clean("shoulder axis");
 }
 
+/// A fault case: its name, the cycles that cause it, the state it must end in.
+type Case<'a> = (&'a str, Box<dyn Fn(&mut Loop, i64) + 'a>, ControlState);
+
 /// (c) + recovery, scripted: target jumps, NaN, unreachable, stale target,
 /// stale joint states, withdrawn target; after each, the controller holds
 /// without jumping and recovers by itself.
@@ -565,7 +568,7 @@ fn bad_inputs_hold_smoothly_and_recover() {
     let mut nan = a;
     nan.translation.vector.x = f64::NAN;
     let far = Isometry3::from_parts(Translation3::new(1.5, 0.3, 0.5), a.rotation);
-    let cases: [(&str, Box<dyn Fn(&mut Loop, i64)>, ControlState); 5] = [
+    let cases: [Case; 5] = [
         (
             "NaN target",
             Box::new(|lp, _| lp.cycle(Some(nan), None, None)),
@@ -689,7 +692,8 @@ fn seeded_stress_has_no_violations() {
         // a long elbow swing (slowed where the joints move fast per degree
         // of λ) may still be under way: give it up to 20 s more
         for _ in 0..200 {
-            if !(wrap(lp.out.lambda_rad - lp.out.lambda_goal_rad).abs() > 1e-4) {
+            let off = wrap(lp.out.lambda_rad - lp.out.lambda_goal_rad).abs();
+            if off.is_nan() || off <= 1e-4 {
                 break;
             }
             lp.run_static(&current, 0.1);

@@ -29,9 +29,12 @@ use armangle::kinematics::sweep::sweep;
 use armangle::kinematics::*;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
-/// The fuzz targets: name and entry point.
+/// A fuzz target: its name and entry point.
+pub type Target = (&'static str, fn(&[u8]));
+
+/// The fuzz targets.
 #[cfg(feature = "ros")]
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[Target] = &[
     ("kinematics", kinematics),
     ("controller", controller),
     ("ros_args", ros_args),
@@ -41,7 +44,7 @@ pub const TARGETS: &[(&str, fn(&[u8]))] = &[
 
 /// The fuzz targets: name and entry point (without the ROS adapter).
 #[cfg(not(feature = "ros"))]
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[Target] = &[
     ("kinematics", kinematics),
     ("controller", controller),
     ("config", config),
