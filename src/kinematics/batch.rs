@@ -1,7 +1,8 @@
 //! Batch evaluation of μ for N samples on all cores (Sec. 4.2, eq. 60).
 //!
 //! Structure-of-arrays in, one μ per sample out; rayon splits the work into
-//! chunks. Each sample costs one [`NullSpaceCoeffs`] and one μ²: no matrices.
+//! chunks. Each sample costs the coefficients of one [`NullSpaceCoeffs`]
+//! and one μ²: no matrices.
 
 use super::admissible::{JointFunctions, PositionLimits};
 use super::ik::{elbow_triangle, Branch};

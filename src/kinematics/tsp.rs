@@ -142,11 +142,12 @@ pub fn project_with_trig(
 }
 
 /// [`project_with_trig`], also returning the elbow triangle of r_ref (what
-/// [`elbow_triangle`] returns for `p.r_ref_m`, bit for bit, or its error):
-/// the front end of a control cycle. Its seven angles (five of p, θ_S and
-/// θ_W) are taken as one batch of atan2 in vector lanes. Runs as AVX2 code
-/// when the CPU has it (detected at run time), else portable code, with the
-/// same results bit for bit. Errors: those of [`project`]. No alloc.
+/// [`elbow_triangle`](super::ik::elbow_triangle) returns for `p.r_ref_m`,
+/// bit for bit, or its error): the front end of a control cycle. Its seven
+/// angles (five of p, θ_S and θ_W) are taken as one batch of atan2 in
+/// vector lanes. Runs as AVX2 code when the CPU has it (detected at run
+/// time), else portable code, with the same results bit for bit. Errors:
+/// those of [`project`]. No alloc.
 pub fn project_with_triangle(
     robot: &RobotModel,
     t_base_tcp: &Isometry3<f64>,
