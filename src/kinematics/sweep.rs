@@ -662,19 +662,24 @@ unsafe fn sweep_isa<const ISA: u8>(
             interval: f.interval,
             kind: f.kind,
         });
-        if best.is_none_or(|b| mu > b.1) {
-            best = Some((i, mu));
-        }
+        note_best(&mut best, i, mu);
     }
     if out.truncated {
         best = None;
         for (i, p) in out.peaks().iter().enumerate() {
-            if best.is_none_or(|b| p.mu > b.1) {
-                best = Some((i, p.mu));
-            }
+            note_best(&mut best, i, p.mu);
         }
     }
     out.global = best.map(|b| b.0 as u8);
+}
+
+/// Takes peak `i` with `mu` as the best so far if it is the first or
+/// higher than the best: over the peaks in order, the first of the highest.
+#[inline(always)]
+fn note_best(best: &mut Option<(usize, f64)>, i: usize, mu: f64) {
+    if best.is_none_or(|b| mu > b.1) {
+        *best = Some((i, mu));
+    }
 }
 
 /// Appends a grid peak to the found list; when full, it replaces the lowest
