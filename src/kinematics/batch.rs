@@ -86,10 +86,10 @@ fn one(
 /// The first stage of μ for one sample, without branches: the elbow
 /// triangle by the laws of cosines and sines (eqs. 33–38) without inverse
 /// trigonometry, branch-free sines and cosines, and the coefficients of
-/// [`NullSpaceCoeffs::from_cos_sin_q4`] with A3–A7 substituted, as
-/// [`NullSpaceCoeffs::stage1_from_cg`] gives them; returns the seven inputs
-/// of [`NullSpaceCoeffs::mu_squared_stage2`] (the four linear quantities,
-/// then its three coefficients). Written so that a loop over it vectorizes,
+/// [`NullSpaceCoeffs::from_cos_sin_q4`] with A3–A7 substituted; returns
+/// the four quantities linear in cos λ and cos(γ_EE − λ), `[c2, u, c6, w]`
+/// (c2 = a2 + b2·cλ, u = √k1·s2c3, c6 = a6 + b6·cg, w = √k0·s6c5), then
+/// h0, h1 and k of [`NullSpaceCoeffs::mu_squared_squares`]. Written so that a loop over it vectorizes,
 /// and for short dependency chains: the loop is bound by their latency.
 #[inline(always)]
 fn mu_stage1(
@@ -142,14 +142,16 @@ fn mu_stage1(
     // c6 = cβ_EE cθ_W + sβ_EE sθ_W cg (A7), w = √k0·(sβ_EE cθ_W cg − cβ_EE sθ_W) (A6)
     let c6 = rh.mul_add(kw * y, cbe * cw);
     let w = rh.mul_add(-(sk0 * kw) * cbe, (sk0 * cw) * y);
-    // k3/√k0 = g·sin φ·(a·c4 + b), k4/√k1 = g·sin φ·(a + b·c4), and
-    // k2 + k5 = −2a²b²(c4² − 1)·(a² + b² + 2ab·c4)
-    let gk = g * kappa;
-    let k3 = rh * (gk * a).mul_add(c4, gk * b);
-    let k4 = rh * (gk * b).mul_add(c4, gk * a);
+    // h0 = k3/(2√k0) = g·sin φ·(a·c4 + b)/2, h1 = k4/(2√k1) = g·sin φ·(a +
+    // b·c4)/2, and k = k2 + k5 − h0² − h1² = 2a²b²·(1 − c4²)·((a² + b²)·
+    // (3 − c4²)/4 + ab·c4) (see `NullSpaceCoeffs::mu_squared_squares`)
+    let gk = 0.5 * g * kappa;
+    let h0 = rh * (gk * a).mul_add(c4, gk * b);
+    let h1 = rh * (gk * b).mul_add(c4, gk * a);
     let e = 2.0 * a * a * b * b;
-    let k25 = c4.mul_add(-c4, 1.0) * (e * 2.0 * a * b).mul_add(c4, e * (a * a + b * b));
-    [c2, u, c6, w, k3, k4, k25]
+    let es = e * (a * a + b * b);
+    let k = c4.mul_add(-c4, 1.0) * (-0.25 * es).mul_add(c4, e * a * b).mul_add(c4, 0.75 * es);
+    [c2, u, c6, w, h0, h1, k]
 }
 
 /// The second stage of μ for one sample: μ from [`mu_stage1`]'s values, NaN
@@ -160,9 +162,11 @@ fn mu_stage2(robot: &RobotModel, r: f64, st: [f64; 7]) -> f64 {
     let reach = (r <= a + b + super::ik::REACH_TOL_M)
         & (r >= (a - b).abs() - super::ik::REACH_TOL_M)
         & (r > 0.0);
-    let [c2, u, c6, w, k3, k4, k25] = st;
-    // (`mu_squared_stage2` clamps at 0 itself)
-    let mu = NullSpaceCoeffs::mu_squared_stage2([c2, u, c6, w], [k3, k4, k25]).sqrt();
+    let [c2, u, c6, w, h0, h1, k] = st;
+    let (x, y) = (c2.mul_add(-c2, 1.0), c6.mul_add(-c6, 1.0));
+    // α′ = w·c6 + h0·s6², β′ = c2·u + h1·s2² (`mu_squared_squares` clamps at 0)
+    let (alpha, beta) = (h0.mul_add(y, w * c6), h1.mul_add(x, c2 * u));
+    let mu = NullSpaceCoeffs::mu_squared_squares(x, y, alpha, beta, k).sqrt();
     // NaN out of reach by OR-ing a quiet NaN's bits into μ ≥ 0, not by a
     // select: with one, the vectorized loop loaded its inputs masked
     let nan = (!reach as u64).wrapping_neg() & f64::NAN.to_bits();

@@ -71,8 +71,9 @@ pub struct NullSpaceCoeffs {
     /// Constants of A1 that depend on q4 and the link lengths only.
     k: [f64; 6],
     /// The fused kernel's form of A1 (see [`NullSpaceCoeffs::mu_squared_lanes`]):
-    /// `[√k0·p5, √k0·q5, √k1·p3, √k1·q3, k3/√k0, k4/√k1, k2 + k5]`, the
-    /// quotients taken in closed form so that they are finite at s4 = 0.
+    /// `[e2, e1, e0, g2, g1, g0, k]`, α′ = e2·cg² + e1·cg + e0 and
+    /// β′ = g2·cλ² + g1·cλ + g0 (cg = cos(γ_EE − λ)) and k ≥ 0, the
+    /// coefficients of A1 completed to squares.
     fused: [f64; 7],
     /// The elbow triangle of this pose.
     pub triangle: ElbowTriangle,
@@ -146,23 +147,34 @@ impl NullSpaceCoeffs {
         // rew·c4): no square root, and exact where s4 = 0.
         let g = core::f64::consts::SQRT_2 * rse * rew;
         let (sk0, sk1) = (g * rse * s4s, g * rew * s4s);
+        // w = √k0·s6c5 = f0·cg + f1 and u = √k1·s2c3 = f2·cλ + f3 (A6, A4)
+        let (f0, f1) = (sk0 * (sbe * cw), sk0 * (-cbe * sw));
+        let (f2, f3) = (sk1 * (sb * cs), sk1 * (-cb * ss));
+        // half of k3/√k0 and of k4/√k1: the shifts that complete the squares
+        let h0 = -0.5 * g * s4 * (rse * c4 + rew);
+        let h1 = -0.5 * g * s4 * (rse + rew * c4);
+        // α′ = w·c6 + h0·s6² and β′ = c2·u + h1·s2², expanded in cg and cλ
+        // with c6 = a6 + b6·cg, c2 = a2 + b2·cλ (A7, A3)
+        let (a2, b2, a6, b6) = (cb * cs, sb * ss, cbe * cw, sbe * sw);
         let fused = [
-            sk0 * (sbe * cw),
-            sk0 * (-cbe * sw),
-            sk1 * (sb * cs),
-            sk1 * (-cb * ss),
-            -g * s4 * (rse * c4 + rew),
-            -g * s4 * (rse + rew * c4),
-            k[2] + k[5],
+            b6 * (f0 - h0 * b6),
+            f0 * a6 + f1 * b6 - 2.0 * h0 * a6 * b6,
+            f1 * a6 + h0 * (1.0 - a6 * a6),
+            b2 * (f2 - h1 * b2),
+            f2 * a2 + f3 * b2 - 2.0 * h1 * a2 * b2,
+            f3 * a2 + h1 * (1.0 - a2 * a2),
+            // k2 + k5 − h0² − h1², in closed form: g²·s4²·((rse² + rew²)·
+            // (3 − c4²)/4 + rse·rew·c4), ≥ 0 since 3 − c4² ≥ 2 and c4 ≥ −1
+            g * g * s4s * ((rse * rse + rew * rew) * (0.75 - 0.25 * c4 * c4) + rse * rew * c4),
         ];
         NullSpaceCoeffs {
             fused,
-            a2: cb * cs,
-            b2: sb * ss,
+            a2,
+            b2,
             p3: sb * cs,
             q3: -cb * ss,
-            a6: cbe * cw,
-            b6: sbe * sw,
+            a6,
+            b6,
             p5: sbe * cw,
             q5: -cbe * sw,
             cos_gamma_ee: cge,
@@ -217,59 +229,47 @@ impl NullSpaceCoeffs {
     /// [`NullSpaceCoeffs::mu_squared_fma`] on every lane, the same bits per lane.
     ///
     /// The same A1 as [`NullSpaceCoeffs::mu_squared`] in fewer operations
-    /// (the loop is bound by their count): with u = √k1·s2c3 and
-    /// v = √k0·s6c5 (`fused` scales the coefficients), A = v·c6·s2²,
-    /// B = c2·u·s6², it is (A² + B²)/d + (k2 + k5)·d + (k3/√k0)·A +
-    /// (k4/√k1)·B. s2² and s6² are not clamped at 0: rounding can make them
-    /// −1e-16 at most, which only moves d below the floor.
+    /// (the loop is bound by their count: 16 multiplies and fused
+    /// multiply-adds and one division per lane, against 18 for the form of
+    /// `mu_squared`): A1 completed to squares, see
+    /// [`NullSpaceCoeffs::mu_squared_squares`], with α′ and β′ quadratics
+    /// in cos(γ_EE − λ) and cos λ whose coefficients the pose fixes.
     #[inline(always)]
     pub(crate) fn mu_squared_lanes<L: Lanes>(&self, cl: L, sl: L) -> L {
         let v = L::splat;
         let f = &self.fused;
-        Self::mu_squared_stage2(self.stage1_lanes(cl, sl), [v(f[4]), v(f[5]), v(f[6])])
-    }
-
-    /// The first stage of [`NullSpaceCoeffs::mu_squared_lanes`]: the four
-    /// quantities linear in cos λ and cos(γ_EE − λ), `[c2, u, c6, w]`
-    /// (c2 = a2 + b2·cλ, u = √k1·s2c3, c6 = a6 + b6·cg, w = √k0·s6c5).
-    /// Split out so that a batch kernel can run the stages as two loops,
-    /// each with a short dependency chain. No alloc.
-    #[inline(always)]
-    pub(crate) fn stage1_lanes<L: Lanes>(&self, cl: L, sl: L) -> [L; 4] {
-        let v = L::splat;
-        let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
-        self.stage1_from_cg(cl, cg)
-    }
-
-    /// [`NullSpaceCoeffs::stage1_lanes`] from cos λ and cg = cos(γ_EE − λ)
-    /// (for a caller that has the latter directly; γ_EE is then not used).
-    #[inline(always)]
-    pub(crate) fn stage1_from_cg<L: Lanes>(&self, cl: L, cg: L) -> [L; 4] {
-        let v = L::splat;
-        let f = &self.fused;
-        let c2 = v(self.b2).mul_add(cl, v(self.a2));
-        let u = v(f[2]).mul_add(cl, v(f[3]));
-        let c6 = v(self.b6).mul_add(cg, v(self.a6));
-        let w = v(f[0]).mul_add(cg, v(f[1]));
-        [c2, u, c6, w]
-    }
-
-    /// The second stage of [`NullSpaceCoeffs::mu_squared_lanes`]: μ² from
-    /// [`NullSpaceCoeffs::stage1_lanes`] and
-    /// `[k3/√k0, k4/√k1, k2 + k5]` (`fused[4..7]`). No alloc.
-    #[inline(always)]
-    pub(crate) fn mu_squared_stage2<L: Lanes>(lin: [L; 4], k: [L; 3]) -> L {
-        let v = L::splat;
-        let [c2, u, c6, w] = lin;
         let one = v(1.0);
-        let s2s = c2.neg().mul_add(c2, one);
-        let s6s = c6.neg().mul_add(c6, one);
-        let a = w.mul(c6).mul(s2s);
-        let b = c2.mul(u).mul(s6s);
-        let d = s2s.mul(s6s);
-        let ratio = a.mul_add(a, b.mul(b)).div(d.max(v(D_FLOOR)));
-        k[1].mul_add(b, k[0].mul_add(a, k[2].mul_add(d, ratio)))
-            .max(v(0.0))
+        let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
+        let c2 = v(self.b2).mul_add(cl, v(self.a2));
+        let c6 = v(self.b6).mul_add(cg, v(self.a6));
+        let alpha = v(f[0]).mul_add(cg, v(f[1])).mul_add(cg, v(f[2]));
+        let beta = v(f[3]).mul_add(cl, v(f[4])).mul_add(cl, v(f[5]));
+        Self::mu_squared_squares(
+            c2.neg().mul_add(c2, one),
+            c6.neg().mul_add(c6, one),
+            alpha,
+            beta,
+            v(f[6]),
+        )
+    }
+
+    /// A1 completed to squares: μ² = ((X·α′)² + (Y·β′)²)/d + k·d with
+    /// X = s2², Y = s6², d = X·Y, α′ = w·c6 + h0·Y, β′ = c2·u + h1·X (w =
+    /// √k0·s6c5, u = √k1·s2c3, h0 and h1 half of k3/√k0 and k4/√k1), k =
+    /// k2 + k5 − h0² − h1² ≥ 0 (A1's terms 1–5, with A6 and A4 for w and
+    /// u). Expanding the squares gives back (A² + B²)/d + (k2 + k5)·d +
+    /// (k3/√k0)·A + (k4/√k1)·B with A = w·c6·X, B = c2·u·Y, the form of
+    /// [`NullSpaceCoeffs::mu_squared`]; here every term is ≥ 0, so nothing
+    /// cancels. d is floored at [`D_FLOOR`] in the quotient as there, and
+    /// the result clamped at 0 (X, Y may round to −1e-16). For kernels of
+    /// their own (the batch) as well. No alloc.
+    #[inline(always)]
+    pub(crate) fn mu_squared_squares<L: Lanes>(x: L, y: L, alpha: L, beta: L, k: L) -> L {
+        let a = x.mul(alpha);
+        let b = y.mul(beta);
+        let d = x.mul(y);
+        let ratio = a.mul_add(a, b.mul(b)).div(d.max(L::splat(D_FLOOR)));
+        k.mul_add(d, ratio).max(L::splat(0.0))
     }
 
     /// μ at arm angle λ \[rad\] (computes its sine and cosine). No alloc.
@@ -446,6 +446,20 @@ mod tests {
                 ..Default::default()
             };
             let c = NullSpaceCoeffs::new(&robot, &p).unwrap();
+            // the squares' remainder in closed form, against k2 + k5 − h0² −
+            // h1² from A1's coefficients (h0 = k3/(2√k0), h1 = k4/(2√k1)),
+            // and ≥ 0
+            let (h0, h1) = (
+                c.k[3] / (2.0 * c.k[0].sqrt()),
+                c.k[4] / (2.0 * c.k[1].sqrt()),
+            );
+            let rem = c.k[2] + c.k[5] - h0 * h0 - h1 * h1;
+            assert!(c.fused[6] >= 0.0, "case {k}: {}", c.fused[6]);
+            assert!(
+                (c.fused[6] - rem).abs() <= 1e-12 * c.k[2].abs(),
+                "case {k}: {} vs {rem}",
+                c.fused[6]
+            );
             // lengths around the vector width, and the singular cos λ = ±1
             let n = 1 + k % 37;
             let (cs, sn): (Vec<f64>, Vec<f64>) = (0..n)
