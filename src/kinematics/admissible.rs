@@ -274,51 +274,64 @@ impl PositionLimits {
     }
 }
 
-/// `q = off + atan2(ay·s + by·c + cy, ax·s + bx·c + cx)`, |q| ≤ lim.
+/// Joint of lane j of [`AtanJoints`]: q1, q3, q5, q7.
+const ATAN_JOINT: [u8; 4] = [1, 3, 5, 7];
+
+/// The four joints `q = off + atan2(y·(sλ, cλ), x·(sλ, cλ, 1))`, |q| ≤
+/// lim (eqs. A2, A4, A6, A8: y has no constant term), lane j joint
+/// [`ATAN_JOINT`]`[j]`: arrays per quantity, so that the four joints'
+/// tests and limit equations run as one vector each.
 #[derive(Clone, Copy, Debug)]
-struct AtanJoint {
-    y: [f64; 3],
-    x: [f64; 3],
-    off: f64,
-    cos_off: f64,
-    sin_off: f64,
-    lim: f64,
-    cos_lim: f64,
-    sin_lim: f64,
+struct AtanJoints {
+    /// y's coefficients of sλ and cλ: `y[k][j]`.
+    y: [[f64; 4]; 2],
+    /// x's coefficients of sλ, cλ and 1.
+    x: [[f64; 4]; 3],
+    off: [f64; 4],
+    cos_off: [f64; 4],
+    sin_off: [f64; 4],
+    lim: [f64; 4],
+    cos_lim: [f64; 4],
+    sin_lim: [f64; 4],
     /// |wrap(off)| ≤ lim: the verdict where (x, y) = 0 and the angle is off.
-    off_inside: bool,
+    off_inside: [bool; 4],
     /// Position limit ≥ π: never bounds.
-    unlimited: bool,
-    joint: u8,
+    unlimited: [bool; 4],
 }
 
 // The joint functions' arithmetic is fused (`mul_add`): fewer operations,
 // and the same bits on every target (a fused multiply-add rounds once
 // wherever it runs; the portable build calls libm's for it).
-impl AtanJoint {
-    /// (x, y) at the arm angle (c, s): q = off + atan2(y, x).
+impl AtanJoints {
+    /// (x, y) of lane j at the arm angle (c, s): q = off + atan2(y, x).
     #[inline(always)]
-    fn xy(&self, c: f64, s: f64) -> (f64, f64) {
-        let x = self.x[0].mul_add(s, self.x[1].mul_add(c, self.x[2]));
-        let y = self.y[0].mul_add(s, self.y[1].mul_add(c, self.y[2]));
-        (x, y)
+    fn xy(&self, j: usize, c: f64, s: f64) -> (f64, f64) {
+        let (x, y) = (&self.x, &self.y);
+        (
+            x[0][j].mul_add(s, x[1][j].mul_add(c, x[2][j])),
+            y[0][j].mul_add(s, y[1][j] * c),
+        )
     }
 
-    /// True if |q| ≤ lim at the arm angle (c, s) (`unlimited` is the
-    /// caller's to apply): (x, y) rotated by off has angle q, within the
-    /// limit iff its x is at least ρ·cos lim; at (x, y) = 0 the angle is off.
+    /// Bit j set where lane j is beyond its limit at the arm angle (c, s),
+    /// never for an unlimited joint: (x, y) rotated by off has angle q,
+    /// within the limit iff its x is at least ρ·cos lim; at (x, y) = 0 the
+    /// angle is off. Branch-free over the lanes, so that they run as one
+    /// vector.
     #[inline(always)]
-    fn inside_at(&self, c: f64, s: f64) -> bool {
-        let (x, y) = self.xy(c, s);
-        // rotate (x, y) by off: the angle becomes off + atan2(y, x)
-        let xr = x.mul_add(self.cos_off, -(y * self.sin_off));
-        let yr = x.mul_add(self.sin_off, y * self.cos_off);
-        let rho = xr.mul_add(xr, yr * yr).sqrt();
-        if rho > 0.0 {
-            xr >= rho * self.cos_lim
-        } else {
-            self.off_inside
+    fn outside_bits(&self, c: f64, s: f64) -> u32 {
+        let mut bits = 0;
+        for j in 0..4 {
+            let (x, y) = self.xy(j, c, s);
+            // rotate (x, y) by off: the angle becomes off + atan2(y, x)
+            let xr = x.mul_add(self.cos_off[j], -(y * self.sin_off[j]));
+            let yr = x.mul_add(self.sin_off[j], y * self.cos_off[j]);
+            let rho = xr.mul_add(xr, yr * yr).sqrt();
+            let inside =
+                ((rho > 0.0) & (xr >= rho * self.cos_lim[j])) | (!(rho > 0.0) & self.off_inside[j]);
+            bits |= ((!inside & !self.unlimited[j]) as u32) << j;
         }
+        bits
     }
 }
 
@@ -346,7 +359,7 @@ struct AcosJoint {
 /// The six λ-dependent joints of one pose and branch, in closed form.
 #[derive(Clone, Copy, Debug)]
 pub struct JointFunctions {
-    atan: [AtanJoint; 4],
+    atan: AtanJoints,
     acos: [AcosJoint; 2],
     unlimited: [bool; 7],
     /// (cos λ, sin λ) where the self-motion passes through q2 = 0, resp.
@@ -357,19 +370,18 @@ pub struct JointFunctions {
 impl JointFunctions {
     /// A placeholder for storage that [`admissible_set_into`] fills.
     pub(crate) const ZERO: JointFunctions = JointFunctions {
-        atan: [AtanJoint {
-            y: [0.0; 3],
-            x: [0.0; 3],
-            off: 0.0,
-            cos_off: 1.0,
-            sin_off: 0.0,
-            lim: 0.0,
-            cos_lim: 1.0,
-            sin_lim: 0.0,
-            off_inside: false,
-            unlimited: false,
-            joint: 0,
-        }; 4],
+        atan: AtanJoints {
+            y: [[0.0; 4]; 2],
+            x: [[0.0; 4]; 3],
+            off: [0.0; 4],
+            cos_off: [1.0; 4],
+            sin_off: [0.0; 4],
+            lim: [0.0; 4],
+            cos_lim: [1.0; 4],
+            sin_lim: [0.0; 4],
+            off_inside: [false; 4],
+            unlimited: [false; 4],
+        },
         acos: [AcosJoint {
             a: 0.0,
             bc: 0.0,
@@ -424,64 +436,43 @@ impl JointFunctions {
         let (s_gr, c_gr) = trig.gamma_ref;
         let (s_ps, c_ps) = trig.psi_ee;
         let flip = |o: f64| if o != 0.0 { -1.0 } else { 1.0 };
-        let at = |joint: u8, y: [f64; 3], x: [f64; 3], off: f64, so: f64, co: f64| {
-            let j = joint as usize - 1;
-            let l = limits.lim_rad[j];
-            AtanJoint {
-                y,
-                x,
-                off,
-                cos_off: co,
-                sin_off: so,
-                lim: l,
-                cos_lim: limits.cos_lim[j],
-                sin_lim: limits.sin_lim[j],
-                // |wrap(off)| ≤ l ⇔ cos(off) ≥ cos l for 0 ≤ l ≤ π (no fmod)
-                off_inside: l >= 0.0 && co >= limits.cos_lim[j],
-                unlimited: unlimited[j],
-                joint,
-            }
-        };
-        // Coefficients [a_s, b_c, c] of sλ, cλ, 1. Wrist terms use
-        // cos(γ_EE − λ) = cγ cλ + sγ sλ and sin(γ_EE − λ) = sγ cλ − cγ sλ.
-        let atan = [
-            // A2
-            at(
-                1,
-                [-ss, 0.0, 0.0],
-                [0.0, -cb * ss, sb * cs],
-                p.gamma_ref_rad + off[0],
-                flip(off[0]) * s_gr,
-                flip(off[0]) * c_gr,
-            ),
-            // A4
-            at(
-                3,
-                [sb, 0.0, 0.0],
-                [0.0, sb * cs, -cb * ss],
-                off[1],
-                0.0,
-                flip(off[1]),
-            ),
-            // A6
-            at(
-                5,
-                [-sbe * cg, sbe * sg, 0.0],
-                [sbe * cw * sg, sbe * cw * cg, -cbe * sw],
-                off[2],
-                0.0,
-                flip(off[2]),
-            ),
-            // A8
-            at(
-                7,
-                [sw * cg, -sw * sg, 0.0],
-                [-cbe * sw * sg, -cbe * sw * cg, sbe * cw],
-                p.psi_ee_rad + off[3],
-                flip(off[3]) * s_ps,
-                flip(off[3]) * c_ps,
-            ),
+        let lane = |j: usize| ATAN_JOINT[j] as usize - 1;
+        let lim: [f64; 4] = core::array::from_fn(|j| limits.lim_rad[lane(j)]);
+        let cos_lim: [f64; 4] = core::array::from_fn(|j| limits.cos_lim[lane(j)]);
+        let cos_off = [
+            flip(off[0]) * c_gr,
+            flip(off[1]),
+            flip(off[2]),
+            flip(off[3]) * c_ps,
         ];
+        // Coefficients of sλ, cλ, 1 of A2, A4, A6, A8 (lanes q1, q3, q5, q7).
+        // Wrist terms use cos(γ_EE − λ) = cγ cλ + sγ sλ and sin(γ_EE − λ) =
+        // sγ cλ − cγ sλ.
+        let atan = AtanJoints {
+            y: [
+                [-ss, sb, -sbe * cg, sw * cg],
+                [0.0, 0.0, sbe * sg, -sw * sg],
+            ],
+            x: [
+                [0.0, 0.0, sbe * cw * sg, -cbe * sw * sg],
+                [-cb * ss, sb * cs, sbe * cw * cg, -cbe * sw * cg],
+                [sb * cs, -cb * ss, -cbe * sw, sbe * cw],
+            ],
+            off: [
+                p.gamma_ref_rad + off[0],
+                off[1],
+                off[2],
+                p.psi_ee_rad + off[3],
+            ],
+            cos_off,
+            sin_off: [flip(off[0]) * s_gr, 0.0, 0.0, flip(off[3]) * s_ps],
+            lim,
+            cos_lim,
+            sin_lim: core::array::from_fn(|j| limits.sin_lim[lane(j)]),
+            // |wrap(off)| ≤ l ⇔ cos(off) ≥ cos l for 0 ≤ l ≤ π (no fmod)
+            off_inside: core::array::from_fn(|j| lim[j] >= 0.0 && cos_off[j] >= cos_lim[j]),
+            unlimited: core::array::from_fn(|j| unlimited[lane(j)]),
+        };
         let side = |flipped: bool| {
             if flipped {
                 LimitSide::Lower
@@ -550,14 +541,19 @@ impl JointFunctions {
                 big
             }
         };
-        for j in &self.atan {
-            let i = j.joint as usize - 1;
+        let at = &self.atan;
+        for (j, &joint) in ATAN_JOINT.iter().enumerate() {
+            let i = joint as usize - 1;
+            let (y, x) = (
+                [at.y[0][j], at.y[1][j], 0.0],
+                [at.x[0][j], at.x[1][j], at.x[2][j]],
+            );
             // u = y·(s, c, 1), v = x·(s, c, 1); then u2 = −(u − y2), u3 = −u1.
-            let u = j.y[0] * s + j.y[1] * c + j.y[2];
-            let v = j.x[0] * s + j.x[1] * c + j.x[2];
-            let u1 = j.y[0] * c - j.y[1] * s;
-            let v1 = j.x[0] * c - j.x[1] * s;
-            let (u2, v2) = (j.y[2] - u, j.x[2] - v);
+            let u = y[0] * s + y[1] * c + y[2];
+            let v = x[0] * s + x[1] * c + x[2];
+            let u1 = y[0] * c - y[1] * s;
+            let v1 = x[0] * c - x[1] * s;
+            let (u2, v2) = (y[2] - u, x[2] - v);
             let (u3, v3) = (-u1, -v1);
             // q' = N/D with N = u'v − uv', D = u² + v²; n_k, d_k: k-th derivatives
             let n0 = u1 * v - u * v1;
@@ -612,22 +608,20 @@ impl JointFunctions {
     /// the side it exceeds; `None` if all are within. Used only to label an
     /// interval end at a singular pass.
     fn first_violation(&self, c: f64, s: f64) -> Option<JointBound> {
-        for j in &self.atan {
-            if self.unlimited[j.joint as usize - 1] {
+        let at = &self.atan;
+        for (j, &joint) in ATAN_JOINT.iter().enumerate() {
+            if self.unlimited[joint as usize - 1] {
                 continue;
             }
-            let (x, y) = j.xy(c, s);
-            let q = super::rotation::wrap_angle(j.off + y.atan2(x));
-            if q.abs() > j.lim {
+            let (x, y) = at.xy(j, c, s);
+            let q = super::rotation::wrap_angle(at.off[j] + y.atan2(x));
+            if q.abs() > at.lim[j] {
                 let side = if q > 0.0 {
                     LimitSide::Upper
                 } else {
                     LimitSide::Lower
                 };
-                return Some(JointBound {
-                    joint: j.joint,
-                    side,
-                });
+                return Some(JointBound { joint, side });
             }
         }
         for j in &self.acos {
@@ -653,11 +647,9 @@ impl JointFunctions {
     /// counts as inside).
     #[inline(always)]
     fn outside_mask(&self, c: f64, s: f64) -> u8 {
-        let mut m = 0u8;
-        for j in &self.atan {
-            let out = !j.inside_at(c, s) & !self.unlimited[j.joint as usize - 1];
-            m |= (out as u8) << j.joint;
-        }
+        // lane j is joint 2j + 1: bit j to bit 2j + 1
+        let b = self.atan.outside_bits(c, s);
+        let mut m = (((b & 1) << 1) | ((b & 2) << 2) | ((b & 4) << 3) | ((b & 8) << 4)) as u8;
         for j in &self.acos {
             let out = (j.at(c, s) < j.cos_lim) & !self.unlimited[j.joint as usize - 1];
             m |= (out as u8) << j.joint;
@@ -708,91 +700,76 @@ impl JointFunctions {
         out == start
     }
 
-    /// `out[i] = admissible_at(c[i], s[i])` over the shortest slice, the same
-    /// verdicts, branch-free so that the loop vectorizes.
-    #[inline(always)]
-    fn admissible_many(&self, c: &[f64], s: &[f64], out: &mut [bool]) {
-        for ((o, &c), &s) in out.iter_mut().zip(c).zip(s) {
-            let mut ok = true;
-            for j in &self.atan {
-                ok &= j.inside_at(c, s) | j.unlimited;
-            }
-            for j in &self.acos {
-                // NaN counts as inside, as in admissible_at
-                let v = j.at(c, s);
-                ok &= (v >= j.cos_lim) | v.is_nan() | j.unlimited;
-            }
-            *o = ok;
-        }
-    }
-
     /// The candidates into `out` (see [`sorted_by_lambda`]); returns their
     /// number.
     #[inline(always)]
     fn events(&self, out: &mut Candidates) -> usize {
-        let mut n = 0;
-        // Branch-free: each root is written, and kept only if it passes its
-        // tests, which go either way from pose to pose (a branch on them
-        // mispredicts). At most 20 roots: out[n] is always in bounds.
-        let mut push = |keep: bool, c: f64, s: f64, bound: JointBound| {
-            let i = n.min(MAX_EVENTS - 1);
-            (out.c[i], out.s[i], out.bound[i]) = (c, s, bound);
-            n += keep as usize;
-        };
-        for j in &self.atan {
-            if self.unlimited[j.joint as usize - 1] {
-                continue;
-            }
+        // Every limit equation a·sλ + b·cλ = d in a lane of its own, solved
+        // in whole vectors: lanes 0..4 the atan joints' upper limits, 4..8
+        // their lower ones, 8 and 9 the acos joints, 10 and 11 none (all
+        // zero: no root). An atan joint's root is its limit only where
+        // x·cos c0 + y·sin c0 > 0, a form p·(sλ, cλ, 1) per lane (at the
+        // other root the angle is c0 + π); an acos lane has p = (0, 0, 1).
+        const L: usize = 12;
+        let at = &self.atan;
+        let (mut a, mut b, mut d) = ([0.0; L], [0.0; L], [0.0; L]);
+        let mut p = [[0.0; L]; 3];
+        let mut live = [false; L];
+        for t in 0..8 {
+            let j = t % 4;
             // sin and cos of c0 = ±lim − off, by the angle-difference identities
-            let (sl, cl, so, co) = (j.sin_lim, j.cos_lim, j.sin_off, j.cos_off);
-            let targets = [
-                (
-                    sl.mul_add(co, -(cl * so)),
-                    cl.mul_add(co, sl * so),
-                    LimitSide::Upper,
-                ),
-                (
-                    (-sl).mul_add(co, -(cl * so)),
-                    cl.mul_add(co, -(sl * so)),
-                    LimitSide::Lower,
-                ),
-            ];
-            for (sc, cc, side) in targets {
-                // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
-                let a = j.y[0].mul_add(cc, -(j.x[0] * sc));
-                let b = j.y[1].mul_add(cc, -(j.x[1] * sc));
-                let d = j.x[2].mul_add(sc, -(j.y[2] * cc));
-                let (roots, ok) = solve_linear_trig(a, b, d);
-                for (cl, sl) in roots {
-                    let (x, y) = j.xy(cl, sl);
-                    push(
-                        ok & (x.mul_add(cc, y * sc) > 0.0),
-                        cl,
-                        sl,
-                        JointBound {
-                            joint: j.joint,
-                            side,
-                        },
-                    );
-                }
+            let sl = if t < 4 { at.sin_lim[j] } else { -at.sin_lim[j] };
+            let (cl, so, co) = (at.cos_lim[j], at.sin_off[j], at.cos_off[j]);
+            let (sc, cc) = (sl.mul_add(co, -(cl * so)), cl.mul_add(co, sl * so));
+            // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
+            a[t] = at.y[0][j].mul_add(cc, -(at.x[0][j] * sc));
+            b[t] = at.y[1][j].mul_add(cc, -(at.x[1][j] * sc));
+            d[t] = at.x[2][j] * sc;
+            p[0][t] = at.x[0][j].mul_add(cc, at.y[0][j] * sc);
+            p[1][t] = at.x[1][j].mul_add(cc, at.y[1][j] * sc);
+            p[2][t] = at.x[2][j] * cc;
+            live[t] = !at.unlimited[j];
+        }
+        for (t, j) in (8..10).zip(&self.acos) {
+            (a[t], b[t], d[t]) = (j.bs, j.bc, j.cos_lim - j.a);
+            p[2][t] = 1.0;
+            live[t] = !j.unlimited;
+        }
+        // both roots of each lane, and whether each is kept
+        let mut root = [[0.0; L]; 4];
+        let mut keep = [[false; L]; 2];
+        for t in 0..L {
+            let ([(c1, s1), (c2, s2)], ok) = solve_linear_trig(a[t], b[t], d[t]);
+            let ok = ok & live[t];
+            (root[0][t], root[1][t], root[2][t], root[3][t]) = (c1, s1, c2, s2);
+            keep[0][t] = ok & (p[0][t].mul_add(s1, p[1][t].mul_add(c1, p[2][t])) > 0.0);
+            keep[1][t] = ok & (p[0][t].mul_add(s2, p[1][t].mul_add(c2, p[2][t])) > 0.0);
+        }
+        // Appended in joint order (upper, then lower limit), each root
+        // written and kept only if it passes its tests, which go either way
+        // from pose to pose (a branch on them mispredicts). At most 20
+        // roots: out[n] is always in bounds.
+        let mut n = 0;
+        let mut push = |t: usize, bound: JointBound| {
+            for r in 0..2 {
+                let i = n.min(MAX_EVENTS - 1);
+                (out.c[i], out.s[i], out.bound[i]) = (root[2 * r][t], root[2 * r + 1][t], bound);
+                n += keep[r][t] as usize;
+            }
+        };
+        for (j, &joint) in ATAN_JOINT.iter().enumerate() {
+            for (t, side) in [(j, LimitSide::Upper), (j + 4, LimitSide::Lower)] {
+                push(t, JointBound { joint, side });
             }
         }
-        for j in &self.acos {
-            if self.unlimited[j.joint as usize - 1] {
-                continue;
-            }
-            let (roots, ok) = solve_linear_trig(j.bs, j.bc, j.cos_lim - j.a);
-            for (cl, sl) in roots {
-                push(
-                    ok,
-                    cl,
-                    sl,
-                    JointBound {
-                        joint: j.joint,
-                        side: j.side,
-                    },
-                );
-            }
+        for (t, j) in (8..10).zip(&self.acos) {
+            push(
+                t,
+                JointBound {
+                    joint: j.joint,
+                    side: j.side,
+                },
+            );
         }
         for (k, sp) in self.singular_pass.iter().enumerate() {
             let pair = if k == 0 { [1u8, 3] } else { [5, 7] };
@@ -812,7 +789,6 @@ impl JointFunctions {
         n
     }
 }
-
 /// A candidate λ where one joint reaches one of its limits, or where a
 /// branch's q1, q3 or q5, q7 jump by π at a singular pass (`singular`).
 #[derive(Clone, Copy, Debug)]
@@ -1042,8 +1018,8 @@ pub fn admissible_set_into(
     admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
 }
 
-// Compiled per target so that the per-arc classification (admissible_many)
-// and the candidates' atan2 run as vector code.
+// Compiled per target so that the joints' tests and limit equations and
+// the candidates' atan2 run as vector code.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 unsafe fn admissible_set_avx512(
@@ -1127,7 +1103,9 @@ fn admissible_set_portable<const CROSSINGS: bool>(
             let b = if i + 1 < n { &ev[i + 1] } else { &ev[0] };
             (mid_c[i], mid_s[i]) = arc_midpoint(&ev[i], b, width[i]);
         }
-        jf.admissible_many(&mid_c[..n], &mid_s[..n], &mut adm[..n]);
+        for i in 0..n {
+            adm[i] = jf.admissible_at(mid_c[i], mid_s[i]);
+        }
     }
     // Zero-width arcs (coincident candidates) neither split nor extend an interval.
     const ZERO_WIDTH: f64 = 1e-14;
@@ -1383,38 +1361,64 @@ mod tests {
         );
     }
 
+    /// The joints' limit tests (`outside_mask`, four of them in vector
+    /// lanes) against the joint angles of IK, per joint, on all branches
+    /// and on a robot with two joints unlimited.
     #[test]
-    fn vector_classification_equals_admissible_at() {
+    fn joint_tests_match_the_angles_of_ik() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
         let limited = RobotModel::kuka_iiwa14_r820();
         let mut partly = limited.clone();
         partly.limits.position_rad[2] = PI; // q3 unlimited
         partly.limits.position_rad[5] = PI; // q6 unlimited
-        let (mut ins, mut outs) = (0, 0);
-        for k in 0..4000 {
+        let margin = 0.01;
+        let (mut ins, mut outs) = ([0; 7], [0; 7]);
+        for k in 0..20_000 {
             let robot = if k % 2 == 0 { &limited } else { &partly };
             let p = random_pose(&mut rng, robot);
             let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
                 continue;
             };
-            let jf = JointFunctions::new(robot, &p, &tri, Branch::ALL[k % 8], 0.01);
-            let mut c = [0.0; 13];
-            let mut s = [0.0; 13];
-            for i in 0..13 {
-                (s[i], c[i]) = rng.gen_range(-PI..PI).sin_cos();
-            }
-            let mut got = [false; 13];
-            jf.admissible_many(&c, &s, &mut got);
-            for i in 0..13 {
-                assert_eq!(got[i], jf.admissible_at(c[i], s[i]), "case {k}, {i}");
-                if got[i] {
-                    ins += 1;
+            let b = Branch::ALL[k % 8];
+            let jf = JointFunctions::new(robot, &p, &tri, b, margin);
+            let lam = rng.gen_range(-PI..PI);
+            let Ok(q) = super::super::ik::ik(robot, &p, lam, b) else {
+                continue;
+            };
+            let (s, c) = lam.sin_cos();
+            let mask = jf.outside_mask(c, s);
+            assert_eq!(jf.admissible_at(c, s), mask == 0, "case {k}");
+            for i in [0, 1, 2, 4, 5, 6] {
+                let lim = robot.limits.position_rad[i] - margin;
+                if robot.limits.position_rad[i] >= PI {
+                    assert_eq!(mask & (1 << (i + 1)), 0, "case {k}: q{} unlimited", i + 1);
+                    continue;
+                }
+                if (q[i].abs() - lim).abs() < 1e-9 {
+                    continue; // on the limit: either verdict is right
+                }
+                let out = q[i].abs() > lim;
+                assert_eq!(
+                    mask & (1 << (i + 1)) != 0,
+                    out,
+                    "case {k}: q{} = {}",
+                    i + 1,
+                    q[i]
+                );
+                if out {
+                    outs[i] += 1;
                 } else {
-                    outs += 1;
+                    ins[i] += 1;
                 }
             }
         }
-        assert!(ins > 1000 && outs > 1000, "{ins} {outs}");
+        for i in [0, 1, 4, 6] {
+            assert!(
+                ins[i] > 1000 && outs[i] > 500,
+                "q{}: {ins:?} {outs:?}",
+                i + 1
+            );
+        }
     }
 
     #[test]
