@@ -327,8 +327,9 @@ impl AtanJoints {
             let xr = x.mul_add(self.cos_off[j], -(y * self.sin_off[j]));
             let yr = x.mul_add(self.sin_off[j], y * self.cos_off[j]);
             let rho = xr.mul_add(xr, yr * yr).sqrt();
-            let inside =
-                ((rho > 0.0) & (xr >= rho * self.cos_lim[j])) | (!(rho > 0.0) & self.off_inside[j]);
+            // (NaN: ρ > 0 fails, the verdict at off)
+            let pos = rho > 0.0;
+            let inside = (pos & (xr >= rho * self.cos_lim[j])) | (!pos & self.off_inside[j]);
             bits |= ((!inside & !self.unlimited[j]) as u32) << j;
         }
         bits
