@@ -34,6 +34,7 @@
 
 use super::error::KinError;
 use super::ik::{elbow_triangle, Branch, ElbowTriangle};
+use super::lanes::Lanes;
 use super::robot::RobotModel;
 use super::tsp::{ParamTrig, TaskParams};
 use super::Joints;
@@ -293,10 +294,11 @@ struct AtanJoints {
     lim: [f64; 4],
     cos_lim: [f64; 4],
     sin_lim: [f64; 4],
-    /// |wrap(off)| ≤ lim: the verdict where (x, y) = 0 and the angle is off.
-    off_inside: [bool; 4],
-    /// Position limit ≥ π: never bounds.
-    unlimited: [bool; 4],
+    /// Bit j: |wrap(off)| ≤ lim, the verdict where (x, y) = 0 and the
+    /// angle is off.
+    off_inside: u32,
+    /// Bit j: position limit < π (a limit ≥ π never bounds).
+    limited: u32,
 }
 
 // The joint functions' arithmetic is fused (`mul_add`): fewer operations,
@@ -315,24 +317,30 @@ impl AtanJoints {
 
     /// Bit j set where lane j is beyond its limit at the arm angle (c, s),
     /// never for an unlimited joint: (x, y) rotated by off has angle q,
-    /// within the limit iff its x is at least ρ·cos lim; at (x, y) = 0 the
-    /// angle is off. Branch-free over the lanes, so that they run as one
-    /// vector.
+    /// within the limit iff its x is at least ρ·cos lim; at (x, y) = 0 (or
+    /// NaN) the angle is off. In vectors of `L`.
     #[inline(always)]
-    fn outside_bits(&self, c: f64, s: f64) -> u32 {
-        let mut bits = 0;
-        for j in 0..4 {
-            let (x, y) = self.xy(j, c, s);
+    fn outside_bits<L: Lanes>(&self, c: f64, s: f64) -> u32 {
+        let (c, s) = (L::splat(c), L::splat(s));
+        let mut inside = 0;
+        let mut g = 0;
+        while g < 4 {
+            // SAFETY: g + N ≤ 4: every lane read is in the arrays.
+            let ld = |a: &[f64; 4]| unsafe { L::load(a.as_ptr().add(g), L::N) };
+            let x = ld(&self.x[0]).mul_add(s, ld(&self.x[1]).mul_add(c, ld(&self.x[2])));
+            let y = ld(&self.y[0]).mul_add(s, ld(&self.y[1]).mul(c));
             // rotate (x, y) by off: the angle becomes off + atan2(y, x)
-            let xr = x.mul_add(self.cos_off[j], -(y * self.sin_off[j]));
-            let yr = x.mul_add(self.sin_off[j], y * self.cos_off[j]);
-            let rho = xr.mul_add(xr, yr * yr).sqrt();
-            // (NaN: ρ > 0 fails, the verdict at off)
-            let pos = rho > 0.0;
-            let inside = (pos & (xr >= rho * self.cos_lim[j])) | (!pos & self.off_inside[j]);
-            bits |= ((!inside & !self.unlimited[j]) as u32) << j;
+            let (co, so) = (ld(&self.cos_off), ld(&self.sin_off));
+            let xr = x.mul_add(co, y.mul(so).neg());
+            let yr = x.mul_add(so, y.mul(co));
+            let rho = xr.mul_add(xr, yr.mul(yr)).sqrt();
+            let pos = rho.gt_mask(L::splat(0.0));
+            let ge = xr.ge_mask(rho.mul(ld(&self.cos_lim)));
+            let lanes = (1 << L::N) - 1;
+            inside |= (((pos & ge) | (!pos & (self.off_inside >> g))) & lanes) << g;
+            g += L::N;
         }
-        bits
+        !inside & self.limited & 0xf
     }
 }
 
@@ -380,8 +388,8 @@ impl JointFunctions {
             lim: [0.0; 4],
             cos_lim: [1.0; 4],
             sin_lim: [0.0; 4],
-            off_inside: [false; 4],
-            unlimited: [false; 4],
+            off_inside: 0,
+            limited: 0,
         },
         acos: [AcosJoint {
             a: 0.0,
@@ -471,8 +479,10 @@ impl JointFunctions {
             cos_lim,
             sin_lim: core::array::from_fn(|j| limits.sin_lim[lane(j)]),
             // |wrap(off)| ≤ l ⇔ cos(off) ≥ cos l for 0 ≤ l ≤ π (no fmod)
-            off_inside: core::array::from_fn(|j| lim[j] >= 0.0 && cos_off[j] >= cos_lim[j]),
-            unlimited: core::array::from_fn(|j| unlimited[lane(j)]),
+            off_inside: (0..4)
+                .map(|j| ((lim[j] >= 0.0 && cos_off[j] >= cos_lim[j]) as u32) << j)
+                .sum(),
+            limited: (0..4).map(|j| (!unlimited[lane(j)] as u32) << j).sum(),
         };
         let side = |flipped: bool| {
             if flipped {
@@ -640,16 +650,17 @@ impl JointFunctions {
     /// `c` and sine `s`. No alloc, no inverse trigonometry.
     #[inline(always)]
     pub fn admissible_at(&self, c: f64, s: f64) -> bool {
-        self.outside_mask(c, s) == 0
+        self.outside_mask::<f64>(c, s) == 0
     }
 
     /// The joints beyond their limit at the arm angle with cosine `c` and
     /// sine `s`, as bit `joint` (1..=7) set (never an unlimited joint; NaN
-    /// counts as inside).
+    /// counts as inside for q2 and q6, as angle off for the others), the
+    /// four atan joints in vectors of `L`.
     #[inline(always)]
-    fn outside_mask(&self, c: f64, s: f64) -> u8 {
+    fn outside_mask<L: Lanes>(&self, c: f64, s: f64) -> u8 {
         // lane j is joint 2j + 1: bit j to bit 2j + 1
-        let b = self.atan.outside_bits(c, s);
+        let b = self.atan.outside_bits::<L>(c, s);
         let mut m = (((b & 1) << 1) | ((b & 2) << 2) | ((b & 4) << 3) | ((b & 8) << 4)) as u8;
         for j in &self.acos {
             let out = (j.at(c, s) < j.cos_lim) & !self.unlimited[j.joint as usize - 1];
@@ -669,7 +680,12 @@ impl JointFunctions {
     /// (a root lost or gained to rounding) it returns false and `adm` is
     /// to be ignored. No alloc.
     #[inline(always)]
-    fn classify_by_crossings(&self, ev: &[Event], width: &[f64], adm: &mut [bool]) -> bool {
+    fn classify_by_crossings<L: Lanes>(
+        &self,
+        ev: &[Event],
+        width: &[f64],
+        adm: &mut [bool],
+    ) -> bool {
         let n = ev.len().min(width.len()).min(adm.len());
         if n == 0 {
             return false;
@@ -681,7 +697,7 @@ impl JointFunctions {
             w0 = core::hint::select_unpredictable(width[i] > width[w0], i, w0);
         }
         let (c, s) = arc_midpoint(&ev[w0], &ev[next(w0)], width[w0]);
-        let start = self.outside_mask(c, s);
+        let start = self.outside_mask::<L>(c, s);
         let mut out = start;
         let mut i = w0;
         for _ in 0..n {
@@ -691,7 +707,7 @@ impl JointFunctions {
             // the midpoint's is taken, as elsewhere in this module.
             adm[i] = if width[i] < NARROW_ARC_RAD {
                 let (c, s) = arc_midpoint(&ev[i], &ev[next(i)], width[i]);
-                self.admissible_at(c, s)
+                self.outside_mask::<L>(c, s) == 0
             } else {
                 out == 0
             };
@@ -704,48 +720,70 @@ impl JointFunctions {
     /// The candidates into `out` (see [`sorted_by_lambda`]); returns their
     /// number.
     #[inline(always)]
-    fn events(&self, out: &mut Candidates) -> usize {
+    fn events<L: Lanes>(&self, out: &mut Candidates) -> usize {
         // Every limit equation a·sλ + b·cλ = d in a lane of its own, solved
-        // in whole vectors: lanes 0..4 the atan joints' upper limits, 4..8
+        // in vectors of `L`: lanes 0..4 the atan joints' upper limits, 4..8
         // their lower ones, 8 and 9 the acos joints, 10 and 11 none (all
         // zero: no root). An atan joint's root is its limit only where
         // x·cos c0 + y·sin c0 > 0, a form p·(sλ, cλ, 1) per lane (at the
         // other root the angle is c0 + π); an acos lane has p = (0, 0, 1).
-        const L: usize = 12;
+        const LN: usize = 12;
         let at = &self.atan;
-        let (mut a, mut b, mut d) = ([0.0; L], [0.0; L], [0.0; L]);
-        let mut p = [[0.0; L]; 3];
-        let mut live = [false; L];
-        for t in 0..8 {
-            let j = t % 4;
-            // sin and cos of c0 = ±lim − off, by the angle-difference identities
-            let sl = if t < 4 { at.sin_lim[j] } else { -at.sin_lim[j] };
-            let (cl, so, co) = (at.cos_lim[j], at.sin_off[j], at.cos_off[j]);
-            let (sc, cc) = (sl.mul_add(co, -(cl * so)), cl.mul_add(co, sl * so));
-            // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
-            a[t] = at.y[0][j].mul_add(cc, -(at.x[0][j] * sc));
-            b[t] = at.y[1][j].mul_add(cc, -(at.x[1][j] * sc));
-            d[t] = at.x[2][j] * sc;
-            p[0][t] = at.x[0][j].mul_add(cc, at.y[0][j] * sc);
-            p[1][t] = at.x[1][j].mul_add(cc, at.y[1][j] * sc);
-            p[2][t] = at.x[2][j] * cc;
-            live[t] = !at.unlimited[j];
+        let (mut a, mut b, mut d) = ([0.0; LN], [0.0; LN], [0.0; LN]);
+        let mut p = [[0.0; LN]; 3];
+        for (side, sign) in [1.0, -1.0].into_iter().enumerate() {
+            let mut g = 0;
+            while g < 4 {
+                // SAFETY: g + N ≤ 4 in the arrays read, 4·side + g + N ≤ 8
+                // in those written.
+                let ld = |v: &[f64; 4]| unsafe { L::load(v.as_ptr().add(g), L::N) };
+                let st = |v: L, to: &mut [f64; LN]| unsafe {
+                    v.store(to.as_mut_ptr().add(4 * side + g), L::N)
+                };
+                // sin and cos of c0 = ±lim − off, by the angle-difference identities
+                let sl = ld(&at.sin_lim).mul(L::splat(sign));
+                let (cl, so, co) = (ld(&at.cos_lim), ld(&at.sin_off), ld(&at.cos_off));
+                let (sc, cc) = (sl.mul_add(co, cl.mul(so).neg()), cl.mul_add(co, sl.mul(so)));
+                // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
+                let (x0, x1, x2) = (ld(&at.x[0]), ld(&at.x[1]), ld(&at.x[2]));
+                let (y0, y1) = (ld(&at.y[0]), ld(&at.y[1]));
+                st(y0.mul_add(cc, x0.mul(sc).neg()), &mut a);
+                st(y1.mul_add(cc, x1.mul(sc).neg()), &mut b);
+                st(x2.mul(sc), &mut d);
+                st(x0.mul_add(cc, y0.mul(sc)), &mut p[0]);
+                st(x1.mul_add(cc, y1.mul(sc)), &mut p[1]);
+                st(x2.mul(cc), &mut p[2]);
+                g += L::N;
+            }
         }
         for (t, j) in (8..10).zip(&self.acos) {
             (a[t], b[t], d[t]) = (j.bs, j.bc, j.cos_lim - j.a);
             p[2][t] = 1.0;
-            live[t] = !j.unlimited;
         }
-        // both roots of each lane, and whether each is kept
-        let mut root = [[0.0; L]; 4];
-        let mut keep = [[false; L]; 2];
-        for t in 0..L {
-            let ([(c1, s1), (c2, s2)], ok) = solve_linear_trig(a[t], b[t], d[t]);
-            let ok = ok & live[t];
-            (root[0][t], root[1][t], root[2][t], root[3][t]) = (c1, s1, c2, s2);
-            keep[0][t] = ok & (p[0][t].mul_add(s1, p[1][t].mul_add(c1, p[2][t])) > 0.0);
-            keep[1][t] = ok & (p[0][t].mul_add(s2, p[1][t].mul_add(c2, p[2][t])) > 0.0);
+        // lanes with a limit: bit t
+        let limited = at.limited
+            | (at.limited << 4)
+            | (((!self.acos[0].unlimited as u32) | ((!self.acos[1].unlimited as u32) << 1)) << 8);
+        // both roots of each lane, and whether each is kept (bit t)
+        let mut root = [[0.0; LN]; 4];
+        let mut keep = [0u32; 2];
+        let mut g = 0;
+        while g < LN {
+            // SAFETY: g + N ≤ 12: every lane read or written is in the arrays.
+            let ld = |v: &[f64; LN]| unsafe { L::load(v.as_ptr().add(g), L::N) };
+            let (a, b, d) = (ld(&a), ld(&b), ld(&d));
+            let ([(c1, s1), (c2, s2)], ok) = solve_linear_trig_lanes(a, b, d);
+            let (p0, p1, p2) = (ld(&p[0]), ld(&p[1]), ld(&p[2]));
+            let zero = L::splat(0.0);
+            keep[0] |= (ok & p0.mul_add(s1, p1.mul_add(c1, p2)).gt_mask(zero)) << g;
+            keep[1] |= (ok & p0.mul_add(s2, p1.mul_add(c2, p2)).gt_mask(zero)) << g;
+            for (k, v) in [c1, s1, c2, s2].into_iter().enumerate() {
+                // SAFETY: as above.
+                unsafe { v.store(root[k].as_mut_ptr().add(g), L::N) };
+            }
+            g += L::N;
         }
+        let keep = [keep[0] & limited, keep[1] & limited];
         // Appended in joint order (upper, then lower limit), each root
         // written and kept only if it passes its tests, which go either way
         // from pose to pose (a branch on them mispredicts). At most 20
@@ -755,7 +793,7 @@ impl JointFunctions {
             for r in 0..2 {
                 let i = n.min(MAX_EVENTS - 1);
                 (out.c[i], out.s[i], out.bound[i]) = (root[2 * r][t], root[2 * r + 1][t], bound);
-                n += keep[r][t] as usize;
+                n += ((keep[r] >> t) & 1) as usize;
             }
         };
         for (j, &joint) in ATAN_JOINT.iter().enumerate() {
@@ -912,20 +950,21 @@ fn arc_midpoint(a: &Event, b: &Event, w: f64) -> (f64, f64) {
     }
 }
 
-/// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d` (equal at tangency),
-/// and whether they exist; computed either way, without a branch.
+/// Roots (cos λ, sin λ) of `a·sin λ + b·cos λ = d` (equal at tangency) per
+/// lane, and whether they exist (bit i for lane i); computed either way,
+/// without a branch.
 #[inline(always)]
-fn solve_linear_trig(a: f64, b: f64, d: f64) -> ([(f64, f64); 2], bool) {
-    let r2 = a.mul_add(a, b * b);
-    let disc = (-d).mul_add(d, r2);
-    let ok = (r2 >= 1e-24) & (disc >= 0.0);
-    let k = disc.max(0.0).sqrt();
-    let inv = 1.0 / r2; // one division for the four quotients
-    let (bd, ad) = (b * d, a * d);
+fn solve_linear_trig_lanes<L: Lanes>(a: L, b: L, d: L) -> ([(L, L); 2], u32) {
+    let r2 = a.mul_add(a, b.mul(b));
+    let disc = d.neg().mul_add(d, r2);
+    let ok = r2.ge_mask(L::splat(1e-24)) & disc.ge_mask(L::splat(0.0));
+    let k = disc.max(L::splat(0.0)).sqrt();
+    let inv = L::splat(1.0).div(r2); // one division for the four quotients
+    let (bd, ad) = (b.mul(d), a.mul(d));
     (
         [
-            (a.mul_add(k, bd) * inv, (-b).mul_add(k, ad) * inv),
-            ((-a).mul_add(k, bd) * inv, b.mul_add(k, ad) * inv),
+            (a.mul_add(k, bd).mul(inv), b.neg().mul_add(k, ad).mul(inv)),
+            (a.neg().mul_add(k, bd).mul(inv), b.mul_add(k, ad).mul(inv)),
         ],
         ok,
     )
@@ -1022,7 +1061,7 @@ pub fn admissible_set_into(
 // Compiled per target so that the joints' tests and limit equations and
 // the candidates' atan2 run as vector code.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
+#[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn admissible_set_avx512(
     limits: &PositionLimits,
     p: &TaskParams,
@@ -1032,7 +1071,7 @@ unsafe fn admissible_set_avx512(
     set: &mut AdmissibleSet,
     jf: &mut JointFunctions,
 ) -> Result<(), KinError> {
-    admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
+    admissible_set_lanes::<true, super::lanes::V4>(limits, p, trig, tri, branch, set, jf)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -1046,13 +1085,29 @@ unsafe fn admissible_set_avx2(
     set: &mut AdmissibleSet,
     jf: &mut JointFunctions,
 ) -> Result<(), KinError> {
-    admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
+    admissible_set_lanes::<true, super::lanes::V4>(limits, p, trig, tri, branch, set, jf)
 }
 
-/// The admissible set; `CROSSINGS` = false classifies every arc at its
-/// midpoint (the reference of the default, by crossings, in tests).
+/// The admissible set in portable code; `CROSSINGS` = false classifies
+/// every arc at its midpoint (the reference of the default, by crossings,
+/// in tests).
 #[inline(always)]
 fn admissible_set_portable<const CROSSINGS: bool>(
+    limits: &PositionLimits,
+    p: &TaskParams,
+    trig: &ParamTrig,
+    tri: &ElbowTriangle,
+    branch: Branch,
+    set: &mut AdmissibleSet,
+    jf_out: &mut JointFunctions,
+) -> Result<(), KinError> {
+    admissible_set_lanes::<CROSSINGS, f64>(limits, p, trig, tri, branch, set, jf_out)
+}
+
+/// The admissible set, the joints' vector work in lanes of `L` (only
+/// inside a function compiled with `L`'s features).
+#[inline(always)]
+fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     limits: &PositionLimits,
     p: &TaskParams,
     trig: &ParamTrig,
@@ -1075,7 +1130,7 @@ fn admissible_set_portable<const CROSSINGS: bool>(
         bound: [Event::ZERO.bound; EV_PADDED],
         singular: 0,
     };
-    let n = jf.events(&mut raw);
+    let n = jf.events::<L>(&mut raw);
     let mut ev = [Event::ZERO; MAX_EVENTS];
     let n = sorted_by_lambda(&raw, n, &mut ev);
     let ev = &ev[..n];
@@ -1099,7 +1154,7 @@ fn admissible_set_portable<const CROSSINGS: bool>(
     let singular = jf.singular_pass.iter().any(Option::is_some);
     // By crossings (one evaluation of the joints), else, at a singular pass
     // or if the crossings do not add up, each arc at its midpoint.
-    if !CROSSINGS || singular || !jf.classify_by_crossings(ev, &width[..n], &mut adm[..n]) {
+    if !CROSSINGS || singular || !jf.classify_by_crossings::<L>(ev, &width[..n], &mut adm[..n]) {
         for i in 0..n {
             let b = if i + 1 < n { &ev[i + 1] } else { &ev[0] };
             (mid_c[i], mid_s[i]) = arc_midpoint(&ev[i], b, width[i]);
@@ -1387,7 +1442,7 @@ mod tests {
                 continue;
             };
             let (s, c) = lam.sin_cos();
-            let mask = jf.outside_mask(c, s);
+            let mask = jf.outside_mask::<f64>(c, s);
             assert_eq!(jf.admissible_at(c, s), mask == 0, "case {k}");
             for i in [0, 1, 2, 4, 5, 6] {
                 let lim = robot.limits.position_rad[i] - margin;

@@ -40,6 +40,12 @@ pub(crate) trait Lanes: Copy {
     fn neg(self) -> Self;
     /// `self > o ? self : o` (so a NaN self gives o, and max(−0, 0) = 0).
     fn max(self, o: Self) -> Self;
+    /// √self, correctly rounded.
+    fn sqrt(self) -> Self;
+    /// Bit i set where lane i has `self > o` (false with a NaN).
+    fn gt_mask(self, o: Self) -> u32;
+    /// Bit i set where lane i has `self >= o` (false with a NaN).
+    fn ge_mask(self, o: Self) -> u32;
     /// Bit i set where lane i has `b > a && b >= c` (false with a NaN).
     fn peak_mask(a: Self, b: Self, c: Self) -> u32;
     /// The quadrant step of the sine/cosine: `t` holds the quadrant q in its
@@ -97,6 +103,18 @@ impl Lanes for f64 {
         } else {
             o
         }
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn gt_mask(self, o: Self) -> u32 {
+        (self > o) as u32
+    }
+    #[inline(always)]
+    fn ge_mask(self, o: Self) -> u32 {
+        (self >= o) as u32
     }
     #[inline(always)]
     fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
@@ -193,6 +211,18 @@ mod x86 {
             V4(unsafe { _mm256_max_pd(self.0, o.0) })
         }
         #[inline(always)]
+        fn sqrt(self) -> Self {
+            V4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn gt_mask(self, o: Self) -> u32 {
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn ge_mask(self, o: Self) -> u32 {
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
         fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
             unsafe {
                 let gt = _mm256_cmp_pd::<_CMP_GT_OQ>(b.0, a.0);
@@ -278,6 +308,18 @@ mod x86 {
         #[inline(always)]
         fn max(self, o: Self) -> Self {
             V8(unsafe { _mm512_max_pd(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            V8(unsafe { _mm512_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn gt_mask(self, o: Self) -> u32 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) as u32 }
+        }
+        #[inline(always)]
+        fn ge_mask(self, o: Self) -> u32 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, o.0) as u32 }
         }
         #[inline(always)]
         fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
