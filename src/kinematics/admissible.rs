@@ -318,11 +318,14 @@ impl AtanJoints {
     /// Bit j set where lane j is beyond its limit at the arm angle (c, s),
     /// never for an unlimited joint: (x, y) rotated by off has angle q,
     /// within the limit iff its x is at least ρ·cos lim; at (x, y) = 0 (or
-    /// NaN) the angle is off. In vectors of `L`.
+    /// NaN) the angle is off. And bit j of the second word where the
+    /// verdict is in doubt: a limited joint within [`NEAR_LIMIT`] of its
+    /// limit (in x/ρ), or with ρ ≤ [`NEAR_LIMIT`] or NaN. In vectors of `L`.
     #[inline(always)]
-    fn outside_bits<L: Lanes>(&self, c: f64, s: f64) -> u32 {
+    fn outside_bits<L: Lanes>(&self, c: f64, s: f64) -> (u32, u32) {
         let (c, s) = (L::splat(c), L::splat(s));
-        let mut inside = 0;
+        let (mut inside, mut clear) = (0, 0);
+        let eps = L::splat(NEAR_LIMIT);
         let mut g = 0;
         while g < 4 {
             // SAFETY: g + N ≤ 4: every lane read is in the arrays.
@@ -335,12 +338,17 @@ impl AtanJoints {
             let yr = x.mul_add(so, y.mul(co));
             let rho = xr.mul_add(xr, yr.mul(yr)).sqrt();
             let pos = rho.gt_mask(L::splat(0.0));
-            let ge = xr.ge_mask(rho.mul(ld(&self.cos_lim)));
+            let edge = rho.mul(ld(&self.cos_lim));
+            let ge = xr.ge_mask(edge);
             let lanes = (1 << L::N) - 1;
             inside |= (((pos & ge) | (!pos & (self.off_inside >> g))) & lanes) << g;
+            // |xr − ρ·cos lim| > ε·ρ and ρ > ε (false with a NaN)
+            let (d, band) = (xr.sub(edge), eps.mul(rho));
+            let far = (d.gt_mask(band) | band.neg().gt_mask(d)) & rho.gt_mask(eps);
+            clear |= far << g;
             g += L::N;
         }
-        !inside & self.limited & 0xf
+        (!inside & self.limited & 0xf, !clear & self.limited & 0xf)
     }
 }
 
@@ -659,45 +667,71 @@ impl JointFunctions {
     /// four atan joints in vectors of `L`.
     #[inline(always)]
     fn outside_mask<L: Lanes>(&self, c: f64, s: f64) -> u8 {
+        self.outside_mask_doubt::<L>(c, s).0
+    }
+
+    /// [`JointFunctions::outside_mask`], and whether a limited joint is so
+    /// close to its limit there ([`NEAR_LIMIT`], or singular, or NaN) that
+    /// rounding may have decided its verdict.
+    #[inline(always)]
+    fn outside_mask_doubt<L: Lanes>(&self, c: f64, s: f64) -> (u8, bool) {
         // lane j is joint 2j + 1: bit j to bit 2j + 1
-        let b = self.atan.outside_bits::<L>(c, s);
+        let (b, doubt) = self.atan.outside_bits::<L>(c, s);
         let mut m = (((b & 1) << 1) | ((b & 2) << 2) | ((b & 4) << 3) | ((b & 8) << 4)) as u8;
+        let mut doubt = doubt != 0;
         for j in &self.acos {
-            let out = (j.at(c, s) < j.cos_lim) & !self.unlimited[j.joint as usize - 1];
-            m |= (out as u8) << j.joint;
+            let w = j.at(c, s);
+            let limited = !self.unlimited[j.joint as usize - 1];
+            m |= (((w < j.cos_lim) & limited) as u8) << j.joint;
+            // (a NaN w is in doubt too)
+            let far = (w - j.cos_lim).abs() > NEAR_LIMIT;
+            doubt |= !far & limited;
         }
-        m
+        (m, doubt)
     }
 
     /// Classifies the arcs between the sorted candidates `ev` (arc i runs
     /// from `ev[i]` to `ev[i + 1]`, cyclically; `width` their widths) into
-    /// `adm` by crossings: the joints are evaluated once, inside the widest
-    /// arc, and each candidate after it toggles its own joint, since a
-    /// joint crosses its limit at each root of its limit equation and
-    /// nowhere else (a tangency gives a double root: two toggles). Valid
-    /// only without singular passes, where a joint jumps instead. Around
-    /// the circle every joint must toggle an even number of times; if not
-    /// (a root lost or gained to rounding) it returns false and `adm` is
-    /// to be ignored. No alloc.
+    /// `adm` by crossings: the joints are evaluated once, inside one arc,
+    /// and each candidate after it toggles its own joint, since a joint
+    /// crosses its limit at each root of its limit equation and nowhere
+    /// else (a tangency gives a double root: two toggles). The arc is the
+    /// one across ±π, whose joints `at_pi` holds (`outside_mask_doubt` at
+    /// λ = π, computed before the candidates are known), unless a
+    /// candidate lies within [`NARROW_ARC_RAD`] of ±π or a joint is in
+    /// doubt at π (at a tangency to its limit, where rounding may lose the
+    /// double root): then the widest arc, at its midpoint. Valid only without singular passes, where a joint jumps
+    /// instead. Around the circle every joint must toggle an even number
+    /// of times; if not (a root lost or gained to rounding) it returns
+    /// false and `adm` is to be ignored. No alloc.
     #[inline(always)]
     fn classify_by_crossings<L: Lanes>(
         &self,
         ev: &[Event],
         width: &[f64],
         adm: &mut [bool],
+        at_pi: (u8, bool),
     ) -> bool {
         let n = ev.len().min(width.len()).min(adm.len());
         if n == 0 {
             return false;
         }
         let next = |i: usize| if i + 1 < n { i + 1 } else { 0 };
-        let mut w0 = 0;
-        for i in 1..n {
-            // a select, not a branch: which arc is widest varies from pose to pose
-            w0 = core::hint::select_unpredictable(width[i] > width[w0], i, w0);
-        }
-        let (c, s) = arc_midpoint(&ev[w0], &ev[next(w0)], width[w0]);
-        let start = self.outside_mask::<L>(c, s);
+        // λ = π lies inside the last arc (ev[n − 1] to ev[0] + 2π; λ of a
+        // candidate is in [−π, π])
+        let clear =
+            (ev[0].lam + PI >= NARROW_ARC_RAD) & (PI - ev[n - 1].lam >= NARROW_ARC_RAD) & !at_pi.1;
+        let (w0, start) = if clear {
+            (n - 1, at_pi.0)
+        } else {
+            let mut w0 = 0;
+            for i in 1..n {
+                // a select, not a branch: which arc is widest varies from pose to pose
+                w0 = core::hint::select_unpredictable(width[i] > width[w0], i, w0);
+            }
+            let (c, s) = arc_midpoint(&ev[w0], &ev[next(w0)], width[w0]);
+            (w0, self.outside_mask::<L>(c, s))
+        };
         let mut out = start;
         let mut i = w0;
         for _ in 0..n {
@@ -929,6 +963,13 @@ fn sorted_by_lambda(raw: &Candidates, n: usize, out: &mut [Event; MAX_EVENTS]) -
     n
 }
 
+/// A joint within this of its limit in cos q (x/ρ for an atan joint: q
+/// within 1e-12/sin(limit) rad) has its verdict at the crossings' start
+/// point in doubt (see [`JointFunctions::classify_by_crossings`]): far
+/// above rounding (~1e-16), and met only at a tangency to the limit or in
+/// a constructed pose.
+const NEAR_LIMIT: f64 = 1e-12;
+
 /// Arcs narrower than this \[rad\] are classified at their midpoint even
 /// by crossings (see [`JointFunctions::classify_by_crossings`]).
 const NARROW_ARC_RAD: f64 = 1e-6;
@@ -1122,6 +1163,9 @@ fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     }
     *jf_out = JointFunctions::from_parts(limits, p, trig, tri, branch);
     let jf = &*jf_out;
+    // the joints at λ = π, for the crossings: independent of the
+    // candidates, so it runs alongside their search and sort
+    let at_pi = jf.outside_mask_doubt::<L>(-1.0, 0.0);
     // (initialized by plain vector stores; only the slots that `events`
     // fills are used)
     let mut raw = Candidates {
@@ -1154,7 +1198,10 @@ fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     let singular = jf.singular_pass.iter().any(Option::is_some);
     // By crossings (one evaluation of the joints), else, at a singular pass
     // or if the crossings do not add up, each arc at its midpoint.
-    if !CROSSINGS || singular || !jf.classify_by_crossings::<L>(ev, &width[..n], &mut adm[..n]) {
+    if !CROSSINGS
+        || singular
+        || !jf.classify_by_crossings::<L>(ev, &width[..n], &mut adm[..n], at_pi)
+    {
         for i in 0..n {
             let b = if i + 1 < n { &ev[i + 1] } else { &ev[0] };
             (mid_c[i], mid_s[i]) = arc_midpoint(&ev[i], b, width[i]);
@@ -1354,7 +1401,9 @@ mod tests {
 
     /// Classifying the arcs by crossings gives the sets that classifying
     /// every arc at its midpoint gives, on all branches, with and without a
-    /// margin, on the three presets and on a robot with two joints unlimited.
+    /// margin, on the three presets and on a robot with two joints
+    /// unlimited; among the cases, limits met right at λ = ±π, where the
+    /// crossings start from another arc.
     #[test]
     fn crossings_classify_as_the_midpoints_do() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(47);
@@ -1367,7 +1416,7 @@ mod tests {
             RobotModel::kuka_lwr4plus(),
             partly,
         ];
-        let (mut compared, mut bounded) = (0, 0);
+        let (mut compared, mut bounded, mut at_pi) = (0, 0, 0);
         for k in 0..200_000 {
             let robot = &robots[k % 4];
             let (b, m) = (Branch::ALL[(k / 4) % 8], [0.0, 0.05][(k / 32) % 2]);
@@ -1395,7 +1444,21 @@ mod tests {
             let Ok(tri) = elbow_triangle(robot, p.r_ref_m) else {
                 continue;
             };
-            let (lim, trig) = (PositionLimits::new(robot, m), p.trig());
+            let (mut lim, trig) = (PositionLimits::new(robot, m), p.trig());
+            if k % 8 == 3 {
+                // one joint's limit set to its angle at λ = π − δ: a
+                // candidate at (or within δ of) ±π
+                let d = [0.0, 1e-9, 3e-7, -3e-7][(k / 8) % 4];
+                let i = [0, 1, 2, 4, 5, 6][(k / 32) % 6];
+                if let Ok(q) = super::super::ik::ik(robot, &p, PI - d, b) {
+                    let l = q[i].abs();
+                    if l > 0.1 && l < 3.0 {
+                        let (sn, cs) = l.sin_cos();
+                        (lim.lim_rad[i], lim.sin_lim[i], lim.cos_lim[i]) = (l, sn, cs);
+                        lim.unlimited[i] = false;
+                    }
+                }
+            }
             let run = |crossings: bool| {
                 let (mut set, mut jf) = (AdmissibleSet::default(), JointFunctions::ZERO);
                 let r = if crossings {
@@ -1408,12 +1471,20 @@ mod tests {
             let want = run(false);
             assert_eq!(run(true), want, "case {k}");
             compared += 1;
+            at_pi += want.as_ref().is_ok_and(|s| {
+                s.intervals().iter().any(|iv| {
+                    !iv.is_full_circle()
+                        && [iv.lo_rad, iv.hi_rad]
+                            .iter()
+                            .any(|e| PI - e.abs() < NARROW_ARC_RAD)
+                })
+            }) as usize;
             bounded +=
                 want.is_ok_and(|s| !s.is_empty() && !s.intervals()[0].is_full_circle()) as usize;
         }
         assert!(
-            compared > 150_000 && bounded > 50_000,
-            "{compared} {bounded}"
+            compared > 150_000 && bounded > 50_000 && at_pi > 2000,
+            "{compared} {bounded} {at_pi}"
         );
     }
 
