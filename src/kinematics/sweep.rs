@@ -302,7 +302,8 @@ impl SweepResult {
 }
 
 /// Calls `f(j)`, in increasing j, for every j in 1..len−1 with
-/// `v[j] > v[j−1] && v[j] ≥ v[j+1]`, comparing in the lanes of `ISA`.
+/// `v[j] > v[j−1] && v[j] ≥ v[j+1]`, comparing in the lanes of `ISA`;
+/// `v` holds no NaN (μ² is clamped at 0, NaN included).
 ///
 /// # Safety
 /// As [`sweep_isa`].
@@ -310,74 +311,75 @@ impl SweepResult {
 unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
     #[inline(always)]
     unsafe fn run<L: Lanes>(v: &[f64], mut f: impl FnMut(usize)) {
-        let last = v.len().saturating_sub(1);
-        let p = v.as_ptr();
-        let mut j = 1;
-        let n = L::N;
-        /// Two full vectors from j: the peak bits of j..j + 2N. A function,
-        /// not a closure (see `NullSpaceCoeffs::mu_lanes`).
+        /// Samples per step.
+        const B: usize = 16;
+        /// The rises into j..j + B: bit i set where v[j+i] > v[j+i−1]. A
+        /// function, not a closure (see `NullSpaceCoeffs::mu_lanes`).
         ///
         /// # Safety
-        /// j ≥ 1 and j + 2N < p's length: every lane read is in it.
+        /// j ≥ 1 and j + B ≤ p's length: every lane read is in it.
         #[inline(always)]
-        unsafe fn step<L: Lanes>(p: *const f64, j: usize) -> u32 {
-            let n = L::N;
-            // SAFETY: the contract.
-            unsafe {
-                let m0 = L::peak_mask(
-                    L::load(p.add(j - 1), n),
-                    L::load(p.add(j), n),
-                    L::load(p.add(j + 1), n),
-                );
-                let m1 = L::peak_mask(
-                    L::load(p.add(j - 1 + n), n),
-                    L::load(p.add(j + n), n),
-                    L::load(p.add(j + 1 + n), n),
-                );
-                m0 | (m1 << n)
+        unsafe fn rises<L: Lanes>(p: *const f64, j: usize) -> u32 {
+            let mut m = 0;
+            let mut i = 0;
+            while i < B {
+                // SAFETY: the contract.
+                m |=
+                    unsafe { L::load(p.add(j + i), L::N).gt_mask(L::load(p.add(j + i - 1), L::N)) }
+                        << i;
+                i += L::N;
             }
+            m
         }
-        // Two full vectors per step, one branch on their joint mask: peaks
-        // are rare (~4 in 360 samples), and this loop's count, not its
-        // arithmetic, is its cost.
-        while j + 2 * n <= last {
-            // SAFETY: j ≥ 1 and j + 2n ≤ last < len.
-            let mut bits = unsafe { step::<L>(p, j) };
-            while bits != 0 {
-                f(j + bits.trailing_zeros() as usize);
-                bits &= bits - 1;
+        // With no NaN, v[j] ≥ v[j+1] is "no rise into j + 1": a peak is a
+        // rise not followed by one, so each step compares each sample once
+        // (one compare per vector instead of two), and peaks, rare (~4 in
+        // 360 samples), cost one branch per step. A step of B rises finds
+        // the peaks among its first B − 1 samples.
+        let (p, len) = (v.as_ptr(), v.len());
+        let mut j = 1;
+        if len > B {
+            while j + B <= len {
+                // SAFETY: j ≥ 1 and j + B ≤ len.
+                let u = unsafe { rises::<L>(p, j) };
+                let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1);
+                while bits != 0 {
+                    f(j + bits.trailing_zeros() as usize);
+                    bits &= bits - 1;
+                }
+                j += B - 1;
             }
-            j += 2 * n;
-        }
-        if last > 2 * n {
-            // The rest (j..last, fewer than 2n) as one more full step, the
-            // one ending at last: it starts at w = last − 2n < j (≥ 1), and
-            // its bits before j, already seen, are dropped. No partial
-            // vectors, whose count goes either way from call to call.
-            let w = last - 2 * n;
-            // SAFETY: w ≥ 1 and w + 2n = last < len.
-            let mut bits = unsafe { step::<L>(p, w) } & (u32::MAX << (j - w));
+            // The rest (j..len − 1, fewer than B − 1 samples) as one more
+            // step, the one ending at len: it starts at w = len − B < j
+            // (≥ 1), and its bits before j, already seen, are dropped. No
+            // partial vectors, whose count goes either way from call to call.
+            let w = len - B;
+            // SAFETY: w ≥ 1 and w + B = len.
+            let u = unsafe { rises::<L>(p, w) };
+            let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1) & (u32::MAX << (j - w));
             while bits != 0 {
                 f(w + bits.trailing_zeros() as usize);
                 bits &= bits - 1;
             }
             return;
         }
-        while j < last {
-            let k = (last - j).min(L::N);
-            // SAFETY: j − 1 + k + 1 ≤ last + 1 = len: every lane read is in v.
-            let mut bits = unsafe {
-                L::peak_mask(
-                    L::load(p.add(j - 1), k),
-                    L::load(p.add(j), k),
-                    L::load(p.add(j + 1), k),
-                )
-            } & ((1u32 << k) - 1);
-            while bits != 0 {
-                f(j + bits.trailing_zeros() as usize);
-                bits &= bits - 1;
-            }
+        // Short: the rises into 1..len in partial vectors (bit i − 1 for i).
+        if len < 3 {
+            return;
+        }
+        let mut u = 0u32;
+        while j < len {
+            let k = (len - j).min(L::N);
+            // SAFETY: j − 1 + k < j + k ≤ len: every lane read is in v.
+            let r = unsafe { L::load(p.add(j), k).gt_mask(L::load(p.add(j - 1), k)) };
+            u |= (r & ((1 << k) - 1)) << (j - 1);
             j += k;
+        }
+        // peaks at 1..=len − 2: bits 0..len − 3
+        let mut bits = u & !(u >> 1) & ((1 << (len - 2)) - 1);
+        while bits != 0 {
+            f(1 + bits.trailing_zeros() as usize);
+            bits &= bits - 1;
         }
     }
     #[cfg(target_arch = "x86_64")]
