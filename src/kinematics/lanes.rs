@@ -46,8 +46,6 @@ pub(crate) trait Lanes: Copy {
     fn gt_mask(self, o: Self) -> u32;
     /// Bit i set where lane i has `self >= o` (false with a NaN).
     fn ge_mask(self, o: Self) -> u32;
-    /// Bit i set where lane i has `b > a && b >= c` (false with a NaN).
-    fn peak_mask(a: Self, b: Self, c: Self) -> u32;
     /// The quadrant step of the sine/cosine: `t` holds the quadrant q in its
     /// low mantissa bits; (s, c) = (sin r, cos r) of the reduced argument;
     /// returns (sin x, cos x) = rotate (s, c) by q quarter turns.
@@ -116,10 +114,7 @@ impl Lanes for f64 {
     fn ge_mask(self, o: Self) -> u32 {
         (self >= o) as u32
     }
-    #[inline(always)]
-    fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
-        (b > a && b >= c) as u32
-    }
+
     #[inline(always)]
     fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
         // t = 1.5·2^52 + q: the low two mantissa bits are q mod 4
@@ -223,14 +218,6 @@ mod x86 {
             unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0)) as u32 }
         }
         #[inline(always)]
-        fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
-            unsafe {
-                let gt = _mm256_cmp_pd::<_CMP_GT_OQ>(b.0, a.0);
-                let ge = _mm256_cmp_pd::<_CMP_GE_OQ>(b.0, c.0);
-                _mm256_movemask_pd(_mm256_and_pd(gt, ge)) as u32
-            }
-        }
-        #[inline(always)]
         fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
             unsafe {
                 let qi = _mm256_castpd_si256(t.0);
@@ -320,13 +307,6 @@ mod x86 {
         #[inline(always)]
         fn ge_mask(self, o: Self) -> u32 {
             unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, o.0) as u32 }
-        }
-        #[inline(always)]
-        fn peak_mask(a: Self, b: Self, c: Self) -> u32 {
-            unsafe {
-                let gt = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(b.0, a.0);
-                _mm512_mask_cmp_pd_mask::<_CMP_GE_OQ>(gt, b.0, c.0) as u32
-            }
         }
         #[inline(always)]
         fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
