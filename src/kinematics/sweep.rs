@@ -29,6 +29,8 @@ pub const MAX_PEAKS: usize = 32;
 pub struct SweepGrid {
     n: usize,
     step_rad: f64,
+    /// 1/step \[1/rad\]: grid positions by a multiplication, not a division.
+    per_rad: f64,
     cos: [f64; MAX_GRID_POINTS],
     sin: [f64; MAX_GRID_POINTS],
 }
@@ -53,6 +55,7 @@ impl SweepGrid {
         let mut g = SweepGrid {
             n,
             step_rad: step,
+            per_rad: n as f64 / (2.0 * PI),
             cos: [0.0; MAX_GRID_POINTS],
             sin: [0.0; MAX_GRID_POINTS],
         };
@@ -723,8 +726,10 @@ pub(crate) fn below(k: usize, n: usize) -> usize {
 fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
     let n = grid.n as f64;
     let eps = 1e-12;
-    let a = (iv.lo_rad + PI) / grid.step_rad;
-    let b = (iv.hi_rad + PI) / grid.step_rad;
+    // (a product: positions within 1e-12 of a grid point are decided by
+    // the tests below, not by how a/b round)
+    let a = (iv.lo_rad + PI) * grid.per_rad;
+    let b = (iv.hi_rad + PI) * grid.per_rad;
     let mut k0 = (a + eps).ceil();
     if (k0 - a) * grid.step_rad < eps {
         k0 += 1.0;
