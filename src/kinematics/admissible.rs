@@ -19,10 +19,12 @@
 //! unreadable; these are re-derived from Appendix B and tested against
 //! dense brute-force sampling. Instead of the derivative-sign test of
 //! eq. 57, the arcs between consecutive candidates are classified by
-//! crossings: the joints are evaluated once, inside the widest arc (a few
-//! multiplications and one square root per joint, no inverse
-//! trigonometry), and each candidate toggles its own joint, since a joint
-//! crosses its limit at each root of its limit equation and nowhere else.
+//! crossings: the joints are evaluated once, at λ = π (a few
+//! multiplications and one square root per joint, no inverse trigonometry,
+//! in vector lanes, before the candidates are known; inside the widest arc
+//! instead if a candidate or a joint's limit is too near π), and each
+//! candidate toggles its own joint, since a joint crosses its limit at each
+//! root of its limit equation and nowhere else.
 //! At a singular pass, or where the toggles do not add up around the circle
 //! (a root lost or gained to rounding), every arc is classified at its
 //! midpoint instead, as are arcs narrower than the roots' rounding; that is
@@ -700,10 +702,11 @@ impl JointFunctions {
     /// λ = π, computed before the candidates are known), unless a
     /// candidate lies within [`NARROW_ARC_RAD`] of ±π or a joint is in
     /// doubt at π (at a tangency to its limit, where rounding may lose the
-    /// double root): then the widest arc, at its midpoint. Valid only without singular passes, where a joint jumps
-    /// instead. Around the circle every joint must toggle an even number
-    /// of times; if not (a root lost or gained to rounding) it returns
-    /// false and `adm` is to be ignored. No alloc.
+    /// double root): then the widest arc, at its midpoint. Valid only
+    /// without singular passes, where a joint jumps instead. Around the
+    /// circle every joint must toggle an even number of times; if not (a
+    /// root lost or gained to rounding) it returns false and `adm` is to
+    /// be ignored. No alloc.
     #[inline(always)]
     fn classify_by_crossings<L: Lanes>(
         &self,
