@@ -1099,7 +1099,7 @@ pub fn admissible_set_into(
             return unsafe { admissible_set_avx2(limits, p, trig, tri, branch, set, jf) };
         }
     }
-    admissible_set_portable::<true>(limits, p, trig, tri, branch, set, jf)
+    admissible_set_lanes::<true, f64>(limits, p, trig, tri, branch, set, jf)
 }
 
 // Compiled per target so that the joints' tests and limit equations and
@@ -1132,24 +1132,10 @@ unsafe fn admissible_set_avx2(
     admissible_set_lanes::<true, super::lanes::V4>(limits, p, trig, tri, branch, set, jf)
 }
 
-/// The admissible set in portable code; `CROSSINGS` = false classifies
-/// every arc at its midpoint (the reference of the default, by crossings,
-/// in tests).
-#[inline(always)]
-fn admissible_set_portable<const CROSSINGS: bool>(
-    limits: &PositionLimits,
-    p: &TaskParams,
-    trig: &ParamTrig,
-    tri: &ElbowTriangle,
-    branch: Branch,
-    set: &mut AdmissibleSet,
-    jf_out: &mut JointFunctions,
-) -> Result<(), KinError> {
-    admissible_set_lanes::<CROSSINGS, f64>(limits, p, trig, tri, branch, set, jf_out)
-}
-
 /// The admissible set, the joints' vector work in lanes of `L` (only
-/// inside a function compiled with `L`'s features).
+/// inside a function compiled with `L`'s features; `f64` is the portable
+/// code). `CROSSINGS` = false classifies every arc at its midpoint (the
+/// reference of the default, by crossings, in tests).
 #[inline(always)]
 fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     limits: &PositionLimits,
@@ -1465,9 +1451,9 @@ mod tests {
             let run = |crossings: bool| {
                 let (mut set, mut jf) = (AdmissibleSet::default(), JointFunctions::ZERO);
                 let r = if crossings {
-                    admissible_set_portable::<true>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
+                    admissible_set_lanes::<true, f64>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
                 } else {
-                    admissible_set_portable::<false>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
+                    admissible_set_lanes::<false, f64>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
                 };
                 r.map(|()| set)
             };
@@ -1578,7 +1564,7 @@ mod tests {
             let (b, m) = (Branch::ALL[k % 8], [0.0, 0.05][k % 2]);
             let (lim, trig) = (PositionLimits::new(&robot, m), p.trig());
             let want =
-                call(&|s, j| admissible_set_portable::<true>(&lim, &p, &trig, &tri, b, s, j));
+                call(&|s, j| admissible_set_lanes::<true, f64>(&lim, &p, &trig, &tri, b, s, j));
             if let Err((_, s)) = &want {
                 assert!(s.is_empty(), "case {k}: a failed call leaves the set empty");
                 errors += 1;
