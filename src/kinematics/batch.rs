@@ -89,8 +89,9 @@ fn one(
 /// [`NullSpaceCoeffs::from_cos_sin_q4`] with A3–A7 substituted; returns
 /// the four quantities linear in cos λ and cos(γ_EE − λ), `[c2, u, c6, w]`
 /// (c2 = a2 + b2·cλ, u = √k1·s2c3, c6 = a6 + b6·cg, w = √k0·s6c5), then
-/// h0, h1 and k of [`NullSpaceCoeffs::mu_squared_squares`]. Written so that a loop over it vectorizes,
-/// and for short dependency chains: the loop is bound by their latency.
+/// h0, h1 and k of [`NullSpaceCoeffs::mu_squared_squares`]. Written so
+/// that a loop over it vectorizes, and for short dependency chains: the
+/// loop is bound by their latency.
 #[inline(always)]
 fn mu_stage1(
     robot: &RobotModel,

@@ -114,7 +114,6 @@ impl Lanes for f64 {
     fn ge_mask(self, o: Self) -> u32 {
         (self >= o) as u32
     }
-
     #[inline(always)]
     fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
         // t = 1.5·2^52 + q: the low two mantissa bits are q mod 4
