@@ -85,13 +85,14 @@ fn one(
 
 /// The first stage of μ for one sample, without branches: the elbow
 /// triangle by the laws of cosines and sines (eqs. 33–38) without inverse
-/// trigonometry, branch-free sines and cosines, and the coefficients of
-/// [`NullSpaceCoeffs::from_cos_sin_q4`] with A3–A7 substituted; returns
-/// the four quantities linear in cos λ and cos(γ_EE − λ), `[c2, u, c6, w]`
-/// (c2 = a2 + b2·cλ, u = √k1·s2c3, c6 = a6 + b6·cg, w = √k0·s6c5), then
-/// h0, h1 and k of [`NullSpaceCoeffs::mu_squared_squares`]. Written so
-/// that a loop over it vectorizes, and for short dependency chains: the
-/// loop is bound by their latency.
+/// trigonometry, branch-free sines and cosines, and A1 completed to squares
+/// ([`NullSpaceCoeffs::mu_squared_squares`]) in homogeneous form, every
+/// quantity that carries 1/r multiplied by r so that no 1/r is formed.
+/// Returns `[X′, Y′, A, B, K, r⁴/(gκ)², √h]`, from which [`mu_stage2`]
+/// forms μ = √h·√(((X′A)² + (Y′B)² + K·X′²Y′²)/(X′Y′·r⁴/(gκ)²)) (see
+/// there). Written so that a loop over it vectorizes, and for short
+/// dependency chains: the loop is bound by their latency and by its
+/// multiplies.
 #[inline(always)]
 fn mu_stage1(
     robot: &RobotModel,
@@ -102,72 +103,79 @@ fn mu_stage1(
     lambda: f64,
 ) -> [f64; 7] {
     let (a, b) = (robot.d_se_m, robot.d_ew_m);
-    // The triangle as two short parallel chains, not a serial division →
-    // square root (5–7 % off the batch here): 1/r, and sin φ of the elbow's
-    // interior angle φ = π − θ_S − θ_W by Heron's formula (well conditioned
-    // at both reach limits, unlike √(1 − c²)): sin φ = √h·κ with κ =
-    // 1/(2ab). Then q4 = −(θ_S + θ_W) has c4 = −cos φ = (r² − a² − b²)·κ
-    // (law of cosines) and s4 = −sin φ, and the law of sines gives sθ_S =
-    // b·sin φ/r and sθ_W = a·sin φ/r.
+    // The elbow's interior angle φ = π − θ_S − θ_W has sin φ = √h·κ by
+    // Heron's formula (well conditioned at both reach limits, unlike
+    // √(1 − c²)), κ = 1/(2ab); q4 = −(θ_S + θ_W) has c4 = −cos φ = (r² −
+    // a² − b²)·κ (law of cosines) and s4² = sin² φ. The law of sines gives
+    // r·sθ_S = b·sin φ, r·sθ_W = a·sin φ, and the law of cosines r·cθ_S =
+    // (r² + a² − b²)/(2a) =: P, r·cθ_W = (r² + b² − a²)/(2b) =: Q. The
+    // floor on r keeps r⁴ and r⁸ below from underflowing where a = b lets
+    // r reach 0; it changes no r of a robot with a ≠ b.
     let kappa = 0.5 / (a * b);
+    let r = r.max(1e-30);
     let r2 = r * r;
     let h = ((a + b - r) * (a + b + r) * ((r - a + b) * (r + a - b))).max(0.0);
     let rh = h.sqrt();
-    let c4 = ((r2 - a * a - b * b) * kappa).clamp(-1.0, 1.0);
-    let inv_r = 1.0 / r;
-    let cs = ((r2 + a * a - b * b) * inv_r * (0.5 / a)).clamp(-1.0, 1.0);
-    let cw = ((r2 + b * b - a * a) * inv_r * (0.5 / b)).clamp(-1.0, 1.0);
-    // sθ_S = √h·ks, sθ_W = √h·kw
-    let ks = kappa * b * inv_r;
-    let kw = kappa * a * inv_r;
+    let c4 = r2.mul_add(kappa, -(a * a + b * b) * kappa);
+    let p = r2.mul_add(0.5 / a, (a * a - b * b) * (0.5 / a));
+    let q = r2.mul_add(0.5 / b, (b * b - a * a) * (0.5 / b));
+    // r·sθ_S = b·sin φ = √h·(bκ), r·sθ_W = √h·(aκ)
+    let (bs, as_) = (rh * (b * kappa), rh * (a * kappa));
     let (sb, cb) = super::trig::sin_cos_fma(beta_ref);
     let (sbe, cbe) = super::trig::sin_cos_fma(beta_ee);
     // γ_EE and λ enter only through cos λ and cos(γ_EE − λ): two cosines
     // instead of two sine/cosine pairs and their angle-difference products.
     let cl = super::trig::cos_fma(lambda);
     let cg = super::trig::cos_fma(gamma_ee - lambda);
-    // The coefficients of `from_cos_sin_q4` (s4² = h·κ² needs no root; g =
-    // √2·a·b, √k0 = g·a·s4², √k1 = g·b·s4²), each output arranged as
-    // √h·x + y with x, y free of √h: the square root, the longest latency
-    // in the loop, is then one fused operation from every output instead
-    // of three or four.
-    let s4s = h * (kappa * kappa);
-    let g = core::f64::consts::SQRT_2 * a * b;
-    let (sk0, sk1) = (g * a * s4s, g * b * s4s);
-    // c2 = cβ cθ_S + sβ sθ_S cλ (A3), u = √k1·(sβ cθ_S cλ − cβ sθ_S) (A4);
-    // the products grouped so that sβ·cλ (and below sβ_EE·cg) is shared
-    // and the constants fold: the loop's multiply ports are its other limit
+    // r·c2 = cβ·P + sβ cλ·(r·sθ_S) (A3), r·c6 = cβ_EE·Q + sβ_EE cg·(r·sθ_W)
+    // (A7); X′ = r²·s2², Y′ = r²·s6²
     let (x, y) = (sb * cl, sbe * cg);
-    let c2 = rh.mul_add(ks * x, cb * cs);
-    let u = rh.mul_add(-(sk1 * ks) * cb, (sk1 * cs) * x);
-    // c6 = cβ_EE cθ_W + sβ_EE sθ_W cg (A7), w = √k0·(sβ_EE cθ_W cg − cβ_EE sθ_W) (A6)
-    let c6 = rh.mul_add(kw * y, cbe * cw);
-    let w = rh.mul_add(-(sk0 * kw) * cbe, (sk0 * cw) * y);
-    // h0 = k3/(2√k0) = g·sin φ·(a·c4 + b)/2, h1 = k4/(2√k1) = g·sin φ·(a +
-    // b·c4)/2, and k = k2 + k5 − h0² − h1² = 2a²b²·(1 − c4²)·((a² + b²)·
-    // (3 − c4²)/4 + ab·c4) (see `NullSpaceCoeffs::mu_squared_squares`)
-    let gk = 0.5 * g * kappa;
-    let h0 = rh * (gk * a).mul_add(c4, gk * b);
-    let h1 = rh * (gk * b).mul_add(c4, gk * a);
-    let e = 2.0 * a * a * b * b;
-    let es = e * (a * a + b * b);
-    let k = c4.mul_add(-c4, 1.0) * (-0.25 * es).mul_add(c4, e * a * b).mul_add(c4, 0.75 * es);
-    [c2, u, c6, w, h0, h1, k]
+    let c2r = bs.mul_add(x, cb * p);
+    let c6r = as_.mul_add(y, cbe * q);
+    let xp = c2r.mul_add(-c2r, r2);
+    let yp = c6r.mul_add(-c6r, r2);
+    // u = √k1·s2c3 = √k1·(sβ cθ_S cλ − cβ sθ_S) (A4), w = √k0·s6c5 (A6),
+    // with √k0 = g·a·s4², √k1 = g·b·s4² (g = √2·a·b), h0 = g·sin φ·(a·c4 +
+    // b)/2, h1 = g·sin φ·(a + b·c4)/2: r²·α′ = r²·(w·c6 + h0·s6²) = g·sin φ
+    // ·A and r²·β′ = g·sin φ·B with A = (a·sin φ)·(x_W)·(r·c6) + (a·c4 +
+    // b)/2·Y′, x_W = r·(sβ_EE cθ_W cg − cβ_EE sθ_W), and B alike. The
+    // factor a·sin φ = r·sθ_W is `as_`.
+    let xw = y.mul_add(q, -(cbe * as_));
+    let xs = x.mul_add(p, -(cb * bs));
+    let h0 = c4.mul_add(0.5 * a, 0.5 * b);
+    let h1 = c4.mul_add(0.5 * b, 0.5 * a);
+    let aa = (as_ * xw).mul_add(c6r, h0 * yp);
+    let bb = (bs * xs).mul_add(c2r, h1 * xp);
+    // k = k2 + k5 − h0² − h1² = g²·sin² φ·K, K = (a² + b²)(3 − c4²)/4 +
+    // ab·c4 (see `NullSpaceCoeffs::mu_squared_squares`)
+    let s2 = a * a + b * b;
+    let kk = c4.mul_add(c4.mul_add(-0.25 * s2, a * b), 0.75 * s2);
+    // r⁴/(gκ)², the denominator's other factor: gκ = √2·a·b·κ = 1/√2
+    let r4c = r2 * (r2 * 2.0);
+    [xp, yp, aa, bb, kk, r4c, rh]
 }
 
 /// The second stage of μ for one sample: μ from [`mu_stage1`]'s values, NaN
-/// when r has no elbow triangle.
+/// when r has no elbow triangle. With X = X′/r², Y = Y′/r², α′ =
+/// g·sin φ·A/r², β′ = g·sin φ·B/r² and d = X·Y, the μ² of
+/// [`NullSpaceCoeffs::mu_squared_squares`], ((X·α′)² + (Y·β′)²)/d + k·d,
+/// becomes g²·sin² φ·((X′A)² + (Y′B)² + K·D′²)/(D′·r⁴) with D′ = X′Y′ =
+/// d·r⁴, and sin φ = √h·κ: one division and one square root. d's floor [`D_FLOOR`] in the
+/// quotient is D′'s floor D_FLOOR·r⁴ (R/max(D′, F) + K·D′ = (R + K·D′·
+/// max(D′, F))/max(D′, F)); the result is clamped at 0 as there.
 #[inline(always)]
 fn mu_stage2(robot: &RobotModel, r: f64, st: [f64; 7]) -> f64 {
     let (a, b) = (robot.d_se_m, robot.d_ew_m);
     let reach = (r <= a + b + super::ik::REACH_TOL_M)
         & (r >= (a - b).abs() - super::ik::REACH_TOL_M)
         & (r > 0.0);
-    let [c2, u, c6, w, h0, h1, k] = st;
-    let (x, y) = (c2.mul_add(-c2, 1.0), c6.mul_add(-c6, 1.0));
-    // α′ = w·c6 + h0·s6², β′ = c2·u + h1·s2² (`mu_squared_squares` clamps at 0)
-    let (alpha, beta) = (h0.mul_add(y, w * c6), h1.mul_add(x, c2 * u));
-    let mu = NullSpaceCoeffs::mu_squared_squares(x, y, alpha, beta, k).sqrt();
+    let [xp, yp, aa, bb, kk, r4c, rh] = st;
+    let (xa, yb) = (xp * aa, yp * bb);
+    let dp = xp * yp;
+    // the floor D_FLOOR·r⁴ = (D_FLOOR/2)·r4c
+    let dm = dp.max((0.5 * super::manipulability::D_FLOOR) * r4c);
+    let num = (kk * dp).mul_add(dm, xa.mul_add(xa, yb * yb));
+    let mu = rh * (num / (dm * r4c)).max(0.0).sqrt();
     // NaN out of reach by OR-ing a quiet NaN's bits into μ ≥ 0, not by a
     // select: with one, the vectorized loop loaded its inputs masked
     let nan = (!reach as u64).wrapping_neg() & f64::NAN.to_bits();
