@@ -11,7 +11,7 @@
 use armangle::kinematics::admissible::{
     admissible_set_into, admissible_set_with, AdmissibleSet, JointFunctions,
 };
-use armangle::kinematics::batch::{evaluate_mu, BatchInput};
+use armangle::kinematics::batch::{batch_buffer, evaluate_mu, BatchInput};
 use armangle::kinematics::reference::mu_reference;
 use armangle::kinematics::sampling::uniform_parameter;
 use armangle::kinematics::sweep::sweep;
@@ -259,7 +259,7 @@ fn main() {
     });
     let n = 10_000_000;
     let s = uniform_parameter(&robot, n, 7);
-    let mut mu = vec![0.0; n];
+    let mut mu = batch_buffer(n);
     let inp = BatchInput {
         r_ref_m: &s.r_ref_m,
         beta_ref_rad: &s.beta_ref_rad,

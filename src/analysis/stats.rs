@@ -78,7 +78,8 @@ pub fn sample_mu(
     seed: u64,
     progress: Progress,
 ) -> Vec<f64> {
-    let mut mu = vec![f64::NAN; n];
+    let mut mu = crate::kinematics::batch::batch_buffer(n);
+    mu.fill(f64::NAN);
     match strategy {
         Strategy::JointUniform => {
             let q = joint_uniform(n, seed);

@@ -29,6 +29,53 @@ pub struct BatchInput<'a> {
     pub lambda_rad: &'a [f64],
 }
 
+/// A vector of `n` zeros for batch inputs and outputs, backed by
+/// transparent huge pages where the OS offers them (Linux with
+/// `/sys/kernel/mm/transparent_hugepage/enabled` set to `madvise` or
+/// `always`); elsewhere, or for buffers under [`HUGE_MIN_BYTES`], an
+/// ordinary `vec![0.0; n]`. A batch streams each of its six arrays through
+/// memory once; with 4 KiB pages each array costs a TLB miss every 512
+/// samples, and in a virtual machine every miss is a two-level page walk:
+/// 17–20 % of a single-threaded 1e7-sample [`evaluate_mu`] on the machine
+/// of the benchmarks. The samplers of [`super::sampling`] allocate this
+/// way. Allocates.
+pub fn batch_buffer(n: usize) -> Vec<f64> {
+    let mut v = huge_capacity(n);
+    v.resize(n, 0.0);
+    v
+}
+
+/// Buffers from this size up are advised as huge pages (one 2 MiB page
+/// and a half: below it, little of the buffer covers a whole page).
+pub const HUGE_MIN_BYTES: usize = 3 << 20;
+
+/// An empty vector with capacity for `n` values whose memory is advised as
+/// transparent huge pages before it is first touched, as
+/// [`batch_buffer`]'s; fill it with `push` or `resize`.
+pub(crate) fn huge_capacity(n: usize) -> Vec<f64> {
+    let v: Vec<f64> = Vec::with_capacity(n);
+    let bytes = n * core::mem::size_of::<f64>();
+    #[cfg(target_os = "linux")]
+    if bytes >= HUGE_MIN_BYTES {
+        const PAGE: usize = 2 << 20;
+        let start = v.as_ptr() as usize;
+        let lo = start.next_multiple_of(PAGE);
+        let hi = (start + bytes) / PAGE * PAGE;
+        if hi > lo {
+            // SAFETY: [lo, hi) lies inside the vector's own allocation;
+            // MADV_HUGEPAGE only sets how the kernel backs those pages
+            // (no data is discarded), and a failure (THP off, old kernel)
+            // leaves ordinary pages, which is fine.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = bytes;
+    v
+}
+
 /// Slices of unequal length.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LengthMismatch;
@@ -428,6 +475,55 @@ mod tests {
         a.iter()
             .zip(b)
             .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    }
+
+    /// The kB of huge pages backing the mapping that holds `addr`, from
+    /// /proc/self/smaps.
+    #[cfg(target_os = "linux")]
+    fn huge_kb_at(addr: usize) -> Option<usize> {
+        let smaps = std::fs::read_to_string("/proc/self/smaps").ok()?;
+        let mut inside = false;
+        for line in smaps.lines() {
+            let first = line.split_whitespace().next().unwrap_or("");
+            if let Some((lo, hi)) = first.split_once('-') {
+                if let (Ok(lo), Ok(hi)) =
+                    (usize::from_str_radix(lo, 16), usize::from_str_radix(hi, 16))
+                {
+                    inside = lo <= addr && addr < hi;
+                    continue;
+                }
+            }
+            if inside {
+                if let Some(kb) = line.strip_prefix("AnonHugePages:") {
+                    return kb.trim().trim_end_matches("kB").trim().parse().ok();
+                }
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn batch_buffers_are_zeros_on_huge_pages_where_the_os_offers_them() {
+        for n in [0, 1, 1000, 20 << 20] {
+            let v = batch_buffer(n);
+            assert_eq!(v.len(), n);
+            assert!(v.iter().all(|&x| x.to_bits() == 0));
+        }
+        #[cfg(target_os = "linux")]
+        {
+            let thp = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled")
+                .unwrap_or_default();
+            // 160 MiB, as one array of a 2e7-sample batch
+            let v = batch_buffer(20 << 20);
+            let mid = v.as_ptr() as usize + v.len() * 4;
+            let kb = huge_kb_at(mid).expect("the buffer's mapping in smaps");
+            if thp.contains("[madvise]") || thp.contains("[always]") {
+                // not all: the kernel may fall back where memory is fragmented
+                assert!(kb >= 16 << 10, "{kb} kB of huge pages, THP {thp}");
+            } else {
+                assert_eq!(kb, 0, "THP {thp}");
+            }
+        }
     }
 
     #[test]

@@ -32,13 +32,16 @@ impl ParamSamples {
     pub fn is_empty(&self) -> bool {
         self.r_ref_m.is_empty()
     }
+    /// Empty arrays with room for `n` samples, on huge pages where the OS
+    /// offers them (see [`super::batch::batch_buffer`]).
     fn with_capacity(n: usize) -> Self {
+        let v = || super::batch::huge_capacity(n);
         ParamSamples {
-            r_ref_m: Vec::with_capacity(n),
-            beta_ref_rad: Vec::with_capacity(n),
-            gamma_ee_rad: Vec::with_capacity(n),
-            beta_ee_rad: Vec::with_capacity(n),
-            lambda_rad: Vec::with_capacity(n),
+            r_ref_m: v(),
+            beta_ref_rad: v(),
+            gamma_ee_rad: v(),
+            beta_ee_rad: v(),
+            lambda_rad: v(),
         }
     }
 }
