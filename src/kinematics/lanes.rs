@@ -50,6 +50,9 @@ pub(crate) trait Lanes: Copy {
     /// low mantissa bits; (s, c) = (sin r, cos r) of the reduced argument;
     /// returns (sin x, cos x) = rotate (s, c) by q quarter turns.
     fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self);
+    /// `self` negated in the lanes where `t`'s lowest mantissa bit is set:
+    /// the cosine's sign step, with t = 1.5·2^52 + q holding q mod 2 there.
+    fn negate_odd(self, t: Self) -> Self;
 }
 
 impl Lanes for f64 {
@@ -125,6 +128,89 @@ impl Lanes for f64 {
             f64::from_bits(s0.to_bits() ^ s_sign),
             f64::from_bits(c0.to_bits() ^ c_sign),
         )
+    }
+    #[inline(always)]
+    fn negate_odd(self, t: Self) -> Self {
+        f64::from_bits(self.to_bits() ^ (t.to_bits() << 63))
+    }
+}
+
+/// Two `f64` values carried through a [`Lanes`] kernel in lockstep, each
+/// step of the two evaluations next to the other's: for a scalar loop that
+/// the compiler vectorizes (the batch), where two evaluations of one kernel
+/// then share each constant's broadcast. The same bits as `f64`, per value.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Pair(pub f64, pub f64);
+
+impl Lanes for Pair {
+    const N: usize = 2;
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Pair(v, v)
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f64, n: usize) -> Self {
+        // SAFETY: the caller's contract (value 1 is read only if n = 2).
+        unsafe {
+            Pair(
+                f64::load(p, n.min(1)),
+                f64::load(p.add(1), n.saturating_sub(1)),
+            )
+        }
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f64, n: usize) {
+        // SAFETY: the caller's contract (value 1 is written only if n = 2).
+        unsafe {
+            self.0.store(p, n.min(1));
+            self.1.store(p.add(1), n.saturating_sub(1));
+        }
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Pair(self.0 - o.0, self.1 - o.1)
+    }
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Pair(self.0 * o.0, self.1 * o.1)
+    }
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        Pair(self.0 / o.0, self.1 / o.1)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        Pair(self.0.mul_add(a.0, b.0), self.1.mul_add(a.1, b.1))
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Pair(-self.0, -self.1)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Pair(Lanes::max(self.0, o.0), Lanes::max(self.1, o.1))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn gt_mask(self, o: Self) -> u32 {
+        self.0.gt_mask(o.0) | (self.1.gt_mask(o.1) << 1)
+    }
+    #[inline(always)]
+    fn ge_mask(self, o: Self) -> u32 {
+        self.0.ge_mask(o.0) | (self.1.ge_mask(o.1) << 1)
+    }
+    #[inline(always)]
+    fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+        let (s0, c0) = f64::quadrant(t.0, s.0, c.0);
+        let (s1, c1) = f64::quadrant(t.1, s.1, c.1);
+        (Pair(s0, s1), Pair(c0, c1))
+    }
+    #[inline(always)]
+    fn negate_odd(self, t: Self) -> Self {
+        Pair(self.0.negate_odd(t.0), self.1.negate_odd(t.1))
     }
 }
 
@@ -240,6 +326,16 @@ mod x86 {
                 )
             }
         }
+        #[inline(always)]
+        fn negate_odd(self, t: Self) -> Self {
+            unsafe {
+                let sign = _mm256_slli_epi64::<63>(_mm256_castpd_si256(t.0));
+                V4(_mm256_castsi256_pd(_mm256_xor_si256(
+                    _mm256_castpd_si256(self.0),
+                    sign,
+                )))
+            }
+        }
     }
 
     impl Lanes for V8 {
@@ -329,6 +425,16 @@ mod x86 {
                         c_sign,
                     ))),
                 )
+            }
+        }
+        #[inline(always)]
+        fn negate_odd(self, t: Self) -> Self {
+            unsafe {
+                let sign = _mm512_slli_epi64::<63>(_mm512_castpd_si512(t.0));
+                V8(_mm512_castsi512_pd(_mm512_xor_si512(
+                    _mm512_castpd_si512(self.0),
+                    sign,
+                )))
             }
         }
     }

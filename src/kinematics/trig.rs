@@ -125,28 +125,34 @@ pub(crate) fn sin_cos_fma_lanes<L: Lanes>(x: L) -> (L, L) {
 /// No alloc.
 #[inline(always)]
 pub fn cos_fma(x: f64) -> f64 {
-    let shift = 6_755_399_441_055_744.0;
-    let t = x.mul_add(core::f64::consts::FRAC_1_PI, shift);
-    let q = t - shift;
-    let nq = -q;
+    cos_fma_lanes(x)
+}
+
+/// [`cos_fma`] on every lane of `x`, the same bits per lane.
+#[inline(always)]
+pub(crate) fn cos_fma_lanes<L: Lanes>(x: L) -> L {
+    let k = L::splat;
+    let shift = k(6_755_399_441_055_744.0);
+    let t = x.mul_add(k(core::f64::consts::FRAC_1_PI), shift);
+    let nq = t.sub(shift).neg();
     // π in two parts, exact as in [`sin_cos_fma_lanes`] (both doubled)
-    let r = nq.mul_add(2.0 * P3, nq.mul_add(core::f64::consts::PI, x));
-    let z = r * r;
+    let r = nq.mul_add(k(2.0 * P3), nq.mul_add(k(core::f64::consts::PI), x));
+    let z = r.mul(r);
     // Estrin's scheme, not Horner's: a chain of 5 dependent operations
     // instead of 8, for two more multiplies; the batch loop that calls
     // this is bound by its chains' latency (5 % faster here)
-    let z2 = z * z;
-    let z4 = z2 * z2;
-    let p01 = z.mul_add(-0.499_999_999_999_999_7, 1.0);
-    let p23 = z.mul_add(-1.388_888_888_877_298_8e-3, 4.166_666_666_666_388e-2);
-    let p45 = z.mul_add(-2.755_731_639_101_142e-7, 2.480_158_727_741_477e-5);
+    let z2 = z.mul(z);
+    let z4 = z2.mul(z2);
+    let p01 = z.mul_add(k(-0.499_999_999_999_999_7), k(1.0));
+    let p23 = z.mul_add(k(-1.388_888_888_877_298_8e-3), k(4.166_666_666_666_388e-2));
+    let p45 = z.mul_add(k(-2.755_731_639_101_142e-7), k(2.480_158_727_741_477e-5));
     let p68 = z2.mul_add(
-        4.608_976_789_597_796e-14,
-        z.mul_add(-1.146_290_188_200_937_1e-11, 2.087_656_183_919_406e-9),
+        k(4.608_976_789_597_796e-14),
+        z.mul_add(k(-1.146_290_188_200_937_1e-11), k(2.087_656_183_919_406e-9)),
     );
     let c = z4.mul_add(z2.mul_add(p68, p45), z2.mul_add(p23, p01));
     // t = 1.5·2^52 + q: its lowest mantissa bit is q mod 2, the sign flip
-    f64::from_bits(c.to_bits() ^ (t.to_bits() << 63))
+    c.negate_odd(t)
 }
 
 /// atan2(y, x) ∈ [−π, π], within 2 ulp of `f64::atan2` (tested) and
@@ -426,5 +432,78 @@ mod tests {
         );
         assert_eq!(super::cos_fma(0.0), 1.0);
         assert!(super::cos_fma(f64::NAN).is_nan());
+    }
+
+    /// The sine/cosine and the cosine in every lane width (the lockstep
+    /// `Pair`, and 4 and 8 lanes where the CPU has them) give the scalar
+    /// bits, lane by lane, over arguments in every quadrant.
+    #[test]
+    fn lane_widths_give_the_scalar_bits() {
+        use crate::kinematics::lanes::{Lanes, Pair};
+        let xs: Vec<f64> = (0..4096)
+            .map(|i| (i as f64 - 2048.0) * 0.0123 + 1e-3)
+            .collect();
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        for w in xs.chunks_exact(2) {
+            let Pair(c0, c1) = super::cos_fma_lanes(Pair(w[0], w[1]));
+            assert!(same(c0, super::cos_fma(w[0])) && same(c1, super::cos_fma(w[1])));
+            let (Pair(s0, s1), Pair(k0, k1)) = super::sin_cos_fma_lanes(Pair(w[0], w[1]));
+            let ((t0, u0), (t1, u1)) = (super::sin_cos_fma(w[0]), super::sin_cos_fma(w[1]));
+            assert!(same(s0, t0) && same(k0, u0) && same(s1, t1) && same(k1, u1));
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn four(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
+                use crate::kinematics::lanes::V4;
+                // SAFETY: 4 values in each slice (chunks of 4).
+                unsafe {
+                    let v = V4::load(x.as_ptr(), 4);
+                    crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), 4);
+                    let (sv, kv) = crate::kinematics::trig::sin_cos_fma_lanes(v);
+                    sv.store(s.as_mut_ptr(), 4);
+                    kv.store(k.as_mut_ptr(), 4);
+                }
+            }
+            #[target_feature(enable = "avx512f")]
+            unsafe fn eight(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
+                use crate::kinematics::lanes::V8;
+                // SAFETY: 8 values in each slice (chunks of 8).
+                unsafe {
+                    let v = V8::load(x.as_ptr(), 8);
+                    crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), 8);
+                    let (sv, kv) = crate::kinematics::trig::sin_cos_fma_lanes(v);
+                    sv.store(s.as_mut_ptr(), 8);
+                    kv.store(k.as_mut_ptr(), 8);
+                }
+            }
+            // one width's kernel: (x, cos, sin, cos from sin_cos) per chunk
+            type Kernel<'a> = &'a dyn Fn(&[f64], &mut [f64], &mut [f64], &mut [f64]);
+            let check = |n: usize, f: Kernel| {
+                let (mut c, mut s, mut k) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+                for w in xs.chunks_exact(n) {
+                    f(w, &mut c[..n], &mut s[..n], &mut k[..n]);
+                    for i in 0..n {
+                        let (t, u) = super::sin_cos_fma(w[i]);
+                        assert!(same(c[i], super::cos_fma(w[i])), "{n} lanes, cos {}", w[i]);
+                        assert!(
+                            same(s[i], t) && same(k[i], u),
+                            "{n} lanes, sin_cos {}",
+                            w[i]
+                        );
+                    }
+                }
+            };
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the features were detected at run time.
+                check(4, &|x, c, s, k| unsafe { four(x, c, s, k) });
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the feature was detected at run time.
+                check(8, &|x, c, s, k| unsafe { eight(x, c, s, k) });
+            }
+        }
     }
 }
