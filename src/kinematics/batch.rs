@@ -81,6 +81,14 @@ pub(crate) fn huge_capacity(n: usize) -> Vec<f64> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LengthMismatch;
 
+impl core::fmt::Display for LengthMismatch {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("batch slices of unequal length")
+    }
+}
+
+impl std::error::Error for LengthMismatch {}
+
 impl<'a> BatchInput<'a> {
     fn len(&self) -> Result<usize, LengthMismatch> {
         let n = self.r_ref_m.len();
@@ -353,6 +361,25 @@ fn mu_chunk(
 
 /// μ for every sample into `mu_out` (NaN where r_ref is unreachable), on all
 /// cores. With γ_ref = ψ_EE = 0, which μ does not depend on.
+///
+/// ```
+/// use armangle::kinematics::batch::{batch_buffer, evaluate_mu, BatchInput};
+/// use armangle::kinematics::{sampling::uniform_parameter, RobotModel};
+///
+/// let robot = RobotModel::kuka_iiwa14_r820();
+/// let s = uniform_parameter(&robot, 100_000, 7); // eq. 63, seeded
+/// let mut mu = batch_buffer(s.len()); // zeros, on huge pages where Linux offers them
+/// let inp = BatchInput {
+///     r_ref_m: &s.r_ref_m,
+///     beta_ref_rad: &s.beta_ref_rad,
+///     gamma_ee_rad: &s.gamma_ee_rad,
+///     beta_ee_rad: &s.beta_ee_rad,
+///     lambda_rad: &s.lambda_rad,
+/// };
+/// evaluate_mu(&robot, inp, &mut mu)?;
+/// assert!(mu.iter().all(|m| (0.0..0.2).contains(m)));
+/// # Ok::<(), armangle::kinematics::batch::LengthMismatch>(())
+/// ```
 pub fn evaluate_mu(
     robot: &RobotModel,
     inp: BatchInput,
