@@ -453,29 +453,30 @@ mod tests {
         }
         #[cfg(target_arch = "x86_64")]
         {
+            /// One vector of L::N lanes from `x`: cos, then sin_cos.
+            ///
+            /// # Safety
+            /// The CPU has L's features; each slice holds L::N values.
+            #[inline(always)]
+            unsafe fn width<L: Lanes>(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
+                // SAFETY: the contract.
+                unsafe {
+                    let v = L::load(x.as_ptr(), L::N);
+                    crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), L::N);
+                    let (sv, kv) = crate::kinematics::trig::sin_cos_fma_lanes(v);
+                    sv.store(s.as_mut_ptr(), L::N);
+                    kv.store(k.as_mut_ptr(), L::N);
+                }
+            }
             #[target_feature(enable = "avx2,fma")]
             unsafe fn four(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
-                use crate::kinematics::lanes::V4;
-                // SAFETY: 4 values in each slice (chunks of 4).
-                unsafe {
-                    let v = V4::load(x.as_ptr(), 4);
-                    crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), 4);
-                    let (sv, kv) = crate::kinematics::trig::sin_cos_fma_lanes(v);
-                    sv.store(s.as_mut_ptr(), 4);
-                    kv.store(k.as_mut_ptr(), 4);
-                }
+                // SAFETY: the features are this function's; chunks of 4.
+                unsafe { width::<crate::kinematics::lanes::V4>(x, c, s, k) }
             }
             #[target_feature(enable = "avx512f")]
             unsafe fn eight(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
-                use crate::kinematics::lanes::V8;
-                // SAFETY: 8 values in each slice (chunks of 8).
-                unsafe {
-                    let v = V8::load(x.as_ptr(), 8);
-                    crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), 8);
-                    let (sv, kv) = crate::kinematics::trig::sin_cos_fma_lanes(v);
-                    sv.store(s.as_mut_ptr(), 8);
-                    kv.store(k.as_mut_ptr(), 8);
-                }
+                // SAFETY: the feature is this function's; chunks of 8.
+                unsafe { width::<crate::kinematics::lanes::V8>(x, c, s, k) }
             }
             // one width's kernel: (x, cos, sin, cos from sin_cos) per chunk
             type Kernel<'a> = &'a dyn Fn(&[f64], &mut [f64], &mut [f64], &mut [f64]);
