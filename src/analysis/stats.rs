@@ -78,8 +78,9 @@ pub fn sample_mu(
     seed: u64,
     progress: Progress,
 ) -> Vec<f64> {
-    let mut mu = crate::kinematics::batch::batch_buffer(n);
-    mu.fill(f64::NAN);
+    // NaN written once (not zeros, then NaN), on huge pages as the batch's
+    let mut mu = crate::kinematics::batch::huge_capacity(n);
+    mu.resize(n, f64::NAN);
     match strategy {
         Strategy::JointUniform => {
             let q = joint_uniform(n, seed);
