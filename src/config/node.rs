@@ -148,7 +148,7 @@ pub struct NodeParams {
     /// In the deadline spin, run the control step once on a shadow
     /// controller with the latest inputs (output discarded), so that the
     /// real step finds code and data in the caches; needs
-    /// `deadline_spin_us` > 0, at least the step's cold time (~20 µs here).
+    /// `deadline_spin_us` > 0, at least the step's cold time (about 20 µs).
     /// Costs one more step of CPU time per cycle. Read-only. Default false.
     pub cache_warm_up: bool,
     /// Rate of `~/arm_angle` and `~/manipulability` \[Hz\], (0, 1000].

@@ -246,11 +246,10 @@ pub struct RtOptions {
     /// Cache warm-up (needs `deadline_spin_ns` > 0): right after waking,
     /// before spinning to the deadline, run the step once on a shadow
     /// controller with the latest inputs, output discarded, so that the
-    /// real step finds its code and data in the caches and TLBs. Sleeping
-    /// leaves them cold on a VM (the host reuses the idle core): here it
-    /// cut the step from 14 to 9 µs p50. Costs one more step of CPU time
-    /// per cycle; a warm-up that ends after the deadline delays that cycle
-    /// (counted in [`TimingStats::warm_ups_late`]).
+    /// real step finds its code and data in the caches and TLBs, which
+    /// sleeping leaves cold on a VM (the host reuses the idle core). Costs
+    /// one more step of CPU time per cycle; a warm-up that ends after the
+    /// deadline delays that cycle (counted in [`TimingStats::warm_ups_late`]).
     pub cache_warm_up: bool,
     /// Fault injection (tests, `faults.sh`): `(cycle, ns)` makes that cycle
     /// busy-wait `ns` after its step, an overrun on purpose. `None` in
@@ -372,18 +371,15 @@ pub const HEAP_RESERVE_BYTES: usize = 16 << 20;
 /// - One arena, no mmap for large blocks, no trimming: every allocation
 ///   comes from the one brk heap, which only ever grows.
 /// - [`HEAP_RESERVE_BYTES`] of it are allocated, touched and freed here, so
-///   the heap starts that large (the node's peak heap in use was about
-///   11.8 MB, by heaptrack over a 12-minute soak). With `mlockall` it is all
-///   resident and locked from the start; afterwards the DDS threads
-///   allocate without page faults, the RSS stays flat unless the heap in
-///   use outgrows the reserve, and no munmap sends TLB-shootdown IPIs to
-///   the control thread's CPU.
+///   the heap starts that large (the node's peak heap in use is about
+///   12 MB). With `mlockall` it is all resident and locked from the start;
+///   afterwards the DDS threads allocate without page faults, the RSS
+///   stays flat unless the heap in use outgrows the reserve, and no munmap
+///   sends TLB-shootdown IPIs to the control thread's CPU.
 ///
-/// Before (two arenas, a fixed 128 KiB mmap threshold, glibc's trimming)
-/// the RSS rose by 1.2–2.1 MiB over 30-minute soaks although the heap in
-/// use did not grow (heaptrack: its minima over the RustDDS send buffers'
-/// cleaning cycle stayed level from minute 2 to 12): the heap's high-water
-/// mark crept up with the traffic, under `mlockall` page by page.
+/// Without this the RSS creeps up although the heap in use does not grow:
+/// the heap's high-water mark follows the peaks of the DDS traffic, under
+/// `mlockall` page by page.
 pub fn tune_malloc() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
@@ -752,10 +748,8 @@ pub struct WakeLatency {
 /// wake-up loop for `cycles` periods of `period_ns` with no work and
 /// records each wake-up's lateness (`wake − deadline`), as cyclictest does.
 /// It is the platform's state at the time, not a strict bound: on a VM a
-/// busy guest can be served better than this loop alone (measured here:
-/// node p99 77 µs under load, this loop 186–216 µs before and after on the
-/// idle machine). Blocks for about `cycles · period_ns`. Allocates (before
-/// the loop only).
+/// busy guest can be served better than this loop alone. Blocks for about
+/// `cycles · period_ns`. Allocates (before the loop only).
 pub fn measure_wake_latency(
     opts: RtOptions,
     period_ns: i64,

@@ -180,8 +180,7 @@ fn mu_stage1(
     // The two sine/cosine pairs, and below the two cosines, each as one
     // `Pair` in lockstep: the loop's constants outnumber the registers, so
     // each use is a reload, which two evaluations step by step share (one
-    // broadcast for two operations; 49 → 33 broadcasts and 243 → 234
-    // instructions per 4 samples, 8–9 % faster here).
+    // broadcast for two operations).
     let (Pair(sb, sbe), Pair(cb, cbe)) = super::trig::sin_cos_fma_lanes(Pair(beta_ref, beta_ee));
     // γ_EE and λ enter only through cos λ and cos(γ_EE − λ): two cosines
     // instead of two sine/cosine pairs and their angle-difference products.
@@ -273,12 +272,12 @@ fn mu_chunk_portable(
         &l[..n],
         &mut out[..n],
     );
-    // Two loops per block instead of one (7–12 % faster here, alternated):
-    // a sample's dependency chain (square root, coefficients, then the
-    // division and square root of μ) is long, and one loop of ~340
-    // instructions per 4 samples leaves the out-of-order window little room
-    // to overlap iterations; each of two shorter loops leaves it more. Three
-    // loops (the sines and cosines apart) were slower.
+    // Two loops per block instead of one: a sample's dependency chain
+    // (square root, coefficients, then the division and square root of μ)
+    // is long, and one loop of ~340 instructions per 4 samples leaves the
+    // out-of-order window little room to overlap iterations; each of two
+    // shorter loops leaves it more, while a third loop (the sines and
+    // cosines apart) costs more than it gains.
     let mut st = [[0.0f64; BLOCK]; 7];
     let mut b0 = 0;
     while b0 < n {

@@ -69,10 +69,9 @@ pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
 ///
 /// Just above it, a and c each carry an error of about ε/sin b (from entries
 /// rounded to ε), so a TCP computed from them can be off by ~ε/sin b · link
-/// (3 µm measured at sin q2 = 1.3e-12). A larger threshold (√ε was tried)
-/// instead breaks the agreement between IK's split and the closed-form
-/// admissible intervals there (a fuzz input put q1 0.025 rad past its limit
-/// at sin q2 = 4.8e-10), which matters more.
+/// (about 3 µm at sin q2 = 1.3e-12). A larger threshold such as √ε would
+/// break the agreement between IK's split and the closed-form admissible
+/// intervals there (a q1 past its limit), which matters more.
 pub const SINGULAR_SIN: f64 = 1e-12;
 
 /// `rot_z(a) · rot_y(b) · rot_z(c)` (eq. 23, active form).

@@ -140,7 +140,7 @@ pub(crate) fn cos_fma_lanes<L: Lanes>(x: L) -> L {
     let z = r.mul(r);
     // Estrin's scheme, not Horner's: a chain of 5 dependent operations
     // instead of 8, for two more multiplies; the batch loop that calls
-    // this is bound by its chains' latency (5 % faster here)
+    // this is bound by its chains' latency
     let z2 = z.mul(z);
     let z4 = z2.mul(z2);
     let p01 = z.mul_add(k(-0.499_999_999_999_999_7), k(1.0));
@@ -263,8 +263,8 @@ fn atan2_nonzero_impl<const FMA: bool>(y: f64, x: f64) -> f64 {
     a.copysign(y)
 }
 
-/// `if c { a } else { b }`, compiled without a branch (a bit-mask
-/// formulation was turned back into one). No alloc.
+/// `if c { a } else { b }`, compiled without a branch (the compiler turns
+/// a bit-mask formulation back into one). No alloc.
 #[inline(always)]
 fn select(c: bool, a: f64, b: f64) -> f64 {
     core::hint::select_unpredictable(c, a, b)
