@@ -1,5 +1,5 @@
-//! Benchmarks of issue #2, all in one run, with ratios to a baseline measured
-//! alongside:
+//! The kinematics benchmarks (docs/BENCHMARKS.md), all in one run, with
+//! ratios to a baseline measured alongside:
 //! 1. one control cycle of computation (projection + admissible intervals +
 //!    1° sweep + peak selection + refinement) over 1000 realistic poses;
 //! 2. the same sweep done the generic way (IK, then chained-transform FK +

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Measures the node's figures (README "Measured figures"): cycle compute time,
+# Measures the node's figures (docs/BENCHMARKS.md): cycle compute time,
 # period error, overruns (from the node's own histograms, via /diagnostics and
 # its exit log), pose-in -> command-out latency seen from rclpy, and the
 # node's CPU use at 1 kHz. Runs srs_sim + armangle_node in a private network
@@ -14,7 +14,7 @@
 # it), srs_sim and the probe on the other CPUs (taskset).
 # --rt-tuned is --isolate-cpu plus a 50 us deadline spin with the cache
 # warm-up step in it (deadline_spin_us:=50, cache_warm_up:=true): the
-# layout and settings of the README's tuned figures.
+# layout and settings of the tuned figures in docs/BENCHMARKS.md.
 #
 # Before and after the node runs, `armangle rt-latency` measures the
 # platform's baseline for the node's period error: the same real-time setup

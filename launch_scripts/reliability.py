@@ -619,9 +619,8 @@ def f_flood(st, probe):
             time.sleep(0.0005)
         return k
 
-    # Warm-up flood (buffers that a 10 kHz stream needs once: after a 2 s
-    # warm-up one run of the full suite still grew 1.4 MiB in the next 5 s,
-    # others 76-104 KiB), then the measured one.
+    # Warm-up flood (the buffers that a 10 kHz stream needs once, which a
+    # 2 s warm-up does not always fill), then the measured one.
     flood(5.0)
     rss_warm = rss_kib(st.node.pid)
     d0 = st.node_diag(fresh_after=time.monotonic())

@@ -419,8 +419,7 @@ fn golden_max(c: &NullSpaceCoeffs, mut a: f64, mut b: f64) -> (f64, f64) {
 /// cut by limits and on the full circle), the median error is at rounding
 /// level in μ and 1e-6 rad in λ, and 99 % are within 2e-6 in μ. (Sharp
 /// peaks near a singular wrist or shoulder make the tail; a bracket holding
-/// a second peak spoils a few references.) Two parabola steps, the earlier
-/// refinement, had a median error of 1.7e-11 in μ and 6.8e-6 rad in λ.
+/// a second peak spoils a few references.)
 #[test]
 fn interior_peaks_are_refined_to_the_local_maximum() {
     let grid = SweepGrid::one_degree();

@@ -1,5 +1,5 @@
-//! The degenerate cases of issue #2: each has a defined behaviour and never
-//! produces a NaN or an infinity.
+//! The degenerate cases of the kinematics: each has a defined behaviour and
+//! never produces a NaN or an infinity.
 
 use armangle::kinematics::admissible::admissible_set;
 use armangle::kinematics::reference::chain;

@@ -345,9 +345,8 @@ fn sim_loop(
         if now > deadline + MAX_CATCH_UP_NS {
             // Long stall (stopped, starved): re-anchor instead of a burst of
             // joint states, but let the arm's own time run on, without
-            // publishing. Freezing it instead left it, after a 0.3 s stall
-            // during an elbow swing, tens of degrees behind the commands it
-            // had already received (soak, 2026-12-16).
+            // publishing: a frozen arm would be left, after a stall during
+            // an elbow swing, far behind the commands it already received.
             let lost = (now - deadline) / period_ns;
             let max_steps = (MAX_STALL_CATCH_UP_S * rate_hz) as i64;
             for _ in 0..lost.clamp(0, max_steps) {

@@ -41,9 +41,9 @@ RATE_HZ = 20.0
 # The node's rate is judged by the header stamps of the arrays received (the
 # node's publish times): their median spacing. What reaches this probe is
 # judged only against gross loss: the writer is keep-last 1, so a newer array
-# supersedes one not yet acknowledged, and on a loaded 2-core machine
-# (measured: load average 13, 13-16 of 20 arrays/s received, stamp median
-# 50.0 ms) the rclpy probe lags behind.
+# supersedes one not yet acknowledged, and on a loaded 2-core machine (at a
+# load average of 13, 13-16 of 20 arrays/s arrive) the rclpy probe lags
+# behind.
 MIN_RECEIVED_FRACTION = 0.5
 # Header stamps of consecutive arrays: median period within this of 1/rate [s].
 STAMP_PERIOD_TOL_S = 0.003

@@ -13,10 +13,10 @@ import poses
 from rosprobe import BIN
 
 WINDOW_S = 10.0
-REQUIRED = 0.99  # of 1000 commands/s (issue #3)
-# This machine (a 2-vCPU Firecracker guest) is descheduled by its host a few
-# % of the time: a thread that only sleeps to 1 ms deadlines gets ~860-940
-# wake-ups/s here, and a spinning C loop sees gaps of up to ~100 ms. No
+REQUIRED = 0.99  # of 1000 commands/s
+# A small VM (such as a 2-vCPU Firecracker guest) is descheduled by its host
+# a few % of the time: a thread that only sleeps to 1 ms deadlines may get
+# ~860-940 wake-ups/s, and a spinning C loop sees gaps of up to ~100 ms. No
 # periodic thread can beat that. The node's real-time thread measures it:
 # period slots that passed while it was not running (woke late, or was
 # preempted while its cycle used less CPU time than a period) are
