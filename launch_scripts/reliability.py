@@ -627,8 +627,8 @@ def f_flood(st, probe):
     recv0 = d0.f("targets_received")
     # The bare 1 kHz sleeper (the node's wake-up loop and real-time setup,
     # no work) alongside: what the flooded platform leaves any periodic
-    # thread. One CI run on a loaded host lost 5.1 % of the node's cycles
-    # during the flood against a 5 % limit relative to the 2.5 s before.
+    # thread: on a loaded host the flood alone can cost the node about 5 %
+    # of its cycles, so the cycle rate is also judged against this.
     base = subprocess.Popen([str(rosprobe.BIN / "armangle"), "rt-latency", "--json", "--seconds", "5.0"],
                             stdout=subprocess.PIPE, text=True)
     t0 = time.monotonic()

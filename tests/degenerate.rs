@@ -192,10 +192,10 @@ fn empty_set_and_non_finite_input_are_errors_not_nans() {
 
 /// A grid point exactly on a shoulder (q2 = 0) or wrist (q6 = 0)
 /// singularity: there A1's ratio terms are 0/0 with a rounding-noise
-/// numerator, which a vanishing floor once turned into μ² ≈ 1e264, so the
-/// sweep chose the singular configuration as its global maximum. The
-/// global maximum must match the chained-transform Jacobian's maximum over
-/// a 0.05° grid (from below: that point itself now counts low).
+/// numerator, which a vanishing floor would turn into μ² ≈ 1e264, so that
+/// the sweep would choose the singular configuration as its global
+/// maximum. The global maximum must match the chained-transform Jacobian's
+/// maximum over a 0.05° grid (from below: that point itself counts low).
 #[test]
 fn a_grid_point_on_a_singularity_does_not_become_the_global_maximum() {
     use armangle::kinematics::reference::mu_reference;

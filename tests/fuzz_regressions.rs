@@ -118,8 +118,8 @@ fn fuzz_findings_stay_fixed() {
             .mu_at(l)
             .is_finite());
     }
-    // A huge margin overflowed an integer inside sin/cos (debug builds) and
-    // gave garbage limits: now simply nothing is admissible.
+    // A huge margin must not overflow an integer inside sin/cos (debug
+    // builds) or give garbage limits: nothing is admissible.
     let set = admissible_set(&robot, &p, Branch::STANDARD, 1e300);
     assert!(set.map_or(true, |s| s.is_empty()));
 }

@@ -604,9 +604,8 @@ impl Loop {
             let wake = self.wait_and_warm_up(deadline);
             let cpu0 = thread_cpu_ns();
             // The compute window starts after the CPU-clock read: that read
-            // is a real system call (no vDSO), 0.7 µs p50 / 3 µs p99 here
-            // right after the sleep, and it is instrumentation, not the
-            // cycle's work.
+            // is a real system call (no vDSO), slow right after the sleep,
+            // and it is instrumentation, not the cycle's work.
             let start = now_ns();
             let period_error_ns = wake - deadline;
             let tuning: TuningParams;

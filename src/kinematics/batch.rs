@@ -36,9 +36,8 @@ pub struct BatchInput<'a> {
 /// `always`); elsewhere, or for buffers under [`HUGE_MIN_BYTES`], an
 /// ordinary `vec![0.0; n]`. A batch streams each of its six arrays through
 /// memory once; with 4 KiB pages each array costs a TLB miss every 512
-/// samples, and in a virtual machine every miss is a two-level page walk:
-/// 17–20 % of a single-threaded 1e7-sample [`evaluate_mu`] on the machine
-/// of the benchmarks. The parameter samplers of [`super::sampling`]
+/// samples, and in a virtual machine every miss is a two-level page walk.
+/// The parameter samplers of [`super::sampling`]
 /// allocate this way. Allocates.
 pub fn batch_buffer(n: usize) -> Vec<f64> {
     let mut v = huge_capacity(n);

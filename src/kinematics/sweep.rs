@@ -599,7 +599,7 @@ unsafe fn sweep_isa<const ISA: u8>(
     // steps of successive parabolic interpolation instead (see
     // `refine_vertex`), further rounds run only while such a peak moves.
     // Each round is a latency-bound chain (sine/cosine, then μ²), so one
-    // round instead of two saves ~50 ns per pose.
+    // round instead of two saves a whole chain per pose.
     let sc = &mut out.scratch;
     let mut spi = false;
     for j in 0..nf {
@@ -777,8 +777,8 @@ unsafe fn scan_interval<const ISA: u8>(
     let step = grid.step_rad;
     if full {
         // Cyclic comparisons on the profile itself: the two ends with their
-        // wrapped neighbours, the rest in vector lanes (a scalar loop with a
-        // branch per sample cost ~700 ns over 360 samples). In increasing i.
+        // wrapped neighbours, the rest in vector lanes (a scalar loop would
+        // take a branch per sample). In increasing i.
         let p = &out.profile_mu_sq[..n];
         let mut hits = [0usize; MAX_PEAKS];
         let mut nh = 0;

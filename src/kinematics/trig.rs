@@ -82,7 +82,7 @@ pub(crate) fn sin_cos_fma_lanes<L: Lanes>(x: L) -> (L, L) {
     // Two parts suffice with fused operations: q·(π/2 in f64) is exact in
     // the FMA, and x − q·(π/2) is a multiple of 2^-53 below 1 in magnitude,
     // so exact too; P3 is the rest of π/2 (P1 + P2 is π/2 in f64). One
-    // dependent operation less than Cody–Waite's three (4 % off the batch).
+    // dependent operation less than Cody–Waite's three.
     let r = nq.mul_add(k(P3), nq.mul_add(k(core::f64::consts::FRAC_PI_2), x));
     let z = r.mul(r);
     // Estrin's scheme for both polynomials (degree 5 in z): the same five
