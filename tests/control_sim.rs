@@ -721,19 +721,13 @@ fn seeded_stress_has_no_violations() {
 
 /// A target that moves (0.2 m and ~30° in 1.5 s, smooth start and stop,
 /// like the rclpy tracking test's segments) while the elbow swings toward a
-/// new peak. Where no joint limit sweeps over the current arm angle and the
-/// IK reference stays within the joints' acceleration limits, the arm stays
-/// near the moving target: measured 0.2-10.3 mm and up to 4.8° (the joint
-/// filter plans in the reference's moving frame and hands back to its exact
+/// new peak. Asserted where no joint limit sweeps over the current arm
+/// angle and the IK reference stays within the joints' acceleration limits:
+/// the arm stays within 20 mm and 6° of the moving target (the joint filter
+/// plans in the reference's moving frame and hands back to its exact
 /// pass-through; the worst runs are those where a joint nears its
-/// acceleration limit and is planned in the fixed frame, which lags; before
-/// the moving frame, 1-22 mm and 3.1°).
-///
-/// Known deficiency, reported but not asserted: where a joint limit sweeps
-/// over the current λ (an interval end or a new gap running across it, often
-/// A1 next to the wrist-over-base singularity), λ is moved to the nearest
-/// admissible angle every cycle; when the edge runs faster than the joints
-/// may follow, the arm leaves the pose (26-390 mm here), within limits.
+/// acceleration limit). The runs where a limit sweeps over λ leave the pose
+/// further, within the limits: the README's Limitations state it.
 #[test]
 fn moving_target_while_the_elbow_swings_stays_on_the_target() {
     let robot = robot();

@@ -13,6 +13,8 @@
 //! Change them only together with their users.
 
 pub mod handoff;
+pub mod motion;
+pub mod path;
 pub mod rt_thread;
 pub mod selection;
 pub mod step;

@@ -13,10 +13,8 @@ from trajectories import PoseTrajectory, chain_fn
 
 # During motion (at ≤ 0.15 m/s and ≤ 0.5 rad/s): the flange stays this
 # close to the target of the same instant...
-# Known deficiency (closing note of session 1): while the elbow swings during
-# a motion the joint filter saturates and lags; measured under test load up to
-# 112 mm / 12° and ~155 ms (the rclpy probe itself lags up to ~220 ms). These
-# bounds catch gross failure only, until that is fixed; the final pose is
+# The node does not keep the tool on the path in motion (README,
+# Limitations): these bounds catch gross failure only; the final pose is
 # checked strictly below.
 MOTION_POS_TOL_M = 0.25
 MOTION_ROT_TOL_DEG = 25.0
