@@ -287,3 +287,77 @@ fn controller_step_is_allocation_free() {
         "Controller::step allocated {n} times in {cycles} cycles"
     );
 }
+
+/// The same for [`armangle::control::follow::PathFollower`]: a moving
+/// target streamed at 1 kHz and at 100 Hz, with a jump, an unreachable and a
+/// stale phase; warm-up outside the counted window.
+#[test]
+fn path_follower_step_is_allocation_free() {
+    use armangle::control::follow::PathFollower;
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let tuning = TuningParams::default();
+    let home = Joints::from([
+        0.0,
+        30f64.to_radians(),
+        0.0,
+        -60f64.to_radians(),
+        0.0,
+        60f64.to_radians(),
+        0.0,
+    ]);
+    let base = pose_of(&robot, &home);
+    let mut ctrl = PathFollower::new(&robot, SafetyParams::default());
+    let mut out = CycleOutput::default();
+    let dt_ns = 1_000_000i64;
+    let mut now = 0i64;
+    let mut run = |ctrl: &mut PathFollower, out: &mut CycleOutput, k: i64, now: i64| {
+        let tk = if (2000..3000).contains(&k) {
+            (k / 10 * 10) as f64 * 1e-3
+        } else {
+            k as f64 * 1e-3
+        };
+        let mut pose = base;
+        pose.translation.vector += Vector3::new(
+            0.05 * (tk * 2.0).sin(),
+            0.05 * (tk * 2.0).cos() - 0.05,
+            0.02 * tk.sin(),
+        );
+        pose.rotation =
+            UnitQuaternion::from_euler_angles(0.2 * tk.sin(), 0.0, 0.1 * tk) * pose.rotation;
+        let mut stamp = now;
+        match k {
+            1000..=1001 => pose.translation.vector.x += 0.15,
+            1500..=1600 => pose.translation = Translation3::new(2.0, 0.0, 0.5),
+            3500..=4000 => stamp = 3_500 * dt_ns,
+            _ => {}
+        }
+        let input = CycleInput {
+            now_ns: now,
+            target: (k > 0).then_some(TargetSample {
+                t_base_tcp: pose,
+                received_ns: stamp,
+                seq: k as u64,
+            }),
+            joints: Some(JointSample {
+                q_rad: out.command_rad.unwrap_or(home),
+                received_ns: now,
+                seq: k as u64,
+            }),
+        };
+        ctrl.step(&robot, &grid, &tuning, &input, out);
+    };
+    for k in 0..50 {
+        run(&mut ctrl, &mut out, k, now);
+        now += dt_ns;
+    }
+    assert_eq!(out.state, ControlState::Tracking);
+    let (n, ()) = count_allocs(|| {
+        for k in 50..6000 {
+            run(&mut ctrl, &mut out, k, now);
+            now += dt_ns;
+        }
+    });
+    assert_eq!(n, 0, "PathFollower::step allocated {n} times");
+    assert!(out.command_rad.is_some());
+}

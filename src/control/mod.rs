@@ -12,6 +12,7 @@
 //! `src/bin/armangle_node.rs`): the types in this file are the boundary.
 //! Change them only together with their users.
 
+pub mod follow;
 pub mod handoff;
 pub mod motion;
 pub mod path;
@@ -21,6 +22,7 @@ pub mod step;
 pub mod trajectory;
 
 use crate::kinematics::{AdmissibleSet, Branch, Joints, KinError};
+pub use motion::LimitKind;
 use nalgebra::Isometry3;
 
 /// A validated target pose (finite, unit quaternion, right frame — the ROS
@@ -153,6 +155,126 @@ impl ControlState {
     }
 }
 
+/// How the motion along the path went in a cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum TrackingMode {
+    /// On the target's schedule (or not moving).
+    #[default]
+    OnSchedule,
+    /// Slower along the path than the target: a joint limit sets the pace.
+    Slowed,
+    /// Stopped on the path although the target is ahead.
+    Blocked,
+}
+
+/// What limits the motion along the path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Limiter {
+    /// Nothing: the target's own speed.
+    #[default]
+    None,
+    /// A joint's limit (joint index 0..7 = A1..A7).
+    Joint(u8, LimitKind),
+    /// The path ahead leaves the reachable workspace (or a singularity
+    /// where IK fails).
+    Unreachable,
+}
+
+/// The tracking figures of a cycle. All distances are of the flange (the
+/// TCP) computed from the command by forward kinematics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackingStatus {
+    /// Mode.
+    pub mode: TrackingMode,
+    /// What sets the pace when slowed or blocked.
+    pub limiter: Limiter,
+    /// Position \[m\] and orientation \[rad\] error of the command against
+    /// the path point it is on (0 up to rounding, unless the safety net acted).
+    pub path_error_m: f64,
+    /// See `path_error_m`.
+    pub path_error_rad: f64,
+    /// Error against the newest accepted target \[m\], \[rad\].
+    pub target_error_m: f64,
+    /// See `target_error_m`.
+    pub target_error_rad: f64,
+    /// How far behind the target's schedule the command is \[s\].
+    pub lag_s: f64,
+    /// The path length still ahead to the newest target \[m\].
+    pub remaining_m: f64,
+    /// Speed along the path \[m/s\] (path length per second).
+    pub path_speed_m_s: f64,
+}
+
+impl Default for TrackingStatus {
+    fn default() -> Self {
+        TrackingStatus {
+            mode: TrackingMode::OnSchedule,
+            limiter: Limiter::None,
+            path_error_m: f64::NAN,
+            path_error_rad: f64::NAN,
+            target_error_m: f64::NAN,
+            target_error_rad: f64::NAN,
+            lag_s: f64::NAN,
+            remaining_m: f64::NAN,
+            path_speed_m_s: 0.0,
+        }
+    }
+}
+
+impl TrackingStatus {
+    /// Short text, e.g. `slowed: A1 velocity` or `blocked: A3 limit ahead`.
+    pub fn describe(&self) -> &'static str {
+        const SLOW_V: [&str; 7] = [
+            "slowed: A1 velocity",
+            "slowed: A2 velocity",
+            "slowed: A3 velocity",
+            "slowed: A4 velocity",
+            "slowed: A5 velocity",
+            "slowed: A6 velocity",
+            "slowed: A7 velocity",
+        ];
+        const SLOW_A: [&str; 7] = [
+            "slowed: A1 acceleration",
+            "slowed: A2 acceleration",
+            "slowed: A3 acceleration",
+            "slowed: A4 acceleration",
+            "slowed: A5 acceleration",
+            "slowed: A6 acceleration",
+            "slowed: A7 acceleration",
+        ];
+        const SLOW_P: [&str; 7] = [
+            "slowed: A1 limit ahead",
+            "slowed: A2 limit ahead",
+            "slowed: A3 limit ahead",
+            "slowed: A4 limit ahead",
+            "slowed: A5 limit ahead",
+            "slowed: A6 limit ahead",
+            "slowed: A7 limit ahead",
+        ];
+        const BLOCK_P: [&str; 7] = [
+            "blocked: A1 limit ahead",
+            "blocked: A2 limit ahead",
+            "blocked: A3 limit ahead",
+            "blocked: A4 limit ahead",
+            "blocked: A5 limit ahead",
+            "blocked: A6 limit ahead",
+            "blocked: A7 limit ahead",
+        ];
+        let pick = |t: &[&'static str; 7], j: u8| t.get(j as usize).copied().unwrap_or("slowed");
+        match (self.mode, self.limiter) {
+            (TrackingMode::OnSchedule, _) => "on schedule",
+            (TrackingMode::Slowed, Limiter::Joint(j, LimitKind::Velocity)) => pick(&SLOW_V, j),
+            (TrackingMode::Slowed, Limiter::Joint(j, LimitKind::Acceleration)) => pick(&SLOW_A, j),
+            (TrackingMode::Slowed, Limiter::Joint(j, LimitKind::Position)) => pick(&SLOW_P, j),
+            (TrackingMode::Slowed, Limiter::Unreachable) => "slowed: unreachable ahead",
+            (TrackingMode::Slowed, Limiter::None) => "slowed",
+            (TrackingMode::Blocked, Limiter::Joint(j, _)) => pick(&BLOCK_P, j),
+            (TrackingMode::Blocked, Limiter::Unreachable) => "blocked: unreachable ahead",
+            (TrackingMode::Blocked, Limiter::None) => "blocked",
+        }
+    }
+}
+
 /// What one cycle produced; `Copy`, fixed size (the profile is sent
 /// separately at a lower rate, see [`rt_thread`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -184,6 +306,9 @@ pub struct CycleOutput {
     pub switches: u64,
     /// `seq` of the target used.
     pub target_seq: u64,
+    /// Motion along the path ([`follow::PathFollower`]; the default from
+    /// [`step::Controller`]).
+    pub tracking: TrackingStatus,
 }
 
 impl Default for CycleOutput {
@@ -204,6 +329,7 @@ impl Default for CycleOutput {
             intervals: AdmissibleSet::default(),
             switches: 0,
             target_seq: 0,
+            tracking: TrackingStatus::default(),
         }
     }
 }

@@ -1,6 +1,5 @@
 //! Motion along the path and in the null space as one small linear problem
-//! per cycle: the step problem of a path-following controller, in which
-//! [`super::step::Controller`] does not use it yet.
+//! per cycle (the step problem of [`super::follow::PathFollower`]).
 //!
 //! The command is q = IK(x(s), λ) on the locked branch, so the tool is on
 //! the path by construction; the only freedoms are the step Δs along the
@@ -159,12 +158,53 @@ pub enum LimitKind {
 /// The limits of one joint for the next step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointStepLimits {
-    /// Position box |q| ≤ q_box \[rad\].
-    pub q_box_rad: f64,
+    /// Position range q_lo ≤ q ≤ q_hi \[rad\] (the limits less the margin,
+    /// and for the joints whose sign sets the branch, its singular edge).
+    pub q_lo_rad: f64,
+    /// See `q_lo_rad`.
+    pub q_hi_rad: f64,
     /// Velocity limit \[rad/s\].
     pub v_max_rad_s: f64,
     /// Acceleration limit [rad/s²].
     pub a_max_rad_s2: f64,
+    /// The deceleration [rad/s²] this joint can get without taking any
+    /// other joint past its acceleration limit (≤ `a_max_rad_s2`; see
+    /// [`braking_capability`]): its braking reserve assumes a share of it.
+    pub braking_rad_s2: f64,
+}
+
+/// How fast joint `i`'s step can shrink [rad/s²] when the step problem
+/// brakes it by moving only along the path or only in λ, the other joints
+/// following in proportion (`a`, `b`: the bands' ∂q/∂s and ∂q/∂λ): the
+/// better of the two, each limited by the joint whose acceleration limit it
+/// reaches first; braking along the path counts only for the share
+/// `path_share` of the joint's motion that comes from the path (slowing the
+/// path cannot brake what λ drives). No alloc.
+pub fn braking_capability(
+    i: usize,
+    a: &[f64; 7],
+    b: &[f64; 7],
+    a_max: &[f64; 7],
+    path_share: f64,
+) -> f64 {
+    let along = |g: &[f64; 7]| -> f64 {
+        let gi = g.get(i).copied().unwrap_or(0.0).abs();
+        if gi <= 1e-12 {
+            return 0.0;
+        }
+        let mut cap = f64::INFINITY;
+        for (gj, aj) in g.iter().zip(a_max) {
+            if gj.abs() > 1e-12 {
+                cap = cap.min(aj * gi / gj.abs());
+            }
+        }
+        cap
+    };
+    let own = a_max.get(i).copied().unwrap_or(0.0);
+    (path_share.clamp(0.0, 1.0) * along(a))
+        .max(along(b))
+        .min(own)
+        .max(0.05 * own)
 }
 
 /// Shares of the limits the plan may use: the rest absorbs the
@@ -205,10 +245,10 @@ pub fn step_interval(
 ) -> ((f64, LimitKind), (f64, LimitKind)) {
     let v = shares.velocity * lim.v_max_rad_s * dt_s;
     let a = shares.acceleration * lim.a_max_rad_s2 * dt_s * dt_s * accel_factor;
-    let brake = shares.braking * lim.a_max_rad_s2;
+    let brake = shares.braking * lim.braking_rad_s2.min(lim.a_max_rad_s2);
     // distance to the box; a start outside it may not move farther out
-    let up = (lim.q_box_rad - q).max(0.0);
-    let down = (lim.q_box_rad + q).max(0.0);
+    let up = (lim.q_hi_rad - q).max(0.0);
+    let down = (q - lim.q_lo_rad).max(0.0);
     let reserve = |dist: f64| dist.min(dt_s * (2.0 * brake * dist).sqrt());
     let mut hi = (v, LimitKind::Velocity);
     let mut lo = (-v, LimitKind::Velocity);
@@ -280,9 +320,10 @@ impl StepProblem {
 
     /// The step: the largest Δs ≤ `ds_want` that some Δλ allows (or the
     /// smallest allowed one, if that is larger), and with it the Δλ closest
-    /// to `dlambda_want`. `None` when no step fits (the acceleration bands
-    /// then need relaxing). No alloc.
-    pub fn solve(&self, ds_want_m: f64, dlambda_want_rad: f64) -> Option<Step> {
+    /// to `dlambda_want + kappa·Δs` (`kappa` \[rad/m\]: the λ motion that
+    /// goes with progress along the path). `None` when no step fits (the
+    /// acceleration bands then need relaxing). No alloc.
+    pub fn solve(&self, ds_want_m: f64, dlambda_want_rad: f64, kappa: f64) -> Option<Step> {
         let mut planes = [HalfPlane::default(); MAX_HALF_PLANES];
         let n = self.planes(&mut planes);
         let planes = planes.get(..n).unwrap_or(&[]);
@@ -309,8 +350,9 @@ impl StepProblem {
                 hi = hi.min(h);
             }
         }
+        let y_want = dlambda_want_rad + kappa * x;
         let y = if lo <= hi {
-            dlambda_want_rad.clamp(lo, hi)
+            y_want.clamp(lo, hi)
         } else if x == x_hi {
             y_at_hi
         } else {
@@ -455,13 +497,13 @@ mod tests {
             ds_max_m: 1.0,
             dlambda_rad: (-0.01, 0.01),
         };
-        let st = pr.solve(0.01, 0.0).unwrap();
+        let st = pr.solve(0.01, 0.0, 0.0).unwrap();
         assert!((st.ds_m - 0.0005).abs() < 1e-9, "{st:?}");
         // λ compensates joint 1: ds + dλ ≤ 0.0002
         assert!(st.ds_m + st.dlambda_rad <= 0.0002 + 1e-9);
         assert_eq!(pr.binding_joint(&st), Some(0));
         // slow enough: the wanted step, and λ as wanted where it fits
-        let st = pr.solve(0.0001, 0.00005).unwrap();
+        let st = pr.solve(0.0001, 0.00005, 0.0).unwrap();
         assert_eq!(st.ds_m, 0.0001);
         assert!((st.dlambda_rad - 0.00005).abs() < 1e-15);
     }
@@ -469,9 +511,11 @@ mod tests {
     #[test]
     fn braking_reserve_stops_before_the_box() {
         let lim = JointStepLimits {
-            q_box_rad: 1.0,
+            q_lo_rad: -1.0,
+            q_hi_rad: 1.0,
             v_max_rad_s: 2.0,
             a_max_rad_s2: 10.0,
+            braking_rad_s2: 10.0,
         };
         let sh = LimitShares::default();
         let dt = 0.001;

@@ -1,6 +1,6 @@
 //! The target's path: the stream of target poses as one continuous curve,
-//! for a controller that follows it at a rate of its own (time scaling);
-//! [`super::step::Controller`] does not use it yet.
+//! which [`super::follow::PathFollower`] follows at a rate of its own (time
+//! scaling).
 //!
 //! The geometry is parametrized by a path length s \[m\]: each segment's
 //! length is its chord, |Δp| + [`ROTATION_LENGTH_M_PER_RAD`]·|Δθ|, so pure
@@ -16,6 +16,7 @@
 //!
 //! Fixed capacity ([`PATH_CAPACITY`] samples), no alloc, no panics.
 
+use crate::kinematics::Joints;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// Most samples the path holds. Samples behind the controller's position are
@@ -40,6 +41,11 @@ pub struct PathSample {
     pub s_m: f64,
     /// Arrival time \[s\] on the caller's clock.
     pub t_s: f64,
+    /// The caller's annotation: the configuration there \[rad\] (NaN: none).
+    pub q_rad: Joints,
+    /// The caller's annotation: the highest speed along the path there
+    /// \[m/s\] (∞: no limit known).
+    pub speed_max_m_s: f64,
 }
 
 impl PathSample {
@@ -48,6 +54,8 @@ impl PathSample {
             t_base_tcp: Isometry3::identity(),
             s_m: 0.0,
             t_s: 0.0,
+            q_rad: Joints::repeat(f64::NAN),
+            speed_max_m_s: f64::INFINITY,
         }
     }
 }
@@ -127,6 +135,49 @@ impl PathBuffer {
         self.samples.get_mut((self.head + k) % PATH_CAPACITY)
     }
 
+    /// Sets the annotations of the k-th sample from the oldest.
+    pub fn annotate(&mut self, k: usize, q_rad: Option<Joints>, speed_max_m_s: Option<f64>) {
+        if k < self.len {
+            if let Some(x) = self.slot(k) {
+                if let Some(q) = q_rad {
+                    x.q_rad = q;
+                }
+                if let Some(v) = speed_max_m_s {
+                    x.speed_max_m_s = v;
+                }
+            }
+        }
+    }
+
+    /// The highest speed \[m/s\] at path length `s_m` from which every
+    /// sample ahead can still be passed at no more than its `speed_max_m_s`
+    /// and the end reached at rest, decelerating at `decel_m_s2` (a backward
+    /// pass over the samples ahead, as in time-optimal path
+    /// parameterization). O(samples ahead), no alloc.
+    pub fn speed_cap_m_s(&self, s_m: f64, decel_m_s2: f64) -> f64 {
+        if self.len < 2 || !(decel_m_s2 > 0.0) {
+            return 0.0;
+        }
+        let k = self.segment_of(s_m);
+        let next = (k + 1).min(self.len - 1);
+        let v = self.speed_cap_at_sample(next, decel_m_s2);
+        let d = (self.sample(next).s_m - s_m).max(0.0);
+        (v * v + 2.0 * decel_m_s2 * d).sqrt()
+    }
+
+    /// The cap \[m/s\] at sample k: its own limit and those ahead, the end at rest.
+    fn speed_cap_at_sample(&self, k: usize, decel_m_s2: f64) -> f64 {
+        let mut j = self.len.saturating_sub(1);
+        let mut v = 0.0f64;
+        while j > k {
+            let ds = (self.sample(j).s_m - self.sample(j - 1).s_m).max(0.0);
+            v = (v * v + 2.0 * decel_m_s2 * ds).sqrt();
+            j -= 1;
+            v = v.min(self.sample(j).speed_max_m_s);
+        }
+        v
+    }
+
     /// A path of one sample: the pose `t_base_tcp` at path length `s_m`, time `t_s`.
     pub fn reset(&mut self, t_base_tcp: &Isometry3<f64>, s_m: f64, t_s: f64) {
         self.head = 0;
@@ -137,6 +188,7 @@ impl PathBuffer {
                 t_base_tcp: *t_base_tcp,
                 s_m,
                 t_s,
+                ..PathSample::zero()
             };
         }
     }
@@ -175,6 +227,7 @@ impl PathBuffer {
             t_base_tcp: *t_base_tcp,
             s_m: last.s_m + ds,
             t_s,
+            ..PathSample::zero()
         };
         if self.len == PATH_CAPACITY {
             // Full of samples ahead: the newest is replaced (its segment
@@ -361,6 +414,7 @@ impl PathBuffer {
                     t_base_tcp: here,
                     s_m,
                     t_s: t_here,
+                    ..PathSample::zero()
                 };
             }
         }

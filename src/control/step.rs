@@ -12,7 +12,8 @@ use super::trajectory::{
     FilterStatus, JointFilter, JointState, LambdaFilter, LAMBDA_JERK_PER_ACCEL,
 };
 use super::{
-    ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TuningParams,
+    ControlState, CycleInput, CycleOutput, HoldReason, SafetyParams, TargetSample, TrackingStatus,
+    TuningParams,
 };
 use crate::kinematics::admissible::{admissible_set_into, JointFunctions, PositionLimits};
 use crate::kinematics::fk::{arm_angle_of_elbow, elbow_position_base_m, fk};
@@ -153,7 +154,7 @@ fn elbow_position_of(robot: &RobotModel, q: &Joints) -> Vector3<f64> {
 
 /// Replaces out-of-range tuning values with the defaults (the ROS side
 /// validates too; this keeps the core total).
-fn sanitize(t: &TuningParams) -> TuningParams {
+pub(crate) fn sanitize(t: &TuningParams) -> TuningParams {
     let d = TuningParams::default();
     let pos = |v: f64, d: f64| if v.is_finite() && v > 0.0 { v } else { d };
     TuningParams {
@@ -188,14 +189,14 @@ const RUNNING_CLOCK_MAX_STEP_PERIODS: i64 = 2;
 /// not run is no evidence that a sender died. A sender that is really gone
 /// is still detected after `timeout` of running time. No alloc.
 #[derive(Clone, Copy, Debug, Default)]
-struct RunningClock {
+pub(crate) struct RunningClock {
     running_ns: i64,
     last_now_ns: Option<i64>,
 }
 
 impl RunningClock {
     /// Advances to wall time `now_ns` and returns the running time \[ns\].
-    fn advance(&mut self, now_ns: i64, period_ns: i64) -> i64 {
+    pub(crate) fn advance(&mut self, now_ns: i64, period_ns: i64) -> i64 {
         if let Some(prev) = self.last_now_ns {
             let max_step = period_ns.saturating_mul(RUNNING_CLOCK_MAX_STEP_PERIODS);
             self.running_ns = self
@@ -210,7 +211,7 @@ impl RunningClock {
 /// Age of the latest sample of one input on the [`RunningClock`]: its wall
 /// age when the controller first saw it, plus the running time since.
 #[derive(Clone, Copy, Debug, Default)]
-struct SampleAge {
+pub(crate) struct SampleAge {
     seq: Option<u64>,
     /// Running-clock time \[ns\] at which the sample's age was zero.
     origin_ns: i64,
@@ -219,7 +220,13 @@ struct SampleAge {
 impl SampleAge {
     /// Age \[s\] of the sample (`seq`, `received_ns`) at wall time `now_ns`,
     /// running time `running_ns`; never negative.
-    fn age_s(&mut self, seq: u64, received_ns: i64, now_ns: i64, running_ns: i64) -> f64 {
+    pub(crate) fn age_s(
+        &mut self,
+        seq: u64,
+        received_ns: i64,
+        now_ns: i64,
+        running_ns: i64,
+    ) -> f64 {
         if self.seq != Some(seq) {
             self.seq = Some(seq);
             let wall_age_ns = now_ns.saturating_sub(received_ns).max(0);
@@ -232,10 +239,56 @@ impl SampleAge {
 /// Joints a real arm can report: finite, each within one turn beyond its
 /// limit. Anything else is a broken sensor or message; starting on it
 /// (the fuzzer's 6e85 rad) made the start-up command overflow.
-fn plausible_joints(robot: &RobotModel, q: &Joints) -> bool {
+pub(crate) fn plausible_joints(robot: &RobotModel, q: &Joints) -> bool {
     (0..7).all(|i| {
         q[i].is_finite() && q[i].abs() <= robot.limits.position_rad[i] + core::f64::consts::TAU
     })
+}
+
+/// Limits of λ̇ \[rad/s\], λ̈ [rad/s²] and λ⃛ [rad/s³] such that the joint
+/// motion of the swing alone stays within fractions of the joint limits:
+/// with q′, q″, q‴ the λ-derivatives of the joints along the self-motion
+/// (closed form, [`JointFunctions::lambda_derivatives`]),
+/// `|q′|λ̇ ≤ fv·v_max`, `|q′|λ̈ + |q″|λ̇² ≤ fa·a_max` and
+/// `|q′|λ⃛ + 3|q″|λ̇λ̈ + |q‴|λ̇³ ≤ fj·j_max`, each budget split between its
+/// terms. The filter's pass-through then follows the swing exactly, so the
+/// TCP stays on the pose. No alloc.
+pub(crate) fn swing_caps(
+    joint_fns: &JointFunctions,
+    lambda_rad: f64,
+    tuning: &TuningParams,
+    v_max_rad_s: &[f64; 7],
+    a_max_rad_s2: &[f64; 7],
+    j_max_rad_s3: &[f64; 7],
+) -> (f64, f64, f64) {
+    let mut rate = tuning.lambda_rate_max_rad_s;
+    let mut accel = tuning.lambda_accel_max_rad_s2;
+    let mut jerk = LAMBDA_JERK_PER_ACCEL * tuning.lambda_accel_max_rad_s2;
+    let [q1, q2, q3] = joint_fns.lambda_derivatives(lambda_rad);
+    let tiny = 1e-9;
+    for i in 0..7 {
+        let (d1, d2, d3) = (q1[i].abs(), q2[i].abs(), q3[i].abs());
+        let (v, a, j) = (
+            SWING_VELOCITY_FRACTION * v_max_rad_s[i],
+            SWING_ACCELERATION_FRACTION * a_max_rad_s2[i],
+            SWING_JERK_FRACTION * j_max_rad_s3[i],
+        );
+        if d1 > tiny {
+            rate = rate.min(v / d1);
+            accel = accel.min(0.5 * a / d1);
+            jerk = jerk.min(j / (3.0 * d1));
+        }
+        if d2 > tiny {
+            rate = rate.min((0.5 * a / d2).sqrt());
+        }
+        if d3 > tiny {
+            rate = rate.min((j / (3.0 * d3)).cbrt());
+        }
+        if d2 > tiny && rate > 0.0 {
+            accel = accel.min(j / (9.0 * d2 * rate));
+        }
+    }
+    (rate, accel, jerk)
 }
 
 impl Controller {
@@ -708,43 +761,16 @@ impl Controller {
         })
     }
 
-    /// Limits of λ̇ \[rad/s\], λ̈ [rad/s²] and λ⃛ [rad/s³] such that the joint
-    /// motion of the swing alone stays within fractions of the joint limits:
-    /// with q′, q″, q‴ the λ-derivatives of the joints along the self-motion
-    /// (closed form, [`JointFunctions::lambda_derivatives`]),
-    /// `|q′|λ̇ ≤ fv·v_max`, `|q′|λ̈ + |q″|λ̇² ≤ fa·a_max` and
-    /// `|q′|λ⃛ + 3|q″|λ̇λ̈ + |q‴|λ̇³ ≤ fj·j_max`, each budget split between its
-    /// terms. The filter's pass-through then follows the swing exactly, so the
-    /// TCP stays on the pose. No alloc.
+    /// [`swing_caps`] at λ for this cycle's joint functions.
     fn swing_caps(&self, lambda_rad: f64, tuning: &TuningParams) -> (f64, f64, f64) {
-        let mut rate = tuning.lambda_rate_max_rad_s;
-        let mut accel = tuning.lambda_accel_max_rad_s2;
-        let mut jerk = LAMBDA_JERK_PER_ACCEL * tuning.lambda_accel_max_rad_s2;
-        let [q1, q2, q3] = self.joint_fns.lambda_derivatives(lambda_rad);
-        let tiny = 1e-9;
-        for i in 0..7 {
-            let (d1, d2, d3) = (q1[i].abs(), q2[i].abs(), q3[i].abs());
-            let (v, a, j) = (
-                SWING_VELOCITY_FRACTION * self.v_max_rad_s[i],
-                SWING_ACCELERATION_FRACTION * self.a_max_rad_s2[i],
-                SWING_JERK_FRACTION * self.j_max_rad_s3[i],
-            );
-            if d1 > tiny {
-                rate = rate.min(v / d1);
-                accel = accel.min(0.5 * a / d1);
-                jerk = jerk.min(j / (3.0 * d1));
-            }
-            if d2 > tiny {
-                rate = rate.min((0.5 * a / d2).sqrt());
-            }
-            if d3 > tiny {
-                rate = rate.min((j / (3.0 * d3)).cbrt());
-            }
-            if d2 > tiny && rate > 0.0 {
-                accel = accel.min(j / (9.0 * d2 * rate));
-            }
-        }
-        (rate, accel, jerk)
+        swing_caps(
+            &self.joint_fns,
+            lambda_rad,
+            tuning,
+            &self.v_max_rad_s,
+            &self.a_max_rad_s2,
+            &self.j_max_rad_s3,
+        )
     }
 
     /// Last safety net on the filter output: finite, inside the margin box
@@ -839,6 +865,7 @@ impl Controller {
             intervals,
             switches: self.selector.switches(),
             target_seq: self.last_target_seq,
+            tracking: TrackingStatus::default(),
         };
     }
 }

@@ -729,6 +729,15 @@ impl LambdaFilter {
         self.otg.reset();
     }
 
+    /// Replaces the follower's rate \[rad/s\] and acceleration [rad/s²] by
+    /// the ones the arm angle really took (the step problem may have changed
+    /// the wanted step). No alloc.
+    pub fn set_rate(&mut self, v_rad_s: f64, a_rad_s2: f64) {
+        let ok = |x: f64| if x.is_finite() { x } else { 0.0 };
+        self.v_rad_s = ok(v_rad_s);
+        self.a_rad_s2 = ok(a_rad_s2);
+    }
+
     /// Rate \[rad/s\] after the last step.
     #[inline]
     pub fn rate_rad_s(&self) -> f64 {
