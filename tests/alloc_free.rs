@@ -311,7 +311,7 @@ fn path_follower_step_is_allocation_free() {
     let mut out = CycleOutput::default();
     let dt_ns = 1_000_000i64;
     let mut now = 0i64;
-    let mut run = |ctrl: &mut PathFollower, out: &mut CycleOutput, k: i64, now: i64| {
+    let run = |ctrl: &mut PathFollower, out: &mut CycleOutput, k: i64, now: i64| {
         let tk = if (2000..3000).contains(&k) {
             (k / 10 * 10) as f64 * 1e-3
         } else {

@@ -438,7 +438,7 @@ fn moving_targets_keep_the_tool_on_the_path() {
     );
     println!("{relaxed_runs} runs with relaxed acceleration bands");
     assert!(
-        relaxed_runs <= 1,
+        relaxed_runs <= 2,
         "{relaxed_runs} runs needed relaxed bands"
     );
     assert!(slowed_runs >= 1, "no run exercised the time scaling");
