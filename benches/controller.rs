@@ -219,6 +219,27 @@ fn main() {
     }
     times.sort_unstable();
 
+    // The path follower on the same targets and the same simulated arm.
+    let mut ftimes = Vec::with_capacity(targets.len());
+    for round in 0..2 {
+        ftimes.clear();
+        let mut ctrl =
+            armangle::control::follow::PathFollower::new(&robot, SafetyParams::default());
+        let mut arm = SimArm::new(&robot, SimConfig::default());
+        let mut out = CycleOutput::default();
+        for (k, t) in targets.iter().enumerate() {
+            let input = cycle_input(k, t, &mut arm);
+            let t0 = Instant::now();
+            ctrl.step(&robot, &grid, &tuning, black_box(&input), &mut out);
+            let dt = t0.elapsed().as_nanos() as u64;
+            if round == 1 {
+                ftimes.push(dt);
+            }
+            follow(&mut arm, &out);
+        }
+    }
+    ftimes.sort_unstable();
+
     // Paced: the same loop over the first PACED_CYCLES targets, but each step
     // starts at an absolute 1 ms deadline after sleeping, as in the node. The
     // difference to the hot loop is what sleeping costs the step (cold
@@ -297,6 +318,11 @@ fn main() {
         "Controller::step",
         &times,
         "(node goal: p99 ≤ 20 µs incl. wake-up)",
+    );
+    row(
+        "PathFollower::step",
+        &ftimes,
+        "(the same targets; goal p99 ≤ 10 µs)",
     );
     row(
         "paced at 1 ms",

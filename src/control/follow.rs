@@ -1027,7 +1027,8 @@ impl PathFollower {
         // the fastest speed from which a stop within `d` is possible in
         // whole cycles at `decel`
         let stop_speed = |d: f64| decel * ((dt * dt + 2.0 * d.max(0.0) / decel).sqrt() - dt);
-        let mut speed_cap = stop_speed(room).min(self.path.speed_cap_m_s(s, decel));
+        let v_limit = (speed_now + 2.0 * decel * dt).min(PATH_SPEED_MAX_M_S);
+        let mut speed_cap = stop_speed(room).min(self.path.speed_cap_m_s(s, decel, v_limit));
         // The joints' acceleration along the path's curvature: ṡ²·|∂a/∂s|.
         if let Some(a_prev) = self.a_prev.filter(|_| self.ds_prev_m > 1e-7) {
             let curv = (a_eff - a_prev) / self.ds_prev_m;

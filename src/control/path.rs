@@ -149,33 +149,44 @@ impl PathBuffer {
         }
     }
 
-    /// The highest speed \[m/s\] at path length `s_m` from which every
-    /// sample ahead can still be passed at no more than its `speed_max_m_s`
-    /// and the end reached at rest, decelerating at `decel_m_s2` (a backward
-    /// pass over the samples ahead, as in time-optimal path
-    /// parameterization). O(samples ahead), no alloc.
-    pub fn speed_cap_m_s(&self, s_m: f64, decel_m_s2: f64) -> f64 {
+    /// The highest speed \[m/s\], up to `v_limit_m_s`, at path length `s_m`
+    /// from which every sample ahead can still be passed at no more than its
+    /// `speed_max_m_s` and the end reached at rest, decelerating at
+    /// `decel_m_s2` (a backward pass over the samples ahead, as in
+    /// time-optimal path parameterization). Samples farther than
+    /// v_limit²/(2·decel) ahead cannot bring the cap below `v_limit_m_s`, so
+    /// the pass starts there. No alloc.
+    pub fn speed_cap_m_s(&self, s_m: f64, decel_m_s2: f64, v_limit_m_s: f64) -> f64 {
         if self.len < 2 || !(decel_m_s2 > 0.0) {
             return 0.0;
         }
-        let k = self.segment_of(s_m);
-        let next = (k + 1).min(self.len - 1);
-        let v = self.speed_cap_at_sample(next, decel_m_s2);
-        let d = (self.sample(next).s_m - s_m).max(0.0);
-        (v * v + 2.0 * decel_m_s2 * d).sqrt()
-    }
-
-    /// The cap \[m/s\] at sample k: its own limit and those ahead, the end at rest.
-    fn speed_cap_at_sample(&self, k: usize, decel_m_s2: f64) -> f64 {
-        let mut j = self.len.saturating_sub(1);
-        let mut v = 0.0f64;
-        while j > k {
+        let v_limit = v_limit_m_s.max(0.0);
+        let horizon = v_limit * v_limit / (2.0 * decel_m_s2);
+        let k0 = self.segment_of(s_m);
+        let last = self.len - 1;
+        // the pass starts at the first sample beyond the horizon (at
+        // v_limit), or at the end (at rest)
+        let (mut j, mut v) = if self.sample(last).s_m <= s_m + horizon {
+            (last, 0.0f64)
+        } else {
+            ((self.segment_of(s_m + horizon) + 1).min(last), v_limit)
+        };
+        while j > k0 + 1 {
             let ds = (self.sample(j).s_m - self.sample(j - 1).s_m).max(0.0);
             v = (v * v + 2.0 * decel_m_s2 * ds).sqrt();
             j -= 1;
             v = v.min(self.sample(j).speed_max_m_s);
         }
-        v
+        let next = (k0 + 1).min(last);
+        v = v.min(self.sample(next).speed_max_m_s);
+        let d = (self.sample(next).s_m - s_m).max(0.0);
+        let here = self.sample(k0);
+        let own = if here.s_m >= s_m {
+            here.speed_max_m_s
+        } else {
+            f64::INFINITY
+        };
+        (v * v + 2.0 * decel_m_s2 * d).sqrt().min(v_limit).min(own)
     }
 
     /// A path of one sample: the pose `t_base_tcp` at path length `s_m`, time `t_s`.
@@ -530,6 +541,35 @@ mod tests {
         p.push(&pose(1.0, 0.0, 0.0, 0.0), 1e4, s_now);
         assert!(p.len() <= 5, "{}", p.len());
         assert!(p.start_m() <= s_now);
+    }
+
+    #[test]
+    fn speed_cap_is_the_backward_pass() {
+        let mut p = PathBuffer::default();
+        for k in 0..100 {
+            p.push(&pose(k as f64 * 0.01, 0.0, 0.0, 0.0), k as f64, 0.0);
+        }
+        // a 0.05 m/s limit at sample 50 (s = 0.5 m); the end at s = 0.99 m
+        p.annotate(50, None, Some(0.05));
+        let d = 2.0;
+        let at = |s: f64| {
+            let via_limit = (0.05f64 * 0.05 + 2.0 * d * (0.5 - s)).sqrt();
+            let via_end = (2.0 * d * (0.99 - s)).sqrt();
+            if s <= 0.5 {
+                via_limit.min(via_end)
+            } else {
+                via_end
+            }
+        };
+        for s in [0.0, 0.123, 0.45, 0.5, 0.77, 0.98] {
+            let full = p.speed_cap_m_s(s, d, 1e9);
+            assert!((full - at(s)).abs() < 1e-12, "s = {s}: {full} vs {}", at(s));
+            // a limit shortens the pass without changing a cap below it
+            for lim in [0.01, 0.06, 0.3, 1.0, 5.0] {
+                let c = p.speed_cap_m_s(s, d, lim);
+                assert!((c - full.min(lim)).abs() < 1e-12, "s = {s}, limit {lim}: {c}");
+            }
+        }
     }
 
     #[test]
