@@ -567,7 +567,10 @@ mod tests {
             // a limit shortens the pass without changing a cap below it
             for lim in [0.01, 0.06, 0.3, 1.0, 5.0] {
                 let c = p.speed_cap_m_s(s, d, lim);
-                assert!((c - full.min(lim)).abs() < 1e-12, "s = {s}, limit {lim}: {c}");
+                assert!(
+                    (c - full.min(lim)).abs() < 1e-12,
+                    "s = {s}, limit {lim}: {c}"
+                );
             }
         }
     }
