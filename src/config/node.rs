@@ -505,6 +505,7 @@ impl SimParams {
         "noise_rad",
         "rate_hz",
         "seed",
+        "realtime_priority",
     ];
 
     /// Range checks; no file access.

@@ -642,6 +642,18 @@ impl<T: ParamSchema> ParameterServices<T> {
 mod tests {
     use super::*;
 
+    /// Every simulator parameter is read-only at run time (as the README
+    /// says), `realtime_priority` included.
+    #[test]
+    fn every_simulator_parameter_is_read_only() {
+        for (name, _, _) in SimParams::DOCS {
+            assert!(
+                SimParams::READ_ONLY.contains(name),
+                "srs_sim parameter {name} is settable at run time"
+            );
+        }
+    }
+
     fn id() -> NodeIdentity {
         RosArgs::default().identity("armangle_node").unwrap()
     }

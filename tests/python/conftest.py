@@ -188,17 +188,21 @@ def safety(request, probe):
     """Every command seen during the test was finite and within limits less
     margin; srs_sim counted no new violation during the test."""
     n0 = len(probe.violations)
+    bad0 = probe.bad_commands
     st = getattr(request.node.parent, "_armangle_stack", None) if request.node.parent else None
     if st is not None:
         st.mark_baseline()
     yield
     new = probe.violations[n0:]
-    assert not new, f"{len(new)} bad commands during the test, first: {new[:3]}"
+    # the list keeps the first 1000; the counter sees every bad command
+    nbad = probe.bad_commands - bad0
+    assert not new and nbad == 0, f"{max(len(new), nbad)} bad commands during the test, first: {new[:3]}"
     if st is not None and st.sim.alive():
         time.sleep(0.15)
         lv = probe.sim_violations.last()
         base = st.baseline_violations()
-        assert lv is None or lv[1] <= base, f"/srs_sim/limit_violations grew from {base} to {lv[1]} during the test"
+        assert lv is not None, "no /srs_sim/limit_violations count ever arrived"
+        assert lv[1] <= base, f"/srs_sim/limit_violations grew from {base} to {lv[1]} during the test"
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -235,10 +235,10 @@ def test_joint_states_missing_holds_then_recovers(probe, stack, base):
         assert d.values.get("hold_reason"), d.values
         t1 = time.monotonic()
         time.sleep(0.5)
-        # Whatever it publishes meanwhile is the held command.
-        cmds = np.array([c for _, c in probe.commands.since(t1)])
-        if len(cmds):
-            assert np.ptp(cmds, axis=0).max() <= 1e-9, "commands moved without joint states"
+        # No command while joint states are stale (README); the first 0.1 s
+        # after the diagnostic may still hold commands in flight.
+        cmds = [c for _, c in probe.commands.since(t1 + 0.1)]
+        assert not cmds, f"{len(cmds)} commands sent without joint states"
     finally:
         stack.sim.resume()
     t2 = time.monotonic()
