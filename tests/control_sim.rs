@@ -28,40 +28,8 @@ use std::f64::consts::PI;
 const DT_NS: i64 = 1_000_000;
 const DT_S: f64 = 1e-3;
 
-fn robot() -> RobotModel {
-    RobotModel::kuka_iiwa14_r820()
-}
-
-fn margin() -> f64 {
-    SafetyParams::default().limit_margin_rad
-}
-
-fn wrap(a: f64) -> f64 {
-    armangle::kinematics::rotation::wrap_angle(a)
-}
-
-/// Position \[m\] and orientation \[rad\] error of the TCP at q against `target`.
-fn pose_error(robot: &RobotModel, q: &Joints, target: &Isometry3<f64>) -> (f64, f64) {
-    let t = chain(robot, q).t_base_tcp;
-    let dp = (t.translation.vector - target.translation.vector).norm();
-    let da = t.rotation.angle_to(&target.rotation);
-    (dp, da)
-}
-
-/// A random configuration on the standard branch, ≥ 10° inside every limit
-/// and ≥ ~11° away from the shoulder, elbow and wrist singularities.
-fn random_standard_config(robot: &RobotModel, r: &mut ChaCha8Rng) -> Joints {
-    let lim = |i: usize| robot.limits.position_rad[i] - 10f64.to_radians();
-    Joints::from_fn(|i, _| match i {
-        1 | 5 => r.gen_range(0.2..lim(i)),
-        3 => -r.gen_range(0.3..lim(i)),
-        _ => r.gen_range(-lim(i)..lim(i)),
-    })
-}
-
-fn pose_of(robot: &RobotModel, q: &Joints) -> Isometry3<f64> {
-    fk(robot, q, 0.0).unwrap().t_base_tcp
-}
+mod common;
+use common::{margin, pose_error, pose_of, random_standard_config, robot, wrap};
 
 /// One closed loop: controller + simulated arm + injected clock.
 struct Loop {

@@ -23,9 +23,9 @@ use super::motion::{
     StepProblem,
 };
 use super::path::PathBuffer;
-use super::selection::{Candidate, PeakSelector};
+use super::selection::PeakSelector;
 use super::step::{
-    plausible_joints, sanitize, swing_caps, RunningClock, SampleAge, GOAL_END_BUFFER_RAD,
+    plausible_joints, sanitize, select_in_interval, swing_caps, RunningClock, SampleAge,
     RESYNC_MIN_GAP_NS, RESYNC_THRESHOLD_RAD,
 };
 use super::trajectory::LambdaFilter;
@@ -39,7 +39,7 @@ use crate::kinematics::rotation::wrap_angle;
 use crate::kinematics::sweep::sweep;
 use crate::kinematics::{
     ik, mu_from_joints, project_with_triangle, AdmissibleSet, Branch, Joints, NullSpaceCoeffs,
-    RobotModel, SweepGrid, SweepResult, TaskParams, MAX_PEAKS,
+    RobotModel, SweepGrid, SweepResult, TaskParams,
 };
 use nalgebra::{Isometry3, Matrix3};
 
@@ -1296,49 +1296,15 @@ impl PathFollower {
         };
         let lambda_in = iv.unwrap_into(lambda_now).unwrap_or(lambda_now);
 
-        // Candidates: the peaks of this interval only.
-        let mut cands = [Candidate {
-            lambda_rad: 0.0,
-            mu: 0.0,
-        }; MAX_PEAKS];
-        let mut n = 0;
-        for pk in self
-            .sweep
-            .peaks()
-            .iter()
-            .filter(|pk| pk.interval as usize == iv_index)
-        {
-            if let Some(c) = cands.get_mut(n) {
-                *c = Candidate {
-                    lambda_rad: pk.lambda_rad,
-                    mu: pk.mu,
-                };
-                n += 1;
-            }
-        }
-        let dwell_ns = (tuning.dwell_time_s * 1e9) as i64;
-        let sel = self.selector.update(
-            cands.get(..n).unwrap_or(&[]),
+        let (goal, mu_best) = select_in_interval(
+            &mut self.selector,
+            &self.sweep,
+            &coeffs,
+            (iv_index, &iv),
+            lambda_in,
             now_ns,
-            tuning.hysteresis_ratio,
-            dwell_ns,
+            tuning,
         );
-        let (goal_raw, mu_best) = match sel {
-            Some(s) => (s.goal.lambda_rad, s.best.mu),
-            None => (lambda_in, coeffs.mu_at(lambda_in)),
-        };
-        let goal = if iv.is_full_circle() {
-            lambda_in + wrap_angle(goal_raw - lambda_in)
-        } else {
-            // A little inside the interval: a peak at an end sits exactly on
-            // a joint limit less the margin, and the end moves with the pose.
-            let b = GOAL_END_BUFFER_RAD.min(0.5 * iv.width_rad());
-            // `clamp` panics on min > max, which rounding can give in an
-            // interval narrower than 2·b.
-            let lo = iv.lo_rad + b;
-            let hi = (iv.hi_rad - b).max(lo);
-            iv.unwrap_into(goal_raw).unwrap_or(goal_raw).clamp(lo, hi)
-        };
         // The goal in the unwrapped frame of the current λ.
         self.lambda_goal_rad = lambda_now + (goal - lambda_in);
         self.mu_best_reachable = mu_best;

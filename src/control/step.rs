@@ -291,6 +291,64 @@ pub(crate) fn swing_caps(
     (rate, accel, jerk)
 }
 
+/// The λ goal \[rad\] and the best μ of the admissible interval
+/// `(index, interval)` that holds `lambda_rad` (unwrapped into it): the
+/// interval's peaks of `sweep` as candidates of the hysteresis `selector`,
+/// the goal kept [`GOAL_END_BUFFER_RAD`] inside the interval's ends (a peak
+/// at an end sits exactly on a joint limit less the margin, and the end
+/// moves with the pose), in the unwrapped frame of `lambda_rad`. Without
+/// candidates, λ itself. No alloc.
+pub(crate) fn select_in_interval(
+    selector: &mut PeakSelector,
+    sweep: &SweepResult,
+    coeffs: &NullSpaceCoeffs,
+    (iv_index, iv): (usize, &crate::kinematics::admissible::ArmAngleInterval),
+    lambda_rad: f64,
+    now_ns: i64,
+    tuning: &TuningParams,
+) -> (f64, f64) {
+    let mut cands = [Candidate {
+        lambda_rad: 0.0,
+        mu: 0.0,
+    }; MAX_PEAKS];
+    let mut n = 0;
+    for pk in sweep
+        .peaks()
+        .iter()
+        .filter(|pk| pk.interval as usize == iv_index)
+    {
+        if let Some(c) = cands.get_mut(n) {
+            *c = Candidate {
+                lambda_rad: pk.lambda_rad,
+                mu: pk.mu,
+            };
+            n += 1;
+        }
+    }
+    let dwell_ns = (tuning.dwell_time_s * 1e9) as i64;
+    let sel = selector.update(
+        cands.get(..n).unwrap_or(&[]),
+        now_ns,
+        tuning.hysteresis_ratio,
+        dwell_ns,
+    );
+    let (goal_raw, mu_best) = match sel {
+        Some(s) => (s.goal.lambda_rad, s.best.mu),
+        None => (lambda_rad, coeffs.mu_at(lambda_rad)),
+    };
+    let goal = if iv.is_full_circle() {
+        lambda_rad + wrap_angle(goal_raw - lambda_rad)
+    } else {
+        let b = GOAL_END_BUFFER_RAD.min(0.5 * iv.width_rad());
+        // In an interval narrower than 2·b, lo + b can round above hi − b,
+        // and `clamp` panics on min > max (found by fuzzing).
+        let lo = iv.lo_rad + b;
+        let hi = (iv.hi_rad - b).max(lo);
+        iv.unwrap_into(goal_raw).unwrap_or(goal_raw).clamp(lo, hi)
+    };
+    (goal, mu_best)
+}
+
 impl Controller {
     /// A controller for `robot` with the given safety parameters (invalid
     /// values are replaced by the defaults). Allocates once (the filter);
@@ -671,50 +729,15 @@ impl Controller {
             .get(iv_index)
             .ok_or(HoldReason::NoAdmissibleArmAngle)?;
 
-        // Candidates: the peaks of this interval only.
-        let mut cands = [Candidate {
-            lambda_rad: 0.0,
-            mu: 0.0,
-        }; MAX_PEAKS];
-        let mut n = 0;
-        for pk in self
-            .sweep
-            .peaks()
-            .iter()
-            .filter(|pk| pk.interval as usize == iv_index)
-        {
-            if let Some(c) = cands.get_mut(n) {
-                *c = Candidate {
-                    lambda_rad: pk.lambda_rad,
-                    mu: pk.mu,
-                };
-                n += 1;
-            }
-        }
-        let dwell_ns = (tuning.dwell_time_s * 1e9) as i64;
-        let sel = self.selector.update(
-            cands.get(..n).unwrap_or(&[]),
+        let (lambda_goal, mu_best_reachable) = select_in_interval(
+            &mut self.selector,
+            &self.sweep,
+            &coeffs,
+            (iv_index, &iv),
+            lambda_now,
             now_ns,
-            tuning.hysteresis_ratio,
-            dwell_ns,
+            tuning,
         );
-        let (goal_raw, mu_best_reachable) = match sel {
-            Some(s) => (s.goal.lambda_rad, s.best.mu),
-            None => (lambda_now, coeffs.mu_at(lambda_now)),
-        };
-        let lambda_goal = if iv.is_full_circle() {
-            lambda_now + wrap_angle(goal_raw - lambda_now)
-        } else {
-            // Keep the goal a little inside the interval: a peak at an end
-            // sits exactly on a joint limit less the margin, and the end moves
-            // with the pose.
-            let b = GOAL_END_BUFFER_RAD.min(0.5 * iv.width_rad());
-            // In an interval narrower than 2·b, lo + b can round above
-            // hi − b, and `clamp` panics on min > max (found by fuzzing).
-            let lo = iv.lo_rad + b;
-            let hi = (iv.hi_rad - b).max(lo);
-            iv.unwrap_into(goal_raw).unwrap_or(goal_raw).clamp(lo, hi)
-        };
 
         let (rate_cap, accel_cap, jerk_cap) = self.swing_caps(lambda_now, tuning);
         let mut lambda_next =
