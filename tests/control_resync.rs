@@ -2,7 +2,7 @@
 //! re-locks onto the measured joints: the first command after the gap is
 //! where the arm is, not where the old command was.
 
-use armangle::control::step::Controller;
+use armangle::control::follow::PathFollower as Controller;
 use armangle::control::*;
 use armangle::kinematics::*;
 

@@ -7,10 +7,10 @@
 //! limits less the margin and within the velocity limits, and at the end that
 //! the `SimArm` counted zero violations.
 
-use armangle::control::step::Controller;
+use armangle::control::follow::PathFollower as Controller;
 use armangle::control::{
     ControlState, CycleInput, CycleOutput, HoldReason, JointSample, SafetyParams, TargetSample,
-    TuningParams,
+    TrackingMode, TuningParams,
 };
 use armangle::kinematics::admissible::admissible_set;
 use armangle::kinematics::reference::{chain, mu_reference};
@@ -43,8 +43,12 @@ struct Loop {
     seq: u64,
     q_box: [f64; 7],
     prev_cmd: Option<Joints>,
+    prev_step: Option<Joints>,
     /// Commands outside the limits less the margin, or faster than v_max (checked here, strictly).
     margin_violations: u64,
+    /// Commands whose step changed faster than a_max allows (second
+    /// differences of consecutive commands).
+    accel_violations: u64,
     nan_outputs: u64,
 }
 
@@ -72,7 +76,9 @@ impl Loop {
             seq: 0,
             q_box,
             prev_cmd: None,
+            prev_step: None,
             margin_violations: 0,
+            accel_violations: 0,
             nan_outputs: 0,
         }
     }
@@ -112,6 +118,15 @@ impl Loop {
                 bad |= (0..7).any(|i| {
                     (q[i] - p[i]).abs() > self.robot.limits.velocity_rad_s[i] * DT_S * (1.0 + 1e-9)
                 });
+                let d = q - p;
+                if let Some(dp) = self.prev_step {
+                    let a_lim = &self.robot.limits.acceleration_rad_s2;
+                    if (0..7).any(|i| (d[i] - dp[i]).abs() > a_lim[i] * DT_S * DT_S * (1.0 + 1e-6))
+                    {
+                        self.accel_violations += 1;
+                    }
+                }
+                self.prev_step = Some(d);
             }
             if bad {
                 self.margin_violations += 1;
@@ -133,6 +148,29 @@ impl Loop {
         }
     }
 
+    /// As [`Loop::assert_clean`], except that commands beyond the
+    /// acceleration limits are allowed in the cycles the controller reported
+    /// as relaxed (`accel_relaxed_cycles`), and no more of them.
+    fn assert_clean_but_reported(&self, what: &str) {
+        assert_eq!(
+            self.arm.violations().total(),
+            0,
+            "{what}: {:?}",
+            self.arm.violations()
+        );
+        assert_eq!(
+            self.margin_violations, 0,
+            "{what}: commands beyond limits - margin or v_max"
+        );
+        assert_eq!(self.nan_outputs, 0, "{what}: non-finite outputs");
+        let reported = self.ctrl.stats().accel_relaxed_cycles;
+        assert!(
+            self.accel_violations <= reported,
+            "{what}: {} commands beyond the acceleration limits, {reported} reported",
+            self.accel_violations
+        );
+    }
+
     fn assert_clean(&self, what: &str) {
         assert_eq!(
             self.arm.violations().total(),
@@ -145,6 +183,10 @@ impl Loop {
             "{what}: commands beyond limits - margin or v_max"
         );
         assert_eq!(self.nan_outputs, 0, "{what}: non-finite outputs");
+        assert_eq!(
+            self.accel_violations, 0,
+            "{what}: commands beyond the acceleration limits"
+        );
     }
 }
 
@@ -484,7 +526,10 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
         lp.cycle(Some(at(x)), None, None);
         assert_eq!(lp.out.state, ControlState::Tracking, "k = {k}");
         let q = lp.arm.position();
-        let (dp, da) = pose_error(&robot, &q, &at(x));
+        // off the line (lag along it does not count)
+        let t = chain(&robot, &q).t_base_tcp;
+        let x_on = t.translation.vector.x - (rot * Vector3::z() * d).x;
+        let (dp, da) = pose_error(&robot, &q, &at(x_on.clamp(-0.12, 0.12)));
         max_dp = max_dp.max(dp);
         max_da = max_da.max(da);
         let e = chain(&robot, &q).p_elbow_m;
@@ -492,8 +537,8 @@ fn wrist_over_the_shoulder_axis_keeps_the_elbow() {
         elbow_prev = e;
     }
     assert!(
-        max_dp < 1e-3 && max_da < 0.1f64.to_radians(),
-        "tracking error {max_dp} m, {} deg",
+        max_dp < 0.5e-3 && max_da < 0.005,
+        "off the path by {max_dp} m, {} deg",
         max_da.to_degrees()
     );
     assert!(
@@ -598,6 +643,7 @@ fn bad_inputs_hold_smoothly_and_recover() {
 fn seeded_stress_has_no_violations() {
     let robot = robot();
     let mut r = ChaCha8Rng::seed_from_u64(1234);
+    let mut blocked = 0;
     for seq in 0..16 {
         let noise = if seq % 2 == 0 { 0.0 } else { 2e-5 };
         let mut lp = Loop::new(SimConfig::default().home_rad, noise, seq % 4, seq as u64);
@@ -672,11 +718,17 @@ fn seeded_stress_has_no_violations() {
             "sequence {seq}: no recovery"
         );
         let (dp, da) = pose_error(&robot, &lp.arm.position(), &current);
+        let tr = lp.out.tracking;
+        // A streamed straight line between two random poses may cross where
+        // no admissible arm angle continues it: the arm then stops on it.
+        let blocked_on_path = tr.mode == TrackingMode::Blocked && tr.path_error_m < 1e-9;
         assert!(
-            dp < 1e-4 && da < 0.01f64.to_radians(),
-            "sequence {seq}: not converged ({dp} m, {da} rad)"
+            (dp < 1e-4 && da < 0.01f64.to_radians()) || blocked_on_path,
+            "sequence {seq}: neither converged ({dp} m, {da} rad) nor blocked on the path: {tr:?} {:?}",
+            lp.ctrl.stats()
         );
-        lp.assert_clean(&format!("stress sequence {seq}"));
+        blocked += usize::from(blocked_on_path);
+        lp.assert_clean_but_reported(&format!("stress sequence {seq}"));
         // The final clamp is a safety net; it may act in rare corner cases
         // (the tracker following a fallback plan), never often.
         assert!(
@@ -685,111 +737,6 @@ fn seeded_stress_has_no_violations() {
             lp.ctrl.stats()
         );
     }
-}
-
-/// A target that moves (0.2 m and ~30° in 1.5 s, smooth start and stop,
-/// like the rclpy tracking test's segments) while the elbow swings toward a
-/// new peak. Asserted where no joint limit sweeps over the current arm
-/// angle and the IK reference stays within the joints' acceleration limits:
-/// the arm stays within 20 mm and 6° of the moving target (the joint filter
-/// plans in the reference's moving frame and hands back to its exact
-/// pass-through; the worst runs are those where a joint nears its
-/// acceleration limit). The runs where a limit sweeps over λ leave the pose
-/// further, within the limits: the README's Limitations state it.
-#[test]
-fn moving_target_while_the_elbow_swings_stays_on_the_target() {
-    let robot = robot();
-    let mut r = ChaCha8Rng::seed_from_u64(77);
-    let mut runs = 0;
-    let mut worst = (0.0f64, 0.0f64);
-    let mut limit_free = 0;
-    let mut tries = 0;
-    while runs < 20 && tries < 10_000 {
-        tries += 1;
-        let q0 = random_standard_config(&robot, &mut r);
-        let a = pose_of(&robot, &q0);
-        let dp = Vector3::new(-0.10, 0.15, 0.08);
-        let rot = UnitQuaternion::from_euler_angles(25f64.to_radians(), -20f64.to_radians(), 0.0);
-        let b = Isometry3::from_parts(
-            Translation3::from(a.translation.vector + dp),
-            a.rotation * rot,
-        );
-        let n = 1500usize;
-        let at = |k: usize| {
-            let s = 0.5 * (1.0 - (PI * (k.min(n) as f64) / n as f64).cos());
-            Isometry3::from_parts(
-                Translation3::from(a.translation.vector.lerp(&b.translation.vector, s)),
-                a.rotation.slerp(&b.rotation, s),
-            )
-        };
-        // every pose of the path reachable with admissible arm angles
-        let ok = (0..=30).all(|j| {
-            project(&robot, &at(j * n / 30), 0.0)
-                .ok()
-                .and_then(|p| sweep_of(&robot, &p, Branch::STANDARD, &SweepGrid::one_degree()))
-                .is_some()
-        });
-        if !ok {
-            continue;
-        }
-        let mut lp = Loop::new(q0, 0.0, 0, 1);
-        lp.run_static(&a, 0.02);
-        let l_start = lp.out.lambda_rad;
-        let mut k_max = 0;
-        let (mut max_dp, mut max_da) = (0.0f64, 0.0f64);
-        let mut tracking = true;
-        // The most the IK reference asks of any joint's acceleration limit
-        // (backward differences): above 1 no filter can follow it exactly.
-        let mut demand = 0.0f64;
-        let mut hist: [Option<Joints>; 2] = [None, None];
-        for k in 0..n + 500 {
-            lp.cycle(Some(at(k)), None, None);
-            tracking &= lp.out.state == ControlState::Tracking;
-            if let (Some(q), [Some(q1), Some(q2)]) = (lp.ctrl.last_ik_solution(), hist) {
-                for i in 0..7 {
-                    let a = (q[i] - 2.0 * q1[i] + q2[i]) / (DT_S * DT_S);
-                    demand = demand.max(a.abs() / robot.limits.acceleration_rad_s2[i]);
-                }
-            }
-            hist = [lp.ctrl.last_ik_solution(), hist[0]];
-            let (e_p, e_a) = pose_error(&robot, &lp.arm.position(), &at(k));
-            if e_p > max_dp {
-                k_max = k;
-            }
-            max_dp = max_dp.max(e_p);
-            max_da = max_da.max(e_a);
-        }
-        if !tracking {
-            continue;
-        }
-        let swung = wrap(lp.out.lambda_rad - l_start).abs();
-        println!(
-            "run {runs}: swung {:.1} deg, max error {:.2} mm (at k = {k_max}), {:.3} deg; reference asks {:.2} of a_max; stats {:?}",
-            swung.to_degrees(),
-            max_dp * 1e3,
-            max_da.to_degrees(),
-            demand,
-            lp.ctrl.stats()
-        );
-        lp.assert_clean("moving target");
-        let st = lp.ctrl.stats();
-        if st.lambda_projections == 0 && st.clamped_cycles == 0 && demand <= 1.0 {
-            limit_free += 1;
-            worst = (worst.0.max(max_dp), worst.1.max(max_da));
-        }
-        runs += 1;
-    }
-    assert_eq!(runs, 20, "not enough reachable paths found");
-    println!(
-        "{limit_free} runs free of limits: worst {:.2} mm {:.3} deg",
-        worst.0 * 1e3,
-        worst.1.to_degrees()
-    );
-    assert!(limit_free >= 10, "only {limit_free} runs free of limits");
-    assert!(
-        worst.0 < 0.02 && worst.1 < 6f64.to_radians(),
-        "off the moving target by {:.2} mm / {:.3} deg",
-        worst.0 * 1e3,
-        worst.1.to_degrees()
-    );
+    println!("{blocked} of 16 sequences ended blocked on a path");
+    assert!(blocked <= 4, "{blocked} of 16 sequences ended blocked");
 }

@@ -101,6 +101,7 @@ struct Outputs {
     diagnostics: Publisher<DiagnosticArray>,
     arm_angle: Publisher<Float64>,
     manipulability: Publisher<Float64>,
+    tracking_error: Publisher<Float64MultiArray>,
     profile: Publisher<Float64MultiArray>,
     markers: Publisher<MarkerArray>,
 }
@@ -229,11 +230,13 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (diagnostics, n_diag) = ros::publisher::<DiagnosticArray>(&mut node, &id, &t.diagnostics)?;
     let (arm_angle, n_arm) = ros::publisher::<Float64>(&mut node, &id, &t.arm_angle)?;
     let (manipulability, n_mu) = ros::publisher::<Float64>(&mut node, &id, &t.manipulability)?;
+    let (tracking_error, n_track) =
+        ros::publisher::<Float64MultiArray>(&mut node, &id, &t.tracking_error)?;
     let (profile, n_prof) =
         ros::publisher::<Float64MultiArray>(&mut node, &id, &t.null_space_profile)?;
     let (markers, n_markers) = ros::publisher::<MarkerArray>(&mut node, &id, &t.markers)?;
     info!(
-        "sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_prof}, {n_markers}"
+        "sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_track}, {n_prof}, {n_markers}"
     );
 
     let rt_tokio = tokio::runtime::Builder::new_multi_thread()
@@ -289,6 +292,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         diagnostics,
         arm_angle,
         manipulability,
+        tracking_error,
         profile,
         markers,
     };
@@ -662,6 +666,11 @@ fn io_loop(
             if rec.output.mu.is_finite() {
                 let _ = out.manipulability.publish(convert::float64(rec.output.mu));
             }
+            if rec.output.command_rad.is_some() {
+                let _ = out
+                    .tracking_error
+                    .publish(convert::tracking_multi_array(&rec.output.tracking));
+            }
         }
         if now >= next_prof {
             if let Some(m) = profile_pending.take() {
@@ -693,11 +702,23 @@ fn io_loop(
                     "control thread stalled: no cycle for 200 ms".to_string(),
                 )
             } else {
-                let level = match o.state {
-                    ControlState::Tracking => DiagnosticStatus::OK,
+                use armangle::control::TrackingMode;
+                let acted = timing.accel_relaxed_cycles > 0 || timing.clamped_cycles > 0;
+                let level = match (o.state, o.tracking.mode) {
+                    (
+                        ControlState::Tracking,
+                        TrackingMode::OnSchedule | TrackingMode::Repositioning,
+                    ) if !acted => DiagnosticStatus::OK,
                     _ => DiagnosticStatus::WARN,
                 };
-                (level, o.state.describe().to_string())
+                let text = match (o.state, o.tracking.mode) {
+                    (
+                        ControlState::Tracking,
+                        TrackingMode::Slowed | TrackingMode::Blocked | TrackingMode::Repositioning,
+                    ) => o.tracking.describe().to_string(),
+                    _ => o.state.describe().to_string(),
+                };
+                (level, text)
             };
             let us = |ns: i64| format!("{:.1}", ns as f64 / 1000.0);
             let values = vec![
@@ -712,6 +733,22 @@ fn io_loop(
                 ("branch", o.branch.label().to_string()),
                 ("intervals_deg", convert::intervals_text(&o.intervals)),
                 ("switches", o.switches.to_string()),
+                ("tracking", o.tracking.describe().to_string()),
+                (
+                    "path_error_mm",
+                    format!("{:.4}", o.tracking.path_error_m * 1e3),
+                ),
+                ("path_error_deg", deg(o.tracking.path_error_rad)),
+                (
+                    "target_error_mm",
+                    format!("{:.3}", o.tracking.target_error_m * 1e3),
+                ),
+                ("path_lag_s", format!("{:.3}", o.tracking.lag_s)),
+                (
+                    "accel_relaxed_cycles",
+                    timing.accel_relaxed_cycles.to_string(),
+                ),
+                ("safety_net_cycles", timing.clamped_cycles.to_string()),
                 ("cycle_compute_us_p50", us(timing.compute.p50_ns)),
                 ("cycle_compute_us_p99", us(timing.compute.p99_ns)),
                 ("cycle_compute_us_max", us(timing.compute.max_ns)),

@@ -79,6 +79,9 @@ pub struct NodeTopics {
     pub arm_angle: TopicConfig,
     /// Pub: μ (`std_msgs/Float64`).
     pub manipulability: TopicConfig,
+    /// Pub: the tracking figures (`std_msgs/Float64MultiArray`, see
+    /// `ros::convert::tracking_multi_array`).
+    pub tracking_error: TopicConfig,
     /// Pub: μ on the λ grid (`std_msgs/Float64MultiArray`).
     pub null_space_profile: TopicConfig,
     /// Pub: the null space for RViz (`visualization_msgs/MarkerArray`).
@@ -219,6 +222,7 @@ impl TopicsConfig {
             ("armangle_node.diagnostics", &n.diagnostics),
             ("armangle_node.arm_angle", &n.arm_angle),
             ("armangle_node.manipulability", &n.manipulability),
+            ("armangle_node.tracking_error", &n.tracking_error),
             ("armangle_node.null_space_profile", &n.null_space_profile),
             ("armangle_node.markers", &n.markers),
             (

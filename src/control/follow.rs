@@ -22,7 +22,8 @@ use super::motion::{
     braking_capability, step_interval, JointBand, JointStepLimits, LimitKind, LimitShares, Step,
     StepProblem,
 };
-use super::path::PathBuffer;
+use super::path::{chord_length_m, PathBuffer, MIN_SEGMENT_M};
+use super::reposition::JointMove;
 use super::selection::PeakSelector;
 use super::step::{
     plausible_joints, sanitize, select_in_interval, swing_caps, RunningClock, SampleAge,
@@ -53,6 +54,32 @@ const PLAN_POSITION_MARGIN_RAD: f64 = 1e-6;
 /// Highest speed along the path \[m/s of path length\] (a jump in the target
 /// is followed as a straight path at no more than this).
 pub const PATH_SPEED_MAX_M_S: f64 = 1.0;
+
+/// A target sample farther from the one before (path length, \[m\]) than
+/// this speed \[m/s\] times the time between them plus [`JUMP_MIN_M`] is a
+/// jump: a new goal with no path to it, reached by a joint-space move
+/// ([`super::reposition`]).
+pub const JUMP_SPEED_M_S: f64 = 2.0;
+
+/// See [`JUMP_SPEED_M_S`] \[m\].
+pub const JUMP_MIN_M: f64 = 0.002;
+
+/// Samples further apart in time than this \[s\] are not one stream: the
+/// later one is a jump unless it is within [`JUMP_MIN_M`] of the earlier.
+pub const STREAM_GAP_MAX_S: f64 = 0.25;
+
+/// A target sample closer than this \[m of path length\] to the path's
+/// newest one is held back: sample-to-sample noise below it does not
+/// become part of the path.
+pub const PATH_DEADBAND_M: f64 = 1e-3;
+
+/// A held-back sample joins the path once the stream has stayed within
+/// [`PATH_DEADBAND_M`] of the path's end this long \[s\] (so a target that
+/// stops is reached exactly).
+pub const SETTLE_S: f64 = 0.05;
+
+/// Largest joint step \[rad\] of a command that counts as at rest.
+const REST_STEP_RAD: f64 = 1e-7;
 
 /// Time \[s\] in which a lag behind the target's schedule is to be made up.
 pub const CATCH_UP_TIME_S: f64 = 0.1;
@@ -139,6 +166,8 @@ pub struct FollowerStats {
     /// Target samples not added to the path (unreachable, or no admissible
     /// arm angle on the locked branch).
     pub rejected_targets: u64,
+    /// Joint-space moves started for a target that jumped.
+    pub repositions: u64,
 }
 
 /// A look-ahead point: path length \[m\] and the highest path speed \[m/s\]
@@ -193,6 +222,20 @@ pub struct PathFollower {
     /// λ goal \[rad\] in the frame of `p_cur`.
     lambda_goal_rad: f64,
     mu_best_reachable: f64,
+    /// What the command is to be this cycle (before the safety net): the
+    /// path's configuration, or a joint-space move's.
+    q_want: Joints,
+    /// A joint-space move to a target that jumped, under way.
+    joint_move: Option<JointMove>,
+    /// A target that jumped (pose, time on the schedule \[s\]), waiting for
+    /// the arm to come to rest.
+    pending_jump: Option<(Isometry3<f64>, f64)>,
+    /// The samples within the deadband of the path's end since the last one
+    /// added, and since when \[s\].
+    held_back: HeldBack,
+    held_since_s: f64,
+    /// Schedule time \[s\] of the last sample added to the path.
+    last_push_t_s: Option<f64>,
     /// The last command output \[rad\] and its last step \[rad\].
     q_cmd: Joints,
     d_prev: Joints,
@@ -249,6 +292,49 @@ struct Realized {
     tri: crate::kinematics::ElbowTriangle,
     lambda: f64,
     q: Joints,
+}
+
+/// The samples held back within the deadband, summed relative to the path's
+/// newest pose (translation, rotation vector): their mean is the pose that
+/// joins the path, so that noise below the deadband averages out.
+#[derive(Clone, Copy, Debug, Default)]
+struct HeldBack {
+    n: u32,
+    sum_m: nalgebra::Vector3<f64>,
+    sum_rotvec_rad: nalgebra::Vector3<f64>,
+    sum_t_s: f64,
+}
+
+impl HeldBack {
+    fn clear(&mut self) {
+        *self = HeldBack::default();
+    }
+
+    fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    fn add(&mut self, reference: &Isometry3<f64>, pose: &Isometry3<f64>, t_s: f64) {
+        self.n += 1;
+        self.sum_m += pose.translation.vector - reference.translation.vector;
+        self.sum_rotvec_rad += (reference.rotation.inverse() * pose.rotation).scaled_axis();
+        self.sum_t_s += t_s;
+    }
+
+    /// The mean pose and time, relative to the same `reference`.
+    fn mean(&self, reference: &Isometry3<f64>) -> Option<(Isometry3<f64>, f64)> {
+        if self.n == 0 {
+            return None;
+        }
+        let k = 1.0 / f64::from(self.n);
+        let rot = reference.rotation
+            * nalgebra::UnitQuaternion::from_scaled_axis(self.sum_rotvec_rad * k);
+        let pos = reference.translation.vector + self.sum_m * k;
+        Some((
+            Isometry3::from_parts(nalgebra::Translation3::from(pos), rot),
+            self.sum_t_s * k,
+        ))
+    }
 }
 
 /// Joint differences wrapped to (−π, π] (IK returns wrapped angles).
@@ -313,6 +399,12 @@ impl PathFollower {
             lambda_rad: 0.0,
             lambda_goal_rad: 0.0,
             mu_best_reachable: f64::NAN,
+            q_want: Joints::zeros(),
+            joint_move: None,
+            pending_jump: None,
+            held_back: HeldBack::default(),
+            held_since_s: 0.0,
+            last_push_t_s: None,
             q_cmd: Joints::zeros(),
             d_prev: Joints::zeros(),
             gamma_ref_prev_rad: 0.0,
@@ -464,7 +556,14 @@ impl PathFollower {
                 self.ingest(robot, &t, branch);
                 self.rejected.map_or(Ok(()), Err)
             });
-        let moved = self.advance(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch);
+        let moved = if self.joint_move.is_some() || self.pending_jump.is_some() {
+            self.reposition(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch)
+        } else {
+            self.flush_held_back(robot, branch, input.now_ns);
+            let r = self.advance(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch);
+            self.q_want = self.q_path;
+            r
+        };
         let state = match (hold, moved) {
             (Err(r), _) | (Ok(()), Err(r)) => ControlState::Holding(r),
             (Ok(()), Ok(())) => ControlState::Tracking,
@@ -510,6 +609,11 @@ impl PathFollower {
         });
         self.q_cmd = js.q_rad;
         self.q_path = js.q_rad;
+        self.q_want = js.q_rad;
+        self.joint_move = None;
+        self.pending_jump = None;
+        self.held_back.clear();
+        self.last_push_t_s = None;
         self.d_prev = Joints::zeros();
         self.ds_prev_m = 0.0;
         self.dlambda_prev_rad = 0.0;
@@ -576,14 +680,9 @@ impl PathFollower {
             return;
         }
         self.ingested_seq = Some(t.seq);
-        if let Some(prev) = self.last_target_received_ns {
-            let gap_s = t.received_ns.saturating_sub(prev) as f64 * 1e-9;
-            if gap_s > 0.0 && gap_s <= SCHEDULE_DELAY_MAX_S {
-                // peak hold with a slow decay: late samples must not run the
-                // schedule off the end of the known path
-                self.stream_period_s = gap_s.max(STREAM_PERIOD_DECAY * self.stream_period_s);
-            }
-        }
+        let gap_s = self
+            .last_target_received_ns
+            .map_or(0.0, |prev| t.received_ns.saturating_sub(prev) as f64 * 1e-9);
         self.last_target_received_ns = Some(t.received_ns);
         let check = project_with_triangle(robot, &t.t_base_tcp, self.gamma_ref_prev_rad).and_then(
             |(p, trig, tri)| {
@@ -609,12 +708,75 @@ impl PathFollower {
             return;
         }
         let t_s = t.received_ns.saturating_sub(self.origin_ns) as f64 * 1e-9;
+        let reference = match &self.pending_jump {
+            Some((pose, _)) => Some(*pose),
+            None => self.path.newest().map(|x| x.t_base_tcp),
+        };
+        let stream_gap_s = if gap_s.is_finite() && (0.0..=STREAM_GAP_MAX_S).contains(&gap_s) {
+            gap_s
+        } else {
+            0.0
+        };
+        let jump = reference.is_some_and(|r| {
+            chord_length_m(&r, &t.t_base_tcp) > JUMP_SPEED_M_S * stream_gap_s + JUMP_MIN_M
+        });
+        if jump || self.pending_jump.is_some() {
+            // the newest sample near a pending jump replaces it
+            self.pending_jump = Some((t.t_base_tcp, t_s));
+            return;
+        }
         if self.blocked_for >= BLOCKED_AFTER_CYCLES {
+            self.held_back.clear();
             self.path.shortcut(self.s_m, &t.t_base_tcp, t_s);
             self.lookahead = [Lookahead::default(); 3];
             self.annotate_newest(robot, branch);
-        } else if self.path.push(&t.t_base_tcp, t_s, self.s_m) {
-            self.annotate_newest(robot, branch);
+            return;
+        }
+        let d = reference.map_or(f64::INFINITY, |r| chord_length_m(&r, &t.t_base_tcp));
+        if d >= MIN_SEGMENT_M && d < PATH_DEADBAND_M {
+            if self.held_back.is_empty() {
+                self.held_since_s = t_s;
+            }
+            if let Some(r) = reference {
+                self.held_back.add(&r, &t.t_base_tcp, t_s);
+            }
+            return;
+        }
+        self.held_back.clear();
+        self.push_sample(robot, branch, &t.t_base_tcp, t_s);
+    }
+
+    /// Adds a sample to the path (a pose within [`MIN_SEGMENT_M`] of the
+    /// newest only confirms it) and keeps the stream period's estimate.
+    fn push_sample(&mut self, robot: &RobotModel, branch: Branch, pose: &Isometry3<f64>, t_s: f64) {
+        if !self.path.push(pose, t_s, self.s_m) {
+            return;
+        }
+        if let Some(prev) = self.last_push_t_s {
+            let gap_s = t_s - prev;
+            if gap_s > 0.0 && gap_s <= SCHEDULE_DELAY_MAX_S {
+                // peak hold with a slow decay: late samples must not run the
+                // schedule off the end of the known path
+                self.stream_period_s = gap_s.max(STREAM_PERIOD_DECAY * self.stream_period_s);
+            }
+        }
+        self.last_push_t_s = Some(t_s);
+        self.annotate_newest(robot, branch);
+    }
+
+    /// Adds the held-back sample once the stream has settled within the
+    /// deadband. No alloc.
+    fn flush_held_back(&mut self, robot: &RobotModel, branch: Branch, now_ns: i64) {
+        let Some(reference) = self.path.newest() else {
+            return;
+        };
+        let Some((pose, t_s)) = self.held_back.mean(&reference.t_base_tcp) else {
+            return;
+        };
+        let t_now_s = now_ns.saturating_sub(self.origin_ns) as f64 * 1e-9;
+        if t_now_s - self.held_since_s >= SETTLE_S {
+            self.held_back.clear();
+            self.push_sample(robot, branch, &pose, t_s);
         }
     }
 
@@ -1157,12 +1319,18 @@ impl PathFollower {
         let s_new = s + step.ds_m;
         // The follower shapes the goal-seeking part of λ's motion only.
         let v_goal = (step.dlambda_rad - kappa * step.ds_m) / dt;
-        // (its acceleration kept within the follower's own cap, so that it
-        // can always plan from this state)
-        self.lambda_filter.set_rate(
-            v_goal,
-            ((v_goal - self.lambda_goal_rate_prev) / dt).clamp(-accel_cap, accel_cap),
-        );
+        // Where the step problem changed its step, the follower continues
+        // from the rate λ really took (its acceleration kept within the
+        // follower's own cap, so that it can always plan from this state);
+        // otherwise it keeps its own state, whose rate is the one at the
+        // cycle's end, not the step's mean.
+        if ((step.dlambda_rad - kappa * step.ds_m) - (lambda_next - self.lambda_rad)).abs() > 1e-10
+        {
+            self.lambda_filter.set_rate(
+                v_goal,
+                ((v_goal - self.lambda_goal_rate_prev) / dt).clamp(-accel_cap, accel_cap),
+            );
+        }
         self.lambda_goal_rate_prev = v_goal;
         self.s_m = s_new;
         self.ds_prev_m = step.ds_m;
@@ -1229,10 +1397,103 @@ impl PathFollower {
         match mode {
             TrackingMode::Slowed => self.stats.slowed_cycles += 1,
             TrackingMode::Blocked => self.stats.blocked_cycles += 1,
-            TrackingMode::OnSchedule => {}
+            TrackingMode::OnSchedule | TrackingMode::Repositioning => {}
         }
         self.tracking.mode = mode;
         self.tracking.limiter = limiter;
+        Ok(())
+    }
+
+    /// A cycle of a jump's handling: brake on the path to rest, then a
+    /// joint-space move to the jump's target at the best arm angle there
+    /// (braking on its line while holding); when it ends, the path starts at
+    /// that target, holding the samples that arrived meanwhile. No alloc.
+    fn reposition(
+        &mut self,
+        robot: &RobotModel,
+        grid: &SweepGrid,
+        tuning: &TuningParams,
+        now_ns: i64,
+        moving: bool,
+        branch: Branch,
+    ) -> Result<(), HoldReason> {
+        let dt = self.safety.cycle_period_s;
+        if let Some(mut mv) = self.joint_move {
+            let go = moving && self.pending_jump.is_none();
+            self.q_want = mv.step(go, dt);
+            self.joint_move = if mv.done() || (mv.at_rest() && self.pending_jump.is_some()) {
+                None
+            } else {
+                Some(mv)
+            };
+            return Ok(());
+        }
+        let Some((pose, t_s)) = self.pending_jump else {
+            return Ok(());
+        };
+        if self.d_prev.amax() > REST_STEP_RAD || self.ds_prev_m > 0.0 {
+            let r = self.advance(robot, grid, tuning, now_ns, false, branch);
+            self.q_want = self.q_path;
+            return r;
+        }
+        self.q_want = self.q_cmd;
+        if !moving {
+            return Ok(());
+        }
+        self.pending_jump = None;
+        self.start_move(robot, grid, now_ns, &pose, t_s, branch)
+    }
+
+    /// Starts the joint-space move from the command (at rest) to `pose`, at
+    /// the arm angle of the global peak of μ among the admissible ones
+    /// there; the path restarts at `pose`. No alloc.
+    fn start_move(
+        &mut self,
+        robot: &RobotModel,
+        grid: &SweepGrid,
+        now_ns: i64,
+        pose: &Isometry3<f64>,
+        t_s: f64,
+        branch: Branch,
+    ) -> Result<(), HoldReason> {
+        let (p, trig, tri) = project_with_triangle(robot, pose, self.gamma_ref_prev_rad)
+            .map_err(HoldReason::Unreachable)?;
+        let tri = tri.map_err(HoldReason::Unreachable)?;
+        self.select_goal(robot, grid, None, now_ns, &p, &trig, tri, branch);
+        let peak = if self.sweep_valid {
+            self.sweep.global_peak()
+        } else {
+            None
+        };
+        let peak = peak.ok_or(HoldReason::NoAdmissibleArmAngle)?;
+        let q1 = ik(robot, &p, peak.lambda_rad, branch).map_err(HoldReason::Unreachable)?;
+        // (IK's angles in (−π, π] are the joints' own: every range is inside)
+        self.joint_move = Some(JointMove::new(
+            &self.q_cmd,
+            &q1,
+            &self.v_max_rad_s,
+            &self.a_max_rad_s2,
+            &self.j_max_rad_s3,
+        ));
+        self.stats.repositions += 1;
+        self.path.reset(pose, 0.0, t_s);
+        self.path.annotate(0, Some(q1), None);
+        self.held_back.clear();
+        self.last_push_t_s = Some(t_s);
+        self.s_m = 0.0;
+        self.ds_prev_m = 0.0;
+        self.dlambda_prev_rad = 0.0;
+        self.a_prev = None;
+        self.lambda_goal_rate_prev = 0.0;
+        self.lambda_filter.reset();
+        self.selector.reset();
+        self.lookahead = [Lookahead::default(); 3];
+        self.blocked_for = 0;
+        self.q_path = q1;
+        self.lambda_rad = peak.lambda_rad;
+        self.lambda_goal_rad = peak.lambda_rad;
+        self.p_cur = Some(p);
+        self.q_want = self.q_cmd;
         Ok(())
     }
 
@@ -1310,7 +1571,7 @@ impl PathFollower {
         self.mu_best_reachable = mu_best;
     }
 
-    /// Last safety net on the path's configuration: finite, inside the
+    /// Last safety net on the wanted configuration: finite, inside the
     /// margin box (or no farther out than the last command, for a start in
     /// the margin band), and |Δq_i| ≤ v_max_i·dt from the last command. The
     /// box clamp moves a value toward the last command and the step clamp
@@ -1322,7 +1583,7 @@ impl PathFollower {
         let mut q_out = self.q_cmd;
         for i in 0..7 {
             let last = self.q_cmd[i];
-            let target = self.q_path[i];
+            let target = self.q_want[i];
             // the same angle unwrapped next to the last command (IK wraps)
             let mut q = if (target - last).abs() <= core::f64::consts::PI {
                 target
@@ -1391,9 +1652,18 @@ impl PathFollower {
             ts.mode = TrackingMode::OnSchedule;
             ts.limiter = Limiter::None;
         }
+        let off_path = self.joint_move.is_some() || self.pending_jump.is_some();
+        if off_path && matches!(state, ControlState::Tracking) {
+            ts.mode = TrackingMode::Repositioning;
+            ts.limiter = Limiter::None;
+        }
         if let Ok(st) = fk(robot, &q, self.gamma_ref_prev_rad) {
             let on_path = self.path.pose_at(self.s_m);
-            (ts.path_error_m, ts.path_error_rad) = pose_distance(&st.t_base_tcp, &on_path);
+            (ts.path_error_m, ts.path_error_rad) = if self.joint_move.is_some() {
+                (f64::NAN, f64::NAN)
+            } else {
+                pose_distance(&st.t_base_tcp, &on_path)
+            };
             if let Some(newest) = self.path.newest() {
                 (ts.target_error_m, ts.target_error_rad) =
                     pose_distance(&st.t_base_tcp, &newest.t_base_tcp);

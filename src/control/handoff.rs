@@ -169,8 +169,8 @@ pub struct TimingStats {
     pub slots_lost_own: u64,
     /// Cycles in which the controller's final clamp overrode the filter.
     pub clamped_cycles: u64,
-    /// Cycles in which the jerk-limited filter fell back.
-    pub filter_fallbacks: u64,
+    /// Cycles whose step needed the acceleration bands relaxed.
+    pub accel_relaxed_cycles: u64,
     /// Cache warm-up steps run ([`super::rt_thread::RtOptions::cache_warm_up`]).
     pub warm_ups: u64,
     /// Of those, warm-ups that ended after their deadline (and so delayed

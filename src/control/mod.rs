@@ -16,6 +16,7 @@ pub mod follow;
 pub mod handoff;
 pub mod motion;
 pub mod path;
+pub mod reposition;
 pub mod rt_thread;
 pub mod selection;
 pub mod step;
@@ -165,6 +166,9 @@ pub enum TrackingMode {
     Slowed,
     /// Stopped on the path although the target is ahead.
     Blocked,
+    /// A joint-space move to a target that jumped (no path to it): the tool
+    /// is on no path until the move ends.
+    Repositioning,
 }
 
 /// What limits the motion along the path.
@@ -271,6 +275,7 @@ impl TrackingStatus {
             (TrackingMode::Blocked, Limiter::Joint(j, _)) => pick(&BLOCK_P, j),
             (TrackingMode::Blocked, Limiter::Unreachable) => "blocked: unreachable ahead",
             (TrackingMode::Blocked, Limiter::None) => "blocked",
+            (TrackingMode::Repositioning, _) => "repositioning: joint-space move to a new target",
         }
     }
 }

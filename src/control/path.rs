@@ -46,6 +46,10 @@ pub struct PathSample {
     /// The caller's annotation: the highest speed along the path there
     /// \[m/s\] (∞: no limit known).
     pub speed_max_m_s: f64,
+    /// The tangent (see `PathBuffer::tangent`) fixed when the follower
+    /// entered the segment that ends here, so that later samples do not
+    /// change the geometry under it.
+    frozen_tangent: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl PathSample {
@@ -56,6 +60,7 @@ impl PathSample {
             t_s: 0.0,
             q_rad: Joints::repeat(f64::NAN),
             speed_max_m_s: f64::INFINITY,
+            frozen_tangent: None,
         }
     }
 }
@@ -221,6 +226,14 @@ impl PathBuffer {
             self.confirmed_t_s = t_s;
             return false;
         }
+        // The follower on the newest segment: its end tangent stays.
+        let k_last = self.len - 1;
+        if k_last >= 1 && s_now_m > self.sample(k_last - 1).s_m {
+            let tan = self.tangent(k_last);
+            if let Some(x) = self.slot(k_last) {
+                x.frozen_tangent.get_or_insert(tan);
+            }
+        }
         // Drop what lies wholly behind the follower, keeping one sample
         // before the segment that holds it.
         while self.len >= 3 && self.sample(2).s_m <= s_now_m {
@@ -289,6 +302,9 @@ impl PathBuffer {
     /// the rotation d(θ)/ds \[rad/m\] (chord-weighted average of the two
     /// adjacent chords; one-sided at the ends).
     fn tangent(&self, k: usize) -> (Vector3<f64>, Vector3<f64>) {
+        if let Some(t) = self.sample(k).frozen_tangent {
+            return t;
+        }
         let chord = |a: usize| -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
             if a + 1 >= self.len {
                 return None;

@@ -1,4 +1,4 @@
-//! The dedicated real-time thread that runs [`Controller::step`] at 1 kHz.
+//! The dedicated real-time thread that runs [`PathFollower::step`] at 1 kHz.
 //!
 //! Named `armangle-rt`; where permitted it switches to `SCHED_FIFO`, locks
 //! memory (`mlockall(MCL_CURRENT | MCL_FUTURE)`) and pins itself to a CPU,
@@ -13,11 +13,11 @@
 //! [`Doorbell`] wakes the I/O thread once per cycle (a non-blocking
 //! `FUTEX_WAKE`, the loop's one system call besides its sleep and clock reads).
 
+use super::follow::PathFollower;
 use super::handoff::{
     channels, CycleRecord, Doorbell, RosSide, RtSide, TimingStats, TimingSummary,
     DEFAULT_RECORD_CAPACITY,
 };
-use super::step::Controller;
 use super::{CycleOutput, SafetyParams, TuningParams};
 use crate::kinematics::{RobotModel, SweepGrid};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -536,7 +536,7 @@ struct Loop {
     robot: Arc<RobotModel>,
     grid: SweepGrid,
     safety: SafetyParams,
-    ctrl: Controller,
+    ctrl: PathFollower,
     out: CycleOutput,
     rt: RtSide,
     compute: Histogram,
@@ -552,7 +552,7 @@ struct Loop {
     /// The warm-up's controller and output ([`RtOptions::cache_warm_up`]):
     /// a second instance fed the same inputs, so it runs the same code
     /// paths on the same shared data (robot, grid).
-    shadow: Option<Box<(Controller, CycleOutput)>>,
+    shadow: Option<Box<(PathFollower, CycleOutput)>>,
     warm_ups: u64,
     warm_ups_late: u64,
 }
@@ -570,7 +570,7 @@ impl Loop {
             slots_lost_platform: self.slots_lost_platform,
             slots_lost_own: self.slots_lost_own,
             clamped_cycles: st.clamped_cycles,
-            filter_fallbacks: st.filter_fallbacks,
+            accel_relaxed_cycles: st.accel_relaxed_cycles,
             warm_ups: self.warm_ups,
             warm_ups_late: self.warm_ups_late,
         }
@@ -663,7 +663,7 @@ impl Loop {
     }
 }
 
-/// Starts the real-time thread running [`Controller::step`] every
+/// Starts the real-time thread running [`PathFollower::step`] every
 /// `safety.cycle_period_s` and returns the ROS side's handles once the
 /// thread has reported its setup ([`RtHandles::setup`]; a refused step is
 /// not an error: the loop runs anyway). Allocates (before the loop only).
@@ -685,10 +685,10 @@ pub fn spawn(
         .spawn(move || {
             // the latency request lasts as long as the loop (dropped below)
             let (setup, latency_request) = apply_setup(&opts);
-            let ctrl = Controller::new(&robot, safety);
+            let ctrl = PathFollower::new(&robot, safety);
             let shadow = opts
                 .cache_warm_up
-                .then(|| Box::new((Controller::new(&robot, safety), CycleOutput::default())));
+                .then(|| Box::new((PathFollower::new(&robot, safety), CycleOutput::default())));
             let safety = *ctrl.safety();
             let mut lp = Box::new(Loop {
                 robot,

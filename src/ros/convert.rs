@@ -331,6 +331,54 @@ pub fn float64(x: f64) -> Float64 {
     Float64 { data: x }
 }
 
+/// The labels of `~/tracking_error`'s entries, in order.
+pub const TRACKING_LABELS: [&str; 8] = [
+    "path_error_m",
+    "path_error_rad",
+    "target_error_m",
+    "target_error_rad",
+    "lag_s",
+    "remaining_m",
+    "path_speed_m_s",
+    "mode",
+];
+
+/// `~/tracking_error`: the flange's error against the path point it is on
+/// and against the newest target (position \[m\], orientation \[rad\]), the
+/// lag behind the target's schedule \[s\], the path length still ahead
+/// \[m\], the speed along the path \[m/s\] and the mode (0 on schedule,
+/// 1 slowed, 2 blocked, 3 repositioning), one labelled dimension per entry
+/// ([`TRACKING_LABELS`]).
+pub fn tracking_multi_array(t: &crate::control::TrackingStatus) -> Float64MultiArray {
+    use crate::control::TrackingMode;
+    let mode = match t.mode {
+        TrackingMode::OnSchedule => 0.0,
+        TrackingMode::Slowed => 1.0,
+        TrackingMode::Blocked => 2.0,
+        TrackingMode::Repositioning => 3.0,
+    };
+    Float64MultiArray {
+        layout: MultiArrayLayout {
+            dim: vec![MultiArrayDimension {
+                label: TRACKING_LABELS.join(","),
+                size: TRACKING_LABELS.len() as u32,
+                stride: TRACKING_LABELS.len() as u32,
+            }],
+            data_offset: 0,
+        },
+        data: vec![
+            t.path_error_m,
+            t.path_error_rad,
+            t.target_error_m,
+            t.target_error_rad,
+            t.lag_s,
+            t.remaining_m,
+            t.path_speed_m_s,
+            mode,
+        ],
+    }
+}
+
 /// The label of `null_space_profile`'s single dimension:
 /// `lambda_rad: start=<λ_0> step=<Δλ>`, so that sample k is at
 /// λ_k = start + k·step \[rad\].

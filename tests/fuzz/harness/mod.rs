@@ -20,7 +20,7 @@
 
 use armangle::config::robot::RobotConfig;
 use armangle::config::topics::TopicsConfig;
-use armangle::control::step::Controller;
+use armangle::control::follow::PathFollower as Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
 };

@@ -43,6 +43,12 @@ armangle_node:
       reliability: reliable
       history_depth: 1
       reason: "telemetry for plots and tests; reliable so default-QoS subscribers (ros2 topic echo, rclpy depth 10) match; latest value only"
+  tracking_error:
+    name: ~/tracking_error
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "telemetry for plots and tests; reliable so default-QoS subscribers match; latest value only"
   manipulability:
     name: ~/manipulability
     qos:
