@@ -597,7 +597,10 @@ impl JointFunctions {
             );
         }
         for j in &self.acos {
-            let i = j.joint as usize - 1;
+            // joint numbers are 1..=7 once built; the zero value has 0
+            let Some(i) = (j.joint as usize).checked_sub(1).filter(|&i| i < 7) else {
+                continue;
+            };
             let w = j.a + j.bc * c + j.bs * s;
             let w1 = j.bs * c - j.bc * s;
             let w2 = j.a - w;
