@@ -24,7 +24,8 @@ const DT_NS: i64 = 1_000_000;
 const DT_S: f64 = 1e-3;
 
 mod common;
-use common::{margin, pose_error, pose_of, random_standard_config, robot, wrap};
+use common::paths::{random_feasible_path, GeoPath};
+use common::{margin, pose_error, pose_of, robot, wrap};
 
 /// One closed loop: controller + simulated arm + injected clock.
 struct Loop {
@@ -188,44 +189,6 @@ fn sweep_of(
     Some((set, res))
 }
 
-/// A path of poses, sampled finely: the reference for "off the path".
-struct GeoPath {
-    poses: Vec<Isometry3<f64>>,
-}
-
-impl GeoPath {
-    fn new(f: &dyn Fn(f64) -> Isometry3<f64>, n: usize) -> Self {
-        GeoPath {
-            poses: (0..=n).map(|k| f(k as f64 / n as f64)).collect(),
-        }
-    }
-
-    /// Distance \[m\] from `t` to the nearest point of the path (a polyline
-    /// through the fine samples), and the orientation error \[rad\] there.
-    fn distance(&self, t: &Isometry3<f64>) -> (f64, f64) {
-        let x = t.translation.vector;
-        let mut best = (f64::INFINITY, 0.0);
-        for w in self.poses.windows(2) {
-            let (a, b) = (w[0].translation.vector, w[1].translation.vector);
-            let ab = b - a;
-            let u = if ab.norm_squared() > 0.0 {
-                ((x - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let d = (a + ab * u - x).norm();
-            if d < best.0 - 1e-12 {
-                let r = w[0].rotation.slerp(&w[1].rotation, u);
-                best = (d, r.angle_to(&t.rotation));
-            } else if d <= best.0 + 1e-12 {
-                let r = w[0].rotation.slerp(&w[1].rotation, u);
-                best.1 = best.1.min(r.angle_to(&t.rotation));
-            }
-        }
-        best
-    }
-}
-
 /// What one run along a path showed.
 #[derive(Debug)]
 struct PathRun {
@@ -310,56 +273,12 @@ fn moving_targets_keep_the_tool_on_the_path() {
     let mut relaxed_runs = 0;
     while runs < 40 && tries < 10_000 {
         tries += 1;
-        let q0 = random_standard_config(&robot, &mut r);
-        let a = pose_of(&robot, &q0);
         let kind = runs % 5;
-        let dp = Vector3::new(
-            r.gen_range(-0.15..0.15),
-            r.gen_range(-0.15..0.15),
-            r.gen_range(-0.1..0.1),
-        );
-        let turn = UnitQuaternion::from_euler_angles(
-            r.gen_range(-0.4..0.4),
-            r.gen_range(-0.4..0.4),
-            r.gen_range(-0.4..0.4),
-        );
-        let (a_pos, a_rot) = (a.translation.vector, a.rotation);
-        let f: Box<dyn Fn(f64) -> Isometry3<f64>> = match kind {
-            // circle of radius 0.08 m with a ±20° twist about the tool axis
-            3 => Box::new(move |u: f64| {
-                let ang = 2.0 * PI * u;
-                let c = Vector3::new(0.08 * (ang.cos() - 1.0), 0.08 * ang.sin(), 0.0);
-                let tw = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.35 * ang.sin());
-                Isometry3::from_parts(Translation3::from(a_pos + c), a_rot * tw)
-            }),
-            // pure rotation
-            4 => Box::new(move |u: f64| {
-                Isometry3::from_parts(Translation3::from(a_pos), a_rot.slerp(&(a_rot * turn), u))
-            }),
-            _ => Box::new(move |u: f64| {
-                Isometry3::from_parts(
-                    Translation3::from(a_pos + dp * u),
-                    a_rot.slerp(&(a_rot * turn), u),
-                )
-            }),
+        let Some(path) = random_feasible_path(&robot, &mut r, kind) else {
+            break;
         };
-        let ok = (0..=40).all(|j| {
-            project(&robot, &f(j as f64 / 40.0), 0.0)
-                .ok()
-                .and_then(|p| sweep_of(&robot, &p, Branch::STANDARD, &SweepGrid::one_degree()))
-                .is_some()
-        });
-        if !ok {
-            continue;
-        }
-        // 0: slow line at 1 kHz, 1: the same at 250 Hz, 2: fast line
-        let (seconds, every) = match kind {
-            0 => (2.0, 1),
-            1 => (2.0, 4),
-            2 => (0.4, 1),
-            3 => (3.0, 4),
-            _ => (1.0, 1),
-        };
+        let (q0, f, seconds, every) = (path.q0, path.f, path.seconds, path.every);
+        let a = pose_of(&robot, &q0);
         let mut lp = Loop::new(q0, 0.0, 0, 1);
         lp.run_static(&a, 0.05);
         let run = run_path(&mut lp, f.as_ref(), seconds, every, 3.0);

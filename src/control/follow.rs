@@ -102,9 +102,13 @@ const STREAM_PERIOD_DECAY: f64 = 0.995;
 const SCHEDULE_DELAY_PERIODS: f64 = 1.5;
 
 /// Cycles without progress (while the target is ahead) before the state is
-/// `blocked`, and the path ahead is replaced by the chord to the newest
-/// target (so the arm resumes when the target comes back).
+/// `blocked`.
 pub const BLOCKED_AFTER_CYCLES: u32 = 100;
+
+/// While blocked, a target that comes back within this distance \[m of path
+/// length\] of the arm's pose starts the path anew from there (the chord to
+/// it is then within a few µm of any smooth path through both).
+pub const RESUME_WITHIN_M: f64 = 0.005;
 
 /// Largest rate \[rad/s\] and acceleration [rad/s²] of λ (relative to the
 /// elbow held still) the step problem considers: a bound on the
@@ -114,7 +118,7 @@ const LAMBDA_ACCEL_BOUND_RAD_S2: f64 = 30.0;
 
 /// Share of each joint's acceleration limit the path's curvature may take
 /// at the current speed (joint acceleration ṡ²·∂²q/∂s²).
-const CURVATURE_SHARE: f64 = 0.5;
+const CURVATURE_SHARE: f64 = 0.35;
 
 /// Probe distance \[m of path\] for ∂q/∂s when the path is at rest.
 const PROBE_MIN_M: f64 = 1e-5;
@@ -673,8 +677,11 @@ impl PathFollower {
 
     /// A new target sample: appended to the path if it is reachable with an
     /// admissible arm angle on the locked branch, else rejected (its reason
-    /// kept in `rejected`). While blocked, the path ahead is replaced by the
-    /// chord to it. No alloc.
+    /// kept in `rejected`). A sample that jumps ([`JUMP_SPEED_M_S`]) waits
+    /// for a joint-space move; one within [`PATH_DEADBAND_M`] of the path's
+    /// end is held back; while blocked, one that comes back within
+    /// [`RESUME_WITHIN_M`] of the arm restarts the path from the arm's
+    /// pose. No alloc.
     fn ingest(&mut self, robot: &RobotModel, t: &TargetSample, branch: Branch) {
         if self.ingested_seq == Some(t.seq) {
             return;
@@ -725,7 +732,11 @@ impl PathFollower {
             self.pending_jump = Some((t.t_base_tcp, t_s));
             return;
         }
-        if self.blocked_for >= BLOCKED_AFTER_CYCLES {
+        let here = self.path.pose_at(self.s_m);
+        if self.blocked_for >= BLOCKED_AFTER_CYCLES
+            && chord_length_m(&here, &t.t_base_tcp) <= RESUME_WITHIN_M
+        {
+            // the target came back to the arm: the path resumes from here
             self.held_back.clear();
             self.path.shortcut(self.s_m, &t.t_base_tcp, t_s);
             self.lookahead = [Lookahead::default(); 3];
@@ -1186,11 +1197,50 @@ impl PathFollower {
         if moving && reachable_ahead {
             self.update_lookahead(robot, branch, &elbow, &b, speed_now.max(speed_sched), decel);
         }
+        // A joint that the path drives into its position limit slaves λ to
+        // the path there (Δλ = −a_j/b_j·Δs keeps it at the limit), so every
+        // joint's motion per path length grows: arrive no faster than that
+        // slaved motion allows, and brake gently once on it.
+        let mut slide_cap = f64::INFINITY;
+        let slide_horizon = 1.5 * speed_now * speed_now / (2.0 * decel) + LOOKAHEAD_MIN_M;
+        for j in 0..7 {
+            let push = a[j] + b[j] * kappa;
+            if push.abs() < 1e-9 || b[j].abs() < 1e-6 {
+                continue;
+            }
+            let (lo, hi) = self.q_range_rad[j];
+            let room_j = if push > 0.0 {
+                hi - self.q_cmd[j]
+            } else {
+                self.q_cmd[j] - lo
+            }
+            .max(0.0);
+            let dist_s = room_j / push.abs();
+            if dist_s > slide_horizon {
+                continue;
+            }
+            let k_slide = -a[j] / b[j];
+            let mut v_sl = (0.5 * LAMBDA_RATE_BOUND_RAD_S / k_slide.abs()).min(PATH_SPEED_MAX_M_S);
+            let mut d_sl = PATH_DECEL_MAX_M_S2;
+            for i in 0..7 {
+                let ai = a[i] + b[i] * k_slide;
+                if ai.abs() > 1e-9 {
+                    v_sl = v_sl.min(self.shares.velocity * self.v_max_rad_s[i] / ai.abs());
+                    d_sl = d_sl.min(PATH_DECEL_SHARE * self.a_max_rad_s2[i] / ai.abs());
+                }
+            }
+            slide_cap = slide_cap.min((v_sl * v_sl + 2.0 * decel * dist_s).sqrt());
+            if dist_s <= 1e-9 {
+                decel = decel.min(d_sl);
+            }
+        }
         // the fastest speed from which a stop within `d` is possible in
         // whole cycles at `decel`
         let stop_speed = |d: f64| decel * ((dt * dt + 2.0 * d.max(0.0) / decel).sqrt() - dt);
         let v_limit = (speed_now + 2.0 * decel * dt).min(PATH_SPEED_MAX_M_S);
-        let mut speed_cap = stop_speed(room).min(self.path.speed_cap_m_s(s, decel, v_limit));
+        let mut speed_cap = stop_speed(room)
+            .min(self.path.speed_cap_m_s(s, decel, v_limit))
+            .min(slide_cap);
         // The joints' acceleration along the path's curvature: ṡ²·|∂a/∂s|.
         if let Some(a_prev) = self.a_prev.filter(|_| self.ds_prev_m > 1e-7) {
             let curv = (a_eff - a_prev) / self.ds_prev_m;

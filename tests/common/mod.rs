@@ -1,6 +1,8 @@
 //! Shared helpers for the Rust tests: seeded random poses and joints.
 #![allow(dead_code)]
 
+pub mod paths;
+
 use armangle::kinematics::{Branch, Joints, RobotModel, TaskParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
