@@ -38,6 +38,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 import kin  # noqa: E402
 import rosprobe  # noqa: E402
+from report_text import joint_state_account  # noqa: E402
 from rosprobe import NODE_STATUS, SIM_STATUS, Series, node_proc, sim_proc, wait_until  # noqa: E402
 
 
@@ -718,28 +719,36 @@ def f_bad_joint_states(st, probe):
     rej0 = d0.f("rejected_joint_state")
     q = probe.current_q()
     names = list(kin.JOINT_NAMES)
+    # (kind, names, positions); all but one are malformed and must be
+    # rejected. The one with an eighth joint besides the seven is a valid
+    # state (as from a broadcaster that also reports a gripper): the node
+    # ignores other joints and accepts it, at the current positions.
     bad = [
-        (names[:6], q[:6]),                       # too short
-        (names + ["joint_a8"], list(q) + [0.0]),  # too long
-        (names, list(q[:5])),                     # fewer positions than names
-        ([n.upper() for n in names], q),          # wrong names
-        (["joint_a1"] * 7, q),                    # duplicates
-        ([], []),                                 # empty
-        (names, [q[0] + 1.0] + list(q[1:6]) + [math.nan]),  # NaN
+        ("too short", names[:6], q[:6]),
+        ("an extra joint", names + ["joint_a8"], list(q) + [0.0]),
+        ("fewer positions than names", names, list(q[:5])),
+        ("wrong names", [n.upper() for n in names], q),
+        ("duplicate names", ["joint_a1"] * 7, q),
+        ("empty", [], []),
+        ("NaN", names, [q[0] + 1.0] + list(q[1:6]) + [math.nan]),
     ]
+    must_reject = {kind for kind, _, _ in bad} - {"an extra joint"}
+    sent = {kind: 0 for kind, _, _ in bad}
     t0 = time.monotonic()
     k = 0
     while time.monotonic() - t0 < 3.0:
-        nm, pos = bad[k % len(bad)]
+        kind, nm, pos = bad[k % len(bad)]
         probe.publish_joint_state(nm, pos)
+        sent[kind] += 1
         k += 1
         time.sleep(0.005)
     t_mix = time.monotonic()
     st.sim.pause()
     t_alone = time.monotonic()
     while time.monotonic() - t_alone < 1.0:
-        nm, pos = bad[k % len(bad)]
+        kind, nm, pos = bad[k % len(bad)]
         probe.publish_joint_state(nm, pos)
+        sent[kind] += 1
         k += 1
         time.sleep(0.005)
     held = probe.wait_state("holding: joint states missing or stale", timeout=2, after=t_alone)
@@ -750,9 +759,10 @@ def f_bad_joint_states(st, probe):
     ok_s, det = commands_smooth(probe, t0, time.monotonic())
     mixed_states = {d.state for _, d in probe.diags[NODE_STATUS].since(t0 + 1.0, t_mix)}
     rej = d1.f("rejected_joint_state") - rej0
-    ok = ok_s and rej > 0 and mixed_states <= {"tracking"} and held is not None
-    return ok, (f"{k} bad joint states sent, {rej:.0f} rejected; state while mixed with valid ones "
-                f"{sorted(mixed_states)}; bad ones alone -> '{held.message}'; recovered; {det}")
+    ok_count, account = joint_state_account(sent, must_reject, rej)
+    ok = ok_s and ok_count and rej > 0 and mixed_states <= {"tracking"} and held is not None
+    return ok, (f"{account}; state while mixed with valid ones "
+                f"{sorted(mixed_states)}; bad ones alone -> '{held.message if held else None}'; recovered; {det}")
 
 
 @Fault("wrong_frame")

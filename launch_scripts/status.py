@@ -17,10 +17,7 @@ import signal
 import sys
 import time
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64MultiArray
+from report_text import fixed, mu_share_percent
 
 
 def fnum(values, key):
@@ -36,6 +33,11 @@ def main(argv=None):
     ap.add_argument("--plain", action="store_true", help="print one line per report instead of redrawing")
     ap.add_argument("--status-name", default="armangle_node")
     args = ap.parse_args(argv)
+    # ROS only here: format_line() (and the tests of it) need none.
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
     redraw = sys.stdout.isatty() and not args.plain
     # Stop cleanly on SIGINT and SIGTERM alike (demo.sh sends either).
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -86,18 +88,23 @@ def main(argv=None):
     return 0
 
 
-def print_line(t, state, redraw):
+def format_line(t, state):
+    """The status line for `state` (rate, last node and sim diagnostics) at t s."""
     d = state["diag"]
     if d is None:
-        line = f"{t:6.1f}s  {state['rate']:5.0f} Hz  (no diagnostics from armangle_node yet)"
-    else:
-        mu, best = fnum(d, "mu"), fnum(d, "mu_best_global")
-        pct = 100.0 * mu / best if best > 0 else math.nan
-        sim = state["sim"] or {}
-        viol = sim.get("limit_violations", "?")
-        line = (f"{t:6.1f}s  {state['rate']:5.0f} Hz  λ {fnum(d, 'lambda_deg'):7.1f}° → {fnum(d, 'lambda_goal_deg'):7.1f}°  "
-                f"μ {mu:.4f} / best {best:.4f} ({pct:5.1f}%)  {d.get('state', d.get('__message', '?'))}  "
-                f"sw {d.get('switches', '?')}  p99 {d.get('cycle_compute_us_p99', '?')}us  sim violations {viol}")
+        return f"{t:6.1f}s  {state['rate']:5.0f} Hz  (no diagnostics from armangle_node yet)"
+    mu, best = fnum(d, "mu"), fnum(d, "mu_best_global")
+    pct = mu_share_percent(mu, best)
+    sim = state["sim"] or {}
+    viol = sim.get("limit_violations", "?")
+    lam, goal = fixed(fnum(d, "lambda_deg")), fixed(fnum(d, "lambda_goal_deg"))
+    return (f"{t:6.1f}s  {state['rate']:5.0f} Hz  λ {lam:7.1f}° → {goal:7.1f}°  "
+            f"μ {mu:.4f} / best {best:.4f} ({fixed(pct):5.1f}%)  {d.get('state', d.get('__message', '?'))}  "
+            f"sw {d.get('switches', '?')}  p99 {d.get('cycle_compute_us_p99', '?')}us  sim violations {viol}")
+
+
+def print_line(t, state, redraw):
+    line = format_line(t, state)
     if redraw:
         sys.stdout.write("\r\x1b[2K" + line)
     else:
