@@ -61,14 +61,14 @@ fn topics_yaml_validates() {
 /// parameters (unknown names refused) and validates.
 #[test]
 fn params_files_parse_as_typed_config() {
-    fn section(f: &str) -> serde_yaml::Value {
+    fn section(f: &str) -> yaml_serde::Value {
         let text = std::fs::read_to_string(config_dir().join(f)).unwrap();
-        let doc: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+        let doc: yaml_serde::Value = yaml_serde::from_str(&text).unwrap();
         doc["/**"]["ros__parameters"].clone()
     }
-    let p: NodeParams = serde_yaml::from_value(section("armangle_node.params.yaml")).unwrap();
+    let p: NodeParams = yaml_serde::from_value(section("armangle_node.params.yaml")).unwrap();
     p.validate().unwrap();
-    let s: SimParams = serde_yaml::from_value(section("srs_sim.params.yaml")).unwrap();
+    let s: SimParams = yaml_serde::from_value(section("srs_sim.params.yaml")).unwrap();
     s.validate().unwrap();
 }
 

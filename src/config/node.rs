@@ -45,7 +45,7 @@ pub enum NodeConfigError {
         /// Node name.
         node: String,
         /// The cause.
-        source: serde_yaml::Error,
+        source: yaml_serde::Error,
     },
 }
 
@@ -610,7 +610,7 @@ mod tests {
 
     #[test]
     fn unknown_field_is_refused() {
-        let r: Result<NodeParams, _> = serde_yaml::from_str("hysteresis: 0.1");
+        let r: Result<NodeParams, _> = yaml_serde::from_str("hysteresis: 0.1");
         assert!(r.is_err());
     }
 }

@@ -81,7 +81,7 @@ pub enum RobotConfigError {
         /// File or preset name.
         origin: String,
         /// The cause.
-        source: serde_yaml::Error,
+        source: yaml_serde::Error,
     },
     /// A value is out of range.
     #[error("robot {name}: {what}")]
@@ -104,7 +104,7 @@ pub const LINK_MIN_M: f64 = 1e-3;
 impl RobotConfig {
     /// Parses YAML text (`origin` names it in errors).
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, RobotConfigError> {
-        serde_yaml::from_str(text).map_err(|source| RobotConfigError::Parse {
+        yaml_serde::from_str(text).map_err(|source| RobotConfigError::Parse {
             origin: origin.to_string(),
             source,
         })

@@ -138,7 +138,7 @@ pub enum TopicsConfigError {
         /// File name.
         origin: String,
         /// The cause.
-        source: serde_yaml::Error,
+        source: yaml_serde::Error,
     },
     /// A bad entry.
     #[error("topics file: {topic}: {what}")]
@@ -193,7 +193,7 @@ impl TopicsConfig {
     /// Parses and validates YAML text.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, TopicsConfigError> {
         let c: TopicsConfig =
-            serde_yaml::from_str(text).map_err(|source| TopicsConfigError::Parse {
+            yaml_serde::from_str(text).map_err(|source| TopicsConfigError::Parse {
                 origin: origin.to_string(),
                 source,
             })?;

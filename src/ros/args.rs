@@ -59,7 +59,7 @@ pub struct ParamOverride {
     pub name: String,
     /// The value, parsed as YAML (`1` → int, `1.0` → float, `[1, 2]` → list,
     /// `true` → bool, anything else a string).
-    pub value: serde_yaml::Value,
+    pub value: yaml_serde::Value,
 }
 
 /// The parsed command line.
@@ -118,12 +118,12 @@ fn split_assignment<'a>(
 
 /// Parses `-p` values the way rcl does: as a YAML scalar or list; an empty
 /// value is the empty string.
-pub fn parse_param_value(text: &str) -> serde_yaml::Value {
+pub fn parse_param_value(text: &str) -> yaml_serde::Value {
     if text.is_empty() {
-        return serde_yaml::Value::String(String::new());
+        return yaml_serde::Value::String(String::new());
     }
-    match serde_yaml::from_str::<serde_yaml::Value>(text) {
-        Ok(serde_yaml::Value::Null) | Err(_) => serde_yaml::Value::String(text.to_string()),
+    match yaml_serde::from_str::<yaml_serde::Value>(text) {
+        Ok(yaml_serde::Value::Null) | Err(_) => yaml_serde::Value::String(text.to_string()),
         Ok(v) => v,
     }
 }
@@ -368,8 +368,8 @@ mod tests {
         assert_eq!(id.resolve("target_pose").unwrap(), "/goal");
         assert_eq!(id.resolve("~/arm_angle").unwrap(), "/robot1/arm/arm_angle");
         assert_eq!(id.resolve("/joint_states").unwrap(), "/joint_states");
-        assert_eq!(a.params[0].value, serde_yaml::Value::from(0.1));
-        assert_eq!(a.params[1].value, serde_yaml::Value::from("kuka_lwr4plus"));
+        assert_eq!(a.params[0].value, yaml_serde::Value::from(0.1));
+        assert_eq!(a.params[1].value, yaml_serde::Value::from("kuka_lwr4plus"));
         assert_eq!(a.params_files, [PathBuf::from("f.yaml")]);
     }
 

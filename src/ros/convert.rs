@@ -12,7 +12,7 @@ use crate::viz::{NullSpaceScene, Rgba};
 use nalgebra::{Isometry3, Quaternion as NaQuaternion, Translation3, UnitQuaternion};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{ParameterValue, QosProfile};
-use serde_yaml::Value;
+use yaml_serde::Value;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 // ---------------------------------------------------------------- time

@@ -21,7 +21,7 @@ use ros2_client::{
     ServiceTypeName,
 };
 use serde::{de::DeserializeOwned, Serialize};
-use serde_yaml::{Mapping, Value};
+use yaml_serde::{Mapping, Value};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -251,7 +251,7 @@ pub fn params_from_yaml(
     origin: &str,
     id: &NodeIdentity,
 ) -> Result<Mapping, ParamsError> {
-    let doc: Value = serde_yaml::from_str(text).map_err(|e| ParamsError::Format {
+    let doc: Value = yaml_serde::from_str(text).map_err(|e| ParamsError::Format {
         origin: origin.into(),
         what: e.to_string(),
     })?;
@@ -310,7 +310,7 @@ fn apply_layer<T: ParamSchema>(
         m.insert(k.clone(), v.clone());
     }
     let t: T =
-        serde_yaml::from_value(Value::Mapping(m)).map_err(|source| ParamsError::Invalid {
+        yaml_serde::from_value(Value::Mapping(m)).map_err(|source| ParamsError::Invalid {
             origin: origin.into(),
             source: NodeConfigError::Schema {
                 node: origin.into(),
@@ -321,7 +321,7 @@ fn apply_layer<T: ParamSchema>(
 }
 
 fn to_mapping<T: Serialize>(t: &T) -> Mapping {
-    match serde_yaml::to_value(t) {
+    match yaml_serde::to_value(t) {
         Ok(Value::Mapping(m)) => m,
         _ => Mapping::new(),
     }

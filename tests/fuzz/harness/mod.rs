@@ -691,8 +691,8 @@ pub fn ros_args(data: &[u8]) {
             new.check().is_ok(),
             "accepted {name} = {value:?} fails check(): {new:?}"
         );
-        let before = serde_yaml::to_value(cur).expect("serialize");
-        let after = serde_yaml::to_value(&new).expect("serialize");
+        let before = yaml_serde::to_value(cur).expect("serialize");
+        let after = yaml_serde::to_value(&new).expect("serialize");
         for ro in T::READ_ONLY {
             assert_eq!(
                 before.get(*ro),
@@ -773,14 +773,14 @@ pub fn params_file(data: &[u8]) {
             "load_layered returned a set that fails check(): {t:?}"
         );
         // Dump and reload: the same values (what `ros2 param dump` + load does).
-        let mut sec = serde_yaml::Mapping::new();
+        let mut sec = yaml_serde::Mapping::new();
         sec.insert(
             "ros__parameters".into(),
-            serde_yaml::to_value(&t).expect("serialize"),
+            yaml_serde::to_value(&t).expect("serialize"),
         );
-        let mut top = serde_yaml::Mapping::new();
-        top.insert("/**".into(), serde_yaml::Value::Mapping(sec));
-        let dumped = serde_yaml::to_string(&top).expect("dump");
+        let mut top = yaml_serde::Mapping::new();
+        top.insert("/**".into(), yaml_serde::Value::Mapping(sec));
+        let dumped = yaml_serde::to_string(&top).expect("dump");
         let f2 = file.with_extension("dump.yaml");
         if std::fs::write(&f2, &dumped).is_err() {
             return;
@@ -831,7 +831,7 @@ pub fn config(data: &[u8]) {
         }
     }
     // Node/sim parameter structs straight from YAML (as a ros__parameters body).
-    if let Ok(np) = serde_yaml::from_str::<NodeParams>(&text) {
+    if let Ok(np) = yaml_serde::from_str::<NodeParams>(&text) {
         if np.check().is_ok() && is_preset(&np.robot) {
             let s = np
                 .validate()
@@ -841,7 +841,7 @@ pub fn config(data: &[u8]) {
             assert!(SweepGrid::new(s.sweep_step_rad).is_ok());
         }
     }
-    if let Ok(sp) = serde_yaml::from_str::<SimParams>(&text) {
+    if let Ok(sp) = yaml_serde::from_str::<SimParams>(&text) {
         if sp.check().is_ok() && is_preset(&sp.robot) {
             let _ = sp.validate();
         }
