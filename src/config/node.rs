@@ -40,7 +40,7 @@ pub enum NodeConfigError {
     #[error("robot: {0}")]
     Robot(#[from] RobotConfigError),
     /// Parameter values that do not fit the schema (unknown name, wrong type).
-    #[error("parameters of {node}: {source}")]
+    #[error("parameters of {node}: {}", super::yaml_error_text(.source))]
     Schema {
         /// Node name.
         node: String,

@@ -76,12 +76,23 @@ pub enum RobotConfigError {
         source: std::io::Error,
     },
     /// YAML did not match the schema.
-    #[error("robot file {origin}: {source}")]
+    #[error("robot file {origin}: {}", super::yaml_error_text(.source))]
     Parse {
         /// File or preset name.
         origin: String,
         /// The cause.
         source: yaml_serde::Error,
+    },
+    /// Some other file: not text, or text whose top level is not a mapping.
+    #[error(
+        "robot file {origin}: not a robot YAML file ({found}, not a mapping of name, \
+         base_frame, joint_names, links, position_limit_deg, velocity_limit_deg_s)"
+    )]
+    NotRobotFile {
+        /// File name.
+        origin: String,
+        /// What the file holds instead.
+        found: &'static str,
     },
     /// A value is out of range.
     #[error("robot {name}: {what}")]
@@ -104,9 +115,27 @@ pub const LINK_MIN_M: f64 = 1e-3;
 impl RobotConfig {
     /// Parses YAML text (`origin` names it in errors).
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, RobotConfigError> {
-        yaml_serde::from_str(text).map_err(|source| RobotConfigError::Parse {
-            origin: origin.to_string(),
-            source,
+        use yaml_serde::Value;
+        yaml_serde::from_str(text).map_err(|source| {
+            // Where the top level is no mapping, the schema's message would
+            // quote the whole file (e.g. `--robot /etc/passwd`): say what it is.
+            let found = match yaml_serde::from_str::<Value>(text) {
+                Ok(Value::Null) => Some("it is empty"),
+                Ok(Value::String(_)) => Some("its top level is plain text"),
+                Ok(Value::Bool(_) | Value::Number(_)) => Some("its top level is a single value"),
+                Ok(Value::Sequence(_)) => Some("its top level is a list"),
+                Ok(Value::Mapping(_) | Value::Tagged(_)) | Err(_) => None,
+            };
+            match found {
+                Some(found) => RobotConfigError::NotRobotFile {
+                    origin: origin.to_string(),
+                    found,
+                },
+                None => RobotConfigError::Parse {
+                    origin: origin.to_string(),
+                    source,
+                },
+            }
         })
     }
 
@@ -235,9 +264,18 @@ pub const BUILTIN_PRESETS: [(&str, &str); 3] = [
 
 /// Loads and validates a robot YAML file.
 pub fn load_robot(path: &Path) -> Result<RobotModel, RobotConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RobotConfigError::Io {
-        path: path.to_path_buf(),
-        source,
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        if source.kind() == std::io::ErrorKind::InvalidData {
+            RobotConfigError::NotRobotFile {
+                origin: path.display().to_string(),
+                found: "it is not UTF-8 text",
+            }
+        } else {
+            RobotConfigError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
+        }
     })?;
     RobotConfig::from_yaml(&text, &path.display().to_string())?.validate()
 }

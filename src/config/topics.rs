@@ -133,7 +133,7 @@ pub enum TopicsConfigError {
         source: std::io::Error,
     },
     /// YAML did not match the schema.
-    #[error("topics file {origin}: {source}")]
+    #[error("topics file {origin}: {}", super::yaml_error_text(.source))]
     Parse {
         /// File name.
         origin: String,

@@ -21,9 +21,9 @@ use ros2_client::{
     ServiceTypeName,
 };
 use serde::{de::DeserializeOwned, Serialize};
-use yaml_serde::{Mapping, Value};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
+use yaml_serde::{Mapping, Value};
 
 /// A typed parameter struct served as ROS parameters (field = parameter).
 pub trait ParamSchema:
@@ -253,7 +253,7 @@ pub fn params_from_yaml(
 ) -> Result<Mapping, ParamsError> {
     let doc: Value = yaml_serde::from_str(text).map_err(|e| ParamsError::Format {
         origin: origin.into(),
-        what: e.to_string(),
+        what: crate::config::yaml_error_text(&e),
     })?;
     let top = match doc {
         Value::Mapping(m) => m,
