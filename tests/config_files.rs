@@ -142,3 +142,34 @@ fn no_unclaimed_files() {
         );
     }
 }
+
+/// The config fuzz target starts from copies of the shipped files
+/// (`tests/fuzz/seeds/config/`): each seed must equal its source, and every
+/// robot preset and `topics.yaml` must have one, so the fuzzer starts from
+/// what ships. To refresh: copy the file from `msg_config/` over the seed.
+#[test]
+fn fuzz_config_seeds_are_the_shipped_files() {
+    let seeds = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/seeds/config");
+    let mut sources = files(&config_dir().join("robots"));
+    sources.push(config_dir().join("topics.yaml"));
+    for src in &sources {
+        let name = src.file_name().unwrap();
+        let seed = seeds.join(name);
+        let want = std::fs::read(src).unwrap();
+        let got = std::fs::read(&seed)
+            .unwrap_or_else(|e| panic!("{}: {e} (copy {} there)", seed.display(), src.display()));
+        assert!(
+            got == want,
+            "{} differs from {}: copy the source over the seed",
+            seed.display(),
+            src.display()
+        );
+    }
+    for s in files(&seeds) {
+        assert!(
+            sources.iter().any(|src| src.file_name() == s.file_name()),
+            "{} has no source in msg_config/",
+            s.display()
+        );
+    }
+}

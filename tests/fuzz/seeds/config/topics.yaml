@@ -55,6 +55,12 @@ armangle_node:
       reliability: reliable
       history_depth: 1
       reason: "10 Hz profile of mu over the arm angle; reliable so default-QoS subscribers match; a newer profile supersedes"
+  markers:
+    name: ~/markers
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "visualization_msgs/MarkerArray for RViz, whose marker displays subscribe reliable by default (a best-effort writer would not match); keep-last 1 because every array redraws the whole scene (DELETEALL first)"
 
 srs_sim:
   commands_float64_multi_array:
