@@ -74,7 +74,25 @@ fn profile_plot_png_and_svg_show_the_data() {
     )
     .unwrap();
     assert!(d.global.is_some());
-    assert!(!plot::inadmissible_ranges_deg(&d.set).is_empty());
+    let ranges = plot::inadmissible_ranges_deg(&d.set);
+    assert!(!ranges.is_empty());
+    // the plot's limit labels are the text output's: KUKA joint, ASCII sign
+    for (_, _, l1, l2) in &ranges {
+        for l in [l1, l2].into_iter().filter(|l| !l.is_empty()) {
+            let b = l.as_bytes();
+            assert!(
+                b.len() == 3
+                    && b[0] == b'A'
+                    && (b'1'..=b'7').contains(&b[1])
+                    && b"+-".contains(&b[2]),
+                "limit label {l:?}"
+            );
+        }
+    }
+    assert!(
+        ranges.iter().any(|r| r.2 == "A5-" || r.3 == "A5-"),
+        "{ranges:?}"
+    );
     let f = out_dir().join("profile.png");
     plot::plot_profile(&f, &d).unwrap();
     let (w, h, rgb) = read_png(&f);

@@ -13,8 +13,8 @@ use crate::kinematics::admissible::admissible_set;
 use crate::kinematics::reference::chain;
 use crate::kinematics::sweep::{sweep, PeakKind};
 use crate::kinematics::{
-    AdmissibleSet, Branch, Joints, LimitSide, NullSpaceCoeffs, Peak, RobotModel, SweepGrid,
-    SweepResult, TaskParams,
+    AdmissibleSet, Branch, Joints, NullSpaceCoeffs, Peak, RobotModel, SweepGrid, SweepResult,
+    TaskParams,
 };
 use core::f64::consts::PI;
 use nalgebra::Vector3;
@@ -107,19 +107,9 @@ pub fn check_output(path: &Path) -> Result<(), String> {
     }
 }
 
+/// `A3-`, `A5+` (the `JointBound` label), or "" for no bound.
 fn bound_label(b: Option<crate::kinematics::JointBound>) -> String {
-    b.map(|b| {
-        format!(
-            "q{}{}",
-            b.joint,
-            if b.side == LimitSide::Upper {
-                "+"
-            } else {
-                "−"
-            }
-        )
-    })
-    .unwrap_or_default()
+    b.map(|b| b.to_string()).unwrap_or_default()
 }
 
 // ---------------------------------------------------------------- profile
@@ -434,7 +424,7 @@ fn draw_path<DB: DrawingBackend>(
         if let Some(&(s, l)) = pts.get(pts.len() / 2) {
             chart
                 .draw_series(std::iter::once(Text::new(
-                    format!("{}", c.joint),
+                    format!("A{}", c.joint),
                     (s, l + 3.0),
                     ("sans-serif", 17).into_font().color(&red),
                 )))
@@ -471,7 +461,7 @@ fn draw_path<DB: DrawingBackend>(
                 let end = match p.end {
                     PathEnd::Completed => String::new(),
                     PathEnd::JointLimit { s, joint, .. } => {
-                        format!(" (stops at q{joint} limit, s = {s:.2})")
+                        format!(" (stops at the A{joint} limit, s = {s:.2})")
                     }
                     PathEnd::NoAdmissible { s } => format!(" (stops, s = {s:.2})"),
                 };

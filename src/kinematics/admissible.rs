@@ -77,6 +77,20 @@ pub struct JointBound {
     pub side: LimitSide,
 }
 
+/// The limit as KUKA names the joints, with an ASCII sign: `A3-` (the lower
+/// limit of A3), `A5+`. The one label of the text output, the plots and the
+/// diagnostics.
+impl core::fmt::Display for JointBound {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let sign = if self.side == LimitSide::Upper {
+            '+'
+        } else {
+            '-'
+        };
+        write!(f, "A{}{sign}", self.joint)
+    }
+}
+
 /// One admissible arc `[lo_rad, hi_rad]` of the arm angle, with
 /// −π ≤ lo < π and lo < hi ≤ lo + 2π (an arc across ±π has hi > π).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -7,13 +7,13 @@
 
 use super::messages::*;
 use crate::config::topics::{DurabilityConfig, QosConfig, ReliabilityConfig};
-use crate::kinematics::{AdmissibleSet, Joints, LimitSide};
+use crate::kinematics::{AdmissibleSet, Joints};
 use crate::viz::{NullSpaceScene, Rgba};
 use nalgebra::{Isometry3, Quaternion as NaQuaternion, Translation3, UnitQuaternion};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{ParameterValue, QosProfile};
-use yaml_serde::Value;
 use std::time::{SystemTime, UNIX_EPOCH};
+use yaml_serde::Value;
 
 // ---------------------------------------------------------------- time
 
@@ -365,11 +365,7 @@ pub fn intervals_text(set: &AdmissibleSet) -> String {
     }
     let bound = |b: Option<crate::kinematics::JointBound>| match b {
         None => "-".to_string(),
-        Some(b) => format!(
-            "A{}{}",
-            b.joint,
-            if b.side == LimitSide::Lower { '-' } else { '+' }
-        ),
+        Some(b) => b.to_string(),
     };
     set.intervals()
         .iter()
