@@ -237,6 +237,21 @@ impl log::Log for DualLogger {
     }
 
     fn log(&self, r: &log::Record) {
+        if is_known_teardown_noise(r) {
+            // Logged at debug level instead: still there with RUST_LOG=debug.
+            let d = log::Record::builder()
+                .args(*r.args())
+                .level(log::Level::Debug)
+                .target(r.target())
+                .module_path(r.module_path())
+                .file(r.file())
+                .line(r.line())
+                .build();
+            if self.inner.matches(&d) {
+                self.inner.log(&d);
+            }
+            return;
+        }
         if !self.inner.matches(r) {
             return;
         }
@@ -264,6 +279,29 @@ impl log::Log for DualLogger {
     fn flush(&self) {
         self.inner.flush()
     }
+}
+
+/// The two ERROR records that the DDS stack writes at every teardown, and
+/// that mean nothing went wrong:
+///
+/// - rustdds' `UDPListener` leaves its multicast group on drop with the
+///   unspecified interface, which fails (EADDRNOTAVAIL) where the group was
+///   joined on specific interfaces (loopback only, as the launch scripts
+///   run); closing the socket, right after, leaves the group anyway.
+/// - ros2-client's `Node` tells its spinner to stop on drop; the channel is
+///   closed when the spinner has already ended (its runtime is gone), or
+///   full when a stop is already queued: either way nothing is left to stop.
+///
+/// Matched by target and message prefix only, so that any other error of
+/// these crates stays an error.
+fn is_known_teardown_noise(r: &log::Record) -> bool {
+    if r.level() != log::Level::Error {
+        return false;
+    }
+    let t = r.target();
+    let msg = || r.args().to_string();
+    (t == "rustdds::network::udp_listener" && msg().starts_with("leave_multicast_group:"))
+        || (t == "ros2_client::node" && msg().starts_with("Cannot notify spin task to stop:"))
 }
 
 /// Sets up logging to stderr: `RUST_LOG` if set, else `--log-level`, else
@@ -352,5 +390,85 @@ mod tests {
         );
         assert!(RosEnv::from_values(Some("300"), None).is_err());
         assert!(RosEnv::from_values(None, Some("bogus")).is_err());
+    }
+
+    /// A `DualLogger` at `filter` writing to a buffer.
+    fn captured(filter: &str) -> (DualLogger, std::sync::Arc<std::sync::Mutex<Vec<u8>>>) {
+        #[derive(Clone)]
+        struct Buf(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+        impl std::io::Write for Buf {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                self.0.lock().unwrap().extend_from_slice(b);
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let buf = Buf(Default::default());
+        let mut b = env_logger::Builder::new();
+        b.target(env_logger::Target::Pipe(Box::new(buf.clone())));
+        b.parse_filters(filter);
+        (DualLogger { inner: b.build() }, buf.0)
+    }
+
+    fn emit(l: &DualLogger, level: log::Level, target: &str, msg: std::fmt::Arguments) {
+        use log::Log;
+        l.log(
+            &log::Record::builder()
+                .level(level)
+                .target(target)
+                .args(msg)
+                .build(),
+        );
+    }
+
+    #[test]
+    fn teardown_noise_is_debug_other_errors_stay() {
+        let (l, out) = captured("info");
+        let udp = "rustdds::network::udp_listener";
+        let node = "ros2_client::node";
+        emit(
+            &l,
+            log::Level::Error,
+            udp,
+            format_args!("leave_multicast_group: Os {{ code: 99 }}"),
+        );
+        emit(
+            &l,
+            log::Level::Error,
+            node,
+            format_args!("Cannot notify spin task to stop: Closed(..)"),
+        );
+        assert_eq!(String::from_utf8_lossy(&out.lock().unwrap()), "");
+        // other errors of the same modules, and of anyone else, are still errors
+        emit(
+            &l,
+            log::Level::Error,
+            udp,
+            format_args!("UDP receive error"),
+        );
+        emit(&l, log::Level::Error, node, format_args!("spinner failed"));
+        emit(
+            &l,
+            log::Level::Error,
+            "armangle_node",
+            format_args!("leave_multicast_group: x"),
+        );
+        let text = String::from_utf8_lossy(&out.lock().unwrap()).to_string();
+        assert_eq!(text.matches("ERROR").count(), 3, "{text}");
+        // and the demoted records are there at debug level
+        let (l, out) = captured("debug");
+        emit(
+            &l,
+            log::Level::Error,
+            udp,
+            format_args!("leave_multicast_group: Os {{ code: 99 }}"),
+        );
+        let text = String::from_utf8_lossy(&out.lock().unwrap()).to_string();
+        assert!(
+            text.contains("DEBUG") && text.contains("leave_multicast_group"),
+            "{text}"
+        );
     }
 }
