@@ -65,10 +65,10 @@ enum Cmd {
 
 #[derive(Args)]
 struct RtLatencyArgs {
-    /// How long to measure \[s\].
+    /// How long to measure, in seconds.
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
-    /// Period \[µs\] (the node's cycle_period_s is 1000 µs).
+    /// Period in µs (the node's cycle_period_us, 1000 µs by default).
     #[arg(long, default_value_t = 1000)]
     period_us: u32,
     /// SCHED_FIFO priority, 1..=99; 0 = normal scheduling (the node's realtime_priority).
@@ -77,12 +77,12 @@ struct RtLatencyArgs {
     /// Pin the thread to this CPU (the node's cpu_affinity); default: not pinned.
     #[arg(long)]
     cpu: Option<usize>,
-    /// Hold this /dev/cpu_dma_latency request \[µs\]; -1 = leave the system setting
+    /// Hold this /dev/cpu_dma_latency request, in µs; -1 = leave the system setting
     /// (the node's cpu_dma_latency_us).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true,
           value_parser = clap::value_parser!(i32).range(-1..=10000))]
     cpu_dma_latency_us: i32,
-    /// Wake this long before each deadline and busy-wait to it \[µs\] (the node's deadline_spin_us).
+    /// Wake this long (µs) before each deadline and busy-wait to it (the node's deadline_spin_us).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=500))]
     spin_us: u32,
     /// Do not lock memory (mlockall), unlike the node's default lock_memory.
@@ -114,14 +114,15 @@ enum PlotCmd {
 struct PlotProfileArgs {
     #[command(flatten)]
     pose: PoseArgs,
-    /// Safety margin subtracted from every joint limit \[deg\].
-    #[arg(long, default_value_t = 0.0)]
+    /// Safety margin subtracted from every joint limit, in degrees: ≥ 0 and below the
+    /// smallest limit, so that every joint keeps a range.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     margin_deg: f64,
     /// Ignore joint position limits (nothing is shaded).
     #[arg(long)]
     no_limits: bool,
-    /// Grid step \[deg\].
-    #[arg(long, default_value_t = 0.5)]
+    /// Grid step in degrees (360 / step = 4..1440 steps).
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     step_deg: f64,
     /// Output picture (.png or .svg).
     #[arg(long, default_value = "profile.png")]
@@ -150,8 +151,10 @@ struct PlotPathArgs {
     /// CSV or JSON file of ≥ 2 poses (one per line / entry, 7 or 6 numbers), passed in order.
     #[arg(long)]
     poses: Option<std::path::PathBuf>,
-    /// Branch as the signs of q2, q4, q6.
-    #[arg(long, default_value = "+-+")]
+    /// Branch as the signs of q2, q4, q6: +-+ (the standard one), +++, ++-, +--, -++, -+-,
+    /// --+ or ---. Labels starting with '-' are taken as they are: `--branch --+` and
+    /// `--branch=--+` both work.
+    #[arg(long, default_value = "+-+", allow_hyphen_values = true)]
     branch: String,
     /// Samples along s.
     #[arg(long, default_value_t = 100)]
@@ -159,8 +162,9 @@ struct PlotPathArgs {
     /// Samples of λ over [−180°, 180°] (361 = 1°).
     #[arg(long, default_value_t = 361)]
     lambda_steps: usize,
-    /// Safety margin subtracted from every joint limit \[deg\].
-    #[arg(long, default_value_t = 0.0)]
+    /// Safety margin subtracted from every joint limit, in degrees: ≥ 0 and below the
+    /// smallest limit, so that every joint keeps a range.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     margin_deg: f64,
     /// Ignore joint position limits.
     #[arg(long)]
@@ -215,7 +219,7 @@ struct PlacementArgs {
     /// CSV or JSON file of task poses (7 or 6 numbers each) for eq. 66.
     #[arg(long)]
     poses: Option<std::path::PathBuf>,
-    /// Box workspace Δx,Δy,Δz \[m\] for eq. 68 (V = [−Δx/2, Δx/2] × [−Δy/2, Δy/2] × [0, Δz]).
+    /// Box workspace Δx,Δy,Δz in m for eq. 68 (V = [−Δx/2, Δx/2] × [−Δy/2, Δy/2] × [0, Δz]).
     #[arg(long, allow_hyphen_values = true)]
     r#box: Option<String>,
     /// Grid points per box axis (the integral of eq. 68 as a mean).
@@ -230,11 +234,14 @@ struct PlacementArgs {
     /// Local searches started from the best candidates (eqs. 66, 68).
     #[arg(long, default_value_t = 16)]
     local_starts: usize,
-    /// Branch for the joint-limit checks.
-    #[arg(long, default_value = "+-+")]
+    /// Branch for the joint-limit checks, as the signs of q2, q4, q6: +-+ (the standard one), +++, ++-, +--, -++, -+-,
+    /// --+ or ---. Labels starting with '-' are taken as they are: `--branch --+` and
+    /// `--branch=--+` both work.
+    #[arg(long, default_value = "+-+", allow_hyphen_values = true)]
     branch: String,
-    /// Safety margin subtracted from every joint limit \[deg\].
-    #[arg(long, default_value_t = 0.0)]
+    /// Safety margin subtracted from every joint limit, in degrees: ≥ 0 and below the
+    /// smallest limit, so that every joint keeps a range.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     margin_deg: f64,
     /// Ignore joint limits in eqs. 66 and 68 (eq. 64 always ignores them).
     #[arg(long)]
@@ -267,20 +274,22 @@ struct PoseArgs {
     /// Robot preset name or path to a robot YAML file.
     #[arg(long, default_value = "kuka_iiwa14_r820")]
     robot: String,
-    /// TCP pose in the base frame: x,y,z \[m\], qx,qy,qz,qw.
+    /// TCP pose in the base frame: x,y,z in m, then the quaternion qx,qy,qz,qw.
     #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["p", "p_red", "joints"])]
     pose: Option<String>,
-    /// Full parameter vector p (eq. 20): r_ref \[m\], γ_ref, β_ref, γ_EE, β_EE, ψ_EE \[rad\].
+    /// Full parameter vector p (eq. 20): r_ref in m, then γ_ref, β_ref, γ_EE, β_EE, ψ_EE in rad.
     #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["p_red", "joints"])]
     p: Option<String>,
-    /// Reduced vector p_red (eq. 22): r_ref \[m\], β_ref, γ_EE, β_EE \[rad\]; γ_ref = ψ_EE = 0.
+    /// Reduced vector p_red (eq. 22): r_ref in m, then β_ref, γ_EE, β_EE in rad; γ_ref = ψ_EE = 0.
     #[arg(long, allow_hyphen_values = true, conflicts_with = "joints")]
     p_red: Option<String>,
-    /// Joint vector A1..A7 [deg]: profile the pose it reaches, on its branch.
+    /// Joint vector A1..A7 in degrees: profile the pose it reaches, on its branch.
     #[arg(long, allow_hyphen_values = true)]
     joints: Option<String>,
-    /// Branch as the signs of q2, q4, q6, e.g. "+-+" (the standard one).
-    #[arg(long, default_value = "+-+")]
+    /// Branch as the signs of q2, q4, q6: +-+ (the standard one), +++, ++-, +--, -++, -+-,
+    /// --+ or ---. Labels starting with '-' are taken as they are: `--branch --+` and
+    /// `--branch=--+` both work.
+    #[arg(long, default_value = "+-+", allow_hyphen_values = true)]
     branch: String,
 }
 
@@ -288,17 +297,18 @@ struct PoseArgs {
 struct ProfileArgs {
     #[command(flatten)]
     pose: PoseArgs,
-    /// Grid step \[deg\].
-    #[arg(long, default_value_t = 1.0)]
+    /// Grid step in degrees (360 / step = 4..1440 steps).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     step_deg: f64,
-    /// Safety margin subtracted from every joint limit \[deg\].
-    #[arg(long, default_value_t = 0.0)]
+    /// Safety margin subtracted from every joint limit, in degrees: ≥ 0 and below the
+    /// smallest limit, so that every joint keeps a range.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     margin_deg: f64,
     /// Ignore joint position limits (the paper's Table 1 / Figure 10 setting).
     #[arg(long)]
     no_limits: bool,
     /// Print μ every this many degrees in the table (all samples go to --csv/--json).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     table_every_deg: f64,
     /// Machine-readable JSON.
     #[arg(long, conflicts_with = "csv")]
@@ -326,6 +336,42 @@ fn parse_branch(s: &str) -> Result<Branch, String> {
         .into_iter()
         .find(|b| b.label() == s)
         .ok_or_else(|| format!("--branch must be three signs of q2,q4,q6 like +-+, got '{s}'"))
+}
+
+/// `--margin-deg` in radians: finite, ≥ 0 (a negative margin would widen
+/// the limits beyond the robot's) and below the smallest position limit, so
+/// that every joint keeps a non-empty range.
+fn check_margin(margin_deg: f64, robot: &RobotModel) -> Result<f64, String> {
+    if !(margin_deg.is_finite() && margin_deg >= 0.0) {
+        return Err(format!(
+            "--margin-deg {margin_deg} must be ≥ 0 (it is subtracted from every joint limit)"
+        ));
+    }
+    let (j, lim) = robot.limits.position_rad.iter().copied().enumerate().fold(
+        (0, f64::INFINITY),
+        |a, (j, l)| if l < a.1 { (j, l) } else { a },
+    );
+    let lim_deg = (lim.to_degrees() * 1e6).round() / 1e6;
+    if margin_deg >= lim_deg {
+        return Err(format!(
+            "--margin-deg {margin_deg} must be below {lim_deg}° for {}: A{} (limit ±{lim_deg}°) \
+             would keep no range",
+            robot.name,
+            j + 1
+        ));
+    }
+    Ok(margin_deg.to_radians())
+}
+
+/// `--step-deg` of a λ grid: 360° in 4..1440 steps.
+fn check_step(step_deg: f64) -> Result<(), String> {
+    if (0.25..=90.0).contains(&step_deg) && SweepGrid::new(step_deg.to_radians()).is_ok() {
+        Ok(())
+    } else {
+        Err(format!(
+            "--step-deg {step_deg} must be in [0.25, 90] (360° in 4..1440 steps)"
+        ))
+    }
 }
 
 #[derive(Serialize)]
@@ -382,19 +428,9 @@ fn kind(k: PeakKind) -> &'static str {
     }
 }
 
+/// `A3-`, `A5+` (as in the plots), or `-` for no bound.
 fn bound_text(b: Option<armangle::kinematics::JointBound>) -> String {
-    match b {
-        None => "-".into(),
-        Some(b) => format!(
-            "A{}{}",
-            b.joint,
-            if b.side == armangle::kinematics::LimitSide::Upper {
-                "+"
-            } else {
-                "-"
-            }
-        ),
-    }
+    b.map_or_else(|| "-".into(), |b| b.to_string())
 }
 
 /// The robot (limits dropped with `no_limits`), the pose and the branch the
@@ -440,16 +476,25 @@ fn resolve_pose(a: &PoseArgs, no_limits: bool) -> Result<(RobotModel, TaskParams
 }
 
 fn profile(a: ProfileArgs) -> Result<(), String> {
+    check_step(a.step_deg)?;
+    if !(a.table_every_deg.is_finite() && a.table_every_deg > 0.0 && a.table_every_deg <= 360.0) {
+        return Err(format!(
+            "--table-every-deg {} must be in (0, 360]",
+            a.table_every_deg
+        ));
+    }
     let (robot, p, branch) = resolve_pose(&a.pose, a.no_limits)?;
-    let grid = SweepGrid::new(a.step_deg.to_radians()).map_err(|_| {
-        format!(
-            "--step-deg {} must divide 360° into 4..1440 steps",
-            a.step_deg
-        )
-    })?;
-    let margin = a.margin_deg.to_radians();
+    let margin = check_margin(a.margin_deg, &robot)?;
+    let grid = SweepGrid::new(a.step_deg.to_radians())
+        .map_err(|_| format!("--step-deg {}: no grid", a.step_deg))?;
     let coeffs = NullSpaceCoeffs::new(&robot, &p).map_err(|e: KinError| e.to_string())?;
-    let set = admissible_set(&robot, &p, branch, margin).map_err(|e| e.to_string())?;
+    let set = admissible_set(&robot, &p, branch, margin).map_err(|e| {
+        if a.margin_deg > 0.0 {
+            format!("{e} (the limits less --margin-deg {})", a.margin_deg)
+        } else {
+            e.to_string()
+        }
+    })?;
     let mut res = SweepResult::default();
     sweep(&coeffs, &set, &grid, &mut res);
     let n = grid.len();
@@ -640,6 +685,15 @@ fn rt_latency(a: RtLatencyArgs) -> Result<(), String> {
     if a.period_us == 0 {
         return Err("--period-us must be positive".into());
     }
+    if let Some(cpu) = a.cpu {
+        let allowed = allowed_cpus();
+        if !allowed.contains(&cpu) {
+            return Err(format!(
+                "--cpu {cpu}: this process may run on CPUs {} only",
+                cpu_list_text(&allowed)
+            ));
+        }
+    }
     let period_ns = i64::from(a.period_us) * 1000;
     let cycles = ((a.seconds * 1e9 / period_ns as f64).round() as u64).max(1);
     let opts = RtOptions {
@@ -686,6 +740,44 @@ fn rt_latency(a: RtLatencyArgs) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// The CPUs this process may run on (its affinity mask).
+fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; sched_getaffinity
+    // writes at most size_of::<cpu_set_t>() bytes into it.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return (0..std::thread::available_parallelism().map_or(1, |n| n.get())).collect();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// `0-3,6` for [0, 1, 2, 3, 6].
+fn cpu_list_text(cpus: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < cpus.len() {
+        let mut j = i;
+        while j + 1 < cpus.len() && cpus[j + 1] == cpus[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j {
+            cpus[i].to_string()
+        } else {
+            format!("{}-{}", cpus[i], cpus[j])
+        });
+        i = j + 1;
+    }
+    if parts.is_empty() {
+        "(none)".into()
+    } else {
+        parts.join(",")
+    }
 }
 
 #[cfg(feature = "ros")]

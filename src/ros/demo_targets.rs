@@ -47,7 +47,7 @@ pub struct DemoOptions {
     /// Seconds to dwell at each waypoint.
     #[arg(long, default_value_t = 5.0)]
     pub dwell_s: f64,
-    /// Publish rate \[Hz\].
+    /// Publish rate, in Hz.
     #[arg(long, default_value_t = 50.0)]
     pub rate_hz: f64,
     /// Passes through the sequence; 0 = until interrupted.
@@ -248,7 +248,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             .iter()
             .map(|x| format!("{:.0}", x.to_degrees()))
             .collect();
-        log::info!(
+        let line = format!(
             "waypoint {}: q = [{}] deg, p = ({:.3}, {:.3}, {:.3}) m, {} peaks (+{} at limits), intervals {}",
             i + 1,
             qd.join(", "),
@@ -259,6 +259,12 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             w.n_end_peaks,
             w.intervals
         );
+        // `--list` is the command's output (stdout, for pipes); otherwise a log record.
+        if opts.list {
+            println!("{line}");
+        } else {
+            log::info!("{line}");
+        }
     }
     if opts.list {
         return Ok(());

@@ -3,8 +3,8 @@
 //! `armangle::analysis`.
 
 use super::{
-    bound_text, kind, parse_branch, parse_list, resolve_pose, PlacementArgs, PlotPathArgs,
-    PlotProfileArgs, StatsArgs,
+    bound_text, check_margin, check_step, kind, parse_branch, parse_list, resolve_pose,
+    PlacementArgs, PlotPathArgs, PlotProfileArgs, StatsArgs,
 };
 use armangle::analysis::path::{
     compute_map, hysteresis_path, limit_curves, local_optimization_path, MapConfig, PathEnd,
@@ -111,10 +111,9 @@ struct JsonPlotProfile {
 
 pub fn plot_profile(a: PlotProfileArgs) -> Result<(), String> {
     plot::check_output(&a.out)?;
-    if !(a.margin_deg.is_finite() && a.margin_deg >= 0.0) {
-        return Err(format!("--margin-deg must be ≥ 0, got {}", a.margin_deg));
-    }
+    check_step(a.step_deg)?;
     let (robot, p, branch) = resolve_pose(&a.pose, a.no_limits)?;
+    let margin_rad = check_margin(a.margin_deg, &robot)?;
     let title = format!(
         "{}  p_red = [{:.3}, {:.3}, {:.3}, {:.3}]  branch {}",
         robot.name,
@@ -128,7 +127,7 @@ pub fn plot_profile(a: PlotProfileArgs) -> Result<(), String> {
         &robot,
         &p,
         branch,
-        a.margin_deg.to_radians(),
+        margin_rad,
         a.step_deg.to_radians(),
         title,
     )?;
@@ -211,7 +210,7 @@ fn end_text(e: &PathEnd) -> String {
     match *e {
         PathEnd::Completed => "reaches s = 1".into(),
         PathEnd::JointLimit { s, joint, upper } => format!(
-            "stops at the {} limit of q{joint} at s = {s:.2}",
+            "stops at the {} limit of A{joint} at s = {s:.2}",
             if upper { "upper" } else { "lower" }
         ),
         PathEnd::NoAdmissible { s } => format!("stops at s = {s:.2}: no admissible λ nearby"),
@@ -222,9 +221,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
     plot::check_output(&a.out)?;
     let robot = load_robot(&a.robot, a.no_limits)?;
     let branch = parse_branch(&a.branch)?;
-    if !(a.margin_deg.is_finite() && a.margin_deg >= 0.0) {
-        return Err(format!("--margin-deg must be ≥ 0, got {}", a.margin_deg));
-    }
+    let margin_rad = check_margin(a.margin_deg, &robot)?;
     if !(a.hysteresis.is_finite() && a.hysteresis >= 0.0) {
         return Err(format!("--hysteresis must be ≥ 0, got {}", a.hysteresis));
     }
@@ -251,7 +248,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
         n_s: a.steps,
         n_lambda: a.lambda_steps,
         branch,
-        margin_rad: a.margin_deg.to_radians(),
+        margin_rad,
     };
     let map = compute_map(&robot, &waypoints, cfg)?;
     // Time the map arithmetic alone over repeated runs (no drawing).
@@ -454,8 +451,8 @@ fn print_placement(title: &str, p: &Placement) {
 
 pub fn placement(a: PlacementArgs) -> Result<(), String> {
     plot::check_output(&a.out)?;
-    plot::init_font()?;
     let robot = load_robot(&a.robot, false)?;
+    let margin_rad = check_margin(a.margin_deg, &robot)?;
     let box_size = a
         .r#box
         .as_deref()
@@ -476,16 +473,15 @@ pub fn placement(a: PlacementArgs) -> Result<(), String> {
     if a.starts == 0 || a.local_starts == 0 || a.candidates == 0 {
         return Err("--starts, --local-starts and --candidates must be ≥ 1".into());
     }
-    if !(a.margin_deg.is_finite() && a.margin_deg >= 0.0) {
-        return Err(format!("--margin-deg must be ≥ 0, got {}", a.margin_deg));
-    }
+    let branch = parse_branch(&a.branch)?;
+    plot::init_font()?;
     let cfg = PlacementConfig {
         candidates: a.candidates,
         starts: a.local_starts,
         seed: a.seed,
-        branch: parse_branch(&a.branch)?,
+        branch,
         respect_limits: !a.no_limits,
-        margin_rad: a.margin_deg.to_radians(),
+        margin_rad,
         box_grid: [g[0] as usize, g[1] as usize, g[2] as usize],
     };
     let poses = a
