@@ -61,14 +61,14 @@ fn topics_yaml_validates() {
 /// parameters (unknown names refused) and validates.
 #[test]
 fn params_files_parse_as_typed_config() {
-    fn section(f: &str) -> serde_yaml::Value {
+    fn section(f: &str) -> yaml_serde::Value {
         let text = std::fs::read_to_string(config_dir().join(f)).unwrap();
-        let doc: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+        let doc: yaml_serde::Value = yaml_serde::from_str(&text).unwrap();
         doc["/**"]["ros__parameters"].clone()
     }
-    let p: NodeParams = serde_yaml::from_value(section("armangle_node.params.yaml")).unwrap();
+    let p: NodeParams = yaml_serde::from_value(section("armangle_node.params.yaml")).unwrap();
     p.validate().unwrap();
-    let s: SimParams = serde_yaml::from_value(section("srs_sim.params.yaml")).unwrap();
+    let s: SimParams = yaml_serde::from_value(section("srs_sim.params.yaml")).unwrap();
     s.validate().unwrap();
 }
 
@@ -139,6 +139,37 @@ fn no_unclaimed_files() {
         assert!(
             known.contains(&name.as_str()),
             "msg_config/{name} is loaded by no test: add it here"
+        );
+    }
+}
+
+/// The config fuzz target starts from copies of the shipped files
+/// (`tests/fuzz/seeds/config/`): each seed must equal its source, and every
+/// robot preset and `topics.yaml` must have one, so the fuzzer starts from
+/// what ships. To refresh: copy the file from `msg_config/` over the seed.
+#[test]
+fn fuzz_config_seeds_are_the_shipped_files() {
+    let seeds = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/seeds/config");
+    let mut sources = files(&config_dir().join("robots"));
+    sources.push(config_dir().join("topics.yaml"));
+    for src in &sources {
+        let name = src.file_name().unwrap();
+        let seed = seeds.join(name);
+        let want = std::fs::read(src).unwrap();
+        let got = std::fs::read(&seed)
+            .unwrap_or_else(|e| panic!("{}: {e} (copy {} there)", seed.display(), src.display()));
+        assert!(
+            got == want,
+            "{} differs from {}: copy the source over the seed",
+            seed.display(),
+            src.display()
+        );
+    }
+    for s in files(&seeds) {
+        assert!(
+            sources.iter().any(|src| src.file_name() == s.file_name()),
+            "{} has no source in msg_config/",
+            s.display()
         );
     }
 }

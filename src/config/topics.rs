@@ -136,12 +136,12 @@ pub enum TopicsConfigError {
         source: std::io::Error,
     },
     /// YAML did not match the schema.
-    #[error("topics file {origin}: {source}")]
+    #[error("topics file {origin}: {}", super::yaml_error_text(.source))]
     Parse {
         /// File name.
         origin: String,
         /// The cause.
-        source: serde_yaml::Error,
+        source: yaml_serde::Error,
     },
     /// A bad entry.
     #[error("topics file: {topic}: {what}")]
@@ -196,7 +196,7 @@ impl TopicsConfig {
     /// Parses and validates YAML text.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, TopicsConfigError> {
         let c: TopicsConfig =
-            serde_yaml::from_str(text).map_err(|source| TopicsConfigError::Parse {
+            yaml_serde::from_str(text).map_err(|source| TopicsConfigError::Parse {
                 origin: origin.to_string(),
                 source,
             })?;
