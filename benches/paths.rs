@@ -196,17 +196,19 @@ fn main() {
         paths.len()
     );
     println!(
-        "{:<28} {:>12} {:>12} {:>12} {:>10} {:>10} {:>9} {:>9} {:>9}",
+        "{:<28} {:>12} {:>12} {:>12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9}",
         "controller",
         "off max mm",
         "off p50 mm",
         "off max deg",
         "mean μ",
+        "μ all done",
         "lag p50 s",
         "not done",
         "pos/vel",
         "accel"
     );
+    let mut all: Vec<Vec<Run>> = Vec::new();
     for which in 0..3 {
         let mut runs = Vec::new();
         for p in &paths {
@@ -230,6 +232,13 @@ fn main() {
             };
             runs.push(run(&robot, p, d.as_mut()));
         }
+        all.push(runs);
+    }
+    // the runs every controller finished (end pose reached)
+    let done_by_all: Vec<bool> = (0..paths.len())
+        .map(|k| all.iter().all(|runs| runs[k].lag_s.is_finite()))
+        .collect();
+    for (which, runs) in all.iter().enumerate() {
         let name = [
             "(a) PathFollower",
             "(b) fixed-λ IK, unfiltered",
@@ -256,8 +265,17 @@ fn main() {
             .iter()
             .map(|x| x.max_off_rad.to_degrees())
             .fold(0.0, f64::max);
-        let mu = runs.iter().map(|x| x.mu_sum).sum::<f64>()
-            / runs.iter().map(|x| x.mu_n as f64).sum::<f64>();
+        let mean_mu = |sel: &dyn Fn(usize) -> bool| {
+            let (mut sum, mut n) = (0.0, 0.0);
+            for (k, x) in runs.iter().enumerate().filter(|(k, _)| sel(*k)) {
+                let _ = k;
+                sum += x.mu_sum;
+                n += x.mu_n as f64;
+            }
+            sum / n
+        };
+        let mu = mean_mu(&|_| true);
+        let mu_done = mean_mu(&|k| done_by_all[k]);
         let mut lags: Vec<f64> = runs
             .iter()
             .map(|x| x.lag_s)
@@ -268,12 +286,12 @@ fn main() {
         let pv: u64 = runs.iter().map(|x| u64::from(x.pv_violations > 0)).sum();
         let acc: u64 = runs.iter().map(|x| u64::from(x.a_violations > 0)).sum();
         println!(
-            "{name:<28} {off_max:>12.4} {off_p50:>12.4} {deg_max:>12.4} {mu:>10.5} {lag_p50:>10.3} {not_done:>9} {pv:>9} {acc:>9}"
+            "{name:<28} {off_max:>12.4} {off_p50:>12.4} {deg_max:>12.4} {mu:>10.5} {mu_done:>10.5} {lag_p50:>10.3} {not_done:>9} {pv:>9} {acc:>9}"
         );
     }
     println!(
         "\noff: the flange's largest distance from the target's path per run (FK of the simulated arm); \
-         mean μ: over all runs and cycles; lag: time after the stream's end until the end pose is \
+         mean μ: over all runs and cycles (\"μ all done\": over the runs every controller finished); lag: time after the stream's end until the end pose is \
          reached to 1e-6 m (p50 of the runs that did, within {SETTLE_S} s; \"not done\" counts the \
          others); pos/vel, accel: runs with any command beyond the position (less the margin) or \
          velocity limits, or beyond the acceleration limits."

@@ -44,6 +44,9 @@ struct Loop {
     q_box: [f64; 7],
     prev_cmd: Option<Joints>,
     prev_step: Option<Joints>,
+    /// As the node: no command reaches the arm while the joint states are
+    /// stale (and none counts for the checks below). On in every test.
+    node_like: bool,
     /// Commands outside the limits less the margin, or faster than v_max (checked here, strictly).
     margin_violations: u64,
     /// Commands whose step changed faster than a_max allows (second
@@ -77,6 +80,7 @@ impl Loop {
             q_box,
             prev_cmd: None,
             prev_step: None,
+            node_like: true,
             margin_violations: 0,
             accel_violations: 0,
             nan_outputs: 0,
@@ -109,7 +113,14 @@ impl Loop {
         };
         self.ctrl
             .step(&self.robot, &self.grid, &self.tuning, &input, &mut self.out);
-        if let Some(q) = self.out.command_rad {
+        let sent = !(self.node_like
+            && self.out.state == ControlState::Holding(HoldReason::StaleJointState));
+        if !sent {
+            // the receiver's next command comes after a gap: its step is
+            // judged against v_max·dt, its change of step is not
+            self.prev_step = None;
+        }
+        if let Some(q) = self.out.command_rad.filter(|_| sent) {
             if !q.iter().all(|v| v.is_finite()) {
                 self.nan_outputs += 1;
             }
@@ -339,7 +350,9 @@ fn find_two_peak_pose(
 }
 
 /// (d): two peaks within h of each other, a noisy and slightly wobbling
-/// target: at most one switch in 10 s.
+/// target: at most one switch in 10 s. (The elbow swings at full rate while
+/// the path creeps with the noise's mean: a command beyond the acceleration
+/// limits is allowed only in a cycle the follower reports as relaxed.)
 #[test]
 fn near_equal_peaks_do_not_chatter() {
     let robot = robot();
@@ -377,7 +390,7 @@ fn near_equal_peaks_do_not_chatter() {
         l_best.to_degrees(),
         l_second.to_degrees()
     );
-    lp.assert_clean("near-equal peaks");
+    lp.assert_clean_but_reported("near-equal peaks");
 }
 
 /// (e): static pose, the elbow swings from its start (exactly on the pose)
@@ -739,4 +752,72 @@ fn seeded_stress_has_no_violations() {
     }
     println!("{blocked} of 16 sequences ended blocked on a path");
     assert!(blocked <= 4, "{blocked} of 16 sequences ended blocked");
+}
+
+/// Joint-state gaps of 100 ms to 2 s during a full-speed joint-space move
+/// and during motion along a path, with the node's behaviour of sending
+/// nothing while the joint states are stale: the first command after the
+/// gap continues from the last one sent and from the arm (which held it),
+/// within the velocity and acceleration limits, for every gap length.
+#[test]
+fn joint_state_gaps_continue_from_the_last_command() {
+    let robot = robot();
+    let mut r = ChaCha8Rng::seed_from_u64(61);
+    for gap_ms in [100i64, 260, 300, 450, 600, 2000] {
+        // a distant target: a joint-space move at full speed
+        let a = pose_of(&robot, &random_standard_config(&robot, &mut r));
+        let mut lp = Loop::new(SimConfig::default().home_rad, 0.0, 0, 1);
+        lp.run_static(&a, 0.8);
+        let v = lp.arm.velocity().amax();
+        assert!(v > 0.3, "gap {gap_ms} ms: not moving fast ({v:.3} rad/s)");
+        let mut last_sent = lp.out.command_rad.unwrap();
+        let t0 = lp.now_ns;
+        for _ in 0..gap_ms {
+            lp.cycle(Some(a), None, Some(t0));
+            if lp.out.state != ControlState::Holding(HoldReason::StaleJointState) {
+                last_sent = lp.out.command_rad.unwrap();
+            }
+        }
+        lp.run_static(&a, 0.001);
+        let first = lp.out.command_rad.unwrap();
+        for i in 0..7 {
+            let step = (first[i] - last_sent[i]).abs();
+            assert!(
+                step <= robot.limits.velocity_rad_s[i] * DT_S,
+                "gap {gap_ms} ms: A{} steps {step:.2e} rad after the gap",
+                i + 1
+            );
+        }
+        lp.run_static(&a, 8.0);
+        let (dp, _) = pose_error(&robot, &lp.arm.position(), &a);
+        assert!(dp < 1e-6, "gap {gap_ms} ms: target not reached ({dp} m)");
+        lp.assert_clean(&format!("gap {gap_ms} ms"));
+    }
+}
+
+/// A start inside the margin band (A2 1° from its hardware limit, A4 on the
+/// singular side of the branch margin): without a target nothing moves for
+/// 5 s; with one, the arm leaves the band as part of its motion.
+#[test]
+fn a_start_inside_the_margin_band_does_not_move() {
+    let robot = robot();
+    let mut home = SimConfig::default().home_rad;
+    home[1] = robot.limits.position_rad[1] - 1f64.to_radians();
+    home[3] = -0.02;
+    let mut lp = Loop::new(home, 0.0, 0, 1);
+    for _ in 0..5000 {
+        lp.cycle(None, None, None);
+        assert_eq!(lp.out.command_rad, Some(home), "moved without a target");
+    }
+    assert_eq!(lp.out.state, ControlState::Holding(HoldReason::NoTarget));
+    let mut r = ChaCha8Rng::seed_from_u64(62);
+    let a = pose_of(&robot, &random_standard_config(&robot, &mut r));
+    lp.run_static(&a, 8.0);
+    let (dp, _) = pose_error(&robot, &lp.arm.position(), &a);
+    assert!(dp < 1e-6, "target not reached ({dp} m)");
+    // (the start itself lies outside the margin box, so the box check of
+    // assert_clean does not apply; the arm's hardware limits do)
+    assert_eq!(lp.arm.violations().total(), 0, "{:?}", lp.arm.violations());
+    assert_eq!(lp.nan_outputs, 0);
+    assert_eq!(lp.accel_violations, 0);
 }

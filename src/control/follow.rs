@@ -66,7 +66,7 @@ pub const JUMP_MIN_M: f64 = 0.002;
 
 /// Samples further apart in time than this \[s\] are not one stream: the
 /// later one is a jump unless it is within [`JUMP_MIN_M`] of the earlier.
-pub const STREAM_GAP_MAX_S: f64 = 0.25;
+pub const STREAM_GAP_MAX_S: f64 = 0.5;
 
 /// A target sample closer than this \[m of path length\] to the path's
 /// newest one is held back: sample-to-sample noise below it does not
@@ -560,6 +560,22 @@ impl PathFollower {
                 self.ingest(robot, &t, branch);
                 self.rejected.map_or(Ok(()), Err)
             });
+        if hold == Err(HoldReason::StaleJointState) {
+            // The node sends nothing while the joint states are stale, so the
+            // arm holds the last command it got: so does the controller, at
+            // rest, and it continues from there when they return.
+            self.halt();
+            self.q_want = self.q_cmd;
+            self.safety_net();
+            self.fill(
+                robot,
+                branch,
+                ControlState::Holding(HoldReason::StaleJointState),
+                input.now_ns,
+                out,
+            );
+            return;
+        }
         let moved = if self.joint_move.is_some() || self.pending_jump.is_some() {
             self.reposition(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch)
         } else {
@@ -574,6 +590,19 @@ impl PathFollower {
         };
         self.safety_net();
         self.fill(robot, branch, state, input.now_ns, out);
+    }
+
+    /// Stops every motion at once, keeping the command (the arm is at rest
+    /// at it). No alloc.
+    fn halt(&mut self) {
+        self.ds_prev_m = 0.0;
+        self.dlambda_prev_rad = 0.0;
+        self.lambda_goal_rate_prev = 0.0;
+        self.lambda_filter.reset();
+        self.a_prev = None;
+        if let Some(mv) = self.joint_move.as_mut() {
+            mv.halt();
+        }
     }
 
     /// Locks the branch and the start configuration on the first plausible

@@ -125,6 +125,11 @@ impl JointMove {
         self.done() || self.rate == 0.0
     }
 
+    /// Stops at once (the rate to 0), where the move is.
+    pub fn halt(&mut self) {
+        self.rate = 0.0;
+    }
+
     /// One cycle of `dt_s`: the rate ramps toward 1 (`go`) or 0 (brake),
     /// the phase advances; returns the configuration \[rad\].
     pub fn step(&mut self, go: bool, dt_s: f64) -> Joints {

@@ -1,6 +1,8 @@
 """Tracking: smooth ruckig pose trajectories are followed. FK (numpy) of
-/joint_states is compared with the target at the same instant: bounded
-error and lag during motion, < 1 mm / 0.1° once the target stops."""
+/joint_states is compared with the target's geometric path (the nearest
+point of the path, so a lag in time does not count): within 0.5 mm and
+0.005 rad at every sample during motion, < 1 mm / 0.1° once the target
+stops."""
 
 import math
 import time
@@ -11,14 +13,11 @@ import kin
 import poses
 from trajectories import PoseTrajectory, chain_fn
 
-# During motion (at ≤ 0.15 m/s and ≤ 0.5 rad/s): the flange stays this
-# close to the target of the same instant...
-# The node does not keep the tool on the path in motion (README,
-# Limitations): these bounds catch gross failure only; the final pose is
-# checked strictly below.
-MOTION_POS_TOL_M = 0.25
-MOTION_ROT_TOL_DEG = 25.0
-# ... and is at most this far behind it in time (median over the motion).
+# During motion the flange stays this close to the target's path...
+PATH_POS_TOL_M = 0.5e-3
+PATH_ROT_TOL_RAD = 0.005
+# ... and is at most this far behind it in time (median over the motion; a
+# loose bound: the timing is the benchmarks' business).
 LAG_TOL_S = 0.40
 FINAL_POS_TOL_M = 1e-3
 FINAL_ROT_TOL_DEG = 0.1
@@ -40,32 +39,27 @@ def _track(probe, stack, segments, settle_s=3.0):
     return motion, pose, t0, total, q_final
 
 
-def _errors(motion, pose, t0, lag=0.0):
+def _off_path(motion, pose, total, n=4000):
+    """Per joint-state sample: the distance [m] from the flange to the
+    nearest point of the path (a polyline through n + 1 poses), and the
+    orientation error [rad] there."""
+    ts = np.linspace(0.0, total, n + 1)
+    path = [pose(t) for t in ts]
+    pts = np.array([p for _, p in path])
+    seg = pts[1:] - pts[:-1]
+    seg_len2 = np.maximum((seg * seg).sum(axis=1), 1e-30)
     ep, er = [], []
-    for t, q in motion[::5]:
-        r_t, p_t = pose(t - t0 - lag)
-        a, b = kin.pose_error(q, r_t, p_t)
-        ep.append(a)
-        er.append(b)
-    return np.array(ep), np.degrees(er)
-
-
-def _worst(probe, motion, pose, t0, ep):
-    """Where the worst position error happened, and how far the node's own
-    command of that instant was from the target (node vs simulator lag)."""
-    k = int(np.argmax(ep)) * 5
-    t, q = motion[k]
-    cmds = probe.commands.since(t - 0.05, t)
-    r_t, p_t = pose(t - t0)
-    c_err = kin.pose_error(cmds[-1][1], r_t, p_t)[0] if cmds else math.nan
-    lam = probe.arm_angle.since(t - 0.2, t + 0.2)
-    if len(lam) > 1:
-        lw = np.unwrap([v for _, v in lam])
-        lam_rate = math.degrees(lw[-1] - lw[0]) / (lam[-1][0] - lam[0][0])
-    else:
-        lam_rate = math.nan
-    return (f"worst at t = {t - t0:.2f}s: joint-state error {ep.max()*1e3:.1f} mm, the command's own error "
-            f"{c_err*1e3:.1f} mm, dλ/dt ≈ {lam_rate:.0f} deg/s; probe delay up to {probe.probe_delay(t0)*1e3:.0f} ms")
+    for _, q in motion[::5]:
+        r, p = kin.fk(q)
+        u = np.clip(((p - pts[:-1]) * seg).sum(axis=1) / seg_len2, 0.0, 1.0)
+        d = np.linalg.norm(pts[:-1] + seg * u[:, None] - p, axis=1)
+        k = int(np.argmin(d))
+        # orientation: the nearer end of the nearest segment (segments are
+        # a fraction of a millimetre and of a milliradian long)
+        r_k = path[k][0] if u[k] < 0.5 else path[k + 1][0]
+        ep.append(d[k])
+        er.append(kin.rotation_angle(r, r_k))
+    return np.array(ep), np.array(er)
 
 
 def _lag(motion, pose, t0, total):
@@ -93,11 +87,11 @@ def test_tracks_a_tour_of_ruckig_trajectories(probe, stack):
     motion, pose, t0, total, q_final = _track(probe, stack, segments)
     # (the rate itself is test_rate's business; this only guards the data)
     assert len(motion) > 0.5 * 1000 * total, f"only {len(motion)} joint states in {total:.1f}s"
-    ep, er = _errors(motion, pose, t0)
+    ep, er = _off_path(motion, pose, total)
     lag = _lag(motion, pose, t0, total)
-    print(f"(probe delay up to {probe.probe_delay(t0)*1e3:.0f} ms) tour {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
-    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm (lag ~{lag*1e3:.0f} ms); {_worst(probe, motion, pose, t0, ep)}"
-    assert er.max() < MOTION_ROT_TOL_DEG, f"orientation error during motion up to {er.max():.2f} deg"
+    print(f"(probe delay up to {probe.probe_delay(t0)*1e3:.0f} ms) tour {total:.1f}s: off the path up to {ep.max()*1e3:.3f} mm, {er.max():.5f} rad, lag {lag*1e3:.0f} ms")
+    assert ep.max() < PATH_POS_TOL_M, f"off the path by {ep.max()*1e3:.3f} mm (lag ~{lag*1e3:.0f} ms)"
+    assert er.max() < PATH_ROT_TOL_RAD, f"orientation off the path by {er.max():.5f} rad"
     assert lag <= LAG_TOL_S, f"lag {lag*1e3:.0f} ms"
     e_p, e_r = kin.pose_error(q_final, *kin.fk(qs[-1]))
     assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
@@ -114,11 +108,11 @@ def test_tracks_a_pure_rotation_and_a_pure_translation(probe, stack):
     segments = [PoseTrajectory.between(r0, p0, r1, p0), PoseTrajectory.between(r1, p0, r1, p2),
                 PoseTrajectory.between(r1, p2, r0, p0)]
     motion, pose, t0, total, q_final = _track(probe, stack, segments)
-    ep, er = _errors(motion, pose, t0)
+    ep, er = _off_path(motion, pose, total)
     lag = _lag(motion, pose, t0, total)
-    print(f"rotation/translation {total:.1f}s: max pos err {ep.max()*1e3:.2f} mm, max rot err {er.max():.3f} deg, lag {lag*1e3:.0f} ms")
-    assert ep.max() < MOTION_POS_TOL_M, f"position error during motion up to {ep.max()*1e3:.1f} mm; {_worst(probe, motion, pose, t0, ep)}"
-    assert er.max() < MOTION_ROT_TOL_DEG, f"orientation error during motion up to {er.max():.2f} deg"
+    print(f"rotation/translation {total:.1f}s: off the path up to {ep.max()*1e3:.3f} mm, {er.max():.5f} rad, lag {lag*1e3:.0f} ms")
+    assert ep.max() < PATH_POS_TOL_M, f"off the path by {ep.max()*1e3:.3f} mm"
+    assert er.max() < PATH_ROT_TOL_RAD, f"orientation off the path by {er.max():.5f} rad"
     e_p, e_r = kin.pose_error(q_final, r0, p0)
     assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
     stack.assert_sim_clean()
