@@ -6,6 +6,7 @@
     robot: kuka_iiwa14_r820          # preset name or YAML path (read-only)
     base_frame: ""                   # "" = the robot's base_frame, e.g. world (read-only)
     limit_margin_deg: 2.0            # joint limits tightened by this [deg], [0, 20] (read-only)
+    following_error_deg: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]  # hold at the measured joints beyond this distance from the command [deg], each (0, 90] (read-only)
     cycle_period_us: 1000            # control period [us], [250, 20000] (read-only)
     sweep_step_deg: 1.0              # arm-angle grid step [deg], [0.25, 10] (read-only)
     hysteresis_ratio: 0.05           # switch peaks if mu_new >= (1 + h) mu_tracked, [0, 1]

@@ -47,6 +47,8 @@ struct Loop {
     /// As the node: no command reaches the arm while the joint states are
     /// stale (and none counts for the checks below). On in every test.
     node_like: bool,
+    /// The arm takes no command (a blocked or stopped arm).
+    frozen: bool,
     /// Commands outside the limits less the margin, or faster than v_max (checked here, strictly).
     margin_violations: u64,
     /// Commands whose step changed faster than a_max allows (second
@@ -81,6 +83,7 @@ impl Loop {
             prev_cmd: None,
             prev_step: None,
             node_like: true,
+            frozen: false,
             margin_violations: 0,
             accel_violations: 0,
             nan_outputs: 0,
@@ -143,7 +146,9 @@ impl Loop {
                 self.margin_violations += 1;
             }
             self.prev_cmd = Some(q);
-            self.arm.command(&q);
+            if !self.frozen {
+                self.arm.command(&q);
+            }
         }
         if !self.out.mu.is_finite() && self.out.command_rad.is_some() {
             self.nan_outputs += 1;
@@ -166,8 +171,9 @@ impl Loop {
         assert_eq!(
             self.arm.violations().total(),
             0,
-            "{what}: {:?}",
-            self.arm.violations()
+            "{what}: {:?} {:?}",
+            self.arm.violations(),
+            self.ctrl.stats()
         );
         assert_eq!(
             self.margin_violations, 0,
@@ -820,4 +826,54 @@ fn a_start_inside_the_margin_band_does_not_move() {
     assert_eq!(lp.arm.violations().total(), 0, "{:?}", lp.arm.violations());
     assert_eq!(lp.nan_outputs, 0);
     assert_eq!(lp.accel_violations, 0);
+}
+
+/// An arm that stops taking commands in the middle of a full-speed move
+/// (blocked, drives off): the command never runs farther than the
+/// following-error bound from the measured joints, the controller holds at
+/// the measured joints and says why; when the arm takes commands again it
+/// starts from where it stands, without a jump, and reaches the target.
+#[test]
+fn an_arm_that_stops_following_is_not_run_away_from() {
+    let robot = robot();
+    let bound = SafetyParams::default().following_error_rad;
+    let mut r = ChaCha8Rng::seed_from_u64(63);
+    let a = pose_of(&robot, &random_standard_config(&robot, &mut r));
+    let mut lp = Loop::new(SimConfig::default().home_rad, 0.0, 0, 1);
+    lp.run_static(&a, 0.8);
+    assert!(lp.arm.velocity().amax() > 0.3, "not moving fast");
+    lp.frozen = true;
+    let mut held = false;
+    for _ in 0..2000 {
+        lp.cycle(Some(a), None, None);
+        let (q_cmd, q_arm) = (lp.out.command_rad.unwrap(), lp.arm.position());
+        for i in 0..7 {
+            let v_dt = robot.limits.velocity_rad_s[i] * DT_S;
+            assert!(
+                (q_cmd[i] - q_arm[i]).abs() <= bound[i] + v_dt,
+                "A{}: the command ran {:.3} rad away from the arm",
+                i + 1,
+                (q_cmd[i] - q_arm[i]).abs()
+            );
+        }
+        held |= lp.out.state == ControlState::Holding(HoldReason::FollowingError);
+    }
+    assert!(held, "no following-error hold reported");
+    assert!(lp.ctrl.stats().following_errors >= 1);
+    lp.frozen = false;
+    let q_arm = lp.arm.position();
+    lp.cycle(Some(a), None, None);
+    let first = lp.out.command_rad.unwrap();
+    for i in 0..7 {
+        assert!(
+            (first[i] - q_arm[i]).abs() <= robot.limits.velocity_rad_s[i] * DT_S,
+            "A{} jumps {:.3} rad when the arm follows again",
+            i + 1,
+            (first[i] - q_arm[i]).abs()
+        );
+    }
+    lp.run_static(&a, 10.0);
+    let (dp, _) = pose_error(&robot, &lp.arm.position(), &a);
+    assert!(dp < 1e-6, "target not reached ({dp} m)");
+    assert_eq!(lp.arm.violations().total(), 0, "{:?}", lp.arm.violations());
 }

@@ -508,6 +508,7 @@ fn hold_reason_text(s: &ControlState) -> String {
         ControlState::Holding(HoldReason::StaleJointState) => "stale_joint_state".into(),
         ControlState::Holding(HoldReason::Unreachable(e)) => format!("unreachable: {e}"),
         ControlState::Holding(HoldReason::NoAdmissibleArmAngle) => "no_admissible_arm_angle".into(),
+        ControlState::Holding(HoldReason::FollowingError) => "following_error".into(),
     }
 }
 
@@ -709,6 +710,9 @@ fn io_loop(
                         ControlState::Tracking,
                         TrackingMode::OnSchedule | TrackingMode::Repositioning,
                     ) if !acted => DiagnosticStatus::OK,
+                    (ControlState::Holding(HoldReason::FollowingError), _) => {
+                        DiagnosticStatus::ERROR
+                    }
                     _ => DiagnosticStatus::WARN,
                 };
                 let text = match (o.state, o.tracking.mode) {
@@ -749,6 +753,7 @@ fn io_loop(
                     timing.accel_relaxed_cycles.to_string(),
                 ),
                 ("safety_net_cycles", timing.clamped_cycles.to_string()),
+                ("following_errors", timing.following_errors.to_string()),
                 ("cycle_compute_us_p50", us(timing.compute.p50_ns)),
                 ("cycle_compute_us_p99", us(timing.compute.p99_ns)),
                 ("cycle_compute_us_max", us(timing.compute.max_ns)),

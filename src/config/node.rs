@@ -109,6 +109,10 @@ pub struct NodeParams {
     pub base_frame: String,
     /// Joint-limit margin \[deg\], [0, 20]. Read-only. Default 2.
     pub limit_margin_deg: f64,
+    /// Following-error bound per joint A1..A7 \[deg\], each in (0, 90]:
+    /// measured joints farther than this from the last command make the
+    /// node hold at the measured joints. Read-only. Default 5 each.
+    pub following_error_deg: Vec<f64>,
     /// Control cycle period \[µs\], [250, 20000]. Read-only. Default 1000.
     pub cycle_period_us: i64,
     /// Arm-angle sweep grid step \[deg\], [0.25, 10]. Read-only. Default 1.
@@ -168,6 +172,7 @@ impl Default for NodeParams {
             robot: "kuka_iiwa14_r820".into(),
             base_frame: String::new(),
             limit_margin_deg: 2.0,
+            following_error_deg: vec![5.0; 7],
             cycle_period_us: 1000,
             sweep_step_deg: 1.0,
             hysteresis_ratio: 0.05,
@@ -234,6 +239,7 @@ impl NodeParams {
         "robot",
         "base_frame",
         "limit_margin_deg",
+        "following_error_deg",
         "cycle_period_us",
         "sweep_step_deg",
         "command_interface",
@@ -294,6 +300,20 @@ impl NodeParams {
             "[0, 1]",
         )?;
         in_range("dwell_time_s", self.dwell_time_s, 0.0, 10.0, "[0, 10]")?;
+        if self.following_error_deg.len() != 7
+            || !self
+                .following_error_deg
+                .iter()
+                .all(|&v| v.is_finite() && v > 0.0 && v <= 90.0)
+        {
+            return Err(NodeConfigError::Invalid {
+                name: "following_error_deg",
+                what: format!(
+                    "needs 7 values in (0, 90], got {:?}",
+                    self.following_error_deg
+                ),
+            });
+        }
         positive(
             "lambda_rate_max_deg_s",
             self.lambda_rate_max_deg_s,
@@ -396,6 +416,9 @@ impl NodeParams {
             safety: SafetyParams {
                 limit_margin_rad: self.limit_margin_deg.to_radians(),
                 cycle_period_s: self.cycle_period_us as f64 * 1e-6,
+                following_error_rad: core::array::from_fn(|i| {
+                    self.following_error_deg[i].to_radians()
+                }),
             },
             sweep_step_rad: grid.step_rad(),
             command_interface: self.command_interface,

@@ -78,6 +78,13 @@ pub const PATH_DEADBAND_M: f64 = 1e-3;
 /// stops is reached exactly).
 pub const SETTLE_S: f64 = 0.05;
 
+/// How long \[s\] the controller holds at the measured joints after the
+/// following error tripped, before it takes targets again.
+pub const FOLLOWING_ERROR_HOLD_S: f64 = 1.0;
+
+/// Oldest joint sample \[s\] the following error is judged on.
+const FOLLOWING_SAMPLE_AGE_MAX_S: f64 = 0.02;
+
 /// Largest joint step \[rad\] of a command that counts as at rest.
 const REST_STEP_RAD: f64 = 1e-7;
 
@@ -172,6 +179,9 @@ pub struct FollowerStats {
     pub rejected_targets: u64,
     /// Joint-space moves started for a target that jumped.
     pub repositions: u64,
+    /// Times the following error tripped (measured joints too far from the
+    /// command).
+    pub following_errors: u64,
 }
 
 /// A look-ahead point: path length \[m\] and the highest path speed \[m/s\]
@@ -275,6 +285,13 @@ pub struct PathFollower {
     target_age: SampleAge,
     tracking: TrackingStatus,
     stats: FollowerStats,
+    /// Until when [ns, running clock] the controller holds after a
+    /// following error.
+    following_hold_until_ns: Option<i64>,
+    /// Until when [ns, running clock] the following error allows the
+    /// braking distance after a joint-state gap, and that allowance \[rad\].
+    following_grace_until_ns: Option<i64>,
+    return_allow_rad: [f64; 7],
 }
 
 impl core::fmt::Debug for PathFollower {
@@ -375,6 +392,14 @@ impl PathFollower {
             } else {
                 d.cycle_period_s
             },
+            following_error_rad: core::array::from_fn(|i| {
+                let e = safety.following_error_rad[i];
+                if e.is_finite() && e > 0.0 {
+                    e
+                } else {
+                    d.following_error_rad[i]
+                }
+            }),
         };
         let q_box_rad = robot
             .limits
@@ -434,6 +459,9 @@ impl PathFollower {
             target_age: SampleAge::default(),
             tracking: TrackingStatus::default(),
             stats: FollowerStats::default(),
+            following_hold_until_ns: None,
+            following_grace_until_ns: None,
+            return_allow_rad: [RESYNC_THRESHOLD_RAD; 7],
         }
     }
 
@@ -530,17 +558,67 @@ impl PathFollower {
         let fresh = input.joints.filter(|js| {
             joints_age_s <= tuning.joint_state_timeout_s && plausible_joints(robot, &js.q_rad)
         });
-        // After a joint-state gap of restart length (driver or simulator
-        // restart) the arm may be far from the last command: re-lock onto the
-        // measured joints as at start-up. After a brief late delivery the
-        // measured joints lag the commands, and re-locking would step back.
-        let gap_ns = self
-            .stale_since_ns
-            .map_or(0, |t0| running_ns.saturating_sub(t0));
-        if let (true, Some(js)) = (gap_ns >= RESYNC_MIN_GAP_NS && self.branch.is_some(), fresh) {
-            if (0..7).any(|i| (js.q_rad[i] - self.q_cmd[i]).abs() > RESYNC_THRESHOLD_RAD) {
+        // Joint states back after a gap (no command was sent meanwhile): the
+        // arm braked by itself when the commands stopped, so it may stand up
+        // to its braking distance past the last command, to which it
+        // returns; the controller continues from that command. Farther off
+        // (a restarted driver or simulator, a moved arm): re-lock onto the
+        // measured joints as at start-up.
+        // (A restart takes longer than RESYNC_MIN_GAP_NS; shorter gaps never
+        // re-lock.)
+        if let (Some(t0), Some(js), true) = (self.stale_since_ns, fresh, self.branch.is_some()) {
+            let restart_long = running_ns.saturating_sub(t0) >= RESYNC_MIN_GAP_NS;
+            if restart_long
+                && (0..7).any(|i| (js.q_rad[i] - self.q_cmd[i]).abs() > self.return_allow_rad[i])
+            {
                 self.branch = None;
                 self.stats.resyncs += 1;
+            } else {
+                self.following_grace_until_ns =
+                    Some(running_ns.saturating_add((FOLLOWING_ERROR_HOLD_S * 1e9) as i64));
+            }
+        }
+        if fresh.is_none() && self.stale_since_ns.is_none() {
+            // (within the grace of an earlier gap the arm may still be
+            // braking from then: the larger allowance stays)
+            let dt = self.safety.cycle_period_s;
+            let keep = self
+                .following_grace_until_ns
+                .is_some_and(|until| running_ns < until);
+            for i in 0..7 {
+                let v = self.d_prev[i] / dt;
+                let allow =
+                    RESYNC_THRESHOLD_RAD + 1.5 * v * v / (2.0 * self.a_max_rad_s2[i].max(1e-9));
+                self.return_allow_rad[i] = if keep {
+                    allow.max(self.return_allow_rad[i])
+                } else {
+                    allow
+                };
+            }
+        }
+        // The arm does not follow (blocked, stopped, drives off): hold at
+        // the measured joints, re-locked there, for a while. Judged on
+        // recent samples only (an old one lags the commands), with the
+        // braking allowance for a while after a gap.
+        let recent = joints_age_s <= FOLLOWING_SAMPLE_AGE_MAX_S;
+        if let (Some(js), true) = (fresh, self.branch.is_some() && recent) {
+            let grace = self
+                .following_grace_until_ns
+                .is_some_and(|until| running_ns < until);
+            let off = (0..7).any(|i| {
+                let bound = self.safety.following_error_rad[i];
+                let allow = if grace {
+                    bound.max(self.return_allow_rad[i])
+                } else {
+                    bound
+                };
+                (js.q_rad[i] - self.q_cmd[i]).abs() > allow
+            });
+            if off {
+                self.branch = None;
+                self.stats.following_errors += 1;
+                self.following_hold_until_ns =
+                    Some(running_ns.saturating_add((FOLLOWING_ERROR_HOLD_S * 1e9) as i64));
             }
         }
         self.stale_since_ns = match (fresh, self.stale_since_ns) {
@@ -554,9 +632,15 @@ impl PathFollower {
         };
         self.stats.cycles += 1;
 
+        let following_hold = self
+            .following_hold_until_ns
+            .is_some_and(|until| running_ns < until);
         let hold = self
             .check_inputs(&tuning, input, joints_age_s, target_age_s)
             .and_then(|t| {
+                if following_hold {
+                    return Err(HoldReason::FollowingError);
+                }
                 self.ingest(robot, &t, branch);
                 self.rejected.map_or(Ok(()), Err)
             });

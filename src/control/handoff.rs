@@ -171,6 +171,8 @@ pub struct TimingStats {
     pub clamped_cycles: u64,
     /// Cycles whose step needed the acceleration bands relaxed.
     pub accel_relaxed_cycles: u64,
+    /// Times the following error tripped.
+    pub following_errors: u64,
     /// Cache warm-up steps run ([`super::rt_thread::RtOptions::cache_warm_up`]).
     pub warm_ups: u64,
     /// Of those, warm-ups that ended after their deadline (and so delayed

@@ -100,6 +100,11 @@ pub struct SafetyParams {
     pub limit_margin_rad: f64,
     /// Cycle period \[s\]. Default 0.001.
     pub cycle_period_s: f64,
+    /// Largest distance \[rad\] per joint between the measured joints and
+    /// the last command; beyond it the arm is not following (blocked,
+    /// stopped, drives off): the controller holds at the measured joints.
+    /// Default 5° each.
+    pub following_error_rad: [f64; 7],
 }
 
 impl Default for SafetyParams {
@@ -107,6 +112,7 @@ impl Default for SafetyParams {
         SafetyParams {
             limit_margin_rad: 2f64.to_radians(),
             cycle_period_s: 0.001,
+            following_error_rad: [5f64.to_radians(); 7],
         }
     }
 }
@@ -124,6 +130,9 @@ pub enum HoldReason {
     Unreachable(KinError),
     /// The target's admissible arm-angle set is empty on the locked branch.
     NoAdmissibleArmAngle,
+    /// The measured joints were farther from the command than the
+    /// following-error bound: holding at the measured joints for a while.
+    FollowingError,
 }
 
 /// The controller's state.
@@ -151,6 +160,9 @@ impl ControlState {
             ControlState::Holding(HoldReason::Unreachable(_)) => "holding: target unreachable",
             ControlState::Holding(HoldReason::NoAdmissibleArmAngle) => {
                 "holding: no admissible arm angle"
+            }
+            ControlState::Holding(HoldReason::FollowingError) => {
+                "holding: the arm does not follow the commands (following error)"
             }
         }
     }

@@ -571,6 +571,7 @@ impl Loop {
             slots_lost_own: self.slots_lost_own,
             clamped_cycles: st.clamped_cycles,
             accel_relaxed_cycles: st.accel_relaxed_cycles,
+            following_errors: st.following_errors,
             warm_ups: self.warm_ups,
             warm_ups_late: self.warm_ups_late,
         }

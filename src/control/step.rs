@@ -368,6 +368,7 @@ impl Controller {
             } else {
                 d.cycle_period_s
             },
+            following_error_rad: safety.following_error_rad,
         };
         let q_box_rad = robot
             .limits

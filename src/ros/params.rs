@@ -53,6 +53,11 @@ impl ParamSchema for NodeParams {
             Some((0.0, 20.0)),
         ),
         (
+            "following_error_deg",
+            "per joint A1..A7: the node holds at the measured joints when they are farther than this from the last command [deg], each in (0, 90]",
+            None,
+        ),
+        (
             "cycle_period_us",
             "control cycle period [us], [250, 20000]",
             Some((250.0, 20000.0)),

@@ -351,6 +351,9 @@ pub fn controller(data: &[u8]) {
             2 => 0.0005,
             _ => b.f64_in(0.00025, 0.02),
         },
+        // (not drawn from the input, so that the committed inputs keep
+        // their meaning)
+        following_error_rad: SafetyParams::default().following_error_rad,
     };
     let mut ctl = Controller::new(&robot, safety);
     let sp = *ctl.safety();
@@ -479,9 +482,13 @@ pub fn controller(data: &[u8]) {
                 }
             }
             let resyncs_before = ctl.stats().resyncs;
+            let following_before = ctl.stats().following_errors;
             let was_waiting = prev_cmd.is_none();
             ctl.step(&robot, &grid, &tuning, &input, &mut out);
-            let relocked = ctl.stats().resyncs != resyncs_before || was_waiting;
+            // (a re-lock and a following-error hold both command the measured joints)
+            let relocked = ctl.stats().resyncs != resyncs_before
+                || ctl.stats().following_errors != following_before
+                || was_waiting;
             match out.command_rad {
                 None => {
                     assert!(
