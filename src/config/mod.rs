@@ -3,6 +3,7 @@
 pub mod node;
 pub mod robot;
 pub mod topics;
+pub mod urdf;
 
 pub use robot::{load_robot, load_robot_preset, RobotConfig, RobotConfigError};
 

@@ -102,8 +102,17 @@ pub enum RobotConfigError {
         /// What is wrong.
         what: String,
     },
+    /// A URDF robot description that cannot be read or is no S-R-S arm
+    /// ([`super::urdf`]).
+    #[error("robot URDF {origin}: {what}")]
+    Urdf {
+        /// The file (and chain selection).
+        origin: String,
+        /// What is wrong.
+        what: String,
+    },
     /// No preset of that name.
-    #[error("unknown robot '{0}' (known: kuka_iiwa14_r820, kuka_iiwa7_r800, kuka_lwr4plus, or a path to a YAML file)")]
+    #[error("unknown robot '{0}' (known: kuka_iiwa14_r820, kuka_iiwa7_r800, kuka_lwr4plus, a path to a YAML file, or urdf:PATH)")]
     Unknown(String),
 }
 
@@ -242,6 +251,7 @@ impl RobotConfig {
                 acceleration_rad_s2: acc,
                 jerk_rad_s3: jerk,
             },
+            joint_signs: [1.0; 7],
         })
     }
 }
@@ -283,7 +293,13 @@ pub fn load_robot(path: &Path) -> Result<RobotModel, RobotConfigError> {
 /// Resolves `name_or_path`: an existing file; else `<name>.yaml` in
 /// `$ARMANGLE_CONFIG_DIR/robots/`, then in this repository's
 /// `msg_config/robots/`; else a compiled-in preset.
+///
+/// `urdf:PATH[#base=LINK,tip=LINK]` loads a URDF robot description instead
+/// ([`super::urdf::load_robot_urdf`]).
 pub fn load_robot_preset(name_or_path: &str) -> Result<RobotModel, RobotConfigError> {
+    if let Some(spec) = name_or_path.strip_prefix(super::urdf::URDF_PREFIX) {
+        return super::urdf::load_robot_urdf(spec);
+    }
     let p = Path::new(name_or_path);
     if p.is_file() {
         return load_robot(p);

@@ -62,6 +62,13 @@ pub struct RobotModel {
     pub tool: Tool,
     /// Joint limits.
     pub limits: JointLimits,
+    /// Direction of each joint on the robot's interface (`/joint_states`,
+    /// commands) against the closed-form convention (A1 z, A2 y, A3 z, A4 −y,
+    /// A5 z, A6 y, A7 z): the robot's value is `joint_signs[i] · q[i]`. All
+    /// +1 for the presets; a URDF whose joint turns about the opposite axis
+    /// gets −1 there ([`crate::config::urdf`]). Limits are symmetric, so they
+    /// read the same in both conventions.
+    pub joint_signs: [f64; 7],
 }
 
 impl RobotModel {
@@ -137,6 +144,26 @@ impl RobotModel {
         )
     }
 
+    /// Joint values in the robot's interface convention from closed-form
+    /// ones (see [`RobotModel::joint_signs`]). No alloc.
+    #[inline]
+    pub fn to_robot_joints(&self, q: &crate::kinematics::Joints) -> crate::kinematics::Joints {
+        crate::kinematics::Joints::from_fn(|i, _| self.joint_signs[i] * q[i])
+    }
+
+    /// Closed-form joint values from the robot's interface convention (the
+    /// inverse of [`RobotModel::to_robot_joints`]). No alloc.
+    #[inline]
+    pub fn from_robot_joints(&self, q: &crate::kinematics::Joints) -> crate::kinematics::Joints {
+        self.to_robot_joints(q)
+    }
+
+    /// Whether every joint turns as in the closed-form convention.
+    #[inline]
+    pub fn signs_are_identity(&self) -> bool {
+        self.joint_signs.iter().all(|s| *s == 1.0)
+    }
+
     /// This model with all position limits opened to ±π, which
     /// [`super::admissible`] treats as "no limit": the paper's "joint limits
     /// ignored" analyses (Sec. 4.3–4.5).
@@ -173,5 +200,6 @@ fn preset(name: &str, lengths: [f64; 4], pos_deg: [f64; 7], vel_deg: [f64; 7]) -
             acceleration_rad_s2,
             jerk_rad_s3: acceleration_rad_s2.map(|a| a * DEFAULT_JERK_PER_ACCEL),
         },
+        joint_signs: [1.0; 7],
     }
 }
