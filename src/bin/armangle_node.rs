@@ -19,7 +19,7 @@ use armangle::config::topics::TopicsConfig;
 use armangle::control::handoff::{CycleRecord, Doorbell, ProfileSnapshot, TimingStats};
 use armangle::control::rt_thread::{self, now_ns, RtOptions, RtSetupReport, SetupOutcome};
 use armangle::control::{ControlState, HoldReason, JointSample, TargetSample, TuningParams};
-use armangle::kinematics::{project, RobotModel, SweepGrid};
+use armangle::kinematics::{project, Joints, RobotModel, SweepGrid};
 use armangle::ros::args::RosArgs;
 use armangle::ros::convert::{self, TargetRejection};
 use armangle::ros::messages::{
@@ -266,6 +266,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         joint_sub,
         joints_in,
         settings.robot.joint_names.clone(),
+        settings.robot.joint_signs,
         Arc::clone(&counters),
     ));
 
@@ -456,6 +457,7 @@ async fn joint_task(
     sub: Subscription<JointState>,
     mut input: triple_buffer::Input<Option<JointSample>>,
     names: [String; 7],
+    signs: [f64; 7],
     c: Arc<Counters>,
 ) {
     let matcher = convert::JointMatcher::new(&names);
@@ -472,10 +474,11 @@ async fn joint_task(
             }
         };
         match matcher.positions(&msg) {
-            Ok((q_rad, _)) => {
+            Ok((q_robot, _)) => {
                 seq += 1;
                 input.write(Some(JointSample {
-                    q_rad,
+                    // the robot's joint directions → the closed-form convention
+                    q_rad: Joints::from_fn(|i, _| signs[i] * q_robot[i]),
                     received_ns: now_ns(),
                     seq,
                 }));
@@ -609,6 +612,11 @@ fn io_loop(
             let joints_stale =
                 rec.output.state == ControlState::Holding(HoldReason::StaleJointState);
             if let (Some(q), false) = (rec.output.command_rad, joints_stale) {
+                // the closed-form convention → the robot's joint directions
+                let q = ctx.robot.to_robot_joints(&q);
+                let v = ctx
+                    .robot
+                    .to_robot_joints(&rec.output.command_velocity_rad_s);
                 let r = match (&out.commands_array, &out.commands_traj) {
                     (Some(p), _) => p
                         .publish(convert::command_multi_array(&q, rec.cycle))
@@ -617,7 +625,7 @@ fn io_loop(
                         .publish(convert::command_trajectory(
                             &ctx.joint_names,
                             &q,
-                            &rec.output.command_velocity_rad_s,
+                            &v,
                             ctx.cycle_period_s,
                         ))
                         .map_err(|e| format!("{e:?}")),
