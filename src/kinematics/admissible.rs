@@ -330,6 +330,8 @@ impl AtanJoints {
         let eps = L::splat(NEAR_LIMIT);
         let mut g = 0;
         while g < 4 {
+            // N divides 4 (1, 2 or 4 lanes: never V8 here).
+            debug_assert!(g + L::N <= 4);
             // SAFETY: g + N ≤ 4: every lane read is in the arrays.
             let ld = |a: &[f64; 4]| unsafe { L::load(a.as_ptr().add(g), L::N) };
             let x = ld(&self.x[0]).mul_add(s, ld(&self.x[1]).mul_add(c, ld(&self.x[2])));
@@ -771,8 +773,9 @@ impl JointFunctions {
         for (side, sign) in [1.0, -1.0].into_iter().enumerate() {
             let mut g = 0;
             while g < 4 {
+                debug_assert!(g + L::N <= 4 && 4 * side + g + L::N <= 8);
                 // SAFETY: g + N ≤ 4 in the arrays read, 4·side + g + N ≤ 8
-                // in those written.
+                // in those written (N divides 4: 1, 2 or 4 lanes).
                 let ld = |v: &[f64; 4]| unsafe { L::load(v.as_ptr().add(g), L::N) };
                 let st = |v: L, to: &mut [f64; LN]| unsafe {
                     v.store(to.as_mut_ptr().add(4 * side + g), L::N)
@@ -806,7 +809,9 @@ impl JointFunctions {
         let mut keep = [0u32; 2];
         let mut g = 0;
         while g < LN {
-            // SAFETY: g + N ≤ 12: every lane read or written is in the arrays.
+            debug_assert!(g + L::N <= LN);
+            // SAFETY: g + N ≤ 12 (N divides 4, so 12): every lane read or
+            // written is in the arrays.
             let ld = |v: &[f64; LN]| unsafe { L::load(v.as_ptr().add(g), L::N) };
             let (a, b, d) = (ld(&a), ld(&b), ld(&d));
             let ([(c1, s1), (c2, s2)], ok) = solve_linear_trig_lanes(a, b, d);

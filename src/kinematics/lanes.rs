@@ -21,12 +21,15 @@ pub(crate) trait Lanes: Copy {
     /// Lanes `0..n` (n ≤ N) from `p`, the others 0.
     ///
     /// # Safety
-    /// `p..p+n` is readable.
+    /// n ≤ N and `p..p+n` is readable. Debug builds check n ≤ N here; each
+    /// caller asserts (`debug_assert!`) that `p..p+n` lies in its slice: a
+    /// masked load past a slice's end but inside its allocation reads
+    /// memory AddressSanitizer counts as valid.
     unsafe fn load(p: *const f64, n: usize) -> Self;
     /// Lanes `0..n` (n ≤ N) to `p`.
     ///
     /// # Safety
-    /// `p..p+n` is writable.
+    /// n ≤ N and `p..p+n` is writable (checked as for [`Lanes::load`]).
     unsafe fn store(self, p: *mut f64, n: usize);
     /// self − o.
     fn sub(self, o: Self) -> Self;
@@ -63,6 +66,7 @@ impl Lanes for f64 {
     }
     #[inline(always)]
     unsafe fn load(p: *const f64, n: usize) -> Self {
+        debug_assert!(n <= 1);
         if n > 0 {
             // SAFETY: the caller's contract.
             unsafe { *p }
@@ -72,6 +76,7 @@ impl Lanes for f64 {
     }
     #[inline(always)]
     unsafe fn store(self, p: *mut f64, n: usize) {
+        debug_assert!(n <= 1);
         if n > 0 {
             // SAFETY: the caller's contract.
             unsafe { *p = self }
@@ -150,6 +155,7 @@ impl Lanes for Pair {
     }
     #[inline(always)]
     unsafe fn load(p: *const f64, n: usize) -> Self {
+        debug_assert!(n <= 2);
         // SAFETY: the caller's contract (value 1 is read only if n = 2).
         unsafe {
             Pair(
@@ -160,6 +166,7 @@ impl Lanes for Pair {
     }
     #[inline(always)]
     unsafe fn store(self, p: *mut f64, n: usize) {
+        debug_assert!(n <= 2);
         // SAFETY: the caller's contract (value 1 is written only if n = 2).
         unsafe {
             self.0.store(p, n.min(1));
@@ -244,11 +251,14 @@ mod x86 {
         const N: usize = 4;
         #[inline(always)]
         fn splat(v: f64) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_set1_pd(v) })
         }
         #[inline(always)]
         unsafe fn load(p: *const f64, n: usize) -> Self {
+            debug_assert!(n <= Self::N);
             if n >= 4 {
+                // SAFETY: n ≥ 4 = N and the caller's contract (n ≤ N): p..p+4 is readable.
                 return V4(unsafe { _mm256_loadu_pd(p) });
             }
             // A masked load (masked-off lanes read 0 and never fault), not a
@@ -259,7 +269,9 @@ mod x86 {
         }
         #[inline(always)]
         unsafe fn store(self, p: *mut f64, n: usize) {
+            debug_assert!(n <= Self::N);
             if n >= 4 {
+                // SAFETY: n ≥ 4 = N and the caller's contract (n ≤ N): p..p+4 is writable.
                 return unsafe { _mm256_storeu_pd(p, self.0) };
             }
             // SAFETY: the caller's contract (n < 4 writable values); the
@@ -268,42 +280,52 @@ mod x86 {
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_sub_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_mul_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_div_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn mul_add(self, a: Self, b: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_fmadd_pd(self.0, a.0, b.0) })
         }
         #[inline(always)]
         fn neg(self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
         }
         #[inline(always)]
         fn max(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_max_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn sqrt(self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             V4(unsafe { _mm256_sqrt_pd(self.0) })
         }
         #[inline(always)]
         fn gt_mask(self, o: Self) -> u32 {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0)) as u32 }
         }
         #[inline(always)]
         fn ge_mask(self, o: Self) -> u32 {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0)) as u32 }
         }
         #[inline(always)]
         fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             unsafe {
                 let qi = _mm256_castpd_si256(t.0);
                 let one = _mm256_set1_epi64x(1);
@@ -328,6 +350,7 @@ mod x86 {
         }
         #[inline(always)]
         fn negate_odd(self, t: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX2 + FMA (the module contract).
             unsafe {
                 let sign = _mm256_slli_epi64::<63>(_mm256_castpd_si256(t.0));
                 V4(_mm256_castsi256_pd(_mm256_xor_si256(
@@ -342,11 +365,14 @@ mod x86 {
         const N: usize = 8;
         #[inline(always)]
         fn splat(v: f64) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_set1_pd(v) })
         }
         #[inline(always)]
         unsafe fn load(p: *const f64, n: usize) -> Self {
+            debug_assert!(n <= Self::N);
             if n >= 8 {
+                // SAFETY: n ≥ 8 = N and the caller's contract (n ≤ N): p..p+8 is readable.
                 return V8(unsafe { _mm512_loadu_pd(p) });
             }
             let m = ((1u32 << n) - 1) as __mmask8;
@@ -355,7 +381,9 @@ mod x86 {
         }
         #[inline(always)]
         unsafe fn store(self, p: *mut f64, n: usize) {
+            debug_assert!(n <= Self::N);
             if n >= 8 {
+                // SAFETY: n ≥ 8 = N and the caller's contract (n ≤ N): p..p+8 is writable.
                 return unsafe { _mm512_storeu_pd(p, self.0) };
             }
             let m = ((1u32 << n) - 1) as __mmask8;
@@ -364,22 +392,27 @@ mod x86 {
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_sub_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_mul_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_div_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn mul_add(self, a: Self, b: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_fmadd_pd(self.0, a.0, b.0) })
         }
         #[inline(always)]
         fn neg(self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe {
                 _mm512_castsi512_pd(_mm512_xor_si512(
                     _mm512_castpd_si512(self.0),
@@ -389,22 +422,27 @@ mod x86 {
         }
         #[inline(always)]
         fn max(self, o: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_max_pd(self.0, o.0) })
         }
         #[inline(always)]
         fn sqrt(self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             V8(unsafe { _mm512_sqrt_pd(self.0) })
         }
         #[inline(always)]
         fn gt_mask(self, o: Self) -> u32 {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) as u32 }
         }
         #[inline(always)]
         fn ge_mask(self, o: Self) -> u32 {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, o.0) as u32 }
         }
         #[inline(always)]
         fn quadrant(t: Self, s: Self, c: Self) -> (Self, Self) {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             unsafe {
                 let qi = _mm512_castpd_si512(t.0);
                 let one = _mm512_set1_epi64(1);
@@ -429,6 +467,7 @@ mod x86 {
         }
         #[inline(always)]
         fn negate_odd(self, t: Self) -> Self {
+            // SAFETY: register operations only, no memory access; the CPU has AVX-512F (the module contract).
             unsafe {
                 let sign = _mm512_slli_epi64::<63>(_mm512_castpd_si512(t.0));
                 V8(_mm512_castsi512_pd(_mm512_xor_si512(

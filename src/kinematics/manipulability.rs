@@ -382,7 +382,12 @@ impl NullSpaceCoeffs {
         i: usize,
         k: usize,
     ) {
-        // SAFETY: the caller's contract.
+        debug_assert!(
+            k <= L::N && i + k <= out.len() && i + k <= cos_tab.len() && i + k <= sin_tab.len()
+        );
+        // SAFETY: the caller's contract: lanes i..i + k (k ≤ N; the others
+        // are neither read nor written) are in all three slices, and the
+        // CPU has L's features.
         unsafe {
             let c = L::load(cos_tab.as_ptr().add(i), k);
             let s = L::load(sin_tab.as_ptr().add(i), k);

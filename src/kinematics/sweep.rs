@@ -326,7 +326,8 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
             let mut m = 0;
             let mut i = 0;
             while i < B {
-                // SAFETY: the contract.
+                // SAFETY: the contract: lanes j + i − 1..j + i + N, with
+                // i + N ≤ B (N divides B), lie in j − 1..j + B ⊆ 0..len.
                 m |=
                     unsafe { L::load(p.add(j + i), L::N).gt_mask(L::load(p.add(j + i - 1), L::N)) }
                         << i;
@@ -343,6 +344,7 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
         let mut j = 1;
         if len > B {
             while j + B <= len {
+                debug_assert!(j >= 1 && j + B <= len && B % L::N == 0);
                 // SAFETY: j ≥ 1 and j + B ≤ len.
                 let u = unsafe { rises::<L>(p, j) };
                 let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1);
@@ -357,6 +359,7 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
             // (≥ 1), and its bits before j, already seen, are dropped. No
             // partial vectors, whose count goes either way from call to call.
             let w = len - B;
+            debug_assert!(w >= 1 && w + B == len);
             // SAFETY: w ≥ 1 and w + B = len.
             let u = unsafe { rises::<L>(p, w) };
             let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1) & (u32::MAX << (j - w));
@@ -373,6 +376,7 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
         let mut u = 0u32;
         while j < len {
             let k = (len - j).min(L::N);
+            debug_assert!(j >= 1 && k <= L::N && j + k <= len);
             // SAFETY: j − 1 + k < j + k ≤ len: every lane read is in v.
             let r = unsafe { L::load(p.add(j), k).gt_mask(L::load(p.add(j - 1), k)) };
             u |= (r & ((1 << k) - 1)) << (j - 1);
@@ -422,7 +426,9 @@ unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f
             i: usize,
             k: usize,
         ) {
-            // SAFETY: i + k ≤ n, within both slices; the caller's contract.
+            debug_assert!(k <= L::N && i + k <= lam.len() && i + k <= out.len());
+            // SAFETY: i + k ≤ n, within both slices (lanes k.. are neither
+            // read nor written); the caller's contract (L's CPU features).
             unsafe {
                 let (s, co) = sin_cos_fma_lanes(L::load(lam.as_ptr().add(i), k));
                 let r = c.mu_squared_lanes(co, s);

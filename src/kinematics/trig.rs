@@ -459,7 +459,9 @@ mod tests {
             /// The CPU has L's features; each slice holds L::N values.
             #[inline(always)]
             unsafe fn width<L: Lanes>(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
-                // SAFETY: the contract.
+                assert!(x.len() >= L::N && c.len() >= L::N && s.len() >= L::N && k.len() >= L::N);
+                // SAFETY: the contract (each slice holds N values, as just
+                // checked; the CPU has L's features).
                 unsafe {
                     let v = L::load(x.as_ptr(), L::N);
                     crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), L::N);
