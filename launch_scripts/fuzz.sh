@@ -8,17 +8,28 @@
 #   launch_scripts/fuzz.sh                         # every target, 60 s each
 #   launch_scripts/fuzz.sh --seconds 600 kinematics config
 #   launch_scripts/fuzz.sh --parallel 2            # two targets at a time
-#   launch_scripts/fuzz.sh --runs 10000000 --seconds 3600 config  # stop at 1e7 runs
+#   launch_scripts/fuzz.sh --runs 1000000 --seconds 3600 config  # stop at 1e6 runs
+#   launch_scripts/fuzz.sh --no-sanitizer kinematics   # speed run, no ASan
 #   launch_scripts/fuzz.sh --build-only            # just build (CI)
 #
-# Toolchain: the stable one with RUSTC_BOOTSTRAP=1 (libFuzzer needs -Z
-# flags); no sanitizer (the code under test is safe Rust; ASan would cost
-# ~2x), debug assertions and overflow checks on. Own target dir
-# tests/fuzz/target. The working corpus is tests/fuzz/corpus/<target>
-# (not committed), started from tests/fuzz/seeds/<target> and
-# tests/fuzz/regressions/<target>. A crash is written to
-# tests/fuzz/artifacts/<target>/: copy it to tests/fuzz/regressions/<target>/
-# once fixed. Exit status: 0 if no target found a failure.
+# Sanitizer: AddressSanitizer by default (cargo fuzz -s address): the
+# kinematics core's AVX2 / AVX-512 kernels load and store through raw
+# pointers, in bounds only by their callers' contracts, and ASan turns an
+# access outside an allocation into a failure. A masked access past a
+# slice's end but inside its allocation is invisible to ASan; the debug
+# assertions (on here) check those contracts at each call site.
+# --no-sanitizer builds without ASan (about 2x the executions per second)
+# for long speed runs; the summary says which build ran.
+#
+# Toolchain: the stable one with RUSTC_BOOTSTRAP=1 (libFuzzer and ASan need
+# -Z flags), debug assertions and overflow checks on. Target dir
+# ${CARGO_TARGET_DIR:-tests/fuzz/target}/fuzz-<sanitizer>, one per
+# sanitizer so that switching does not rebuild. The working corpus is
+# tests/fuzz/corpus/<target> (not committed), started from
+# tests/fuzz/seeds/<target> and tests/fuzz/regressions/<target>. A crash is
+# written to tests/fuzz/artifacts/<target>/: copy it to
+# tests/fuzz/regressions/<target>/ once fixed. Exit status: 0 if no target
+# found a failure.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$ARMANGLE_ROOT"
@@ -27,6 +38,7 @@ SECONDS_PER_TARGET=60
 RUNS=-1
 PARALLEL=1
 BUILD_ONLY=0
+SANITIZER=address
 TARGETS=()
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -34,7 +46,9 @@ while [[ $# -gt 0 ]]; do
         --parallel) PARALLEL="$2"; shift 2 ;;
         --runs) RUNS="$2"; shift 2 ;;
         --build-only) BUILD_ONLY=1; shift ;;
-        -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+        --no-sanitizer) SANITIZER=none; shift ;;
+        --sanitizer) SANITIZER="$2"; shift 2 ;;
+        -h|--help) sed -n '2,35p' "$0"; exit 0 ;;
         -*) die "unknown option $1" ;;
         *) TARGETS+=("$1"); shift ;;
     esac
@@ -45,21 +59,34 @@ for t in "${TARGETS[@]}"; do
     [[ " ${ALL_TARGETS[*]} " == *" $t "* ]] || die "unknown target $t (known: ${ALL_TARGETS[*]})"
 done
 
+case "$SANITIZER" in
+    address | none) ;;
+    *) die "unknown sanitizer $SANITIZER (address or none)" ;;
+esac
 FUZZ_DIR=tests/fuzz
-FUZZ_FLAGS=(--fuzz-dir "$FUZZ_DIR" -O -a -s none --codegen-units 4)
+TARGET_DIR="${CARGO_TARGET_DIR:-$ARMANGLE_ROOT/$FUZZ_DIR/target}/fuzz-$SANITIZER"
+FUZZ_FLAGS=(--fuzz-dir "$FUZZ_DIR" -O -a -s "$SANITIZER" --codegen-units 4 --target-dir "$TARGET_DIR")
 export RUSTC_BOOTSTRAP=1
+# ASan: a leak is a failure too; a report ends the run and libFuzzer
+# writes the input to the artifacts.
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
+if [[ "$SANITIZER" == address ]]; then
+    SAN_NAME="AddressSanitizer"
+else
+    SAN_NAME="no sanitizer"
+fi
 
 if ! cargo fuzz --version >/dev/null 2>&1; then
     log "installing cargo-fuzz (crates.io)"
     cargo install --locked cargo-fuzz
 fi
 
-log "building fuzz targets: ${TARGETS[*]}"
+log "building fuzz targets (${SAN_NAME}, debug assertions): ${TARGETS[*]}"
 for t in "${TARGETS[@]}"; do
     cargo fuzz build "${FUZZ_FLAGS[@]}" "$t"
 done
-BIN_DIR="$FUZZ_DIR/target/x86_64-unknown-linux-gnu/release"
-[[ "$BUILD_ONLY" == 1 ]] && { log "built: ${TARGETS[*]}"; exit 0; }
+BIN_DIR="$TARGET_DIR/x86_64-unknown-linux-gnu/release"
+[[ "$BUILD_ONLY" == 1 ]] && { log "built (${SAN_NAME}): ${TARGETS[*]}"; exit 0; }
 
 LOG_DIR="$ARMANGLE_ROOT/out/fuzz"
 mkdir -p "$LOG_DIR"
@@ -82,7 +109,7 @@ declare -A RC=()
 declare -A PIDS=()
 running=0
 for t in "${TARGETS[@]}"; do
-    log "fuzzing $t for ${SECONDS_PER_TARGET}s (log out/fuzz/$t.log)"
+    log "fuzzing $t under ${SAN_NAME} for ${SECONDS_PER_TARGET}s (log out/fuzz/$t.log)"
     run_target "$t" &
     PIDS[$t]=$!
     running=$((running + 1))
@@ -96,7 +123,8 @@ for t in "${TARGETS[@]}"; do
 done
 
 fail=0
-printf '\n%-12s %14s %10s %8s %s\n' target executions exec/s corpus result
+printf '\nsanitizer: %s (cargo fuzz -s %s), debug assertions on\n' "$SAN_NAME" "$SANITIZER"
+printf '%-12s %14s %10s %8s %s\n' target executions exec/s corpus result
 for t in "${TARGETS[@]}"; do
     lf="$LOG_DIR/$t.log"
     execs="$(grep -o 'stat::number_of_executed_units: [0-9]*' "$lf" | awk '{print $2}' | tail -1)"
@@ -104,7 +132,7 @@ for t in "${TARGETS[@]}"; do
     rate="$(grep -o 'stat::average_exec_per_sec: [0-9]*' "$lf" | awk '{print $2}' | tail -1)"
     ncorp="$(find "$FUZZ_DIR/corpus/$t" -type f | wc -l)"
     res=ok
-    if [[ "${RC[$t]}" != 0 ]] || grep -q -E '^(==[0-9]+== ERROR|.*panicked at)' "$lf"; then
+    if [[ "${RC[$t]}" != 0 ]] || grep -q -E '^(==[0-9]+== ?ERROR|.*panicked at)' "$lf"; then
         res="FAILED (rc ${RC[$t]}; see $lf and $FUZZ_DIR/artifacts/$t/)"
         fail=1
     fi
