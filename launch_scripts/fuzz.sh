@@ -129,10 +129,16 @@ for t in "${TARGETS[@]}"; do
     lf="$LOG_DIR/$t.log"
     execs="$(grep -o 'stat::number_of_executed_units: [0-9]*' "$lf" | awk '{print $2}' | tail -1)"
     [[ -n "$execs" ]] || execs="$(grep -o '#[0-9]*' "$lf" | tail -1 | tr -d '#')"
-    rate="$(grep -o 'stat::average_exec_per_sec: [0-9]*' "$lf" | awk '{print $2}' | tail -1)"
+    rate="$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$lf" | awk '{print $2}' | tail -1)"
     ncorp="$(find "$FUZZ_DIR/corpus/$t" -type f | wc -l)"
     res=ok
-    if [[ "${RC[$t]}" != 0 ]] || grep -q -E '^(==[0-9]+== ?ERROR|.*panicked at)' "$lf"; then
+    if grep -q -E '^(==[0-9]+== ?ERROR|.*panicked at)' "$lf"; then
+        res="FAILED (see $lf and $FUZZ_DIR/artifacts/$t/)"
+        fail=1
+    elif grep -q 'libFuzzer: run interrupted' "$lf"; then
+        res="interrupted, no finding"
+        fail=1
+    elif [[ "${RC[$t]}" != 0 ]]; then
         res="FAILED (rc ${RC[$t]}; see $lf and $FUZZ_DIR/artifacts/$t/)"
         fail=1
     fi
