@@ -18,7 +18,7 @@
 # access outside an allocation into a failure. A masked access past a
 # slice's end but inside its allocation is invisible to ASan; the debug
 # assertions (on here) check those contracts at each call site.
-# --no-sanitizer builds without ASan (about 2x the executions per second)
+# --no-sanitizer builds without ASan (no shadow-memory checks: faster)
 # for long speed runs; the summary says which build ran.
 #
 # Toolchain: the stable one with RUSTC_BOOTSTRAP=1 (libFuzzer and ASan need

@@ -777,6 +777,7 @@ impl JointFunctions {
                 // SAFETY: g + N ≤ 4 in the arrays read, 4·side + g + N ≤ 8
                 // in those written (N divides 4: 1, 2 or 4 lanes).
                 let ld = |v: &[f64; 4]| unsafe { L::load(v.as_ptr().add(g), L::N) };
+                // SAFETY: as above: lanes 4·side + g..4·side + g + N ≤ 8 < 12.
                 let st = |v: L, to: &mut [f64; LN]| unsafe {
                     v.store(to.as_mut_ptr().add(4 * side + g), L::N)
                 };
