@@ -196,10 +196,11 @@ fn main() {
         paths.len()
     );
     println!(
-        "{:<28} {:>12} {:>12} {:>12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9}",
+        "{:<28} {:>12} {:>12} {:>9} {:>12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9}",
         "controller",
         "off max mm",
         "off p50 mm",
+        "> 0.5 mm",
         "off max deg",
         "mean μ",
         "μ all done",
@@ -261,6 +262,10 @@ fn main() {
         let mut off: Vec<f64> = runs.iter().map(|x| x.max_off_m * 1e3).collect();
         let off_max = off.iter().cloned().fold(0.0, f64::max);
         let off_p50 = percentile(&mut off, 0.5);
+        let off_runs = runs
+            .iter()
+            .filter(|x| x.max_off_m > 0.5e-3 || x.max_off_rad > 0.005)
+            .count();
         let deg_max = runs
             .iter()
             .map(|x| x.max_off_rad.to_degrees())
@@ -286,11 +291,11 @@ fn main() {
         let pv: u64 = runs.iter().map(|x| u64::from(x.pv_violations > 0)).sum();
         let acc: u64 = runs.iter().map(|x| u64::from(x.a_violations > 0)).sum();
         println!(
-            "{name:<28} {off_max:>12.4} {off_p50:>12.4} {deg_max:>12.4} {mu:>10.5} {mu_done:>10.5} {lag_p50:>10.3} {not_done:>9} {pv:>9} {acc:>9}"
+            "{name:<28} {off_max:>12.4} {off_p50:>12.4} {off_runs:>9} {deg_max:>12.4} {mu:>10.5} {mu_done:>10.5} {lag_p50:>10.3} {not_done:>9} {pv:>9} {acc:>9}"
         );
     }
     println!(
-        "\noff: the flange's largest distance from the target's path per run (FK of the simulated arm); \
+        "\noff: the flange's largest distance from the target's path per run (FK of the simulated arm; \"> 0.5 mm\": runs beyond 0.5 mm or 0.005 rad); \
          mean μ: over all runs and cycles (\"μ all done\": over the runs every controller finished); lag: time after the stream's end until the end pose is \
          reached to 1e-6 m (p50 of the runs that did, within {SETTLE_S} s; \"not done\" counts the \
          others); pos/vel, accel: runs with any command beyond the position (less the margin) or \

@@ -151,3 +151,32 @@ fn machine_pause_is_not_staleness_but_a_dead_sender_is() {
         ControlState::Holding(HoldReason::StaleJointState)
     );
 }
+
+/// A start at the all-zero "candle" configuration with sensor noise of
+/// either sign locks the standard branch both times.
+#[test]
+fn a_candle_start_locks_the_standard_branch_whatever_the_noise() {
+    use armangle::kinematics::Branch;
+    let robot = RobotModel::kuka_iiwa14_r820();
+    for noise in [1e-4, -1e-4] {
+        let mut c = Controller::new(&robot, SafetyParams::default());
+        let mut out = CycleOutput::default();
+        let input = CycleInput {
+            now_ns: 0,
+            target: None,
+            joints: Some(JointSample {
+                q_rad: Joints::repeat(noise),
+                received_ns: 0,
+                seq: 1,
+            }),
+        };
+        c.step(
+            &robot,
+            &SweepGrid::one_degree(),
+            &TuningParams::default(),
+            &input,
+            &mut out,
+        );
+        assert_eq!(c.branch(), Some(Branch::STANDARD), "noise {noise}");
+    }
+}

@@ -45,7 +45,8 @@ use crate::kinematics::{
 use nalgebra::{Isometry3, Matrix3};
 
 /// Distance \[rad\] the commands keep from the configurations where the
-/// locked branch is singular (q2, q4 or q6 = 0).
+/// locked branch is singular (q2, q4 or q6 = 0); a start closer than this
+/// to one of them locks that joint's standard side.
 pub const BRANCH_EDGE_MARGIN_RAD: f64 = 0.05;
 
 /// Distance \[rad\] the planned steps keep inside the position range.
@@ -701,7 +702,7 @@ impl PathFollower {
         if !plausible_joints(robot, &js.q_rad) {
             return None;
         }
-        let branch = Branch::of_joints(&js.q_rad);
+        let branch = Branch::of_joints_near_singular(&js.q_rad, BRANCH_EDGE_MARGIN_RAD);
         self.branch = Some(branch);
         self.q_range_rad = core::array::from_fn(|i| {
             let b = self.q_box_rad[i];

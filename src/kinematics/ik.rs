@@ -103,6 +103,32 @@ impl Branch {
         }
     }
 
+    /// As [`Branch::of_joints`], except that a branch joint (q2, q4, q6)
+    /// within `threshold_rad` of 0 counts as on the standard side, so that
+    /// sensor noise at a singular start (the all-zero "candle") does not
+    /// decide the branch.
+    pub fn of_joints_near_singular(q: &Joints, threshold_rad: f64) -> Branch {
+        let b = Branch::of_joints(q);
+        let std = Branch::STANDARD;
+        Branch {
+            shoulder: if q[1].abs() < threshold_rad {
+                std.shoulder
+            } else {
+                b.shoulder
+            },
+            elbow: if q[3].abs() < threshold_rad {
+                std.elbow
+            } else {
+                b.elbow
+            },
+            wrist: if q[5].abs() < threshold_rad {
+                std.wrist
+            } else {
+                b.wrist
+            },
+        }
+    }
+
     /// True if the shoulder is flipped relative to the standard branch.
     #[inline]
     pub fn shoulder_flipped(self) -> bool {
