@@ -27,7 +27,7 @@ use super::reposition::JointMove;
 use super::selection::PeakSelector;
 use super::step::{
     plausible_joints, sanitize, select_in_interval, swing_caps, RunningClock, SampleAge,
-    RESYNC_MIN_GAP_NS, RESYNC_THRESHOLD_RAD,
+    RESYNC_THRESHOLD_RAD,
 };
 use super::trajectory::LambdaFilter;
 use super::{
@@ -565,13 +565,8 @@ impl PathFollower {
         // returns; the controller continues from that command. Farther off
         // (a restarted driver or simulator, a moved arm): re-lock onto the
         // measured joints as at start-up.
-        // (A restart takes longer than RESYNC_MIN_GAP_NS; shorter gaps never
-        // re-lock.)
-        if let (Some(t0), Some(js), true) = (self.stale_since_ns, fresh, self.branch.is_some()) {
-            let restart_long = running_ns.saturating_sub(t0) >= RESYNC_MIN_GAP_NS;
-            if restart_long
-                && (0..7).any(|i| (js.q_rad[i] - self.q_cmd[i]).abs() > self.return_allow_rad[i])
-            {
+        if let (Some(_), Some(js), true) = (self.stale_since_ns, fresh, self.branch.is_some()) {
+            if (0..7).any(|i| (js.q_rad[i] - self.q_cmd[i]).abs() > self.return_allow_rad[i]) {
                 self.branch = None;
                 self.stats.resyncs += 1;
             } else {
