@@ -829,10 +829,11 @@ fn a_start_inside_the_margin_band_does_not_move() {
 }
 
 /// An arm that stops taking commands in the middle of a full-speed move
-/// (blocked, drives off): the command never runs farther than the
-/// following-error bound from the measured joints, the controller holds at
-/// the measured joints and says why; when the arm takes commands again it
-/// starts from where it stands, without a jump, and reaches the target.
+/// (blocked, drives off): the command moves only while within the
+/// following-error bound of the measured joints and stops at once beyond
+/// it, the controller then re-locks onto the measured joints and says why;
+/// when the arm takes commands again the command is within the bound of
+/// where it stands, and the arm reaches the target.
 #[test]
 fn an_arm_that_stops_following_is_not_run_away_from() {
     let robot = robot();
@@ -844,19 +845,29 @@ fn an_arm_that_stops_following_is_not_run_away_from() {
     assert!(lp.arm.velocity().amax() > 0.3, "not moving fast");
     lp.frozen = true;
     let mut held = false;
+    let mut prev_cmd = lp.out.command_rad.unwrap();
     for _ in 0..2000 {
+        let q_arm = lp.arm.measured();
         lp.cycle(Some(a), None, None);
-        let (q_cmd, q_arm) = (lp.out.command_rad.unwrap(), lp.arm.position());
-        for i in 0..7 {
-            let v_dt = robot.limits.velocity_rad_s[i] * DT_S;
-            assert!(
-                (q_cmd[i] - q_arm[i]).abs() <= bound[i] + v_dt,
-                "A{}: the command ran {:.3} rad away from the arm",
-                i + 1,
-                (q_cmd[i] - q_arm[i]).abs()
-            );
+        let q_cmd = lp.out.command_rad.unwrap();
+        let holding = lp.out.state == ControlState::Holding(HoldReason::FollowingError);
+        if !holding {
+            // moving only while within the bound of the arm it measured
+            for i in 0..7 {
+                let v_dt = robot.limits.velocity_rad_s[i] * DT_S;
+                assert!(
+                    (q_cmd[i] - q_arm[i]).abs() <= bound[i] + v_dt,
+                    "A{}: the command ran {:.3} rad away from the arm",
+                    i + 1,
+                    (q_cmd[i] - q_arm[i]).abs()
+                );
+            }
+        } else if !held {
+            // the first cycle beyond the bound: the command stops there
+            assert_eq!(q_cmd, prev_cmd, "the command moved beyond the bound");
         }
-        held |= lp.out.state == ControlState::Holding(HoldReason::FollowingError);
+        held |= holding;
+        prev_cmd = q_cmd;
     }
     assert!(held, "no following-error hold reported");
     assert!(lp.ctrl.stats().following_errors >= 1);
@@ -866,8 +877,8 @@ fn an_arm_that_stops_following_is_not_run_away_from() {
     let first = lp.out.command_rad.unwrap();
     for i in 0..7 {
         assert!(
-            (first[i] - q_arm[i]).abs() <= robot.limits.velocity_rad_s[i] * DT_S,
-            "A{} jumps {:.3} rad when the arm follows again",
+            (first[i] - q_arm[i]).abs() <= bound[i] + robot.limits.velocity_rad_s[i] * DT_S,
+            "A{} is {:.3} rad from the arm when it follows again",
             i + 1,
             (first[i] - q_arm[i]).abs()
         );

@@ -27,7 +27,7 @@ use super::reposition::JointMove;
 use super::selection::PeakSelector;
 use super::step::{
     plausible_joints, sanitize, select_in_interval, swing_caps, RunningClock, SampleAge,
-    RESYNC_THRESHOLD_RAD,
+    RESYNC_MIN_GAP_NS, RESYNC_THRESHOLD_RAD,
 };
 use super::trajectory::LambdaFilter;
 use super::{
@@ -82,6 +82,11 @@ pub const SETTLE_S: f64 = 0.05;
 /// How long \[s\] the controller holds at the measured joints after the
 /// following error tripped, before it takes targets again.
 pub const FOLLOWING_ERROR_HOLD_S: f64 = 1.0;
+
+/// How long \[s\] the measured joints may stay beyond the following-error
+/// bound (the command stopped meanwhile) before the controller re-locks
+/// onto them.
+pub const FOLLOWING_ERROR_TRIP_S: f64 = 0.5;
 
 /// Oldest joint sample \[s\] the following error is judged on.
 const FOLLOWING_SAMPLE_AGE_MAX_S: f64 = 0.02;
@@ -289,6 +294,9 @@ pub struct PathFollower {
     /// Until when [ns, running clock] the controller holds after a
     /// following error.
     following_hold_until_ns: Option<i64>,
+    /// Since when [ns, running clock] the measured joints have been beyond
+    /// the following-error bound.
+    following_over_since_ns: Option<i64>,
     /// Until when [ns, running clock] the following error allows the
     /// braking distance after a joint-state gap, and that allowance \[rad\].
     following_grace_until_ns: Option<i64>,
@@ -461,6 +469,7 @@ impl PathFollower {
             tracking: TrackingStatus::default(),
             stats: FollowerStats::default(),
             following_hold_until_ns: None,
+            following_over_since_ns: None,
             following_grace_until_ns: None,
             return_allow_rad: [RESYNC_THRESHOLD_RAD; 7],
         }
@@ -565,8 +574,13 @@ impl PathFollower {
         // returns; the controller continues from that command. Farther off
         // (a restarted driver or simulator, a moved arm): re-lock onto the
         // measured joints as at start-up.
-        if let (Some(_), Some(js), true) = (self.stale_since_ns, fresh, self.branch.is_some()) {
-            if (0..7).any(|i| (js.q_rad[i] - self.q_cmd[i]).abs() > self.return_allow_rad[i]) {
+        // (A restart takes longer than RESYNC_MIN_GAP_NS; after a shorter
+        // gap the following error below judges.)
+        if let (Some(t0), Some(js), true) = (self.stale_since_ns, fresh, self.branch.is_some()) {
+            let restart_long = running_ns.saturating_sub(t0) >= RESYNC_MIN_GAP_NS;
+            if restart_long
+                && (0..7).any(|i| (js.q_rad[i] - self.q_cmd[i]).abs() > self.return_allow_rad[i])
+            {
                 self.branch = None;
                 self.stats.resyncs += 1;
             } else {
@@ -597,6 +611,7 @@ impl PathFollower {
         // recent samples only (an old one lags the commands), with the
         // braking allowance for a while after a gap.
         let recent = joints_age_s <= FOLLOWING_SAMPLE_AGE_MAX_S;
+        let mut following_halt = false;
         if let (Some(js), true) = (fresh, self.branch.is_some() && recent) {
             let grace = self
                 .following_grace_until_ns
@@ -610,11 +625,27 @@ impl PathFollower {
                 };
                 (js.q_rad[i] - self.q_cmd[i]).abs() > allow
             });
-            if off {
-                self.branch = None;
-                self.stats.following_errors += 1;
-                self.following_hold_until_ns =
-                    Some(running_ns.saturating_add((FOLLOWING_ERROR_HOLD_S * 1e9) as i64));
+            // Beyond the bound the command stops where it is at once (it
+            // never runs away from the arm); an arm that catches up within
+            // FOLLOWING_ERROR_TRIP_S resumes without a jump, one that does
+            // not is re-locked onto.
+            match (off, self.following_over_since_ns) {
+                (false, _) => self.following_over_since_ns = None,
+                (true, None) => {
+                    self.following_over_since_ns = Some(running_ns);
+                    following_halt = true;
+                }
+                (true, Some(t0)) => {
+                    if running_ns.saturating_sub(t0) >= (FOLLOWING_ERROR_TRIP_S * 1e9) as i64 {
+                        self.branch = None;
+                        self.stats.following_errors += 1;
+                        self.following_over_since_ns = None;
+                        self.following_hold_until_ns =
+                            Some(running_ns.saturating_add((FOLLOWING_ERROR_HOLD_S * 1e9) as i64));
+                    } else {
+                        following_halt = true;
+                    }
+                }
             }
         }
         self.stale_since_ns = match (fresh, self.stale_since_ns) {
@@ -640,6 +671,19 @@ impl PathFollower {
                 self.ingest(robot, &t, branch);
                 self.rejected.map_or(Ok(()), Err)
             });
+        if following_halt {
+            self.halt();
+            self.q_want = self.q_cmd;
+            self.safety_net();
+            self.fill(
+                robot,
+                branch,
+                ControlState::Holding(HoldReason::FollowingError),
+                input.now_ns,
+                out,
+            );
+            return;
+        }
         if hold == Err(HoldReason::StaleJointState) {
             // The node sends nothing while the joint states are stale, so the
             // arm holds the last command it got: so does the controller, at
