@@ -6,8 +6,12 @@
 //! "its" peak, matched across cycles by proximity of λ (peaks move
 //! continuously with the pose), and switches to another peak only after
 //! `μ_other ≥ (1 + h)·μ_tracked` has held continuously for the dwell time,
-//! so two nearly equal peaks cannot make the elbow oscillate. Pure, `Copy`,
-//! no alloc, no clock (time is passed in).
+//! so two nearly equal peaks cannot make the elbow oscillate. A challenger
+//! must be strictly better, so exact ties (also with h = 0) keep the tracked
+//! peak. A tracked peak that vanishes (no candidate within
+//! [`PEAK_MATCH_MAX_RAD`]) is replaced like any other: the goal stays where
+//! it was for the dwell time, and the change counts as a switch. Pure,
+//! `Copy`, no alloc, no clock (time is passed in).
 
 use crate::kinematics::rotation::wrap_angle;
 
@@ -45,6 +49,11 @@ pub struct PeakSelector {
     /// Deliberate switches so far.
     switches: u64,
 }
+
+/// The farthest a tracked peak can move between two updates and still be
+/// the same peak \[rad\] (10°): peaks move continuously with the pose, by far
+/// less than this in one control cycle; beyond it the peak has vanished.
+pub const PEAK_MATCH_MAX_RAD: f64 = 10.0 * core::f64::consts::PI / 180.0;
 
 /// Angular distance \[rad\] in [0, π].
 #[inline]
@@ -146,19 +155,28 @@ impl PeakSelector {
                 switched: false,
             });
         };
-        let ti = nearest(cands, tracked).unwrap_or(best_i);
-        let mut goal = *cands.get(ti)?;
-        if !goal.mu.is_finite() {
-            goal = best;
-        }
+        // The tracked peak of this cycle, if it still exists; else the goal
+        // stays at its last λ until a replacement has waited the dwell.
+        let ti = nearest(cands, tracked).filter(|&i| {
+            cands
+                .get(i)
+                .is_some_and(|c| c.mu.is_finite() && ang_dist(c.lambda_rad, tracked) <= PEAK_MATCH_MAX_RAD)
+        });
+        let mut goal = match ti.and_then(|i| cands.get(i)) {
+            Some(c) => *c,
+            None => Candidate {
+                lambda_rad: tracked,
+                mu: f64::NAN,
+            },
+        };
         let h = if hysteresis_ratio.is_finite() {
             hysteresis_ratio.max(0.0)
         } else {
             0.0
         };
         let mut switched = false;
-        match best_except(cands, Some(ti)).and_then(|i| cands.get(i).copied()) {
-            Some(other) if other.mu >= (1.0 + h) * goal.mu => {
+        match best_except(cands, ti).and_then(|i| cands.get(i).copied()) {
+            Some(other) if ti.is_none() || (other.mu > goal.mu && other.mu >= (1.0 + h) * goal.mu) => {
                 // The same challenger as before (nearest to its stored λ)?
                 let same = self
                     .challenger
@@ -297,6 +315,51 @@ mod tests {
             )
             .unwrap();
         assert_eq!(r.goal.lambda_rad, l);
+    }
+
+    #[test]
+    fn a_vanished_peak_is_replaced_after_the_dwell_and_counted() {
+        let mut s = PeakSelector::new();
+        s.update(&[c(0.5, 1.0), c(-1.0, 0.9)], 0, 0.05, 0);
+        // The tracked peak is gone; the only one left is far away and worse.
+        for k in 1..=50 {
+            let r = s.update(&[c(-1.0, 0.9)], k * MS, 0.05, 50 * MS).unwrap();
+            assert!(!r.switched, "switched before the dwell at {k} ms");
+            assert_eq!(r.goal.lambda_rad, 0.5, "the goal jumped at {k} ms");
+        }
+        let r = s.update(&[c(-1.0, 0.9)], 51 * MS, 0.05, 50 * MS).unwrap();
+        assert!(r.switched);
+        assert_eq!(r.goal.lambda_rad, -1.0);
+        assert_eq!(s.switches(), 1);
+    }
+
+    #[test]
+    fn a_peak_that_moves_less_than_the_match_bound_is_the_same_peak() {
+        let mut s = PeakSelector::new();
+        s.update(&[c(0.5, 1.0), c(-1.0, 0.9)], 0, 0.05, 0);
+        let l = 0.5 + 0.9 * PEAK_MATCH_MAX_RAD;
+        let r = s.update(&[c(l, 1.0), c(-1.0, 0.9)], MS, 0.05, 50 * MS).unwrap();
+        assert_eq!(r.goal.lambda_rad, l);
+        assert!(!r.switched);
+        assert_eq!(s.switches(), 0);
+    }
+
+    #[test]
+    fn exact_ties_keep_the_tracked_peak_even_without_hysteresis() {
+        let mut s = PeakSelector::new();
+        s.update(&[c(0.5, 1.0)], 0, 0.0, 0);
+        for k in 1..1000 {
+            let r = s
+                .update(&[c(-1.0, 1.0), c(0.5, 1.0)], k * MS, 0.0, 10 * MS)
+                .unwrap();
+            assert_eq!(r.goal.lambda_rad, 0.5, "flipped at {k} ms");
+        }
+        assert_eq!(s.switches(), 0);
+        // strictly better with h = 0 still switches after the dwell
+        for k in 1000..1011 {
+            s.update(&[c(-1.0, 1.0 + 1e-9), c(0.5, 1.0)], k * MS, 0.0, 10 * MS);
+        }
+        assert_eq!(s.switches(), 1);
     }
 
     #[test]
