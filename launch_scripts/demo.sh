@@ -8,10 +8,12 @@
 #   launch_scripts/demo.sh --duration 30   # stop after 30 s
 #   launch_scripts/demo.sh --isolated      # inside a private network namespace
 #   launch_scripts/demo.sh -- -p hysteresis_ratio:=0.1   # extra node --ros-args
+#   launch_scripts/demo.sh --namespace /left   # the whole arm in /left
 #
 # Options: --duration S, --no-build, --isolated (default when CI=true; needs
 # root or user namespaces: no DDS traffic can leave the machine), --plain
-# (one status line per second instead of redrawing).
+# (one status line per second instead of redrawing), --namespace NS (the
+# simulator, the node and the demo targets in NS, e.g. /left).
 # Env: ROS_DOMAIN_ID (default 0); discovery is limited to this host
 # (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). Logs go to out/demo-logs/.
 set -euo pipefail
@@ -22,6 +24,7 @@ build=1
 isolated=0
 [[ "${CI:-}" == "true" ]] && isolated=1
 plain=()
+namespace=/
 node_args=()
 orig_args=("$@")
 while [[ $# -gt 0 ]]; do
@@ -31,7 +34,9 @@ while [[ $# -gt 0 ]]; do
         --no-build) build=0; shift ;;
         --isolated) isolated=1; shift ;;
         --plain) plain=(--plain); shift ;;
-        -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+        --namespace) namespace="${2:?--namespace needs a name}"; shift 2 ;;
+        --namespace=*) namespace="${1#*=}"; shift ;;
+        -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
         --) shift; node_args=("$@"); break ;;
         *) die "unknown option $1 (see --help)" ;;
     esac
@@ -57,16 +62,13 @@ mkdir -p "$logs"
 install_cleanup_trap
 
 log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery LOCALHOST; logs in $logs"
-start_tracked srs_sim "$logs/srs_sim.log" "$ARMANGLE_BIN/srs_sim"
-if ((${#node_args[@]})); then
-    start_tracked armangle_node "$logs/armangle_node.log" "$ARMANGLE_BIN/armangle_node" \
-        --ros-args --params-file "$ARMANGLE_ROOT/msg_config/armangle_node.params.yaml" "${node_args[@]}"
-else
-    start_tracked armangle_node "$logs/armangle_node.log" "$ARMANGLE_BIN/armangle_node" \
-        --ros-args --params-file "$ARMANGLE_ROOT/msg_config/armangle_node.params.yaml"
-fi
-start_tracked demo-targets "$logs/demo-targets.log" "$ARMANGLE_BIN/armangle" demo-targets
-status_args=("${plain[@]+"${plain[@]}"}")
+ns_args=(-r "__ns:=$namespace")
+start_tracked srs_sim "$logs/srs_sim.log" "$ARMANGLE_BIN/srs_sim" --ros-args "${ns_args[@]}"
+start_tracked armangle_node "$logs/armangle_node.log" "$ARMANGLE_BIN/armangle_node" \
+    --ros-args --params-file "$ARMANGLE_ROOT/msg_config/armangle_node.params.yaml" "${ns_args[@]}" \
+    ${node_args[@]+"${node_args[@]}"}
+start_tracked demo-targets "$logs/demo-targets.log" "$ARMANGLE_BIN/armangle" demo-targets --ros-args "${ns_args[@]}"
+status_args=("${plain[@]+"${plain[@]}"}" --namespace "$namespace")
 if [[ "$duration" != 0 ]]; then status_args+=(--duration "$duration"); fi
 # The status printer in the foreground: it ends at --duration or on Ctrl-C.
 # Meanwhile watch the others: if one dies, say so and stop.

@@ -8,7 +8,8 @@ Listens to /diagnostics (status "armangle_node", 1 Hz) and to
 
 refreshed in place on a terminal (one line per report otherwise).
 Run with the project's venv: .venv/bin/python launch_scripts/status.py
-Options: --duration S (exit after S seconds), --plain (never redraw).
+Options: --duration S (exit after S seconds), --plain (never redraw),
+--namespace NS (the arm's namespace, e.g. /left).
 """
 
 import argparse
@@ -31,8 +32,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=0.0, help="exit after this many seconds (0 = run until Ctrl-C)")
     ap.add_argument("--plain", action="store_true", help="print one line per report instead of redrawing")
-    ap.add_argument("--status-name", default="armangle_node")
+    ap.add_argument("--namespace", default="/", help="the arm's ROS namespace, e.g. /left")
     args = ap.parse_args(argv)
+    ns = args.namespace.strip("/")
+    prefix = f"{ns}/" if ns else ""
+    node_status, sim_status = f"{prefix}armangle_node", f"{prefix}srs_sim"
     # ROS only here: format_line() (and the tests of it) need none.
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -52,13 +56,13 @@ def main(argv=None):
 
     def on_diag(msg):
         for st in msg.status:
-            if st.name == args.status_name:
+            if st.name == node_status:
                 state["diag"] = {kv.key: kv.value for kv in st.values}
                 state["diag"]["__message"] = st.message
-            elif st.name == "srs_sim":
+            elif st.name == sim_status:
                 state["sim"] = {kv.key: kv.value for kv in st.values}
 
-    node.create_subscription(Float64MultiArray, "/forward_position_controller/commands", on_cmd,
+    node.create_subscription(Float64MultiArray, f"/{prefix}forward_position_controller/commands", on_cmd,
                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE))
 

@@ -1,7 +1,10 @@
 # Topic names and QoS of armangle_node, srs_sim and `armangle demo-targets`.
 #
 # Names: absolute (/x), relative to the node namespace (x) or private
-# (~/x = <namespace>/<node name>/x); `-r from:=to` remaps them.
+# (~/x = <namespace>/<node name>/x); `-r from:=to` remaps them. Everything
+# that belongs to one arm is relative, so `-r __ns:=/left` moves the whole
+# arm (node, simulator, demo targets) into /left; /diagnostics stays
+# absolute, as diagnostic_aggregator expects.
 # QoS: `reliable` writers here never block: when the send window is full,
 # publish fails at once and the sample is counted (publish_failures). Every
 # entry says why it was chosen.
@@ -14,19 +17,19 @@ armangle_node:
       history_depth: 1
       reason: "only the latest target matters; a best-effort keep-last-1 reader matches any writer and drops a 10 kHz burst in DDS instead of queueing it"
   joint_states:
-    name: /joint_states
+    name: joint_states
     qos:
       reliability: best_effort
       history_depth: 1
       reason: "1 kHz sensor stream, only the latest state is used; best-effort readers match reliable and best-effort joint_state_broadcaster writers"
   commands_float64_multi_array:
-    name: /forward_position_controller/commands
+    name: forward_position_controller/commands
     qos:
       reliability: reliable
       history_depth: 1
       reason: "ros2_control's forward_command_controller subscribes reliable (a best-effort writer would not match it); keep-last 1 because a newer command supersedes an older one"
   commands_joint_trajectory:
-    name: /joint_trajectory_controller/joint_trajectory
+    name: joint_trajectory_controller/joint_trajectory
     qos:
       reliability: reliable
       history_depth: 1
@@ -67,22 +70,28 @@ armangle_node:
       reliability: reliable
       history_depth: 1
       reason: "visualization_msgs/MarkerArray for RViz, whose marker displays subscribe reliable by default (a best-effort writer would not match); keep-last 1 because every array redraws the whole scene (DELETEALL first)"
+  clock:
+    name: /clock
+    qos:
+      reliability: best_effort
+      history_depth: 1
+      reason: "rosgraph_msgs/Clock, subscribed only when use_sim_time is true; best-effort keep-last 1 as rclcpp's ClockQoS: only the newest time matters and it matches any simulator's writer"
 
 srs_sim:
   commands_float64_multi_array:
-    name: /forward_position_controller/commands
+    name: forward_position_controller/commands
     qos:
       reliability: best_effort
       history_depth: 1000
       reason: "best-effort matches any writer; depth 1000 (1 s at 1 kHz) so every command reaches the limit checks, which compare consecutive commands, even when the sim loop wakes late"
   commands_joint_trajectory:
-    name: /joint_trajectory_controller/joint_trajectory
+    name: joint_trajectory_controller/joint_trajectory
     qos:
       reliability: best_effort
       history_depth: 1000
       reason: "as above: every trajectory command is checked against the limits in order"
   joint_states:
-    name: /joint_states
+    name: joint_states
     qos:
       reliability: reliable
       history_depth: 1
@@ -102,7 +111,7 @@ srs_sim:
 
 demo_targets:
   target_pose:
-    name: /target_pose
+    name: target_pose
     qos:
       reliability: reliable
       history_depth: 1

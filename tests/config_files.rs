@@ -49,12 +49,55 @@ fn topics_yaml_validates() {
     let t = TopicsConfig::load(&config_dir().join("topics.yaml")).unwrap();
     assert_eq!(
         t.armangle_node.commands_float64_multi_array.name,
-        "/forward_position_controller/commands"
+        "forward_position_controller/commands"
     );
-    assert_eq!(t.armangle_node.joint_states.name, "/joint_states");
+    assert_eq!(t.armangle_node.joint_states.name, "joint_states");
     assert_eq!(t.armangle_node.target_pose.name, "target_pose");
     assert_eq!(t.armangle_node.arm_angle.name, "~/arm_angle");
     assert!(TopicsConfig::from_yaml(armangle::config::topics::BUILTIN_TOPICS, "builtin").is_ok());
+}
+
+/// `-r __ns:=/ns` alone must move a whole arm: every name the three
+/// programs use is relative, but `/diagnostics` (diagnostic_aggregator
+/// listens there) and `/clock` (one simulated time for the whole graph).
+#[test]
+fn every_topic_of_an_arm_is_relative() {
+    let t = TopicsConfig::load(&config_dir().join("topics.yaml")).unwrap();
+    let n = &t.armangle_node;
+    let s = &t.srs_sim;
+    let all = [
+        &n.target_pose,
+        &n.joint_states,
+        &n.commands_float64_multi_array,
+        &n.commands_joint_trajectory,
+        &n.arm_angle,
+        &n.manipulability,
+        &n.tracking_error,
+        &n.null_space_profile,
+        &n.markers,
+        &s.commands_float64_multi_array,
+        &s.commands_joint_trajectory,
+        &s.joint_states,
+        &s.limit_violations,
+        &t.demo_targets.target_pose,
+    ];
+    for topic in all {
+        assert!(!topic.name.starts_with('/'), "{} is absolute", topic.name);
+    }
+    assert_eq!(n.diagnostics.name, "/diagnostics");
+    assert_eq!(s.diagnostics.name, "/diagnostics");
+    assert_eq!(n.clock.name, "/clock");
+    // the node and the simulator meet on the same names
+    assert_eq!(n.joint_states.name, s.joint_states.name);
+    assert_eq!(
+        n.commands_float64_multi_array.name,
+        s.commands_float64_multi_array.name
+    );
+    assert_eq!(
+        n.commands_joint_trajectory.name,
+        s.commands_joint_trajectory.name
+    );
+    assert_eq!(n.target_pose.name, t.demo_targets.target_pose.name);
 }
 
 /// Without the ROS loader: the `/**` section deserializes into the typed

@@ -23,7 +23,7 @@ use armangle::kinematics::{project, Joints, RobotModel, SweepGrid};
 use armangle::ros::args::RosArgs;
 use armangle::ros::convert::{self, TargetRejection};
 use armangle::ros::messages::{
-    DiagnosticArray, DiagnosticStatus, Float64, Float64MultiArray, JointState, JointTrajectory,
+    Clock, DiagnosticArray, DiagnosticStatus, Float64, Float64MultiArray, JointState, JointTrajectory,
     MarkerArray, PoseStamped,
 };
 use armangle::ros::{self as ros, params, RosError, Throttle};
@@ -82,6 +82,7 @@ struct Counters {
     rejected_frame: AtomicU64,
     rejected_quaternion: AtomicU64,
     rejected_nonfinite: AtomicU64,
+    rejected_stale: AtomicU64,
     joint_states_received: AtomicU64,
     rejected_joint_state: AtomicU64,
 }
@@ -121,6 +122,8 @@ struct IoContext {
     realtime: String,
     robot: Arc<RobotModel>,
     base_frame: String,
+    /// The name of our `/diagnostics` status.
+    status_name: String,
 }
 
 fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -208,7 +211,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         )
         .map_err(|e| RosError::create("node", e))?;
     ros::attach_rosout(&node);
-    let param_services = params::ParameterServices::new(&mut node, shared)?;
+    let param_services = params::ParameterServices::new(&mut node, Arc::clone(&shared))?;
 
     let (target_sub, n_target) = ros::subscription::<PoseStamped>(&mut node, &id, &t.target_pose)?;
     let (joint_sub, n_joints) = ros::subscription::<JointState>(&mut node, &id, &t.joint_states)?;
@@ -235,6 +238,14 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (profile, n_prof) =
         ros::publisher::<Float64MultiArray>(&mut node, &id, &t.null_space_profile)?;
     let (markers, n_markers) = ros::publisher::<MarkerArray>(&mut node, &id, &t.markers)?;
+    ros::clock::use_sim_time(p.use_sim_time);
+    let clock_sub = if p.use_sim_time {
+        let (s, n) = ros::subscription::<Clock>(&mut node, &id, &t.clock)?;
+        info!("use_sim_time: stamps from {n}");
+        Some(s)
+    } else {
+        None
+    };
     info!(
         "sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_track}, {n_prof}, {n_markers}"
     );
@@ -244,14 +255,14 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         .thread_name("armangle-ros")
         .enable_all()
         .build()?;
-    let spinner = node.spinner().map_err(|e| RosError::create("spinner", e))?;
+    // No ros2-client spinner: it only serves graph events this node does not
+    // use, and it would subscribe /clock with the wrong type.
     let node = Arc::new(node);
-    rt_tokio.spawn(async move {
-        if let Err(e) = spinner.spin().await {
-            error!("spinner ended: {e:?}");
-        }
-    });
     rt_tokio.spawn(param_services.serve(Arc::clone(&node)));
+    rt_tokio.spawn(ros::graph::reannounce(ctx.clone()));
+    if let Some(s) = clock_sub {
+        rt_tokio.spawn(ros::clock::follow(s));
+    }
     let counters = Arc::new(Counters::default());
     // The I/O thread's own copy of the latest target (for ~/markers).
     let (target_io_in, target_io_out) = triple_buffer::triple_buffer(&None);
@@ -260,6 +271,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         target_in,
         target_io_in,
         settings.base_frame.clone(),
+        Arc::clone(&shared),
         Arc::clone(&counters),
     ));
     rt_tokio.spawn(joint_task(
@@ -286,6 +298,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         realtime,
         robot: Arc::new(settings.robot.clone()),
         base_frame: settings.base_frame.clone(),
+        status_name: ros::diagnostic_name(&id),
     };
     let outputs = Outputs {
         commands_array,
@@ -409,6 +422,7 @@ async fn target_task(
     mut input: triple_buffer::Input<Option<TargetSample>>,
     mut input_io: triple_buffer::Input<Option<TargetSample>>,
     base_frame: String,
+    params: Arc<Mutex<NodeParams>>,
     c: Arc<Counters>,
 ) {
     let mut throttle = Throttle::new(Duration::from_secs(1));
@@ -427,7 +441,10 @@ async fn target_task(
                 continue;
             }
         };
-        match convert::target_from_pose_stamped(&msg, &base_frame) {
+        let timeout_s = params.lock().map(|g| g.target_timeout_s).unwrap_or(0.5);
+        let checked = convert::check_target_stamp(&msg.header.stamp, ros::clock::now_ns(), timeout_s)
+            .and_then(|()| convert::target_from_pose_stamped(&msg, &base_frame));
+        match checked {
             Ok(t_base_tcp) => {
                 seq += 1;
                 let sample = Some(TargetSample {
@@ -444,6 +461,7 @@ async fn target_task(
                     TargetRejection::Frame { .. } => bump(&c.rejected_frame),
                     TargetRejection::Quaternion { .. } => bump(&c.rejected_quaternion),
                     TargetRejection::NonFinite => bump(&c.rejected_nonfinite),
+                    TargetRejection::Stale { .. } => bump(&c.rejected_stale),
                 };
                 if let Some(s) = throttle.ready() {
                     warn!("rejected target: {e} (this kind: {n}; +{s} suppressed messages)");
@@ -789,6 +807,7 @@ fn io_loop(
                     get(&c.rejected_quaternion).to_string(),
                 ),
                 ("rejected_nonfinite", get(&c.rejected_nonfinite).to_string()),
+                ("rejected_stale", get(&c.rejected_stale).to_string()),
                 (
                     "rejected_joint_state",
                     get(&c.rejected_joint_state).to_string(),
@@ -805,7 +824,7 @@ fn io_loop(
             ];
             let _ = out.diagnostics.publish(convert::diagnostic_array(
                 level,
-                NODE,
+                &ctx.status_name,
                 &message,
                 &ctx.robot_name,
                 values,

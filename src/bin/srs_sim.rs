@@ -70,6 +70,8 @@ struct Io {
     joint_states: Publisher<JointState>,
     diagnostics: Publisher<DiagnosticArray>,
     limit_violations: Publisher<Float64>,
+    /// The name of our `/diagnostics` status.
+    status_name: String,
 }
 
 fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -114,14 +116,11 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         .worker_threads(1)
         .enable_all()
         .build()?;
-    let spinner = node.spinner().map_err(|e| RosError::create("spinner", e))?;
+    // No ros2-client spinner: it only serves graph events this node does not
+    // use, and it would subscribe /clock with the wrong type.
     let node = Arc::new(node);
-    rt.spawn(async move {
-        if let Err(e) = spinner.spin().await {
-            error!("spinner ended: {e:?}");
-        }
-    });
     rt.spawn(param_services.serve(Arc::clone(&node)));
+    rt.spawn(ros::graph::reannounce(ctx.clone()));
 
     let stop = Arc::new(AtomicBool::new(false));
     let stop_sim = Arc::clone(&stop);
@@ -131,6 +130,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         joint_states,
         diagnostics,
         limit_violations,
+        status_name: ros::diagnostic_name(&id),
     };
     let cfg = SimConfig {
         home_rad: Joints::from(settings.home_rad),
@@ -338,7 +338,11 @@ fn sim_loop(
                 ("rate_hz", format!("{rate_hz}")),
             ];
             let _ = io.diagnostics.publish(convert::diagnostic_array(
-                level, NODE, &message, &hw, values,
+                level,
+                &io.status_name,
+                &message,
+                &hw,
+                values,
             ));
         }
         deadline += period_ns;

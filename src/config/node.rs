@@ -127,8 +127,12 @@ pub struct NodeParams {
     pub lambda_accel_max_deg_s2: f64,
     /// Target staleness timeout \[s\], (0, 3600]. Default 0.5.
     pub target_timeout_s: f64,
-    /// Joint-state staleness timeout \[s\], (0, 10]. Default 0.1.
+    /// Joint-state staleness timeout \[s\], (0, 10]. Default 0.25.
     pub joint_state_timeout_s: f64,
+    /// Stamp published headers with, and judge target stamps by, the time
+    /// on `/clock` (`rosgraph_msgs/Clock`) instead of the wall clock; the
+    /// control loop keeps its own clock. Read-only. Default false.
+    pub use_sim_time: bool,
     /// Command message type. Read-only. Default `float64_multi_array`.
     pub command_interface: CommandInterface,
     /// SCHED_FIFO priority of the control thread, [0, 99]; 0 = normal
@@ -181,6 +185,7 @@ impl Default for NodeParams {
             lambda_accel_max_deg_s2: 90.0,
             target_timeout_s: 0.5,
             joint_state_timeout_s: 0.25,
+            use_sim_time: false,
             command_interface: CommandInterface::Float64MultiArray,
             realtime_priority: 80,
             lock_memory: true,
@@ -242,6 +247,7 @@ impl NodeParams {
         "following_error_deg",
         "cycle_period_us",
         "sweep_step_deg",
+        "use_sim_time",
         "command_interface",
         "realtime_priority",
         "lock_memory",

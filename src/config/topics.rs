@@ -86,6 +86,8 @@ pub struct NodeTopics {
     pub null_space_profile: TopicConfig,
     /// Pub: the null space for RViz (`visualization_msgs/MarkerArray`).
     pub markers: TopicConfig,
+    /// Sub: simulated time (`rosgraph_msgs/Clock`), only with `use_sim_time`.
+    pub clock: TopicConfig,
 }
 
 /// `srs_sim`'s topics.

@@ -12,20 +12,43 @@ use crate::viz::{NullSpaceScene, Rgba};
 use nalgebra::{Isometry3, Quaternion as NaQuaternion, Translation3, UnitQuaternion};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{ParameterValue, QosProfile};
-use std::time::{SystemTime, UNIX_EPOCH};
 use yaml_serde::Value;
 
 // ---------------------------------------------------------------- time
 
-/// Wall-clock now as a `builtin_interfaces/Time` (header stamps).
+/// ROS time now ([`super::clock`]: wall or simulated) as a
+/// `builtin_interfaces/Time` (header stamps).
 pub fn stamp_now() -> Time {
-    let d = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap_or_default();
+    time_from_ns(super::clock::now_ns())
+}
+
+/// Nanoseconds since the epoch → `builtin_interfaces/Time` (clamped to its
+/// range; negatives give zero).
+pub fn time_from_ns(ns: i64) -> Time {
+    let ns = ns.max(0);
     Time {
-        sec: d.as_secs().min(i32::MAX as u64) as i32,
-        nanosec: d.subsec_nanos(),
+        sec: (ns / 1_000_000_000).min(i32::MAX as i64) as i32,
+        nanosec: (ns % 1_000_000_000) as u32,
     }
+}
+
+/// `builtin_interfaces/Time` → nanoseconds since the epoch.
+pub fn time_to_ns(t: &Time) -> i64 {
+    i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
+}
+
+/// Refuses a target whose non-zero `stamp` is older than `timeout_s` by the
+/// ROS time `now_ns`: a replayed or delayed target must not count as fresh.
+/// A zero stamp means "now"; a stamp ahead of the clock is accepted.
+pub fn check_target_stamp(stamp: &Time, now_ns: i64, timeout_s: f64) -> Result<(), TargetRejection> {
+    if stamp.sec == 0 && stamp.nanosec == 0 {
+        return Ok(());
+    }
+    let age_s = (now_ns - time_to_ns(stamp)) as f64 * 1e-9;
+    if age_s > timeout_s {
+        return Err(TargetRejection::Stale { age_s, timeout_s });
+    }
+    Ok(())
 }
 
 /// A `builtin_interfaces/Duration` of `s` \[s\] (≥ 0; negatives clamp to 0).
@@ -61,6 +84,14 @@ pub enum TargetRejection {
         got: String,
         /// The required frame.
         expected: String,
+    },
+    /// A stamp older than `target_timeout_s` by the node's ROS clock.
+    #[error("target stamp is {age_s:.3} s old, older than target_timeout_s {timeout_s} s")]
+    Stale {
+        /// Age of the stamp \[s\].
+        age_s: f64,
+        /// The bound \[s\].
+        timeout_s: f64,
     },
     /// NaN or infinity in position or orientation.
     #[error("target pose contains NaN or infinity")]

@@ -299,16 +299,12 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
         .enable_all()
         .build()
         .map_err(|e| RosError::create("tokio runtime", e))?;
-    let spinner = node.spinner().map_err(|e| RosError::create("spinner", e))?;
     let stop = Arc::new(AtomicBool::new(false));
     let stop_sig = Arc::clone(&stop);
     let worker = std::thread::Builder::new()
         .name("demo-ros".into())
         .spawn(move || {
             rt.block_on(async move {
-                tokio::spawn(async move {
-                    let _ = spinner.spin().await;
-                });
                 use tokio::signal::unix::{signal, SignalKind};
                 if let (Ok(mut i), Ok(mut t)) = (
                     signal(SignalKind::interrupt()),

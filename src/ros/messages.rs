@@ -37,6 +37,14 @@ pub struct Time {
     pub nanosec: u32,
 }
 
+/// `rosgraph_msgs/Clock`: `builtin_interfaces/Time clock`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Clock {
+    /// The simulated time.
+    pub clock: Time,
+}
+message!(Clock, "rosgraph_msgs", "Clock");
+
 /// `builtin_interfaces/Duration`: `int32 sec`, `uint32 nanosec`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Duration {

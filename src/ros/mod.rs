@@ -14,8 +14,10 @@
 //! hand-off → ros.
 
 pub mod args;
+pub mod clock;
 pub mod convert;
 pub mod demo_targets;
+pub mod graph;
 pub mod messages;
 pub mod params;
 
@@ -279,6 +281,13 @@ impl log::Log for DualLogger {
     fn flush(&self) {
         self.inner.flush()
     }
+}
+
+/// The name of a node's status on `/diagnostics`: its fully qualified name
+/// without the leading `/` (`armangle_node`, `left/armangle_node`), so that
+/// the arms of one graph stay apart on the one shared topic.
+pub fn diagnostic_name(id: &args::NodeIdentity) -> String {
+    id.fully_qualified_name().trim_start_matches('/').to_string()
 }
 
 /// The two ERROR records that the DDS stack writes at every teardown, and

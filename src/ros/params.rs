@@ -98,6 +98,11 @@ impl ParamSchema for NodeParams {
             Some((0.0, 10.0)),
         ),
         (
+            "use_sim_time",
+            "stamp headers with, and judge target stamps by, the time on /clock instead of the wall clock",
+            None,
+        ),
+        (
             "command_interface",
             "float64_multi_array or joint_trajectory",
             None,
@@ -397,9 +402,6 @@ pub fn validate_change<T: ParamSchema>(
     name: &str,
     value: &ParameterValue,
 ) -> Result<T, String> {
-    if name == "use_sim_time" {
-        return Ok(current.clone());
-    }
     let m = to_mapping(current);
     let key = Value::String(name.to_string());
     let Some(old) = m.get(&key) else {

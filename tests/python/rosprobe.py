@@ -332,6 +332,10 @@ class Probe:
         self._stream_period = 0.01
         self._stop = threading.Event()
         self.targets_sent = 0
+        # Targets are stamped this long before now (tests of stale stamps),
+        # now being stamp_clock() [s] if set (simulated time), else the wall.
+        self.stamp_age_s = 0.0
+        self.stamp_clock = None
         self._spin_thread = threading.Thread(target=self._spin, name="probe-spin", daemon=True)
         self._stream_thread = threading.Thread(target=self._stream, name="probe-targets", daemon=True)
         self._fast_thread = threading.Thread(target=self._poll_fast, name="probe-fast", daemon=True)
@@ -444,7 +448,10 @@ class Probe:
     def publish_pose(self, p, quat_xyzw, frame="world"):
         msg = PoseStamped()
         msg.header.frame_id = frame
-        msg.header.stamp = self.node.get_clock().now().to_msg()
+        now_ns = (self.node.get_clock().now().nanoseconds if self.stamp_clock is None
+                  else int(self.stamp_clock() * 1e9))
+        stamp_ns = now_ns - int(self.stamp_age_s * 1e9)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
         (msg.pose.orientation.x, msg.pose.orientation.y,
          msg.pose.orientation.z, msg.pose.orientation.w) = (float(v) for v in quat_xyzw)

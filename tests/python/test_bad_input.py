@@ -159,6 +159,32 @@ def test_rejected_target_then_recovery(probe, stack, base, case, key):
     _recover(probe, stack, base)
 
 
+def test_old_stamp_rejected_then_recovery(probe, stack, base):
+    """A target whose stamp is older than target_timeout_s (0.5 s here) by
+    the node's clock is refused and counted; a 0.2 s old one is not."""
+    t0 = time.monotonic()
+    before, d0 = _counter(probe, "rejected_stale", t0)
+    try:
+        probe.stamp_age_s = 0.2
+        probe.stream_q(base)
+        time.sleep(1.5)
+        d = probe.wait_diag(lambda d: True, 3, after=d0.t + 1.0)
+        assert d.state == "tracking", d.values
+        assert d.f("rejected_stale") == before, "a target stamped 0.2 s ago was refused"
+        cmd_before = probe.commands.last()[1]
+        probe.stamp_age_s = 2.0
+        d = probe.wait_state("holding: stale target", timeout=3, after=d.t + 1e-6)
+        assert d.f("rejected_stale") > before, f"rejected_stale did not grow: {before} -> {d.f('rejected_stale')}"
+        t1 = time.monotonic()
+        time.sleep(0.5)
+        held = _commands_held(probe, t1, time.monotonic())
+        assert np.abs(held[0] - cmd_before).max() < math.radians(0.5)
+    finally:
+        probe.stamp_age_s = 0.0
+    stack.assert_sim_clean()
+    _recover(probe, stack, base)
+
+
 def test_nearly_unit_quaternion_accepted(probe, stack, base):
     t0 = time.monotonic()
     d0 = probe.wait_diag(lambda d: True, 3, after=t0)

@@ -23,11 +23,12 @@ def procs():
 def test_namespace_node_name_topic_remap_and_params(probe, procs, tmp_path):
     params = tmp_path / "p.yaml"
     params.write_text("/**:\n  ros__parameters:\n    dwell_time_s: 0.2\n    hysteresis_ratio: 0.07\n")
-    sim = sim_proc("-r", "__ns:=/arm2", "-r", "/joint_states:=/arm2/joint_states",
-                   "-r", "/forward_position_controller/commands:=/arm2/commands", log_name="ros_args-srs_sim")
+    # Relative names: the namespace moves every topic of the arm; a
+    # relative remap renames one inside it.
+    sim = sim_proc("-r", "__ns:=/arm2", "-r", "forward_position_controller/commands:=commands",
+                   log_name="ros_args-srs_sim")
     node = node_proc("-r", "__ns:=/arm2", "-r", "__node:=resolver",
-                     "-r", "/joint_states:=/arm2/joint_states",
-                     "-r", "/forward_position_controller/commands:=/arm2/commands",
+                     "-r", "forward_position_controller/commands:=commands",
                      "--params-file", str(params), "-p", "hysteresis_ratio:=0.2", log_name="ros_args-node")
     procs += [node, sim]
     sim.start()
@@ -46,6 +47,7 @@ def test_namespace_node_name_topic_remap_and_params(probe, procs, tmp_path):
     wait_until(lambda: "/arm2/target_pose" in subs() and "/arm2/joint_states" in subs(), 10,
                what="namespaced subscriptions")
     assert "/forward_position_controller/commands" not in pubs()
+    assert "/arm2/forward_position_controller/commands" not in pubs()
     pc = ParamClient(probe, "/arm2/resolver")
     # -p wins over --params-file, which wins over the defaults.
     assert pc.get("hysteresis_ratio", "dwell_time_s", "lambda_rate_max_deg_s") == [0.2, 0.2, 45.0]
