@@ -10,14 +10,15 @@
 #   launch_scripts/faults.sh --ci            # the short subset run by test.sh
 #   launch_scripts/faults.sh --list
 #
-# Scenarios: sim_restart, node_restart, js_drop, sim_stall, target_freeze, flood,
-# cpu_hog, bad_joint_states, wrong_frame. Exit status: 0 = all PASS.
+# Scenarios: sim_restart, node_restart, js_drop, js_gaps, sim_stall,
+# margin_start, candle, target_freeze, flood, cpu_hog, bad_joint_states,
+# wrong_frame. Exit status: 0 = all PASS.
 # Logs: out/test-logs/faults-*.log.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$ARMANGLE_ROOT"
 
-[[ "${1:-}" == -h || "${1:-}" == --help ]] && { sed -n '2,15p' "$0"; exit 0; }
+[[ "${1:-}" == -h || "${1:-}" == --help ]] && { sed -n '2,16p' "$0"; exit 0; }
 [[ "${ARMANGLE_SKIP_BUILD:-0}" == 1 ]] || build_release
 ensure_venv
 ros_env

@@ -170,6 +170,27 @@ def commands_smooth(probe, t0, t1):
     return True, f"{len(cmds)} commands within v_max per cycle" + (f" ({restarts} restart)" if restarts else "")
 
 
+def commands_smooth_received(probe, t0, t1):
+    """(ok, detail): consecutive commands as received in [t0, t1), by arrival
+    order and without their cycle labels (what a forward_command_controller
+    sees), within the velocity limits over one control cycle (1e-6 relative
+    for float rounding). A node restart (cycle count going backwards) starts
+    a new stream."""
+    cmds = probe.cycles.since(t0, t1)
+    worst = 0.0
+    for (ta, (ca, qa)), (tb, (cb, qb)) in zip(cmds, cmds[1:]):
+        if qa.shape != (7,) or qb.shape != (7,):
+            continue
+        if ca is not None and cb is not None and cb <= ca:
+            continue
+        ratio = float(np.max(np.abs(qb - qa) / (kin.VEL_LIMIT * CYCLE_S)))
+        worst = max(worst, ratio)
+        if ratio > 1 + 1e-6:
+            return False, (f"received step {np.degrees(np.abs(qb - qa)).round(4).tolist()} deg between consecutive "
+                           f"messages at t={tb - t0:.3f}s = {ratio:.2f} x v_max per cycle")
+    return True, f"{len(cmds)} received commands: largest step {worst:.3f} x v_max per cycle"
+
+
 # ----------------------------------------------------------- soak targets
 BAD_KINDS = ("nan_position", "inf_position", "nan_quaternion", "zero_quaternion", "non_unit_quaternion",
              "wrong_frame", "huge_position")
@@ -560,6 +581,133 @@ def f_sim_stall(st, probe):
     ok = ok_s and err < 1e-3 and st.sim.alive() and st.node.alive()
     return ok, (f"sim stopped {1e3 * (t1 - t0):.0f} ms, {1e3 * (t0 - t_move):.0f} ms into a move; tracking again; "
                 f"TCP {1e3 * err:.2f} mm from the new target; {det}")
+
+
+JS_GAPS_S = (0.1, 0.26, 0.3, 0.45, 0.6, 2.0)
+
+
+@Fault("js_gaps", ci=True)
+def f_js_gaps(st, probe):
+    """Joint-state gaps of 100, 260, 300, 450, 600 and 2000 ms during full-speed moves."""
+    details = []
+    ok = True
+    sign = 1.0
+    for gap in JS_GAPS_S:
+        _track_here(st, probe)
+        q0 = probe.current_q()
+        # 40 deg on A1: a joint-space move that reaches A1's velocity limit
+        q1 = q0 + np.radians([40.0 * sign, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        sign = -sign
+        probe.stream_q(q1)
+        t_move = time.monotonic()
+        wait_until(lambda: len(probe.commands.since(t_move)) > 300, 3.0, what="commands toward the new target")
+        st.sim.pause()
+        t0 = time.monotonic()
+        time.sleep(gap)
+        st.sim.resume()
+        t1 = time.monotonic()
+        deadline = time.monotonic() + 10.0
+        err = math.inf
+        while time.monotonic() < deadline:
+            time.sleep(0.2)
+            err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
+            if err < 1e-3:
+                break
+        ok_g, det = _continues_through_gap(probe, t_move - 0.2, t0, time.monotonic())
+        ok_g = ok_g and err < 1e-3
+        ok = ok and ok_g
+        details.append(f"{1e3 * gap:.0f} ms: {'ok' if ok_g else 'FAIL'} ({det}; on the target {1e3 * err:.2f} mm)")
+        if not (st.sim.alive() and st.node.alive()):
+            return False, "; ".join(details) + "; a process died"
+    return ok, "; ".join(details)
+
+
+# A re-lock command may differ from the arm by the joint states' own
+# staleness (the arm moved on meanwhile) [rad].
+RELOCK_TOL_RAD = math.radians(0.5)
+
+
+def _continues_through_gap(probe, t_a, t_gap, t_b):
+    """(ok, detail): every received command continues the previous one
+    (within v_max over one cycle), except a re-lock after the gap, which
+    must command where the arm was measured (the arm did not follow the
+    commands sent before the gap, so continuing them would move it)."""
+    cmds = probe.cycles.since(t_a, t_b)
+    js = probe.joint_states.since(t_a, t_b)
+    js_t = np.array([t for t, _ in js])
+    worst, relocks = 0.0, []
+    for (ta, (ca, qa)), (tb, (cb, qb)) in zip(cmds, cmds[1:]):
+        ratio = float(np.max(np.abs(qb - qa) / (kin.VEL_LIMIT * CYCLE_S)))
+        if ratio <= 1 + 1e-6:
+            worst = max(worst, ratio)
+            continue
+        # the arm as measured just before this command was received
+        k = int(np.searchsorted(js_t, tb)) - 1
+        if tb < t_gap or k < 0:
+            return False, f"received step {ratio:.2f} x v_max per cycle at t={tb - t_a:.3f}s"
+        off = float(np.max(np.abs(qb - js[k][1])))
+        if off > RELOCK_TOL_RAD:
+            return False, (f"received step {ratio:.2f} x v_max per cycle at t={tb - t_a:.3f}s, "
+                           f"{math.degrees(off):.3f} deg from the arm")
+        relocks.append(f"re-lock {math.degrees(float(np.max(np.abs(qb - qa)))):.2f} deg back to the arm "
+                       f"({math.degrees(off):.3f} deg off it)")
+    return True, (f"{len(cmds)} received commands, largest step {worst:.3f} x v_max per cycle"
+                  + (f"; {', '.join(relocks)}" if relocks else ""))
+
+
+def _restart_pair(st, probe, sim_params):
+    """Node and sim stopped; the sim started with sim_params, then the node;
+    no target streamed."""
+    probe.stop_stream()
+    st.stop()
+    argv = st.sim.argv
+    st.sim.argv = [argv[0], "--ros-args", *[a for kv in sim_params for a in ("-p", kv)]]
+    try:
+        st.start_sim()
+    finally:
+        st.sim.argv = argv
+    st.start_node()
+
+
+@Fault("margin_start", ci=True)
+def f_margin_start(st, probe):
+    """A start inside the margin band (A2 1 deg from its limit): no motion for 5 s without a target."""
+    home = np.array(kin.HOME_DEG)
+    home[1] = kin.POS_LIMIT_DEG[1] - 1.0  # inside the 2 deg margin band
+    q_home = np.radians(home)
+    _restart_pair(st, probe, [f"home_deg:=[{','.join(f'{v:.6f}' for v in home)}]"])
+    t0 = time.monotonic()
+    time.sleep(5.0)
+    t1 = time.monotonic()
+    cmds = np.array([q for _, q in probe.commands.since(t0, t1)])
+    js = np.array([q for _, q in probe.joint_states.since(t0, t1)])
+    cmd_motion = float(np.max(np.abs(cmds - q_home))) if len(cmds) else math.nan
+    arm_motion = float(np.max(np.abs(js - q_home))) if len(js) else math.nan
+    d = st.node_diag(fresh_after=t1)
+    ok = len(cmds) > 2500 and cmd_motion < 1e-9 and arm_motion < 1e-9 and d.state == "holding: no target yet"
+    # back to the usual start for the next scenario
+    st.stop()
+    st.start()
+    # Holding the measured start is inside the band by construction: not a
+    # bad command here (anything else the probe flagged still is).
+    probe.violations[:] = [v for v in probe.violations
+                           if not np.allclose(np.radians(v.q), q_home, atol=1e-6, rtol=0)]
+    return ok, (f"{len(cmds)} commands in 5 s, farthest {math.degrees(cmd_motion):.2e} deg from the start; "
+                f"the arm moved {math.degrees(arm_motion):.2e} deg; node '{d.state}'")
+
+
+@Fault("candle", ci=True)
+def f_candle(st, probe):
+    """A start at the all-zero candle, twice with different sensor noise: the same branch."""
+    branches = []
+    for seed in (1, 2):
+        _restart_pair(st, probe, ["home_deg:=[0,0,0,0,0,0,0]", "noise_rad:=0.0005", f"seed:={seed}"])
+        d = st.node_diag(fresh_after=time.monotonic(), timeout=5.0)
+        branches.append(d.values.get("branch"))
+    st.stop()
+    st.start()
+    ok = branches[0] == branches[1] and branches[0] is not None
+    return ok, f"branch locked with noise seeds 1 and 2: {branches}"
 
 
 @Fault("target_freeze", ci=True)
