@@ -189,6 +189,33 @@ def test_set_tuning_parameter(params, probe):
     assert params.get("hysteresis_ratio", "lambda_rate_max_deg_s") == [0.05, 45.0]
 
 
+def test_set_tuning_parameter_reaches_the_controller(params, probe):
+    """A set value is used, not only echoed: with target_timeout_s 3 s a
+    target that stops is held as fresh for 4 s, with 0.5 s for 0.5 s."""
+    import kin
+    q = probe.current_q()
+    try:
+        for timeout in (4.0, 0.5):
+            [(ok, reason)] = params.set(target_timeout_s=timeout)
+            assert ok, reason
+            t = time.monotonic()
+            probe.stream_q(q)
+            probe.wait_state("tracking", timeout=5, after=t)
+            time.sleep(0.3)
+            probe.stop_stream()
+            t_stop = time.monotonic()
+            d = probe.wait_state("holding: stale target", timeout=timeout + 5, after=t_stop)
+            waited = d.t - t_stop
+            print(f"target_timeout_s {timeout}: stale after {waited:.2f} s")
+            # diagnostics come at 1 Hz: the report lags the change by up to 1 s
+            # (2 s of slack for a loaded machine, still apart from the other value)
+            assert timeout <= waited + 0.05 <= timeout + 2.0, f"stale after {waited:.2f} s with target_timeout_s {timeout}"
+    finally:
+        params.set(target_timeout_s=0.5)
+        probe.stream_q(q)
+    assert kin.within_limits(probe.current_q(), margin=0.0)
+
+
 @pytest.mark.parametrize("name,value", [("limit_margin_deg", 5.0), ("robot", "kuka_lwr4plus"), ("cycle_period_us", 2000)])
 def test_set_read_only_rejected_with_reason(params, name, value):
     before = params.get(name)
