@@ -15,8 +15,8 @@
 //! the arm angles where the self-motion passes exactly through the shoulder
 //! or wrist singularity (min |q2| = |β_ref − θ_S| or min |q6| = |β_EE − θ_W|
 //! is 0): there a fixed branch's q1, q3 (q5, q7) jump by π, which can take
-//! a joint beyond its limit without any root (found by fuzzing). Appendix D's printed expressions are partly
-//! unreadable; these are re-derived from Appendix B and tested against
+//! a joint beyond its limit without any root. Appendix D's printed
+//! expressions are partly unreadable; these are re-derived from Appendix B and tested against
 //! dense brute-force sampling. Instead of the derivative-sign test of
 //! eq. 57, the arcs between consecutive candidates are classified by
 //! crossings: the joints are evaluated once, at λ = π (a few
@@ -34,9 +34,12 @@
 //! arcs are merged into maximal intervals (eq. 59), each end labelled with
 //! the joint limit that bounds it.
 
+use super::elbow::{elbow_triangle, ElbowTriangle};
 use super::error::KinError;
-use super::ik::{elbow_triangle, Branch, ElbowTriangle};
-use super::lanes::Lanes;
+use super::ik::Branch;
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{Avx2Fma, Avx512, V4};
+use super::lanes::{Lanes, Portable};
 use super::robot::RobotModel;
 use super::tsp::{ParamTrig, TaskParams};
 use super::Joints;
@@ -338,16 +341,16 @@ impl AtanJoints {
     /// verdict is in doubt: a limited joint within [`NEAR_LIMIT`] of its
     /// limit (in x/ρ), or with ρ ≤ [`NEAR_LIMIT`] or NaN. In vectors of `L`.
     #[inline(always)]
-    fn outside_bits<L: Lanes>(&self, c: f64, s: f64) -> (u32, u32) {
-        let (c, s) = (L::splat(c), L::splat(s));
+    fn outside_bits<L: Lanes>(&self, isa: L::Isa, c: f64, s: f64) -> (u32, u32) {
+        let (c, s) = (L::splat(isa, c), L::splat(isa, s));
         let (mut inside, mut clear) = (0, 0);
-        let eps = L::splat(NEAR_LIMIT);
+        let eps = L::splat(isa, NEAR_LIMIT);
         let mut g = 0;
         while g < 4 {
             // N divides 4 (1, 2 or 4 lanes: never V8 here).
             debug_assert!(g + L::N <= 4);
             // SAFETY: g + N ≤ 4: every lane read is in the arrays.
-            let ld = |a: &[f64; 4]| unsafe { L::load(a.as_ptr().add(g), L::N) };
+            let ld = |a: &[f64; 4]| unsafe { L::load(isa, a.as_ptr().add(g), L::N) };
             let x = ld(&self.x[0]).mul_add(s, ld(&self.x[1]).mul_add(c, ld(&self.x[2])));
             let y = ld(&self.y[0]).mul_add(s, ld(&self.y[1]).mul(c));
             // rotate (x, y) by off: the angle becomes off + atan2(y, x)
@@ -355,7 +358,7 @@ impl AtanJoints {
             let xr = x.mul_add(co, y.mul(so).neg());
             let yr = x.mul_add(so, y.mul(co));
             let rho = xr.mul_add(xr, yr.mul(yr)).sqrt();
-            let pos = rho.gt_mask(L::splat(0.0));
+            let pos = rho.gt_mask(L::splat(isa, 0.0));
             let edge = rho.mul(ld(&self.cos_lim));
             let ge = xr.ge_mask(edge);
             let lanes = (1 << L::N) - 1;
@@ -679,7 +682,7 @@ impl JointFunctions {
     /// `c` and sine `s`. No alloc, no inverse trigonometry.
     #[inline(always)]
     pub fn admissible_at(&self, c: f64, s: f64) -> bool {
-        self.outside_mask::<f64>(c, s) == 0
+        self.outside_mask::<f64>(Portable, c, s) == 0
     }
 
     /// The joints beyond their limit at the arm angle with cosine `c` and
@@ -687,17 +690,17 @@ impl JointFunctions {
     /// counts as inside for q2 and q6, as angle off for the others), the
     /// four atan joints in vectors of `L`.
     #[inline(always)]
-    fn outside_mask<L: Lanes>(&self, c: f64, s: f64) -> u8 {
-        self.outside_mask_doubt::<L>(c, s).0
+    fn outside_mask<L: Lanes>(&self, isa: L::Isa, c: f64, s: f64) -> u8 {
+        self.outside_mask_doubt::<L>(isa, c, s).0
     }
 
     /// [`JointFunctions::outside_mask`], and whether a limited joint is so
     /// close to its limit there ([`NEAR_LIMIT`], or singular, or NaN) that
     /// rounding may have decided its verdict.
     #[inline(always)]
-    fn outside_mask_doubt<L: Lanes>(&self, c: f64, s: f64) -> (u8, bool) {
+    fn outside_mask_doubt<L: Lanes>(&self, isa: L::Isa, c: f64, s: f64) -> (u8, bool) {
         // lane j is joint 2j + 1: bit j to bit 2j + 1
-        let (b, doubt) = self.atan.outside_bits::<L>(c, s);
+        let (b, doubt) = self.atan.outside_bits::<L>(isa, c, s);
         let mut m = (((b & 1) << 1) | ((b & 2) << 2) | ((b & 4) << 3) | ((b & 8) << 4)) as u8;
         let mut doubt = doubt != 0;
         for j in &self.acos {
@@ -729,6 +732,7 @@ impl JointFunctions {
     #[inline(always)]
     fn classify_by_crossings<L: Lanes>(
         &self,
+        isa: L::Isa,
         ev: &[Event],
         width: &[f64],
         adm: &mut [bool],
@@ -752,7 +756,7 @@ impl JointFunctions {
                 w0 = core::hint::select_unpredictable(width[i] > width[w0], i, w0);
             }
             let (c, s) = arc_midpoint(&ev[w0], &ev[next(w0)], width[w0]);
-            (w0, self.outside_mask::<L>(c, s))
+            (w0, self.outside_mask::<L>(isa, c, s))
         };
         let mut out = start;
         let mut i = w0;
@@ -763,7 +767,7 @@ impl JointFunctions {
             // the midpoint's is taken, as elsewhere in this module.
             adm[i] = if width[i] < NARROW_ARC_RAD {
                 let (c, s) = arc_midpoint(&ev[i], &ev[next(i)], width[i]);
-                self.outside_mask::<L>(c, s) == 0
+                self.outside_mask::<L>(isa, c, s) == 0
             } else {
                 out == 0
             };
@@ -776,7 +780,7 @@ impl JointFunctions {
     /// The candidates into `out` (see [`sorted_by_lambda`]); returns their
     /// number.
     #[inline(always)]
-    fn events<L: Lanes>(&self, out: &mut Candidates) -> usize {
+    fn events<L: Lanes>(&self, isa: L::Isa, out: &mut Candidates) -> usize {
         // Every limit equation a·sλ + b·cλ = d in a lane of its own, solved
         // in vectors of `L`: lanes 0..4 the atan joints' upper limits, 4..8
         // their lower ones, 8 and 9 the acos joints, 10 and 11 none (all
@@ -793,13 +797,13 @@ impl JointFunctions {
                 debug_assert!(g + L::N <= 4 && 4 * side + g + L::N <= 8);
                 // SAFETY: g + N ≤ 4 in the arrays read, 4·side + g + N ≤ 8
                 // in those written (N divides 4: 1, 2 or 4 lanes).
-                let ld = |v: &[f64; 4]| unsafe { L::load(v.as_ptr().add(g), L::N) };
+                let ld = |v: &[f64; 4]| unsafe { L::load(isa, v.as_ptr().add(g), L::N) };
                 // SAFETY: as above: lanes 4·side + g..4·side + g + N ≤ 8 < 12.
                 let st = |v: L, to: &mut [f64; LN]| unsafe {
                     v.store(to.as_mut_ptr().add(4 * side + g), L::N)
                 };
                 // sin and cos of c0 = ±lim − off, by the angle-difference identities
-                let sl = ld(&at.sin_lim).mul(L::splat(sign));
+                let sl = ld(&at.sin_lim).mul(L::splat(isa, sign));
                 let (cl, so, co) = (ld(&at.cos_lim), ld(&at.sin_off), ld(&at.cos_off));
                 let (sc, cc) = (sl.mul_add(co, cl.mul(so).neg()), cl.mul_add(co, sl.mul(so)));
                 // atan2(y, x) = c0  ⇔  y cos c0 − x sin c0 = 0  ∧  x cos c0 + y sin c0 > 0
@@ -830,11 +834,11 @@ impl JointFunctions {
             debug_assert!(g + L::N <= LN);
             // SAFETY: g + N ≤ 12 (N divides 4, so 12): every lane read or
             // written is in the arrays.
-            let ld = |v: &[f64; LN]| unsafe { L::load(v.as_ptr().add(g), L::N) };
+            let ld = |v: &[f64; LN]| unsafe { L::load(isa, v.as_ptr().add(g), L::N) };
             let (a, b, d) = (ld(&a), ld(&b), ld(&d));
             let ([(c1, s1), (c2, s2)], ok) = solve_linear_trig_lanes(a, b, d);
             let (p0, p1, p2) = (ld(&p[0]), ld(&p[1]), ld(&p[2]));
-            let zero = L::splat(0.0);
+            let zero = L::splat(isa, 0.0);
             keep[0] |= (ok & p0.mul_add(s1, p1.mul_add(c1, p2)).gt_mask(zero)) << g;
             keep[1] |= (ok & p0.mul_add(s2, p1.mul_add(c2, p2)).gt_mask(zero)) << g;
             for (k, v) in [c1, s1, c2, s2].into_iter().enumerate() {
@@ -939,10 +943,9 @@ struct Candidates {
 /// Without a branch that depends on the data: λ by the branch-free atan2
 /// (the directions are unit vectors) in whole vectors, and each
 /// candidate's place is its rank, the number of candidates before it in
-/// (λ, index) order, counted by vector compares. An insertion sort's
-/// compares and the scalar atan2's selections went either way from pose to
-/// pose (~9 mispredicted branches per cycle). Slots of `raw` from `n` on
-/// are read but ignored.
+/// (λ, index) order, counted by vector compares: a comparison sort's
+/// branches would go either way from pose to pose. Slots of `raw` from `n`
+/// on are read but ignored.
 #[inline(always)]
 fn sorted_by_lambda(raw: &Candidates, n: usize, out: &mut [Event; MAX_EVENTS]) -> usize {
     let n = n.min(MAX_EVENTS);
@@ -1000,6 +1003,19 @@ const NEAR_LIMIT: f64 = 1e-12;
 /// by crossings (see [`JointFunctions::classify_by_crossings`]).
 const NARROW_ARC_RAD: f64 = 1e-6;
 
+/// k mod n for k < 2n, by a compare instead of an integer division (which
+/// takes ~15 cycles and sits on the arc walk's and the peak bookkeeping's
+/// paths).
+#[inline(always)]
+pub(crate) fn below(k: usize, n: usize) -> usize {
+    debug_assert!(k < 2 * n);
+    if k >= n {
+        k - n
+    } else {
+        k
+    }
+}
+
 /// The middle direction (cos, sin) of the arc of width `w` \[rad\] from
 /// candidate `a` to candidate `b`: the normalized sum of their directions
 /// (negated for arcs wider than π), no trigonometry except near w = π,
@@ -1022,11 +1038,12 @@ fn arc_midpoint(a: &Event, b: &Event, w: f64) -> (f64, f64) {
 /// without a branch.
 #[inline(always)]
 fn solve_linear_trig_lanes<L: Lanes>(a: L, b: L, d: L) -> ([(L, L); 2], u32) {
+    let isa = a.isa();
     let r2 = a.mul_add(a, b.mul(b));
     let disc = d.neg().mul_add(d, r2);
-    let ok = r2.ge_mask(L::splat(1e-24)) & disc.ge_mask(L::splat(0.0));
-    let k = disc.max(L::splat(0.0)).sqrt();
-    let inv = L::splat(1.0).div(r2); // one division for the four quotients
+    let ok = r2.ge_mask(L::splat(isa, 1e-24)) & disc.ge_mask(L::splat(isa, 0.0));
+    let k = disc.max(L::splat(isa, 0.0)).sqrt();
+    let inv = L::splat(isa, 1.0).div(r2); // one division for the four quotients
     let (bd, ad) = (b.mul(d), a.mul(d));
     (
         [
@@ -1112,24 +1129,28 @@ pub fn admissible_set_into(
 ) -> Result<(), KinError> {
     #[cfg(target_arch = "x86_64")]
     {
-        let fma = std::arch::is_x86_feature_detected!("fma");
-        if fma && std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the features were detected at run time.
-            return unsafe { admissible_set_avx512(limits, p, trig, tri, branch, set, jf) };
+        if let Some(isa) = Avx512::detect() {
+            // SAFETY: `isa` exists, so detection found AVX-512F, AVX2 and
+            // FMA, the features `admissible_set_avx512` is compiled with.
+            return unsafe { admissible_set_avx512(isa, limits, p, trig, tri, branch, set, jf) };
         }
-        if fma && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the features were detected at run time.
-            return unsafe { admissible_set_avx2(limits, p, trig, tri, branch, set, jf) };
+        if let Some(isa) = Avx2Fma::detect() {
+            // SAFETY: `isa` exists, so detection found AVX2 and FMA, the
+            // features `admissible_set_avx2` is compiled with.
+            return unsafe { admissible_set_avx2(isa, limits, p, trig, tri, branch, set, jf) };
         }
     }
-    admissible_set_lanes::<true, f64>(limits, p, trig, tri, branch, set, jf)
+    admissible_set_lanes::<true, f64>(Portable, limits, p, trig, tri, branch, set, jf)
 }
 
 // Compiled per target so that the joints' tests and limit equations and
-// the candidates' atan2 run as vector code.
+// the candidates' atan2 run as vector code (in four lanes with AVX-512 too:
+// the joints' vectors hold four values).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn admissible_set_avx512(
+#[allow(clippy::too_many_arguments)]
+fn admissible_set_avx512(
+    isa: Avx512,
     limits: &PositionLimits,
     p: &TaskParams,
     trig: &ParamTrig,
@@ -1138,12 +1159,14 @@ unsafe fn admissible_set_avx512(
     set: &mut AdmissibleSet,
     jf: &mut JointFunctions,
 ) -> Result<(), KinError> {
-    admissible_set_lanes::<true, super::lanes::V4>(limits, p, trig, tri, branch, set, jf)
+    admissible_set_lanes::<true, V4>(isa.avx2_fma(), limits, p, trig, tri, branch, set, jf)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn admissible_set_avx2(
+#[allow(clippy::too_many_arguments)]
+fn admissible_set_avx2(
+    isa: Avx2Fma,
     limits: &PositionLimits,
     p: &TaskParams,
     trig: &ParamTrig,
@@ -1152,15 +1175,18 @@ unsafe fn admissible_set_avx2(
     set: &mut AdmissibleSet,
     jf: &mut JointFunctions,
 ) -> Result<(), KinError> {
-    admissible_set_lanes::<true, super::lanes::V4>(limits, p, trig, tri, branch, set, jf)
+    admissible_set_lanes::<true, V4>(isa, limits, p, trig, tri, branch, set, jf)
 }
 
-/// The admissible set, the joints' vector work in lanes of `L` (only
-/// inside a function compiled with `L`'s features; `f64` is the portable
-/// code). `CROSSINGS` = false classifies every arc at its midpoint (the
-/// reference of the default, by crossings, in tests).
+/// The admissible set, the joints' vector work in lanes of `L`, whose
+/// token `isa` proves the CPU runs them (vector code inside a function
+/// compiled with `L`'s features; `f64` is the portable code). `CROSSINGS`
+/// = false classifies every arc at its midpoint (the reference of the
+/// default, by crossings, in tests).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
+    isa: L::Isa,
     limits: &PositionLimits,
     p: &TaskParams,
     trig: &ParamTrig,
@@ -1177,7 +1203,7 @@ fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     let jf = &*jf_out;
     // the joints at λ = π, for the crossings: independent of the
     // candidates, so it runs alongside their search and sort
-    let at_pi = jf.outside_mask_doubt::<L>(-1.0, 0.0);
+    let at_pi = jf.outside_mask_doubt::<L>(isa, -1.0, 0.0);
     // (initialized by plain vector stores; only the slots that `events`
     // fills are used)
     let mut raw = Candidates {
@@ -1186,7 +1212,7 @@ fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
         bound: [Event::ZERO.bound; EV_PADDED],
         singular: 0,
     };
-    let n = jf.events::<L>(&mut raw);
+    let n = jf.events::<L>(isa, &mut raw);
     let mut ev = [Event::ZERO; MAX_EVENTS];
     let n = sorted_by_lambda(&raw, n, &mut ev);
     let ev = &ev[..n];
@@ -1212,7 +1238,7 @@ fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     // or if the crossings do not add up, each arc at its midpoint.
     if !CROSSINGS
         || singular
-        || !jf.classify_by_crossings::<L>(ev, &width[..n], &mut adm[..n], at_pi)
+        || !jf.classify_by_crossings::<L>(isa, ev, &width[..n], &mut adm[..n], at_pi)
     {
         for i in 0..n {
             let b = if i + 1 < n { &ev[i + 1] } else { &ev[0] };
@@ -1245,7 +1271,7 @@ fn admissible_set_lanes<const CROSSINGS: bool, L: Lanes>(
     let mut last_bad = start;
     for step in 1..=n {
         let idx = start + step;
-        let i = super::sweep::below(idx, n);
+        let i = below(idx, n);
         if !real(i) {
             continue;
         }
@@ -1474,9 +1500,13 @@ mod tests {
             let run = |crossings: bool| {
                 let (mut set, mut jf) = (AdmissibleSet::default(), JointFunctions::ZERO);
                 let r = if crossings {
-                    admissible_set_lanes::<true, f64>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
+                    admissible_set_lanes::<true, f64>(
+                        Portable, &lim, &p, &trig, &tri, b, &mut set, &mut jf,
+                    )
                 } else {
-                    admissible_set_lanes::<false, f64>(&lim, &p, &trig, &tri, b, &mut set, &mut jf)
+                    admissible_set_lanes::<false, f64>(
+                        Portable, &lim, &p, &trig, &tri, b, &mut set, &mut jf,
+                    )
                 };
                 r.map(|()| set)
             };
@@ -1525,7 +1555,7 @@ mod tests {
                 continue;
             };
             let (s, c) = lam.sin_cos();
-            let mask = jf.outside_mask::<f64>(c, s);
+            let mask = jf.outside_mask::<f64>(Portable, c, s);
             assert_eq!(jf.admissible_at(c, s), mask == 0, "case {k}");
             for i in [0, 1, 2, 4, 5, 6] {
                 let lim = robot.limits.position_rad[i] - margin;
@@ -1586,8 +1616,9 @@ mod tests {
             };
             let (b, m) = (Branch::ALL[k % 8], [0.0, 0.05][k % 2]);
             let (lim, trig) = (PositionLimits::new(&robot, m), p.trig());
-            let want =
-                call(&|s, j| admissible_set_lanes::<true, f64>(&lim, &p, &trig, &tri, b, s, j));
+            let want = call(&|s, j| {
+                admissible_set_lanes::<true, f64>(Portable, &lim, &p, &trig, &tri, b, s, j)
+            });
             if let Err((_, s)) = &want {
                 assert!(s.is_empty(), "case {k}: a failed call leaves the set empty");
                 errors += 1;
@@ -1598,18 +1629,18 @@ mod tests {
             assert_eq!(got, want, "into, case {k}");
             #[cfg(target_arch = "x86_64")]
             {
-                let fma = std::arch::is_x86_feature_detected!("fma");
-                if fma && std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the features were detected at run time.
+                if let Some(isa) = Avx512::detect() {
+                    // SAFETY: `isa` exists, so detection found AVX-512F,
+                    // AVX2 and FMA.
                     let got = call(&|s, j| unsafe {
-                        admissible_set_avx512(&lim, &p, &trig, &tri, b, s, j)
+                        admissible_set_avx512(isa, &lim, &p, &trig, &tri, b, s, j)
                     });
                     assert_eq!(got, want, "avx512, case {k}");
                 }
-                if fma && std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the features were detected at run time.
+                if let Some(isa) = Avx2Fma::detect() {
+                    // SAFETY: `isa` exists, so detection found AVX2 and FMA.
                     let got = call(&|s, j| unsafe {
-                        admissible_set_avx2(&lim, &p, &trig, &tri, b, s, j)
+                        admissible_set_avx2(isa, &lim, &p, &trig, &tri, b, s, j)
                     });
                     assert_eq!(got, want, "avx2, case {k}");
                 }

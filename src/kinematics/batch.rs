@@ -5,8 +5,11 @@
 //! and one μ²: no matrices.
 
 use super::admissible::{JointFunctions, PositionLimits};
-use super::ik::{elbow_triangle, Branch};
+use super::elbow::{elbow_triangle, REACH_TOL_M};
+use super::ik::Branch;
 use super::lanes::Pair;
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{Avx2Fma, Avx512};
 use super::manipulability::NullSpaceCoeffs;
 use super::robot::RobotModel;
 use super::tsp::TaskParams;
@@ -223,9 +226,7 @@ fn mu_stage1(
 #[inline(always)]
 fn mu_stage2(robot: &RobotModel, r: f64, st: [f64; 7]) -> f64 {
     let (a, b) = (robot.d_se_m, robot.d_ew_m);
-    let reach = (r <= a + b + super::ik::REACH_TOL_M)
-        & (r >= (a - b).abs() - super::ik::REACH_TOL_M)
-        & (r > 0.0);
+    let reach = (r <= a + b + REACH_TOL_M) & (r >= (a - b).abs() - REACH_TOL_M) & (r > 0.0);
     let [xp, yp, aa, bb, kk, r4c, rh] = st;
     let (xa, yb) = (xp * aa, yp * bb);
     let dp = xp * yp;
@@ -303,9 +304,13 @@ fn mu_chunk_portable(
     }
 }
 
+/// [`mu_chunk_portable`] compiled with AVX-512F/DQ; `_isa` proves the
+/// CPU has them.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq")]
-unsafe fn mu_chunk_avx512(
+#[allow(clippy::too_many_arguments)]
+fn mu_chunk_avx512(
+    _isa: Avx512,
     robot: &RobotModel,
     r: &[f64],
     br: &[f64],
@@ -317,9 +322,13 @@ unsafe fn mu_chunk_avx512(
     mu_chunk_portable(robot, r, br, ge, be, l, out)
 }
 
+/// [`mu_chunk_portable`] compiled with AVX2 and FMA; `_isa` proves the
+/// CPU has them.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn mu_chunk_avx2(
+#[allow(clippy::too_many_arguments)]
+fn mu_chunk_avx2(
+    _isa: Avx2Fma,
     robot: &RobotModel,
     r: &[f64],
     br: &[f64],
@@ -342,16 +351,15 @@ fn mu_chunk(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512dq")
-        {
-            // SAFETY: the features were detected at run time.
-            return unsafe { mu_chunk_avx512(robot, r, br, ge, be, l, out) };
+        if let Some(isa) = Avx512::detect() {
+            // SAFETY: `isa` exists, so detection found AVX-512F and
+            // AVX-512DQ, the features `mu_chunk_avx512` is compiled with.
+            return unsafe { mu_chunk_avx512(isa, robot, r, br, ge, be, l, out) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the features were detected at run time.
-            return unsafe { mu_chunk_avx2(robot, r, br, ge, be, l, out) };
+        if let Some(isa) = Avx2Fma::detect() {
+            // SAFETY: `isa` exists, so detection found AVX2 and FMA, the
+            // features `mu_chunk_avx2` is compiled with.
+            return unsafe { mu_chunk_avx2(isa, robot, r, br, ge, be, l, out) };
         }
     }
     mu_chunk_portable(robot, r, br, ge, be, l, out)
@@ -457,19 +465,20 @@ impl AdmissibleChunk<'_> {
     fn run(self, m: &mut [f64], a: &mut [bool]) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the features were detected at run time.
-                return unsafe { self.run_fma(m, a) };
+            if let Some(isa) = Avx2Fma::detect() {
+                // SAFETY: `isa` exists, so detection found AVX2 and FMA,
+                // the features `run_fma` is compiled with.
+                return unsafe { self.run_fma(isa, m, a) };
             }
         }
         self.run_portable(m, a)
     }
 
+    /// `run_portable` compiled with AVX2 and FMA; `_isa` proves the CPU
+    /// has them.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn run_fma(self, m: &mut [f64], a: &mut [bool]) {
+    fn run_fma(self, _isa: Avx2Fma, m: &mut [f64], a: &mut [bool]) {
         self.run_portable(m, a)
     }
 
@@ -568,20 +577,16 @@ mod tests {
         assert!(same(&got, &want), "dispatched path");
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512dq")
-            {
+            if let Some(isa) = Avx512::detect() {
                 got.fill(0.0);
-                // SAFETY: the features were detected at run time.
-                unsafe { mu_chunk_avx512(&robot, &r, &br, &ge, &be, &l, &mut got) };
+                // SAFETY: `isa` exists, so detection found AVX-512F/DQ.
+                unsafe { mu_chunk_avx512(isa, &robot, &r, &br, &ge, &be, &l, &mut got) };
                 assert!(same(&got, &want), "avx512 path");
             }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
+            if let Some(isa) = Avx2Fma::detect() {
                 got.fill(0.0);
-                // SAFETY: the features were detected at run time.
-                unsafe { mu_chunk_avx2(&robot, &r, &br, &ge, &be, &l, &mut got) };
+                // SAFETY: `isa` exists, so detection found AVX2 and FMA.
+                unsafe { mu_chunk_avx2(isa, &robot, &r, &br, &ge, &be, &l, &mut got) };
                 assert!(same(&got, &want), "avx2 path");
             }
         }

@@ -1,7 +1,8 @@
 //! Forward kinematics q → (p, λ, branch) (Sec. 3.4, eqs. 45–48).
 
+use super::elbow::elbow_triangle;
 use super::error::KinError;
-use super::ik::{elbow_triangle, Branch};
+use super::ik::Branch;
 use super::reference::chain;
 use super::robot::RobotModel;
 use super::rotation::{rot_y, rot_z};

@@ -6,9 +6,11 @@
 //! evaluates it along the self-motion of a fixed pose with no trigonometry per
 //! λ, by substituting Appendix B's expressions for the cosines.
 
+use super::elbow::{elbow_triangle, ElbowTriangle};
 use super::error::KinError;
-use super::ik::{elbow_triangle, ElbowTriangle};
-use super::lanes::Lanes;
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{Avx2Fma, Avx512};
+use super::lanes::{Isa, Lanes, Portable};
 use super::robot::RobotModel;
 use super::tsp::{ParamTrig, TaskParams};
 use super::Joints;
@@ -236,20 +238,24 @@ impl NullSpaceCoeffs {
     /// in cos(γ_EE − λ) and cos λ whose coefficients the pose fixes.
     #[inline(always)]
     pub(crate) fn mu_squared_lanes<L: Lanes>(&self, cl: L, sl: L) -> L {
-        let v = L::splat;
+        let (v, isa) = (L::splat, cl.isa());
         let f = &self.fused;
-        let one = v(1.0);
-        let cg = v(self.cos_gamma_ee).mul_add(cl, v(self.sin_gamma_ee).mul(sl));
-        let c2 = v(self.b2).mul_add(cl, v(self.a2));
-        let c6 = v(self.b6).mul_add(cg, v(self.a6));
-        let alpha = v(f[0]).mul_add(cg, v(f[1])).mul_add(cg, v(f[2]));
-        let beta = v(f[3]).mul_add(cl, v(f[4])).mul_add(cl, v(f[5]));
+        let one = v(isa, 1.0);
+        let cg = v(isa, self.cos_gamma_ee).mul_add(cl, v(isa, self.sin_gamma_ee).mul(sl));
+        let c2 = v(isa, self.b2).mul_add(cl, v(isa, self.a2));
+        let c6 = v(isa, self.b6).mul_add(cg, v(isa, self.a6));
+        let alpha = v(isa, f[0])
+            .mul_add(cg, v(isa, f[1]))
+            .mul_add(cg, v(isa, f[2]));
+        let beta = v(isa, f[3])
+            .mul_add(cl, v(isa, f[4]))
+            .mul_add(cl, v(isa, f[5]));
         Self::mu_squared_squares(
             c2.neg().mul_add(c2, one),
             c6.neg().mul_add(c6, one),
             alpha,
             beta,
-            v(f[6]),
+            v(isa, f[6]),
         )
     }
 
@@ -268,8 +274,9 @@ impl NullSpaceCoeffs {
         let a = x.mul(alpha);
         let b = y.mul(beta);
         let d = x.mul(y);
-        let ratio = a.mul_add(a, b.mul(b)).div(d.max(L::splat(D_FLOOR)));
-        k.mul_add(d, ratio).max(L::splat(0.0))
+        let isa = x.isa();
+        let ratio = a.mul_add(a, b.mul(b)).div(d.max(L::splat(isa, D_FLOOR)));
+        k.mul_add(d, ratio).max(L::splat(isa, 0.0))
     }
 
     /// μ at arm angle λ \[rad\] (computes its sine and cosine). No alloc.
@@ -291,64 +298,45 @@ impl NullSpaceCoeffs {
     pub fn mu_slice(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the feature was detected at run time.
-                return unsafe { self.mu_slice_avx512(cos_tab, sin_tab, out) };
+            if let Some(isa) = Avx512::detect() {
+                // SAFETY: `isa` exists, so detection found AVX-512F, the
+                // feature `mu_slice_avx512` is compiled with.
+                return unsafe { self.mu_slice_avx512(isa, cos_tab, sin_tab, out) };
             }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the features were detected at run time.
-                return unsafe { self.mu_slice_avx2(cos_tab, sin_tab, out) };
+            if let Some(isa) = Avx2Fma::detect() {
+                // SAFETY: `isa` exists, so detection found AVX2 and FMA,
+                // the features `mu_slice_avx2` is compiled with.
+                return unsafe { self.mu_slice_avx2(isa, cos_tab, sin_tab, out) };
             }
         }
-        // SAFETY: portable code needs no CPU feature.
-        unsafe { self.mu_slice_isa::<ISA_PORTABLE>(cos_tab, sin_tab, out) }
+        self.mu_slice_isa(Portable, cos_tab, sin_tab, out)
     }
 
-    /// The loop of [`NullSpaceCoeffs::mu_slice`] for a caller compiled for
-    /// instruction set `ISA` itself ([`ISA_PORTABLE`], [`ISA_AVX2`],
-    /// [`ISA_AVX512`]; the sweep).
-    ///
-    /// # Safety
-    /// With `ISA` = [`ISA_AVX2`] the CPU must have AVX2 and FMA, with
-    /// [`ISA_AVX512`] AVX-512F (detected at run time by the caller).
+    /// The loop of [`NullSpaceCoeffs::mu_slice`] in the widest lanes of
+    /// instruction set `isa`, for a caller compiled for that set itself
+    /// (the sweep); elsewhere the lanes' operations are calls. No alloc.
     #[inline(always)]
-    pub(crate) unsafe fn mu_slice_isa<const ISA: u8>(
+    pub(crate) fn mu_slice_isa<S: Isa>(
         &self,
+        isa: S,
         cos_tab: &[f64],
         sin_tab: &[f64],
         out: &mut [f64],
     ) {
-        // Explicit lanes: left to itself, LLVM vectorized a blocked version
-        // of this loop across blocks, with gathers and scatters (2.6 cycles
-        // per sample instead of under one).
-        #[cfg(target_arch = "x86_64")]
-        {
-            if ISA == ISA_AVX512 {
-                // SAFETY: the caller's contract.
-                return unsafe { self.mu_lanes::<super::lanes::V8>(cos_tab, sin_tab, out) };
-            }
-            if ISA == ISA_AVX2 {
-                // SAFETY: the caller's contract.
-                return unsafe { self.mu_lanes::<super::lanes::V4>(cos_tab, sin_tab, out) };
-            }
-        }
-        // SAFETY: scalar lanes need no CPU feature.
-        unsafe { self.mu_lanes::<f64>(cos_tab, sin_tab, out) }
+        // Explicit lanes: left to itself, LLVM vectorizes a blocked version
+        // of this loop across blocks, with gathers and scatters.
+        self.mu_lanes::<S::Wide>(isa, cos_tab, sin_tab, out)
     }
 
-    /// # Safety
-    /// The CPU has `L`'s features.
     #[inline(always)]
-    unsafe fn mu_lanes<L: Lanes>(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+    fn mu_lanes<L: Lanes>(&self, isa: L::Isa, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
         // (A loop, not a closure: a closure is not inlined for sure, and
         // outside the caller's target features the lanes' intrinsics become
         // calls.)
         let n = out.len().min(cos_tab.len()).min(sin_tab.len());
         if n < L::N {
-            // SAFETY: n < N lanes, within all three slices; the caller's contract.
-            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, 0, n) };
+            // SAFETY: n < N lanes from 0, within all three slices.
+            unsafe { self.mu_lanes_at::<L>(isa, cos_tab, sin_tab, out, 0, n) };
             return;
         }
         // Full vectors only, the lane count a constant (no tail test), and
@@ -358,24 +346,25 @@ impl NullSpaceCoeffs {
         // from slice to slice.
         let mut i = 0;
         while i + L::N <= n {
-            // SAFETY: i + N ≤ n, within all three slices; the caller's contract.
-            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, i, L::N) };
+            // SAFETY: i + N ≤ n, within all three slices.
+            unsafe { self.mu_lanes_at::<L>(isa, cos_tab, sin_tab, out, i, L::N) };
             i += L::N;
         }
         // (one lane, N = 1, divides every n: nothing is left)
         if L::N > 1 {
-            // SAFETY: N ≤ n: lanes n − N..n, as above.
-            unsafe { self.mu_lanes_at::<L>(cos_tab, sin_tab, out, n - L::N, L::N) };
+            // SAFETY: N ≤ n: lanes n − N..n, within all three slices.
+            unsafe { self.mu_lanes_at::<L>(isa, cos_tab, sin_tab, out, n - L::N, L::N) };
         }
     }
 
     /// μ² at `k` ≤ N entries from `i` of the tables into `out`.
     ///
     /// # Safety
-    /// The CPU has `L`'s features; i + k is within all three slices.
+    /// k ≤ N, and i + k is at most the length of each of the three slices.
     #[inline(always)]
     unsafe fn mu_lanes_at<L: Lanes>(
         &self,
+        isa: L::Isa,
         cos_tab: &[f64],
         sin_tab: &[f64],
         out: &mut [f64],
@@ -385,12 +374,13 @@ impl NullSpaceCoeffs {
         debug_assert!(
             k <= L::N && i + k <= out.len() && i + k <= cos_tab.len() && i + k <= sin_tab.len()
         );
-        // SAFETY: the caller's contract: lanes i..i + k (k ≤ N; the others
-        // are neither read nor written) are in all three slices, and the
-        // CPU has L's features.
+        // SAFETY: the contract: lanes i..i + k (k ≤ N; the others are
+        // neither read nor written) are in all three slices, so the
+        // offsets stay inside them and the loads and the store access only
+        // their elements.
         unsafe {
-            let c = L::load(cos_tab.as_ptr().add(i), k);
-            let s = L::load(sin_tab.as_ptr().add(i), k);
+            let c = L::load(isa, cos_tab.as_ptr().add(i), k);
+            let s = L::load(isa, sin_tab.as_ptr().add(i), k);
             let r = self.mu_squared_lanes(c, s);
             r.store(out.as_mut_ptr().add(i), k);
         }
@@ -398,31 +388,25 @@ impl NullSpaceCoeffs {
 
     #[cfg(test)]
     fn mu_slice_portable(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        // SAFETY: scalar lanes need no CPU feature.
-        unsafe { self.mu_slice_isa::<ISA_PORTABLE>(cos_tab, sin_tab, out) }
+        self.mu_slice_isa(Portable, cos_tab, sin_tab, out)
     }
 
+    /// [`NullSpaceCoeffs::mu_slice_isa`] compiled with AVX-512F; `isa`
+    /// proves the CPU has it.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn mu_slice_avx512(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        // SAFETY: this function's own features.
-        unsafe { self.mu_slice_isa::<ISA_AVX512>(cos_tab, sin_tab, out) }
+    fn mu_slice_avx512(&self, isa: Avx512, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        self.mu_slice_isa(isa, cos_tab, sin_tab, out)
     }
 
+    /// [`NullSpaceCoeffs::mu_slice_isa`] compiled with AVX2 and FMA;
+    /// `isa` proves the CPU has them.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn mu_slice_avx2(&self, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
-        // SAFETY: this function's own features.
-        unsafe { self.mu_slice_isa::<ISA_AVX2>(cos_tab, sin_tab, out) }
+    fn mu_slice_avx2(&self, isa: Avx2Fma, cos_tab: &[f64], sin_tab: &[f64], out: &mut [f64]) {
+        self.mu_slice_isa(isa, cos_tab, sin_tab, out)
     }
 }
-
-/// Instruction-set tags of [`NullSpaceCoeffs::mu_slice_isa`]: portable code.
-pub(crate) const ISA_PORTABLE: u8 = 0;
-/// AVX2 + FMA.
-pub(crate) const ISA_AVX2: u8 = 1;
-/// AVX-512F.
-pub(crate) const ISA_AVX512: u8 = 2;
 
 /// The floor of A1's common denominator d = s2²·s6² (see
 /// [`NullSpaceCoeffs::mu_squared`]). A nonzero d is at least ~5e-32 (each
@@ -486,16 +470,14 @@ mod tests {
             assert_eq!(bits(&got), bits(&want), "dispatched, case {k}");
             #[cfg(target_arch = "x86_64")]
             {
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the feature was detected at run time.
-                    unsafe { c.mu_slice_avx512(&cs, &sn, &mut got) };
+                if let Some(isa) = Avx512::detect() {
+                    // SAFETY: `isa` exists, so detection found AVX-512F.
+                    unsafe { c.mu_slice_avx512(isa, &cs, &sn, &mut got) };
                     assert_eq!(bits(&got), bits(&want), "avx512, case {k}");
                 }
-                if std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-                {
-                    // SAFETY: the features were detected at run time.
-                    unsafe { c.mu_slice_avx2(&cs, &sn, &mut got) };
+                if let Some(isa) = Avx2Fma::detect() {
+                    // SAFETY: `isa` exists, so detection found AVX2 and FMA.
+                    unsafe { c.mu_slice_avx2(isa, &cs, &sn, &mut got) };
                     assert_eq!(bits(&got), bits(&want), "avx2, case {k}");
                 }
             }

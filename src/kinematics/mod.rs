@@ -7,6 +7,7 @@
 //! | module | mapping | equations |
 //! |---|---|---|
 //! | [`tsp`] | task space projection / surjection, pose ↔ p | 15–28 |
+//! | [`elbow`] | r_ref → the elbow triangle θ_S, θ_W, \|q4\| | 31–38 |
 //! | [`ik`](mod@ik) | (p, λ, branch) → q | 29–44, App. B |
 //! | [`fk`](mod@fk) | q → (p, λ, branch) | 45–48 |
 //! | [`manipulability`] | μ(q) and μ(p, λ) | 7, 11, App. A |
@@ -29,6 +30,7 @@
 
 pub mod admissible;
 pub mod batch;
+pub mod elbow;
 pub mod error;
 pub mod fk;
 pub mod ik;
@@ -45,9 +47,10 @@ pub mod tsp;
 pub use admissible::{
     AdmissibleSet, ArmAngleInterval, JointBound, LimitSide, PositionLimits, MAX_INTERVALS,
 };
+pub use elbow::{elbow_triangle, ElbowTriangle};
 pub use error::KinError;
 pub use fk::{fk, ArmState};
-pub use ik::{elbow_triangle, ik, Branch, ElbowTriangle, Sign};
+pub use ik::{ik, Branch, Sign};
 pub use manipulability::{mu_from_joints, NullSpaceCoeffs};
 pub use robot::{JointLimits, RobotModel, Tool};
 pub use sweep::{Peak, SweepGrid, SweepResult, MAX_GRID_POINTS, MAX_PEAKS};

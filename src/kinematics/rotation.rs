@@ -25,7 +25,7 @@ pub fn rot_y(a: f64) -> Matrix3<f64> {
 #[inline]
 pub fn wrap_angle(a: f64) -> f64 {
     use core::f64::consts::PI;
-    // fmod is a libm call (~20 ns); below 2π it returns a itself, exactly,
+    // fmod is a libm call; below 2π it returns a itself, exactly,
     // so the usual sum of two wrapped angles skips it with the same bits.
     let mut w = if a.abs() < 2.0 * PI {
         a
@@ -53,7 +53,7 @@ pub fn zyz_from_matrix(r: &Matrix3<f64>, a_hint: f64) -> (f64, f64, f64) {
         (a, b, c)
     } else if r[(2, 2)] > 0.0 {
         // R ≈ rot_z(a + c). The hint wrapped first: a huge one would leave
-        // c = sum − a with no precision (found by fuzzing).
+        // c = sum − a with no precision.
         let a = wrap_angle(a_hint);
         let sum = atan2(r[(1, 0)], r[(0, 0)]);
         (a, b, wrap_angle(sum - a))

@@ -8,9 +8,11 @@
 //! samples, so gaps and intervals narrower than the step are represented
 //! exactly.
 
-use super::admissible::{AdmissibleSet, ArmAngleInterval, MAX_INTERVALS};
-use super::lanes::Lanes;
-use super::manipulability::{NullSpaceCoeffs, ISA_AVX2, ISA_AVX512, ISA_PORTABLE};
+use super::admissible::{below, AdmissibleSet, ArmAngleInterval, MAX_INTERVALS};
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{Avx2Fma, Avx512};
+use super::lanes::{Isa, Lanes, Portable};
+use super::manipulability::NullSpaceCoeffs;
 use super::trig::sin_cos_fma_lanes;
 use core::f64::consts::PI;
 
@@ -305,15 +307,12 @@ impl SweepResult {
 }
 
 /// Calls `f(j)`, in increasing j, for every j in 1..len−1 with
-/// `v[j] > v[j−1] && v[j] ≥ v[j+1]`, comparing in the lanes of `ISA`;
-/// `v` holds no NaN (μ² is clamped at 0, NaN included).
-///
-/// # Safety
-/// As [`sweep_isa`].
+/// `v[j] > v[j−1] && v[j] ≥ v[j+1]`, comparing in the widest lanes of
+/// `isa`; `v` holds no NaN (μ² is clamped at 0, NaN included).
 #[inline(always)]
-unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
+fn for_each_inner_peak<S: Isa>(isa: S, v: &[f64], f: impl FnMut(usize)) {
     #[inline(always)]
-    unsafe fn run<L: Lanes>(v: &[f64], mut f: impl FnMut(usize)) {
+    fn run<L: Lanes>(isa: L::Isa, v: &[f64], mut f: impl FnMut(usize)) {
         /// Samples per step.
         const B: usize = 16;
         /// The rises into j..j + B: bit i set where v[j+i] > v[j+i−1]. A
@@ -322,15 +321,15 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
         /// # Safety
         /// j ≥ 1 and j + B ≤ p's length: every lane read is in it.
         #[inline(always)]
-        unsafe fn rises<L: Lanes>(p: *const f64, j: usize) -> u32 {
+        unsafe fn rises<L: Lanes>(isa: L::Isa, p: *const f64, j: usize) -> u32 {
             let mut m = 0;
             let mut i = 0;
             while i < B {
                 // SAFETY: the contract: lanes j + i − 1..j + i + N, with
                 // i + N ≤ B (N divides B), lie in j − 1..j + B ⊆ 0..len.
-                m |=
-                    unsafe { L::load(p.add(j + i), L::N).gt_mask(L::load(p.add(j + i - 1), L::N)) }
-                        << i;
+                m |= unsafe {
+                    L::load(isa, p.add(j + i), L::N).gt_mask(L::load(isa, p.add(j + i - 1), L::N))
+                } << i;
                 i += L::N;
             }
             m
@@ -346,7 +345,7 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
             while j + B <= len {
                 debug_assert!(j >= 1 && j + B <= len && B % L::N == 0);
                 // SAFETY: j ≥ 1 and j + B ≤ len.
-                let u = unsafe { rises::<L>(p, j) };
+                let u = unsafe { rises::<L>(isa, p, j) };
                 let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1);
                 while bits != 0 {
                     f(j + bits.trailing_zeros() as usize);
@@ -361,7 +360,7 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
             let w = len - B;
             debug_assert!(w >= 1 && w + B == len);
             // SAFETY: w ≥ 1 and w + B = len.
-            let u = unsafe { rises::<L>(p, w) };
+            let u = unsafe { rises::<L>(isa, p, w) };
             let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1) & (u32::MAX << (j - w));
             while bits != 0 {
                 f(w + bits.trailing_zeros() as usize);
@@ -378,7 +377,7 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
             let k = (len - j).min(L::N);
             debug_assert!(j >= 1 && k <= L::N && j + k <= len);
             // SAFETY: j − 1 + k < j + k ≤ len: every lane read is in v.
-            let r = unsafe { L::load(p.add(j), k).gt_mask(L::load(p.add(j - 1), k)) };
+            let r = unsafe { L::load(isa, p.add(j), k).gt_mask(L::load(isa, p.add(j - 1), k)) };
             u |= (r & ((1 << k) - 1)) << (j - 1);
             j += k;
         }
@@ -389,37 +388,26 @@ unsafe fn for_each_inner_peak<const ISA: u8>(v: &[f64], f: impl FnMut(usize)) {
             bits &= bits - 1;
         }
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if ISA == ISA_AVX512 {
-            // SAFETY: the caller's contract.
-            return unsafe { run::<super::lanes::V8>(v, f) };
-        }
-        if ISA == ISA_AVX2 {
-            // SAFETY: the caller's contract.
-            return unsafe { run::<super::lanes::V4>(v, f) };
-        }
-    }
-    // SAFETY: scalar lanes need no CPU feature.
-    unsafe { run::<f64>(v, f) }
+    run::<S::Wide>(isa, v, f)
 }
 
 /// μ² at each of `lam` into `out` (the shorter length), by the fused sine/cosine and
-/// μ² ([`NullSpaceCoeffs::mu_squared_fma`]), in the lanes of instruction set `ISA`.
-///
-/// # Safety
-/// As [`sweep_isa`].
+/// μ² ([`NullSpaceCoeffs::mu_squared_fma`]), in the widest lanes of `isa`.
 #[inline(always)]
-unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
+fn mu2_many<S: Isa>(isa: S, c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
     #[inline(always)]
-    unsafe fn run<L: Lanes>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
+    fn run<L: Lanes>(isa: L::Isa, c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f64]) {
         // a loop, not a closure, as in `NullSpaceCoeffs::mu_slice_isa`
         let n = lam.len().min(out.len());
         let mut i = 0;
         // The lane count a constant in the loop (no tail test), then one
         // partial vector. A function, not a closure (see `mu_lanes`).
+        ///
+        /// # Safety
+        /// k ≤ N, and i + k is at most the length of `lam` and of `out`.
         #[inline(always)]
         unsafe fn one<L: Lanes>(
+            isa: L::Isa,
             c: &NullSpaceCoeffs,
             lam: &[f64],
             out: &mut [f64],
@@ -427,37 +415,25 @@ unsafe fn mu2_many<const ISA: u8>(c: &NullSpaceCoeffs, lam: &[f64], out: &mut [f
             k: usize,
         ) {
             debug_assert!(k <= L::N && i + k <= lam.len() && i + k <= out.len());
-            // SAFETY: i + k ≤ n, within both slices (lanes k.. are neither
-            // read nor written); the caller's contract (L's CPU features).
+            // SAFETY: the contract: lanes i..i + k are within both slices
+            // (lanes k.. are neither read nor written).
             unsafe {
-                let (s, co) = sin_cos_fma_lanes(L::load(lam.as_ptr().add(i), k));
+                let (s, co) = sin_cos_fma_lanes(L::load(isa, lam.as_ptr().add(i), k));
                 let r = c.mu_squared_lanes(co, s);
                 r.store(out.as_mut_ptr().add(i), k);
             }
         }
         while i + L::N <= n {
-            // SAFETY: the caller's contract.
-            unsafe { one::<L>(c, lam, out, i, L::N) };
+            // SAFETY: i + N ≤ n, the shorter length.
+            unsafe { one::<L>(isa, c, lam, out, i, L::N) };
             i += L::N;
         }
         if i < n {
-            // SAFETY: the caller's contract.
-            unsafe { one::<L>(c, lam, out, i, n - i) };
+            // SAFETY: n − i < N lanes, ending at n, the shorter length.
+            unsafe { one::<L>(isa, c, lam, out, i, n - i) };
         }
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if ISA == ISA_AVX512 {
-            // SAFETY: the caller's contract.
-            return unsafe { run::<super::lanes::V8>(c, lam, out) };
-        }
-        if ISA == ISA_AVX2 {
-            // SAFETY: the caller's contract.
-            return unsafe { run::<super::lanes::V4>(c, lam, out) };
-        }
-    }
-    // SAFETY: scalar lanes need no CPU feature.
-    unsafe { run::<f64>(c, lam, out) }
+    run::<S::Wide>(isa, c, lam, out)
 }
 
 /// One sample of μ² along an interval.
@@ -491,18 +467,18 @@ pub fn sweep(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the feature was detected at run time.
-            return unsafe { sweep_avx512(coeffs, set, grid, out) };
+        if let Some(isa) = Avx512::detect() {
+            // SAFETY: `isa` exists, so detection found AVX-512F, the
+            // feature `sweep_avx512` is compiled with.
+            return unsafe { sweep_avx512(isa, coeffs, set, grid, out) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the features were detected at run time.
-            return unsafe { sweep_avx2(coeffs, set, grid, out) };
+        if let Some(isa) = Avx2Fma::detect() {
+            // SAFETY: `isa` exists, so detection found AVX2 and FMA, the
+            // features `sweep_avx2` is compiled with.
+            return unsafe { sweep_avx2(isa, coeffs, set, grid, out) };
         }
     }
-    // SAFETY: portable code needs no CPU feature.
-    unsafe { sweep_isa::<ISA_PORTABLE>(coeffs, set, grid, out) }
+    sweep_isa(Portable, coeffs, set, grid, out)
 }
 
 // The whole sweep, not only its μ loop, is compiled per target: the profile
@@ -510,40 +486,38 @@ pub fn sweep(
 // rounding to grid indices is a libm call on baseline x86-64) all gain.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn sweep_avx512(
+fn sweep_avx512(
+    isa: Avx512,
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
     grid: &SweepGrid,
     out: &mut SweepResult,
 ) {
-    // SAFETY: AVX-512F is this function's own feature.
-    unsafe { sweep_isa::<ISA_AVX512>(coeffs, set, grid, out) }
+    sweep_isa(isa, coeffs, set, grid, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn sweep_avx2(
+fn sweep_avx2(
+    isa: Avx2Fma,
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
     grid: &SweepGrid,
     out: &mut SweepResult,
 ) {
-    // SAFETY: AVX2 and FMA are this function's own features.
-    unsafe { sweep_isa::<ISA_AVX2>(coeffs, set, grid, out) }
+    sweep_isa(isa, coeffs, set, grid, out)
 }
 
-/// The sweep, calling the μ kernel of instruction set `ISA`. Three
+/// The sweep, calling the μ kernel of instruction set `isa`. Three
 /// phases: the μ² of every bounded interval's ends (and midpoint, when no
 /// grid point falls inside) in one batch, at the ends' directions from the
 /// admissible set (no sine or cosine); per interval the profile and its
 /// grid peaks; the refinement of all interior peaks, each round one batch
 /// (usually one round). Batching turns a dozen scalar evaluations into a
 /// few vector ones.
-///
-/// # Safety
-/// As [`NullSpaceCoeffs::mu_slice_isa`]: the CPU has `ISA`'s features.
 #[inline(always)]
-unsafe fn sweep_isa<const ISA: u8>(
+fn sweep_isa<S: Isa>(
+    isa: S,
     coeffs: &NullSpaceCoeffs,
     set: &AdmissibleSet,
     grid: &SweepGrid,
@@ -591,14 +565,12 @@ unsafe fn sweep_isa<const ISA: u8>(
     out.n_ranges = ivs.len() as u8;
     let m = 3 * ivs.len();
     let mut ends_mu = [0.0f64; 3 * MAX_INTERVALS];
-    // SAFETY: the caller's contract.
-    unsafe { coeffs.mu_slice_isa::<ISA>(&ends_c[..m], &ends_s[..m], &mut ends_mu[..m]) };
+    coeffs.mu_slice_isa(isa, &ends_c[..m], &ends_s[..m], &mut ends_mu[..m]);
     // Phase 2: profiles and grid peaks.
     let mut nf = 0usize;
     for (i, iv) in ivs.iter().enumerate() {
         let e = [ends_mu[3 * i], ends_mu[3 * i + 1], ends_mu[3 * i + 2]];
-        // SAFETY: the caller's contract.
-        unsafe { scan_interval::<ISA>(coeffs, iv, i as u8, ranges[i], e, grid, out, &mut nf) };
+        scan_interval(isa, coeffs, iv, i as u8, ranges[i], e, grid, out, &mut nf);
     }
     // Phase 3: every interior peak at once, one μ² evaluation each at its
     // quartic maximum; a peak without one (next to an interval end) takes
@@ -618,8 +590,7 @@ unsafe fn sweep_isa<const ISA: u8>(
             refine_vertex(f)
         };
     }
-    // SAFETY: the caller's contract.
-    unsafe { mu2_many::<ISA>(coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]) };
+    mu2_many(isa, coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]);
     for j in 0..nf {
         let f = &mut sc.found[j];
         if f.active && f.quartic.is_finite() {
@@ -642,8 +613,7 @@ unsafe fn sweep_isa<const ISA: u8>(
             f.evals += f.active as u8;
             sc.lam[j] = refine_vertex(f);
         }
-        // SAFETY: the caller's contract.
-        unsafe { mu2_many::<ISA>(coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]) };
+        mu2_many(isa, coeffs, &sc.lam[..nf], &mut sc.mu_sq[..nf]);
         spi = false;
         for j in 0..nf {
             refine_update(&mut sc.found[j], sc.lam[j], sc.mu_sq[j]);
@@ -714,18 +684,6 @@ fn note_found(found: &mut [Found; FOUND_CAP], truncated: &mut bool, nf: &mut usi
     }
 }
 
-/// k mod n for k < 2n, by a compare instead of an integer division (which
-/// takes ~15 cycles and sits on the peak bookkeeping's path).
-#[inline(always)]
-pub(crate) fn below(k: usize, n: usize) -> usize {
-    debug_assert!(k < 2 * n);
-    if k >= n {
-        k - n
-    } else {
-        k
-    }
-}
-
 /// Grid indices strictly inside (lo, hi), as an unwrapped range k0..k1
 /// (k may exceed n for an arc across +π; use k mod n).
 #[inline(always)]
@@ -752,12 +710,10 @@ fn grid_range(iv: &ArmAngleInterval, grid: &SweepGrid) -> (usize, usize) {
 /// The profile of one interval on its grid range `(k0, k1)` (from
 /// [`grid_range`]) and its grid peaks, appended to the found list; `ends`
 /// holds μ² at the interval's lo, hi and midpoint.
-///
-/// # Safety
-/// As [`sweep_isa`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn scan_interval<const ISA: u8>(
+fn scan_interval<S: Isa>(
+    isa: S,
     coeffs: &NullSpaceCoeffs,
     iv: &ArmAngleInterval,
     index: u8,
@@ -775,8 +731,7 @@ unsafe fn scan_interval<const ISA: u8>(
         let start = below(k, n);
         let len = (k1 - k).min(n - start);
         let (c, s) = (&grid.cos[start..start + len], &grid.sin[start..start + len]);
-        // SAFETY: the caller's contract.
-        unsafe { coeffs.mu_slice_isa::<ISA>(c, s, &mut out.profile_mu_sq[start..start + len]) };
+        coeffs.mu_slice_isa(isa, c, s, &mut out.profile_mu_sq[start..start + len]);
         k += len;
     }
     out.evaluations += (k1 - k0) as u32;
@@ -797,8 +752,7 @@ unsafe fn scan_interval<const ISA: u8>(
         if p[0] > p[n - 1] && p[0] >= p[1] {
             note(0);
         }
-        // SAFETY: the caller's contract.
-        unsafe { for_each_inner_peak::<ISA>(p, &mut note) };
+        for_each_inner_peak(isa, p, &mut note);
         if p[n - 1] > p[n - 2] && p[n - 1] >= p[0] {
             note(n - 1);
         }
@@ -908,8 +862,7 @@ unsafe fn scan_interval<const ISA: u8>(
         note(1, PeakKind::Interior);
     }
     // Interior samples j = 1..mi−1: vector compares, peaks as mask bits.
-    // SAFETY: the caller's contract.
-    unsafe { for_each_inner_peak::<ISA>(inner_vals, |j| note(j + 1, PeakKind::Interior)) };
+    for_each_inner_peak(isa, inner_vals, |j| note(j + 1, PeakKind::Interior));
     if mi > 1 && inner_vals[mi - 1] > inner_vals[mi - 2] && inner_vals[mi - 1] >= mu_hi {
         note(mi, PeakKind::Interior);
     }
@@ -1086,14 +1039,27 @@ mod tests {
     #[test]
     fn inner_peaks_are_the_samples_above_left_and_not_below_right() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
-        let mut isas = vec![ISA_PORTABLE];
+        // each instruction set's scan, run by its `#[target_feature]` entry
+        type Scan = Box<dyn Fn(&[f64], &mut Vec<usize>)>;
+        let mut isas: Vec<(&str, Scan)> = vec![(
+            "portable",
+            Box::new(|v, got| for_each_inner_peak(Portable, v, |j| got.push(j))),
+        )];
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                isas.push(ISA_AVX512);
+            if let Some(isa) = Avx512::detect() {
+                // SAFETY: `isa` exists, so detection found AVX-512F.
+                isas.push((
+                    "avx512",
+                    Box::new(move |v, got| unsafe { avx512_peaks(isa, v, got) }),
+                ));
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                isas.push(ISA_AVX2);
+            if let Some(isa) = Avx2Fma::detect() {
+                // SAFETY: `isa` exists, so detection found AVX2 and FMA.
+                isas.push((
+                    "avx2",
+                    Box::new(move |v, got| unsafe { avx2_peaks(isa, v, got) }),
+                ));
             }
         }
         let mut peaks = 0;
@@ -1105,17 +1071,10 @@ mod tests {
                 .filter(|&j| v[j] > v[j - 1] && v[j] >= v[j + 1])
                 .collect();
             peaks += want.len();
-            for &isa in &isas {
+            for (name, scan) in &isas {
                 let mut got = Vec::new();
-                // SAFETY: the instruction sets were detected at run time.
-                unsafe {
-                    match isa {
-                        ISA_PORTABLE => for_each_inner_peak::<ISA_PORTABLE>(&v, |j| got.push(j)),
-                        ISA_AVX2 => avx2_peaks(&v, &mut got),
-                        _ => avx512_peaks(&v, &mut got),
-                    }
-                }
-                assert_eq!(got, want, "isa {isa}, {v:?}");
+                scan(&v, &mut got);
+                assert_eq!(got, want, "{name}, {v:?}");
             }
         }
         assert!(peaks > 50_000, "{peaks}");
@@ -1123,16 +1082,14 @@ mod tests {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn avx2_peaks(v: &[f64], got: &mut Vec<usize>) {
-        // SAFETY: this function's own features.
-        unsafe { for_each_inner_peak::<ISA_AVX2>(v, |j| got.push(j)) }
+    fn avx2_peaks(isa: Avx2Fma, v: &[f64], got: &mut Vec<usize>) {
+        for_each_inner_peak(isa, v, |j| got.push(j))
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn avx512_peaks(v: &[f64], got: &mut Vec<usize>) {
-        // SAFETY: this function's own features.
-        unsafe { for_each_inner_peak::<ISA_AVX512>(v, |j| got.push(j)) }
+    fn avx512_peaks(isa: Avx512, v: &[f64], got: &mut Vec<usize>) {
+        for_each_inner_peak(isa, v, |j| got.push(j))
     }
 
     #[test]
@@ -1164,25 +1121,22 @@ mod tests {
             };
             let grid = SweepGrid::new([1.0f64, 0.25, 7.0][k % 3].to_radians()).unwrap();
             let mut want = SweepResult::default();
-            // SAFETY: portable code needs no CPU feature.
-            unsafe { sweep_isa::<ISA_PORTABLE>(&c, &set, &grid, &mut want) };
+            sweep_isa(Portable, &c, &set, &grid, &mut want);
             let mut got = SweepResult::default();
             sweep(&c, &set, &grid, &mut got);
             assert!(same(&got, &want), "dispatched path, case {k}");
             #[cfg(target_arch = "x86_64")]
             {
-                if std::arch::is_x86_feature_detected!("avx512f") {
+                if let Some(isa) = Avx512::detect() {
                     let mut got = SweepResult::default();
-                    // SAFETY: the feature was detected at run time.
-                    unsafe { sweep_avx512(&c, &set, &grid, &mut got) };
+                    // SAFETY: `isa` exists, so detection found AVX-512F.
+                    unsafe { sweep_avx512(isa, &c, &set, &grid, &mut got) };
                     assert!(same(&got, &want), "avx512 path, case {k}");
                 }
-                if std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-                {
+                if let Some(isa) = Avx2Fma::detect() {
                     let mut got = SweepResult::default();
-                    // SAFETY: the feature was detected at run time.
-                    unsafe { sweep_avx2(&c, &set, &grid, &mut got) };
+                    // SAFETY: `isa` exists, so detection found AVX2 and FMA.
+                    unsafe { sweep_avx2(isa, &c, &set, &grid, &mut got) };
                     assert!(same(&got, &want), "avx2 path, case {k}");
                 }
             }

@@ -74,16 +74,19 @@ pub fn sin_cos_fma(x: f64) -> (f64, f64) {
 /// [`sin_cos_fma`] on every lane of `x`, the same bits per lane.
 #[inline(always)]
 pub(crate) fn sin_cos_fma_lanes<L: Lanes>(x: L) -> (L, L) {
-    let k = L::splat;
-    let shift = k(6_755_399_441_055_744.0);
-    let t = x.mul_add(k(core::f64::consts::FRAC_2_PI), shift);
+    let (k, isa) = (L::splat, x.isa());
+    let shift = k(isa, 6_755_399_441_055_744.0);
+    let t = x.mul_add(k(isa, core::f64::consts::FRAC_2_PI), shift);
     let q = t.sub(shift);
     let nq = q.neg();
     // Two parts suffice with fused operations: q·(π/2 in f64) is exact in
     // the FMA, and x − q·(π/2) is a multiple of 2^-53 below 1 in magnitude,
     // so exact too; P3 is the rest of π/2 (P1 + P2 is π/2 in f64). One
     // dependent operation less than Cody–Waite's three.
-    let r = nq.mul_add(k(P3), nq.mul_add(k(core::f64::consts::FRAC_PI_2), x));
+    let r = nq.mul_add(
+        k(isa, P3),
+        nq.mul_add(k(isa, core::f64::consts::FRAC_PI_2), x),
+    );
     let z = r.mul(r);
     // Estrin's scheme for both polynomials (degree 5 in z): the same five
     // fused operations each as Horner's, in a chain of three instead of
@@ -92,25 +95,37 @@ pub(crate) fn sin_cos_fma_lanes<L: Lanes>(x: L) -> (L, L) {
     let sp = z2.mul_add(
         z2.mul_add(
             z.mul_add(
-                k(1.589_623_015_765_465_6e-10),
-                k(-2.505_074_776_285_780_7e-8),
+                k(isa, 1.589_623_015_765_465_6e-10),
+                k(isa, -2.505_074_776_285_780_7e-8),
             ),
-            z.mul_add(k(2.755_731_362_138_572_2e-6), k(-1.984_126_982_958_954e-4)),
+            z.mul_add(
+                k(isa, 2.755_731_362_138_572_2e-6),
+                k(isa, -1.984_126_982_958_954e-4),
+            ),
         ),
-        z.mul_add(k(8.333_333_333_322_118e-3), k(-0.166_666_666_666_666_3)),
+        z.mul_add(
+            k(isa, 8.333_333_333_322_118e-3),
+            k(isa, -0.166_666_666_666_666_3),
+        ),
     );
     let cp = z2.mul_add(
         z2.mul_add(
-            z.mul_add(k(-1.135_853_652_138_768_2e-11), k(2.087_570_084_197_473e-9)),
-            z.mul_add(k(-2.755_731_417_929_674e-7), k(2.480_158_728_885_170_4e-5)),
+            z.mul_add(
+                k(isa, -1.135_853_652_138_768_2e-11),
+                k(isa, 2.087_570_084_197_473e-9),
+            ),
+            z.mul_add(
+                k(isa, -2.755_731_417_929_674e-7),
+                k(isa, 2.480_158_728_885_170_4e-5),
+            ),
         ),
         z.mul_add(
-            k(-1.388_888_888_887_305_6e-3),
-            k(4.166_666_666_666_659_5e-2),
+            k(isa, -1.388_888_888_887_305_6e-3),
+            k(isa, 4.166_666_666_666_659_5e-2),
         ),
     );
     let s = r.mul(z).mul_add(sp, r);
-    let c = z2.mul_add(cp, k(-0.5).mul_add(z, k(1.0)));
+    let c = z2.mul_add(cp, k(isa, -0.5).mul_add(z, k(isa, 1.0)));
     L::quadrant(t, s, c)
 }
 
@@ -131,24 +146,36 @@ pub fn cos_fma(x: f64) -> f64 {
 /// [`cos_fma`] on every lane of `x`, the same bits per lane.
 #[inline(always)]
 pub(crate) fn cos_fma_lanes<L: Lanes>(x: L) -> L {
-    let k = L::splat;
-    let shift = k(6_755_399_441_055_744.0);
-    let t = x.mul_add(k(core::f64::consts::FRAC_1_PI), shift);
+    let (k, isa) = (L::splat, x.isa());
+    let shift = k(isa, 6_755_399_441_055_744.0);
+    let t = x.mul_add(k(isa, core::f64::consts::FRAC_1_PI), shift);
     let nq = t.sub(shift).neg();
     // π in two parts, exact as in [`sin_cos_fma_lanes`] (both doubled)
-    let r = nq.mul_add(k(2.0 * P3), nq.mul_add(k(core::f64::consts::PI), x));
+    let r = nq.mul_add(
+        k(isa, 2.0 * P3),
+        nq.mul_add(k(isa, core::f64::consts::PI), x),
+    );
     let z = r.mul(r);
     // Estrin's scheme, not Horner's: a chain of 5 dependent operations
     // instead of 8, for two more multiplies; the batch loop that calls
     // this is bound by its chains' latency
     let z2 = z.mul(z);
     let z4 = z2.mul(z2);
-    let p01 = z.mul_add(k(-0.499_999_999_999_999_7), k(1.0));
-    let p23 = z.mul_add(k(-1.388_888_888_877_298_8e-3), k(4.166_666_666_666_388e-2));
-    let p45 = z.mul_add(k(-2.755_731_639_101_142e-7), k(2.480_158_727_741_477e-5));
+    let p01 = z.mul_add(k(isa, -0.499_999_999_999_999_7), k(isa, 1.0));
+    let p23 = z.mul_add(
+        k(isa, -1.388_888_888_877_298_8e-3),
+        k(isa, 4.166_666_666_666_388e-2),
+    );
+    let p45 = z.mul_add(
+        k(isa, -2.755_731_639_101_142e-7),
+        k(isa, 2.480_158_727_741_477e-5),
+    );
     let p68 = z2.mul_add(
-        k(4.608_976_789_597_796e-14),
-        z.mul_add(k(-1.146_290_188_200_937_1e-11), k(2.087_656_183_919_406e-9)),
+        k(isa, 4.608_976_789_597_796e-14),
+        z.mul_add(
+            k(isa, -1.146_290_188_200_937_1e-11),
+            k(isa, 2.087_656_183_919_406e-9),
+        ),
     );
     let c = z4.mul_add(z2.mul_add(p68, p45), z2.mul_add(p23, p01));
     // t = 1.5·2^52 + q: its lowest mantissa bit is q mod 2, the sign flip
@@ -220,10 +247,9 @@ fn atan2_nonzero_impl<const FMA: bool>(y: f64, x: f64) -> f64 {
     const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
     let (ay, ax) = (y.abs(), x.abs());
     let swap = ay > ax;
-    // Selections without branches: scalar code compiled the ifs as
-    // branches, and which way each goes changes from call to call (~8
-    // mispredictions per control cycle, in the projection's ZYZ angles,
-    // the elbow triangle and the admissible set).
+    // Selections without branches: as branches, which way each goes
+    // changes from call to call (in the projection's ZYZ angles, the elbow
+    // triangle and the admissible set), so they would mispredict.
     let (mn, mx) = (select(swap, ax, ay), select(swap, ay, ax));
     let big = mn > 0.66 * mx;
     let (num, den) = (select(big, mn - mx, mn), select(big, mn + mx, mx));
@@ -293,7 +319,7 @@ pub fn sin_cos_any(x: f64) -> (f64, f64) {
 mod tests {
     #[test]
     fn any_argument_gives_a_point_on_the_unit_circle() {
-        // found by the kinematics fuzz target: IK at λ ≈ -5e190 gave NaN joints
+        // huge arguments, as IK may be given, stay on the circle
         for x in [-4.98e190, 1e300, f64::MAX, -f64::MAX, 1e17, -1e16] {
             let (s, c) = super::sin_cos_any(x);
             assert!((s * s + c * c - 1.0).abs() < 1e-12, "x={x:e}: ({s}, {c})");
@@ -453,17 +479,20 @@ mod tests {
         }
         #[cfg(target_arch = "x86_64")]
         {
+            use crate::kinematics::lanes::{Avx2Fma, Avx512, V4, V8};
             /// One vector of L::N lanes from `x`: cos, then sin_cos.
-            ///
-            /// # Safety
-            /// The CPU has L's features; each slice holds L::N values.
             #[inline(always)]
-            unsafe fn width<L: Lanes>(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
+            fn width<L: Lanes>(
+                isa: L::Isa,
+                x: &[f64],
+                c: &mut [f64],
+                s: &mut [f64],
+                k: &mut [f64],
+            ) {
                 assert!(x.len() >= L::N && c.len() >= L::N && s.len() >= L::N && k.len() >= L::N);
-                // SAFETY: the contract (each slice holds N values, as just
-                // checked; the CPU has L's features).
+                // SAFETY: each slice holds N values, as just checked.
                 unsafe {
-                    let v = L::load(x.as_ptr(), L::N);
+                    let v = L::load(isa, x.as_ptr(), L::N);
                     crate::kinematics::trig::cos_fma_lanes(v).store(c.as_mut_ptr(), L::N);
                     let (sv, kv) = crate::kinematics::trig::sin_cos_fma_lanes(v);
                     sv.store(s.as_mut_ptr(), L::N);
@@ -471,14 +500,12 @@ mod tests {
                 }
             }
             #[target_feature(enable = "avx2,fma")]
-            unsafe fn four(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
-                // SAFETY: the features are this function's; chunks of 4.
-                unsafe { width::<crate::kinematics::lanes::V4>(x, c, s, k) }
+            fn four(isa: Avx2Fma, x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
+                width::<V4>(isa, x, c, s, k)
             }
             #[target_feature(enable = "avx512f")]
-            unsafe fn eight(x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
-                // SAFETY: the feature is this function's; chunks of 8.
-                unsafe { width::<crate::kinematics::lanes::V8>(x, c, s, k) }
+            fn eight(isa: Avx512, x: &[f64], c: &mut [f64], s: &mut [f64], k: &mut [f64]) {
+                width::<V8>(isa, x, c, s, k)
             }
             // one width's kernel: (x, cos, sin, cos from sin_cos) per chunk
             type Kernel<'a> = &'a dyn Fn(&[f64], &mut [f64], &mut [f64], &mut [f64]);
@@ -497,15 +524,13 @@ mod tests {
                     }
                 }
             };
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the features were detected at run time.
-                check(4, &|x, c, s, k| unsafe { four(x, c, s, k) });
+            if let Some(isa) = Avx2Fma::detect() {
+                // SAFETY: `isa` exists, so detection found AVX2 and FMA.
+                check(4, &|x, c, s, k| unsafe { four(isa, x, c, s, k) });
             }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the feature was detected at run time.
-                check(8, &|x, c, s, k| unsafe { eight(x, c, s, k) });
+            if let Some(isa) = Avx512::detect() {
+                // SAFETY: `isa` exists, so detection found AVX-512F.
+                check(8, &|x, c, s, k| unsafe { eight(isa, x, c, s, k) });
             }
         }
     }

@@ -6,8 +6,8 @@
 //! Frames (active): `R_b_r = rot_z(γ_ref) · rot_y(β_ref)` (eq. 17) and
 //! `R_r_7 = rot_z(γ_EE) · rot_y(β_EE) · rot_z(ψ_EE)` (eq. 18).
 
+use super::elbow::{elbow_triangle_cs_sn, ElbowTriangle};
 use super::error::KinError;
-use super::ik::{elbow_triangle_cs_sn, ElbowTriangle};
 use super::robot::RobotModel;
 use super::rotation::{rot_y, rot_z, wrap_angle, zyz_matrix, SINGULAR_SIN};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
@@ -142,7 +142,7 @@ pub fn project_with_trig(
 }
 
 /// [`project_with_trig`], also returning the elbow triangle of r_ref (what
-/// [`elbow_triangle`](super::ik::elbow_triangle) returns for `p.r_ref_m`,
+/// [`elbow_triangle`](super::elbow::elbow_triangle) returns for `p.r_ref_m`,
 /// bit for bit, or its error): the front end of a control cycle. Its seven
 /// angles (five of p, θ_S and θ_W) are taken as one batch of atan2 in
 /// vector lanes. Runs as AVX2 code when the CPU has it (detected at run
@@ -155,10 +155,10 @@ pub fn project_with_triangle(
 ) -> Result<ProjectionWithTriangle, KinError> {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the features were detected at run time.
-            return unsafe { project_avx2(robot, t_base_tcp, gamma_ref_hint_rad) };
+        if let Some(isa) = super::lanes::Avx2Fma::detect() {
+            // SAFETY: `isa` exists, so detection found AVX2 and FMA, the
+            // features `project_avx2` is compiled with.
+            return unsafe { project_avx2(isa, robot, t_base_tcp, gamma_ref_hint_rad) };
         }
     }
     project_quaternion(robot, t_base_tcp, gamma_ref_hint_rad)
@@ -170,10 +170,12 @@ pub type ProjectionWithTriangle = (TaskParams, ParamTrig, Result<ElbowTriangle, 
 
 // Compiled for AVX2 so that the batch of atan2 runs in vector lanes and its
 // selections are blends: as portable code they are branches, which go
-// either way from pose to pose. No fused operation: the same bits.
+// either way from pose to pose. No fused operation: the same bits. `_isa`
+// proves the CPU has the features.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn project_avx2(
+fn project_avx2(
+    _isa: super::lanes::Avx2Fma,
     robot: &RobotModel,
     t_base_tcp: &Isometry3<f64>,
     gamma_ref_hint_rad: f64,
@@ -432,7 +434,7 @@ mod tests {
     /// gimbal case, and the triangle (or its error) by `elbow_triangle`.
     #[test]
     fn batched_angles_equal_the_scalar_forms() {
-        use super::super::ik::elbow_triangle;
+        use super::super::elbow::elbow_triangle;
         use super::super::rotation::zyz_from_matrix;
         use super::super::trig::atan2;
         let robot = RobotModel::kuka_iiwa14_r820();
