@@ -343,7 +343,7 @@ fn for_each_inner_peak<S: Isa>(isa: S, v: &[f64], f: impl FnMut(usize)) {
         let mut j = 1;
         if len > B {
             while j + B <= len {
-                debug_assert!(j >= 1 && j + B <= len && B % L::N == 0);
+                debug_assert!(j >= 1 && j + B <= len && B.is_multiple_of(L::N));
                 // SAFETY: j ≥ 1 and j + B ≤ len.
                 let u = unsafe { rises::<L>(isa, p, j) };
                 let mut bits = u & !(u >> 1) & ((1 << (B - 1)) - 1);
