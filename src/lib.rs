@@ -7,6 +7,7 @@
 //! - [`kinematics`]: pure, allocation-free closed forms (projection, IK, FK,
 //!   manipulability, admissible arm-angle intervals, the sweep, batch).
 //! - [`config`]: typed, validated YAML configuration (robot presets).
+//! - [`tf`]: a tf2-style transform buffer (frame tree, history, interpolation).
 //!
 //! The core builds without the default `ros` feature.
 //!
@@ -43,4 +44,5 @@ pub mod kinematics;
 #[cfg(feature = "ros")]
 pub mod ros;
 pub mod sim;
+pub mod tf;
 pub mod viz;

@@ -61,6 +61,18 @@ enum Cmd {
     #[cfg(feature = "ros")]
     #[command(disable_help_flag = true)]
     DemoTargets(DemoArgs),
+    /// Publish a static transform on /tf_static until interrupted (like static_transform_publisher).
+    ///
+    /// Example: armangle tf-static --parent world --child camera --xyz 0.5,0,1.2 --rpy 0,1.57,0
+    #[cfg(feature = "ros")]
+    #[command(disable_help_flag = true)]
+    TfStatic(DemoArgs),
+    /// Publish a transform moving at constant velocity on /tf until interrupted.
+    ///
+    /// Example: armangle tf-moving --parent world --child mover --rate-hz 10 --velocity 0.01,0,0
+    #[cfg(feature = "ros")]
+    #[command(disable_help_flag = true)]
+    TfMoving(DemoArgs),
 }
 
 #[derive(Args)]
@@ -665,6 +677,10 @@ fn main() -> ExitCode {
         Cmd::RtLatency(a) => rt_latency(a),
         #[cfg(feature = "ros")]
         Cmd::DemoTargets(d) => demo_targets(d.rest),
+        #[cfg(feature = "ros")]
+        Cmd::TfStatic(d) => tf_publisher(d.rest, false),
+        #[cfg(feature = "ros")]
+        Cmd::TfMoving(d) => tf_publisher(d.rest, true),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -789,6 +805,28 @@ fn demo_targets(rest: Vec<String>) -> Result<(), String> {
     match armangle::ros::demo_targets::run(rest) {
         // clap's help text comes back as a usage "error"
         Err(armangle::ros::demo_targets::DemoError::Usage(text)) if wants_help => {
+            println!("{text}");
+            Ok(())
+        }
+        r => r.map_err(|e| e.to_string()),
+    }
+}
+
+#[cfg(feature = "ros")]
+fn tf_publisher(rest: Vec<String>, moving: bool) -> Result<(), String> {
+    use armangle::ros::tf_publisher::{run_moving, run_static, TfPublisherError};
+    let wants_help = rest
+        .iter()
+        .take_while(|a| *a != "--ros-args")
+        .any(|a| a == "-h" || a == "--help");
+    let r = if moving {
+        run_moving(rest)
+    } else {
+        run_static(rest)
+    };
+    match r {
+        // clap's help text comes back as a usage "error"
+        Err(TfPublisherError::Usage(text)) if wants_help => {
             println!("{text}");
             Ok(())
         }

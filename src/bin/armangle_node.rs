@@ -24,8 +24,9 @@ use armangle::ros::args::RosArgs;
 use armangle::ros::convert::{self, TargetRejection};
 use armangle::ros::messages::{
     DiagnosticArray, DiagnosticStatus, Float64, Float64MultiArray, JointState, JointTrajectory,
-    MarkerArray, PoseStamped,
+    MarkerArray, PoseStamped, TFMessage,
 };
+use armangle::ros::tf::{TargetFrames, TargetOutcome};
 use armangle::ros::{self as ros, params, RosError, Throttle};
 use armangle::viz;
 use futures::StreamExt;
@@ -84,6 +85,8 @@ struct Counters {
     rejected_nonfinite: AtomicU64,
     joint_states_received: AtomicU64,
     rejected_joint_state: AtomicU64,
+    tf_transforms_received: AtomicU64,
+    tf_transforms_rejected: AtomicU64,
 }
 
 fn get(a: &AtomicU64) -> u64 {
@@ -127,9 +130,13 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let id = args.identity(NODE)?;
     let p: NodeParams =
         params::load_layered(args, &id, NODE, Some(&params::default_params_file(NODE)))?;
-    let settings = p.validate()?;
     let topics = TopicsConfig::load_default()?;
     let t = &topics.armangle_node;
+    let Some(settings) = ros::robot_description::node_settings(&p, &id, &t.robot_description)?
+    else {
+        info!("stopped while waiting for robot_description");
+        return Ok(());
+    };
     info!(
         "{}: robot {} (base frame '{}'), period {} us, grid {:.4} deg, commands as {:?}",
         id.fully_qualified_name(),
@@ -212,6 +219,8 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
 
     let (target_sub, n_target) = ros::subscription::<PoseStamped>(&mut node, &id, &t.target_pose)?;
     let (joint_sub, n_joints) = ros::subscription::<JointState>(&mut node, &id, &t.joint_states)?;
+    let (tf_sub, n_tf) = ros::subscription::<TFMessage>(&mut node, &id, &t.tf)?;
+    let (tf_static_sub, n_tf_static) = ros::subscription::<TFMessage>(&mut node, &id, &t.tf_static)?;
     let (commands_array, commands_traj, n_cmd) = match settings.command_interface {
         CommandInterface::Float64MultiArray => {
             let (p, n) = ros::publisher::<Float64MultiArray>(
@@ -236,7 +245,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         ros::publisher::<Float64MultiArray>(&mut node, &id, &t.null_space_profile)?;
     let (markers, n_markers) = ros::publisher::<MarkerArray>(&mut node, &id, &t.markers)?;
     info!(
-        "sub {n_target}, {n_joints}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_track}, {n_prof}, {n_markers}"
+        "sub {n_target}, {n_joints}, {n_tf}, {n_tf_static}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_track}, {n_prof}, {n_markers}"
     );
 
     let rt_tokio = tokio::runtime::Builder::new_multi_thread()
@@ -257,6 +266,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (target_io_in, target_io_out) = triple_buffer::triple_buffer(&None);
     rt_tokio.spawn(target_task(
         target_sub,
+        [tf_sub, tf_static_sub],
         target_in,
         target_io_in,
         settings.base_frame.clone(),
@@ -404,8 +414,12 @@ fn realtime_text(s: &RtSetupReport, settings: &NodeSettings) -> String {
     parts.join(", ")
 }
 
+/// Targets in any TF frame: `/tf` and `/tf_static` feed the buffer in this
+/// same task (no lock), each target is expressed in the base frame
+/// ([`TargetFrames`]) before it is handed to the control thread.
 async fn target_task(
     sub: Subscription<PoseStamped>,
+    [tf_sub, tf_static_sub]: [Subscription<TFMessage>; 2],
     mut input: triple_buffer::Input<Option<TargetSample>>,
     mut input_io: triple_buffer::Input<Option<TargetSample>>,
     base_frame: String,
@@ -413,22 +427,42 @@ async fn target_task(
 ) {
     let mut throttle = Throttle::new(Duration::from_secs(1));
     let mut read_err_throttle = Throttle::new(Duration::from_secs(1));
+    let mut tf_throttle = Throttle::new(Duration::from_secs(1));
+    let mut frames = TargetFrames::new(&base_frame);
     let mut seq = 0u64;
     let stream = sub.async_stream();
-    futures::pin_mut!(stream);
-    while let Some(r) = stream.next().await {
-        let msg = match r {
-            Ok((m, _)) => m,
-            Err(e) => {
-                // (corrupted samples can arrive at the sender's rate)
-                if let Some(s) = read_err_throttle.ready() {
-                    warn!("target_pose read error: {e:?} (+{s} suppressed messages)");
+    let tf_stream = tf_sub.async_stream();
+    let tf_static_stream = tf_static_sub.async_stream();
+    futures::pin_mut!(stream, tf_stream, tf_static_stream);
+    // a waiting target is refused within TF_WAIT_NS even if no /tf comes
+    let mut tick = tokio::time::interval(Duration::from_millis(50));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        let outcome = tokio::select! {
+            r = stream.next() => match r {
+                None => return,
+                Some(Ok((msg, _))) => frames.target(&msg, now_ns()),
+                Some(Err(e)) => {
+                    // (corrupted samples can arrive at the sender's rate)
+                    if let Some(s) = read_err_throttle.ready() {
+                        warn!("target_pose read error: {e:?} (+{s} suppressed messages)");
+                    }
+                    continue;
                 }
-                continue;
+            },
+            r = tf_stream.next() => {
+                tf_update(&mut frames, r, false, &c, &mut tf_throttle);
+                poll_outcome(&mut frames)
             }
+            r = tf_static_stream.next() => {
+                tf_update(&mut frames, r, true, &c, &mut tf_throttle);
+                poll_outcome(&mut frames)
+            }
+            _ = tick.tick(), if frames.waiting() => poll_outcome(&mut frames),
         };
-        match convert::target_from_pose_stamped(&msg, &base_frame) {
-            Ok(t_base_tcp) => {
+        match outcome {
+            TargetOutcome::Waiting => {}
+            TargetOutcome::Ready(t_base_tcp) => {
                 seq += 1;
                 let sample = Some(TargetSample {
                     t_base_tcp,
@@ -439,9 +473,11 @@ async fn target_task(
                 input_io.write(sample);
                 bump(&c.targets_received);
             }
-            Err(e) => {
+            TargetOutcome::Rejected(e) => {
                 let n = match e {
-                    TargetRejection::Frame { .. } => bump(&c.rejected_frame),
+                    TargetRejection::Frame { .. } | TargetRejection::NoTransform { .. } => {
+                        bump(&c.rejected_frame)
+                    }
                     TargetRejection::Quaternion { .. } => bump(&c.rejected_quaternion),
                     TargetRejection::NonFinite => bump(&c.rejected_nonfinite),
                 };
@@ -450,6 +486,44 @@ async fn target_task(
                 }
             }
         }
+    }
+}
+
+/// The waiting target as an outcome (`Waiting` while it still waits or none does).
+fn poll_outcome(frames: &mut TargetFrames) -> TargetOutcome {
+    match frames.poll(now_ns()) {
+        None => TargetOutcome::Waiting,
+        Some(Ok(t)) => TargetOutcome::Ready(t),
+        Some(Err(e)) => TargetOutcome::Rejected(e),
+    }
+}
+
+fn tf_update<E: std::fmt::Debug, I>(
+    frames: &mut TargetFrames,
+    r: Option<Result<(TFMessage, I), E>>,
+    is_static: bool,
+    c: &Counters,
+    throttle: &mut Throttle,
+) {
+    let topic = if is_static { "/tf_static" } else { "/tf" };
+    match r {
+        Some(Ok((msg, _))) => {
+            let u = frames.add_tf(&msg, is_static);
+            c.tf_transforms_received.fetch_add(u.stored, Ordering::Relaxed);
+            if u.refused > 0 {
+                c.tf_transforms_rejected.fetch_add(u.refused, Ordering::Relaxed);
+                if let (Some(s), Some(e)) = (throttle.ready(), u.first_error) {
+                    warn!("{topic}: refused {} transforms: {e} (+{s} suppressed messages)", u.refused);
+                }
+            }
+        }
+        Some(Err(e)) => {
+            if let Some(s) = throttle.ready() {
+                warn!("{topic} read error: {e:?} (+{s} suppressed messages)");
+            }
+        }
+        // the subscription ended: only at shutdown
+        None => {}
     }
 }
 
@@ -794,6 +868,14 @@ fn io_loop(
                     get(&c.rejected_joint_state).to_string(),
                 ),
                 ("targets_received", get(&c.targets_received).to_string()),
+                (
+                    "tf_transforms_received",
+                    get(&c.tf_transforms_received).to_string(),
+                ),
+                (
+                    "tf_transforms_rejected",
+                    get(&c.tf_transforms_rejected).to_string(),
+                ),
                 (
                     "joint_states_received",
                     get(&c.joint_states_received).to_string(),

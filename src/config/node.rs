@@ -400,6 +400,13 @@ impl NodeParams {
     pub fn validate(&self) -> Result<NodeSettings, NodeConfigError> {
         self.check()?;
         let robot = load_robot_preset(&self.robot)?;
+        self.validate_with_robot(robot)
+    }
+
+    /// As [`Self::validate`] with the robot already loaded (from the
+    /// `robot_description` topic, see [`super::urdf::description_source`]).
+    pub fn validate_with_robot(&self, robot: RobotModel) -> Result<NodeSettings, NodeConfigError> {
+        self.check()?;
         let step = self.sweep_step_deg.to_radians();
         let grid = SweepGrid::new(step).map_err(|e| NodeConfigError::Invalid {
             name: "sweep_step_deg",

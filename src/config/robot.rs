@@ -300,6 +300,13 @@ pub fn load_robot_preset(name_or_path: &str) -> Result<RobotModel, RobotConfigEr
     if let Some(spec) = name_or_path.strip_prefix(super::urdf::URDF_PREFIX) {
         return super::urdf::load_robot_urdf(spec);
     }
+    if super::urdf::description_source(name_or_path).is_some() {
+        return Err(RobotConfigError::Urdf {
+            origin: name_or_path.to_string(),
+            what: "the robot_description topic is read by armangle_node only; give urdf:PATH here"
+                .into(),
+        });
+    }
     let p = Path::new(name_or_path);
     if p.is_file() {
         return load_robot(p);

@@ -86,6 +86,12 @@ pub struct NodeTopics {
     pub null_space_profile: TopicConfig,
     /// Pub: the null space for RViz (`visualization_msgs/MarkerArray`).
     pub markers: TopicConfig,
+    /// Sub: moving transforms (`tf2_msgs/TFMessage`).
+    pub tf: TopicConfig,
+    /// Sub: static transforms (`tf2_msgs/TFMessage`).
+    pub tf_static: TopicConfig,
+    /// Sub: the URDF with `robot:=robot_description` (`std_msgs/String`).
+    pub robot_description: TopicConfig,
 }
 
 /// `srs_sim`'s topics.
@@ -112,6 +118,16 @@ pub struct DemoTopics {
     pub target_pose: TopicConfig,
 }
 
+/// `armangle tf-static` / `armangle tf-moving` topics.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TfPublisherTopics {
+    /// Pub: static transforms (`tf2_msgs/TFMessage`).
+    pub tf_static: TopicConfig,
+    /// Pub: moving transforms (`tf2_msgs/TFMessage`).
+    pub tf: TopicConfig,
+}
+
 /// The whole `topics.yaml`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -122,6 +138,8 @@ pub struct TopicsConfig {
     pub srs_sim: SimTopics,
     /// `armangle demo-targets`.
     pub demo_targets: DemoTopics,
+    /// `armangle tf-static` / `tf-moving`.
+    pub tf_publisher: TfPublisherTopics,
 }
 
 /// Why `topics.yaml` was refused.
@@ -237,6 +255,11 @@ impl TopicsConfig {
             ("srs_sim.diagnostics", &s.diagnostics),
             ("srs_sim.limit_violations", &s.limit_violations),
             ("demo_targets.target_pose", &self.demo_targets.target_pose),
+            ("armangle_node.tf", &n.tf),
+            ("armangle_node.tf_static", &n.tf_static),
+            ("armangle_node.robot_description", &n.robot_description),
+            ("tf_publisher.tf_static", &self.tf_publisher.tf_static),
+            ("tf_publisher.tf", &self.tf_publisher.tf),
         ] {
             t.check(k)?;
         }

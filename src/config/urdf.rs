@@ -8,6 +8,10 @@
 //! only (e.g. `lbr_link_ee`); where fixed joints branch there, to the link
 //! where they branch. No other movable joint may lie between base and tip.
 //!
+//! `robot_description[#base=LINK,tip=LINK]` ([`DESCRIPTION_SOURCE`]) selects
+//! the same way in the URDF that `armangle_node` receives on its
+//! `robot_description` topic (as `robot_state_publisher` serves it).
+//!
 //! # What is checked
 //! The chain must be an S-R-S arm in the closed-form convention, which is
 //! checked on the joint **axes** as lines, not on the joint-frame origins
@@ -122,12 +126,66 @@ impl UrdfChain {
     }
 }
 
+/// `robot: "robot_description[#base=LINK,tip=LINK]"`: the URDF is the
+/// text received on the `robot_description` topic (the ROS adapter waits
+/// for it), the chain selected as for `urdf:PATH`.
+pub const DESCRIPTION_SOURCE: &str = "robot_description";
+
+/// The base and tip links of a chain selection.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ChainSelection {
+    /// Base link; `None` = the URDF's root link.
+    pub base: Option<String>,
+    /// Tip link; `None` = the end of the seven revolute joints.
+    pub tip: Option<String>,
+}
+
+/// `Some(selection)` if `robot` names the `robot_description` source
+/// (`robot_description[#base=LINK,tip=LINK]`), `None` for any other robot.
+pub fn description_source(robot: &str) -> Option<Result<ChainSelection, RobotConfigError>> {
+    let rest = robot.strip_prefix(DESCRIPTION_SOURCE)?;
+    if !(rest.is_empty() || rest.starts_with('#')) {
+        return None;
+    }
+    Some(
+        parse_options(rest.strip_prefix('#'))
+            .map(|(base, tip)| ChainSelection {
+                base: base.map(str::to_string),
+                tip: tip.map(str::to_string),
+            })
+            .map_err(|what| RobotConfigError::Urdf {
+                origin: robot.to_string(),
+                what,
+            }),
+    )
+}
+
+/// The model of the URDF text received from `robot_description`, with
+/// the chain `sel` (errors name the source and the joint or link).
+pub fn robot_from_description(text: &str, sel: &ChainSelection) -> Result<RobotModel, RobotConfigError> {
+    robot_from_urdf_str(text, sel.base.as_deref(), sel.tip.as_deref()).map_err(|what| {
+        RobotConfigError::Urdf {
+            origin: DESCRIPTION_SOURCE.to_string(),
+            what,
+        }
+    })
+}
+
 /// Parses `PATH[#base=LINK,tip=LINK]`.
 fn parse_spec(spec: &str) -> Result<(&str, Option<&str>, Option<&str>), String> {
     let (path, opts) = match spec.rsplit_once('#') {
         Some((p, o)) => (p, Some(o)),
         None => (spec, None),
     };
+    let (base, tip) = parse_options(opts)?;
+    if path.is_empty() {
+        return Err("no file given (urdf:PATH[#base=LINK,tip=LINK])".into());
+    }
+    Ok((path, base, tip))
+}
+
+/// Parses the `base=LINK,tip=LINK` options (both optional, any order).
+fn parse_options(opts: Option<&str>) -> Result<(Option<&str>, Option<&str>), String> {
     let (mut base, mut tip) = (None, None);
     if let Some(o) = opts {
         for kv in o.split(',').filter(|s| !s.is_empty()) {
@@ -142,10 +200,7 @@ fn parse_spec(spec: &str) -> Result<(&str, Option<&str>, Option<&str>), String> 
             }
         }
     }
-    if path.is_empty() {
-        return Err("no file given (urdf:PATH[#base=LINK,tip=LINK])".into());
-    }
-    Ok((path, base, tip))
+    Ok((base, tip))
 }
 
 /// Loads `PATH[#base=LINK,tip=LINK]` (the part after `urdf:`), see the

@@ -62,6 +62,16 @@ pub enum TargetRejection {
         /// The required frame.
         expected: String,
     },
+    /// No transform from `header.frame_id` into the base frame (yet).
+    #[error("no transform from the target frame '{frame}' into the base frame '{base}': {reason}")]
+    NoTransform {
+        /// The received frame.
+        frame: String,
+        /// The base frame.
+        base: String,
+        /// Why the lookup failed.
+        reason: String,
+    },
     /// NaN or infinity in position or orientation.
     #[error("target pose contains NaN or infinity")]
     NonFinite,
@@ -74,12 +84,28 @@ pub enum TargetRejection {
 }
 
 /// `geometry_msgs/PoseStamped` → TCP pose in the base frame, validated: frame
-/// must equal `base_frame`, all values finite, quaternion within 1e-3 of unit
-/// norm (then normalized).
+/// must equal `base_frame` (either with or without a leading `/`), all
+/// values finite, quaternion within 1e-3 of unit norm (then normalized).
 pub fn target_from_pose_stamped(
     msg: &PoseStamped,
     base_frame: &str,
 ) -> Result<Isometry3<f64>, TargetRejection> {
+    let t = pose_in_header_frame(msg)?;
+    if msg.header.frame_id.is_empty()
+        || crate::tf::frame_name(&msg.header.frame_id) != crate::tf::frame_name(base_frame)
+    {
+        return Err(TargetRejection::Frame {
+            got: msg.header.frame_id.clone(),
+            expected: base_frame.to_string(),
+        });
+    }
+    Ok(t)
+}
+
+/// `geometry_msgs/PoseStamped` → the pose in `header.frame_id`, validated as
+/// [`target_from_pose_stamped`] except for the frame (which must only be
+/// non-empty).
+pub fn pose_in_header_frame(msg: &PoseStamped) -> Result<Isometry3<f64>, TargetRejection> {
     let p = &msg.pose.position;
     let o = &msg.pose.orientation;
     if ![p.x, p.y, p.z, o.x, o.y, o.z, o.w]
@@ -88,10 +114,10 @@ pub fn target_from_pose_stamped(
     {
         return Err(TargetRejection::NonFinite);
     }
-    if msg.header.frame_id != base_frame {
+    if crate::tf::frame_name(&msg.header.frame_id).is_empty() {
         return Err(TargetRejection::Frame {
             got: msg.header.frame_id.clone(),
-            expected: base_frame.to_string(),
+            expected: "a named frame".to_string(),
         });
     }
     let q = NaQuaternion::new(o.w, o.x, o.y, o.z);
@@ -103,6 +129,77 @@ pub fn target_from_pose_stamped(
         Translation3::new(p.x, p.y, p.z),
         UnitQuaternion::new_normalize(q),
     ))
+}
+
+/// A header stamp in nanoseconds; `None` for the zero stamp ("latest" in
+/// tf2) and for stamps before the epoch.
+pub fn stamp_ns(t: &Time) -> Option<u64> {
+    if t.sec < 0 || (t.sec == 0 && t.nanosec == 0) {
+        return None;
+    }
+    Some(t.sec as u64 * 1_000_000_000 + u64::from(t.nanosec))
+}
+
+/// A `builtin_interfaces/Time` from nanoseconds since the epoch.
+pub fn time_from_ns(ns: u64) -> Time {
+    Time {
+        sec: (ns / 1_000_000_000).min(i32::MAX as u64) as i32,
+        nanosec: (ns % 1_000_000_000) as u32,
+    }
+}
+
+/// `geometry_msgs/Transform` → isometry: finite values, quaternion within
+/// 1e-3 of unit norm (then normalized).
+pub fn isometry_from_transform(t: &Transform) -> Result<Isometry3<f64>, String> {
+    let (v, o) = (&t.translation, &t.rotation);
+    if ![v.x, v.y, v.z, o.x, o.y, o.z, o.w]
+        .iter()
+        .all(|x| x.is_finite())
+    {
+        return Err("NaN or infinity in the transform".into());
+    }
+    let q = NaQuaternion::new(o.w, o.x, o.y, o.z);
+    let norm = q.norm();
+    if (norm - 1.0).abs() > QUATERNION_NORM_TOL {
+        return Err(format!(
+            "rotation quaternion norm {norm} is not within {QUATERNION_NORM_TOL} of 1"
+        ));
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::new(v.x, v.y, v.z),
+        UnitQuaternion::new_normalize(q),
+    ))
+}
+
+/// Isometry → `geometry_msgs/TransformStamped` of `child` in `parent` at `stamp`.
+pub fn transform_stamped(
+    parent: &str,
+    child: &str,
+    t_parent_child: &Isometry3<f64>,
+    stamp: Time,
+) -> TransformStamped {
+    let v = t_parent_child.translation.vector;
+    let q = t_parent_child.rotation.quaternion();
+    TransformStamped {
+        header: Header {
+            stamp,
+            frame_id: parent.to_string(),
+        },
+        child_frame_id: child.to_string(),
+        transform: Transform {
+            translation: Vector3 {
+                x: v.x,
+                y: v.y,
+                z: v.z,
+            },
+            rotation: Quaternion {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            },
+        },
+    }
 }
 
 /// TCP pose → `geometry_msgs/PoseStamped` in `frame_id`, stamped now.
@@ -837,6 +934,13 @@ mod tests {
         ));
         assert!(matches!(
             target_from_pose_stamped(&pose("base", [0.0, 0.0, 0.0, 1.0]), "world"),
+            Err(TargetRejection::Frame { .. })
+        ));
+        // the base frame with or without a leading '/'; never an empty frame
+        assert!(target_from_pose_stamped(&pose("/world", [0.0, 0.0, 0.0, 1.0]), "world").is_ok());
+        assert!(target_from_pose_stamped(&pose("world", [0.0, 0.0, 0.0, 1.0]), "/world").is_ok());
+        assert!(matches!(
+            target_from_pose_stamped(&pose("", [0.0, 0.0, 0.0, 1.0]), ""),
             Err(TargetRejection::Frame { .. })
         ));
         assert_eq!(

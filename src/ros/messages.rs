@@ -384,3 +384,41 @@ pub struct MarkerArray {
     pub markers: Vec<Marker>,
 }
 message!(MarkerArray, "visualization_msgs", "MarkerArray");
+
+/// `geometry_msgs/Transform`: `Vector3 translation`, `Quaternion rotation`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation \[m\].
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/TransformStamped`: `std_msgs/Header header`,
+/// `string child_frame_id`, `Transform transform` (the child frame's pose
+/// in `header.frame_id`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Stamp and parent frame.
+    pub header: Header,
+    /// Child frame.
+    pub child_frame_id: String,
+    /// The child frame's pose in the parent frame.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/TFMessage`: `geometry_msgs/TransformStamped[] transforms`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+message!(TFMessage, "tf2_msgs", "TFMessage");
+
+/// `std_msgs/String`: `string data`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StringMessage {
+    /// The text.
+    pub data: String,
+}
+message!(StringMessage, "std_msgs", "String");

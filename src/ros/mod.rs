@@ -5,7 +5,10 @@
 //! - [`convert`]: every conversion between wire, parameter, QoS and domain types;
 //! - [`args`]: the standard `--ros-args` command line and ROS name resolution;
 //! - [`params`]: params YAML files and the parameter services;
-//! - [`demo_targets`]: a built-in demo sequence of target poses.
+//! - [`demo_targets`]: a built-in demo sequence of target poses;
+//! - [`tf`]: targets in any TF frame (`/tf`, `/tf_static`);
+//! - [`tf_publisher`]: `armangle tf-static` / `tf-moving`;
+//! - [`robot_description`]: the robot from the `robot_description` topic.
 //!
 //! This module also builds the DDS context from the environment
 //! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
@@ -18,6 +21,9 @@ pub mod convert;
 pub mod demo_targets;
 pub mod messages;
 pub mod params;
+pub mod robot_description;
+pub mod tf;
+pub mod tf_publisher;
 
 use crate::config::topics::TopicConfig;
 use args::NodeIdentity;

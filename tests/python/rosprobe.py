@@ -441,10 +441,15 @@ class Probe:
             else:
                 next_t = time.monotonic()
 
-    def publish_pose(self, p, quat_xyzw, frame="world"):
+    def publish_pose(self, p, quat_xyzw, frame="world", stamp_ns=None):
+        """A PoseStamped stamped now, or at stamp_ns [ns since the epoch]
+        (0 = the zero stamp)."""
         msg = PoseStamped()
         msg.header.frame_id = frame
-        msg.header.stamp = self.node.get_clock().now().to_msg()
+        if stamp_ns is None:
+            msg.header.stamp = self.node.get_clock().now().to_msg()
+        else:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 10**9)
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
         (msg.pose.orientation.x, msg.pose.orientation.y,
          msg.pose.orientation.z, msg.pose.orientation.w) = (float(v) for v in quat_xyzw)
@@ -452,7 +457,8 @@ class Probe:
         self.targets_sent += 1
 
     def stream_target(self, fn, period=0.01):
-        """Publish fn(t_monotonic) -> (p, quat_xyzw, frame) every period; None stops."""
+        """Publish fn(t_monotonic) -> (p, quat_xyzw, frame[, stamp_ns]) every
+        period; None stops."""
         with self._target_lock:
             self._target = fn
             self._stream_period = period

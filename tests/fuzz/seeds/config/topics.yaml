@@ -67,6 +67,26 @@ armangle_node:
       reliability: reliable
       history_depth: 1
       reason: "visualization_msgs/MarkerArray for RViz, whose marker displays subscribe reliable by default (a best-effort writer would not match); keep-last 1 because every array redraws the whole scene (DELETEALL first)"
+  tf:
+    name: /tf
+    qos:
+      reliability: reliable
+      history_depth: 100
+      reason: "as tf2_ros' listener: reliable matches every tf broadcaster; keep 100 because one publisher per frame sends a message per transform and a burst must not lose a sample the target's stamp falls on"
+  tf_static:
+    name: /tf_static
+    qos:
+      reliability: reliable
+      durability: transient_local
+      history_depth: 100
+      reason: "as tf2_ros' listener: transient local so static transforms published before the node started arrive; keep 100 for up to that many static publishers"
+  robot_description:
+    name: robot_description
+    qos:
+      reliability: reliable
+      durability: transient_local
+      history_depth: 1
+      reason: "as robot_state_publisher publishes it: reliable + transient local so the node started after the description still gets it; only the latest description counts"
 
 srs_sim:
   commands_float64_multi_array:
@@ -107,3 +127,18 @@ demo_targets:
       reliability: reliable
       history_depth: 1
       reason: "matches both reliable and best-effort target readers; only the newest target matters"
+
+tf_publisher:
+  tf_static:
+    name: /tf_static
+    qos:
+      reliability: reliable
+      durability: transient_local
+      history_depth: 1
+      reason: "as static_transform_publisher: one message holding every static transform, kept for late joiners (transient local), only the latest counts"
+  tf:
+    name: /tf
+    qos:
+      reliability: reliable
+      history_depth: 100
+      reason: "as tf2_ros' broadcaster: reliable, volatile, keep 100"
