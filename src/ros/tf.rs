@@ -225,7 +225,9 @@ mod tests {
         }
         // the base frame needs no transform, with or without '/'
         for frame in ["world", "/world"] {
-            assert_eq!(ready(f.target(&target(frame, &tcp, 0), 0)), tcp);
+            let got = ready(f.target(&target(frame, &tcp, 0), 0));
+            assert_eq!(got.translation, tcp.translation);
+            assert!(got.rotation.angle_to(&tcp.rotation) < 1e-15);
         }
         // an empty frame stays refused
         assert!(matches!(

@@ -30,10 +30,10 @@ pub struct TransformOptions {
     /// Child frame.
     #[arg(long)]
     pub child: String,
-    /// The child's origin in the parent frame: x,y,z \[m\].
+    /// The child's origin in the parent frame: x,y,z in m.
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, default_value = "0,0,0")]
     pub xyz: [f64; 3],
-    /// The child's orientation as fixed-axis roll, pitch, yaw \[rad\] (R = Rz(yaw)·Ry(pitch)·Rx(roll)).
+    /// The child's orientation as fixed-axis roll, pitch, yaw in rad (R = Rz(yaw)·Ry(pitch)·Rx(roll)).
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, conflicts_with = "quat")]
     pub rpy: Option<[f64; 3]>,
     /// The child's orientation as a unit quaternion x,y,z,w.
@@ -61,16 +61,16 @@ pub struct StaticOptions {
 pub struct MovingOptions {
     #[command(flatten)]
     pub transform: TransformOptions,
-    /// Publish rate \[Hz\], in (0, 1000].
+    /// Publish rate in Hz, in (0, 1000].
     #[arg(long, default_value_t = 10.0)]
     pub rate_hz: f64,
-    /// Linear velocity of the child's origin in the parent frame: vx,vy,vz \[m/s\].
+    /// Linear velocity of the child's origin in the parent frame: vx,vy,vz in m/s.
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, default_value = "0,0,0")]
     pub velocity: [f64; 3],
-    /// Angular velocity of the child in the parent frame: wx,wy,wz \[rad/s\].
+    /// Angular velocity of the child in the parent frame: wx,wy,wz in rad/s.
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, default_value = "0,0,0")]
     pub angular_velocity: [f64; 3],
-    /// Wall-clock time \[s since the epoch\] at which the child is at --xyz / --rpy;
+    /// Wall-clock time (s since the epoch) at which the child is at --xyz / --rpy;
     /// default: the start of the command.
     #[arg(long)]
     pub start_time_s: Option<f64>,

@@ -207,8 +207,9 @@ def test_unknown_frame_does_not_move_the_arm_and_is_counted(probe, stack, start_
     assert n > 100, f"rejected_frame grew by {n} in 2 s at 100 Hz: {d.values}"
     log = stack.node.log_path.read_text(errors="replace")
     assert "no transform from the target frame 'nowhere' into the base frame 'world'" in log
-    # throttled: at most about one line per second
-    assert log.count("frame 'nowhere'") <= 6
+    # throttled: about one line per second (the stream has run about 3 s)
+    lines = log.count("no transform from the target frame 'nowhere'")
+    assert 1 <= lines <= 5, f"{lines} log lines for about 3 s of rejected targets"
     t = time.monotonic()
     probe.stream_q(q)
     probe.wait_state("tracking", timeout=5, after=t)
@@ -262,7 +263,11 @@ def _description_publisher(probe, topic):
 
 
 def _track_oracle_poses(probe, stack):
-    """go_to each oracle pose; FK of the settled commands must be on it."""
+    """From a fresh srs_sim (at home) and node: go_to each oracle pose; FK
+    of the settled commands must be on it. Returns (settled command, FK
+    error) per pose."""
+    probe.stream_q(probe.current_q())
+    probe.wait_state("tracking", timeout=10)
     out = []
     for q_deg in (poses.TOUR_DEG[1], poses.TOUR_DEG[2]):
         q = poses.rad(q_deg)
@@ -272,24 +277,32 @@ def _track_oracle_poses(probe, stack):
     return out
 
 
+def _restart_sim(probe, stack, node):
+    """Stop the node and srs_sim; srs_sim anew (at home); `node` becomes the
+    stack's node (not started)."""
+    probe.stop_stream()
+    stack.stop()
+    stack.node = node
+    stack.start_sim()
+
+
 @pytest.fixture(scope="module")
-def preset_reference(probe, stack, start_q):
-    """The oracle poses tracked by the node with the preset robot."""
-    stack.go_to(start_q)
+def preset_reference(probe, stack):
+    """The oracle poses tracked by the node with the preset robot, from home."""
+    _restart_sim(probe, stack, node_proc(log_name="test_tf-preset-reference"))
+    stack.start_node()
     return _track_oracle_poses(probe, stack)
 
 
 @pytest.mark.parametrize("when", ["before", "after"])
-def test_robot_from_robot_description(probe, stack, start_q, preset_reference, when):
-    stack.go_to(start_q)
+def test_robot_from_robot_description(probe, stack, preset_reference, when):
     topic = "/robot_description" if when == "before" else "/arm/urdf"
     args = ["-p", "robot:=robot_description"]
     if when == "after":
         args += ["-r", "robot_description:=/arm/urdf"]
     pub, msg = _description_publisher(probe, topic)
     try:
-        stack.node.stop()
-        stack.node = node_proc(*args, log_name=f"test_tf-description-{when}")
+        _restart_sim(probe, stack, node_proc(*args, log_name=f"test_tf-description-{when}"))
         if when == "before":
             pub.publish(msg)
             time.sleep(0.5)
@@ -304,9 +317,6 @@ def test_robot_from_robot_description(probe, stack, start_q, preset_reference, w
         wait_until(lambda: probe.commands.count_since(time.monotonic() - 0.5) > 100 or not stack.node.alive(),
                    30, what="commands from the robot_description node")
         assert stack.node.alive(), stack.node.log_tail()
-        probe.stream_q(probe.current_q())
-        probe.wait_state("tracking", timeout=10)
-        stack.go_to(start_q)
         desc = _track_oracle_poses(probe, stack)
     finally:
         probe.node.destroy_publisher(pub)
@@ -314,6 +324,7 @@ def test_robot_from_robot_description(probe, stack, start_q, preset_reference, w
     assert "robot_description: robot iiwa14" in log, log[-2000:]
     for (q_p, e_p), (q_d, e_d) in zip(preset_reference, desc):
         dq = np.abs(q_p - q_d).max()
-        print(f"{when}: preset {e_p}, robot_description {e_d} (m, rad); settled commands differ by {dq:.2e} rad")
+        print(f"{when}: preset {e_p}, robot_description {e_d} (m, rad); settled commands differ by {dq:.2e} rad "
+              f"(preset {np.degrees(q_p).round(4).tolist()} deg, robot_description {np.degrees(q_d).round(4).tolist()} deg)")
         assert dq < 1e-6, f"the robot_description node settled {dq:.2e} rad away from the preset's commands"
     stack.assert_sim_clean()
