@@ -15,7 +15,9 @@
 - The node started with `robot:=robot_description` and only a URDF on that
   topic (the iiwa 14 fixture, published by the test, transient local, before
   and after the node starts, the topic remapped in the second case) tracks
-  the oracle poses exactly as the preset does.
+  the oracle poses exactly as the preset does: from the same start (srs_sim
+  anew at home), FK of its settled commands is on each pose within 1e-6 and
+  they equal the preset node's within 1e-6 rad.
 """
 
 import math
@@ -269,12 +271,29 @@ def _track_oracle_poses(probe, stack):
     probe.stream_q(probe.current_q())
     probe.wait_state("tracking", timeout=10)
     out = []
-    for q_deg in (poses.TOUR_DEG[1], poses.TOUR_DEG[2]):
-        q = poses.rad(q_deg)
-        stack.go_to(q)
+    # poses with one clearly best μ peak on one admissible interval: the
+    # settled arm angle is then unique, whatever the timing on the way
+    for name in ("A", "C"):
+        q = poses.rad(poses.OPT_DEG[name])
+        stack.go_to(q, settle_timeout=40.0)
+        _wait_lambda_settled(probe)
         cmds, err = settled_commands(probe, *kin.fk(q))
         out.append((cmds[-1], err))
     return out
+
+
+def _wait_lambda_settled(probe, timeout=20.0):
+    """Until λ is on its goal in two diagnostics in a row."""
+    deadline = time.monotonic() + timeout
+    prev, d = None, None
+    while time.monotonic() < deadline:
+        d = probe.next_diag(3)
+        lam, goal = d.f("lambda_deg"), d.f("lambda_goal_deg")
+        settled = d.state == "tracking" and abs(lam - goal) < 1e-6
+        if settled and prev is not None and abs(prev - lam) < 1e-6:
+            return d
+        prev = lam if settled else None
+    raise AssertionError(f"λ did not settle within {timeout}s: {None if d is None else d.values}")
 
 
 def _restart_sim(probe, stack, node):
