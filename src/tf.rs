@@ -87,7 +87,9 @@ pub enum TfLookupError {
     },
     /// The time asked for is after the newest sample of an edge on the chain
     /// (a later transform may still arrive).
-    #[error("transform of '{frame}' at {requested_ns} ns not received yet (newest {newest_ns} ns)")]
+    #[error(
+        "transform of '{frame}' at {requested_ns} ns not received yet (newest {newest_ns} ns)"
+    )]
     NotYet {
         /// The edge's child frame.
         frame: String,
@@ -219,12 +221,15 @@ impl TransformBuffer {
         };
         match self.registry.add_transform(make()?) {
             Ok(()) => Ok(()),
-            Err(RegistryError::ReparentingNotSupported { .. }) => {
-                self.registry.reparent_frame(make()?).map_err(|e| self.insert_error(parent, child, e))
-            }
+            Err(RegistryError::ReparentingNotSupported { .. }) => self
+                .registry
+                .reparent_frame(make()?)
+                .map_err(|e| self.insert_error(parent, child, e)),
             Err(RegistryError::StaticDynamicConflict) => {
                 self.registry.remove_frame(child);
-                self.registry.add_transform(make()?).map_err(|e| self.insert_error(parent, child, e))
+                self.registry
+                    .add_transform(make()?)
+                    .map_err(|e| self.insert_error(parent, child, e))
             }
             Err(e) => Err(self.insert_error(parent, child, e)),
         }
@@ -349,8 +354,13 @@ mod tests {
                 t_parent[i] = random_iso(&mut rng);
                 let p = format!("f{}", parent[i]);
                 // both spellings of a name must be one frame
-                let p = if rng.gen_bool(0.3) { format!("/{p}") } else { p };
-                buf.insert(&p, &format!("f{i}"), &t_parent[i], None).unwrap();
+                let p = if rng.gen_bool(0.3) {
+                    format!("/{p}")
+                } else {
+                    p
+                };
+                buf.insert(&p, &format!("f{i}"), &t_parent[i], None)
+                    .unwrap();
             }
             // root pose of each frame by direct composition
             let t_root = |mut i: usize| {
@@ -365,7 +375,9 @@ mod tests {
                 let (a, b) = (rng.gen_range(0..n), rng.gen_range(0..n));
                 let want = t_root(a).inverse() * t_root(b);
                 for time in [LookupTime::Latest, LookupTime::At(123_456_789)] {
-                    let got = buf.lookup(&format!("f{a}"), &format!("/f{b}"), time).unwrap();
+                    let got = buf
+                        .lookup(&format!("f{a}"), &format!("/f{b}"), time)
+                        .unwrap();
                     assert!(close(&got, &want, 1e-12), "f{a} <- f{b}: {got} vs {want}");
                 }
             }
@@ -397,7 +409,8 @@ mod tests {
             let t0 = 1_000_000_000_000u64;
             for k in 0..30u64 {
                 let t = t0 + k * 100_000_000; // 10 Hz
-                buf.insert("table", "mover", &pose(k as f64 * 0.1), Some(t)).unwrap();
+                buf.insert("table", "mover", &pose(k as f64 * 0.1), Some(t))
+                    .unwrap();
             }
             for _ in 0..20 {
                 let dt_s: f64 = rng.gen_range(0.0..2.9);
@@ -412,13 +425,23 @@ mod tests {
             }
             // latest: the newest sample
             let got = buf.lookup("world", "cam", LookupTime::Latest).unwrap();
-            assert!(close(&got, &(t_world_table * pose(2.9) * t_mover_cam), 1e-9));
+            assert!(close(
+                &got,
+                &(t_world_table * pose(2.9) * t_mover_cam),
+                1e-9
+            ));
             // after the newest sample: not yet; before the oldest: too old
             let late = buf.lookup("world", "cam", LookupTime::At(t0 + 3_000_000_000));
-            assert!(matches!(late, Err(TfLookupError::NotYet { .. })), "{late:?}");
+            assert!(
+                matches!(late, Err(TfLookupError::NotYet { .. })),
+                "{late:?}"
+            );
             assert!(late.unwrap_err().may_resolve_later());
             let early = buf.lookup("world", "cam", LookupTime::At(t0 - 1));
-            assert!(matches!(early, Err(TfLookupError::TooOld { .. })), "{early:?}");
+            assert!(
+                matches!(early, Err(TfLookupError::TooOld { .. })),
+                "{early:?}"
+            );
             assert!(!early.unwrap_err().may_resolve_later());
         }
     }
@@ -431,7 +454,9 @@ mod tests {
             buf.insert("world", "m", &t, Some(k * 100_000_000)).unwrap();
         }
         // newest 20 s: the first 10 s are gone, the last 10 s are there
-        assert!(buf.lookup("world", "m", LookupTime::At(10_000_000_000)).is_ok());
+        assert!(buf
+            .lookup("world", "m", LookupTime::At(10_000_000_000))
+            .is_ok());
         assert!(matches!(
             buf.lookup("world", "m", LookupTime::At(9_900_000_000)),
             Err(TfLookupError::TooOld { .. })
@@ -457,7 +482,8 @@ mod tests {
             Isometry3::identity()
         );
         assert_eq!(
-            buf.lookup("nowhere", "/nowhere", LookupTime::Latest).unwrap(),
+            buf.lookup("nowhere", "/nowhere", LookupTime::Latest)
+                .unwrap(),
             Isometry3::identity()
         );
     }

@@ -220,7 +220,8 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (target_sub, n_target) = ros::subscription::<PoseStamped>(&mut node, &id, &t.target_pose)?;
     let (joint_sub, n_joints) = ros::subscription::<JointState>(&mut node, &id, &t.joint_states)?;
     let (tf_sub, n_tf) = ros::subscription::<TFMessage>(&mut node, &id, &t.tf)?;
-    let (tf_static_sub, n_tf_static) = ros::subscription::<TFMessage>(&mut node, &id, &t.tf_static)?;
+    let (tf_static_sub, n_tf_static) =
+        ros::subscription::<TFMessage>(&mut node, &id, &t.tf_static)?;
     let (commands_array, commands_traj, n_cmd) = match settings.command_interface {
         CommandInterface::Float64MultiArray => {
             let (p, n) = ros::publisher::<Float64MultiArray>(
@@ -509,11 +510,16 @@ fn tf_update<E: std::fmt::Debug, I>(
     match r {
         Some(Ok((msg, _))) => {
             let u = frames.add_tf(&msg, is_static);
-            c.tf_transforms_received.fetch_add(u.stored, Ordering::Relaxed);
+            c.tf_transforms_received
+                .fetch_add(u.stored, Ordering::Relaxed);
             if u.refused > 0 {
-                c.tf_transforms_rejected.fetch_add(u.refused, Ordering::Relaxed);
+                c.tf_transforms_rejected
+                    .fetch_add(u.refused, Ordering::Relaxed);
                 if let (Some(s), Some(e)) = (throttle.ready(), u.first_error) {
-                    warn!("{topic}: refused {} transforms: {e} (+{s} suppressed messages)", u.refused);
+                    warn!(
+                        "{topic}: refused {} transforms: {e} (+{s} suppressed messages)",
+                        u.refused
+                    );
                 }
             }
         }

@@ -162,7 +162,10 @@ pub fn description_source(robot: &str) -> Option<Result<ChainSelection, RobotCon
 
 /// The model of the URDF text received from `robot_description`, with
 /// the chain `sel` (errors name the source and the joint or link).
-pub fn robot_from_description(text: &str, sel: &ChainSelection) -> Result<RobotModel, RobotConfigError> {
+pub fn robot_from_description(
+    text: &str,
+    sel: &ChainSelection,
+) -> Result<RobotModel, RobotConfigError> {
     robot_from_urdf_str(text, sel.base.as_deref(), sel.tip.as_deref()).map_err(|what| {
         RobotConfigError::Urdf {
             origin: DESCRIPTION_SOURCE.to_string(),

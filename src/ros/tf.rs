@@ -98,7 +98,11 @@ impl TargetFrames {
     }
 
     /// The pose of `source` in the base frame at `time`.
-    pub fn base_from(&self, source: &str, time: LookupTime) -> Result<Isometry3<f64>, TfLookupError> {
+    pub fn base_from(
+        &self,
+        source: &str,
+        time: LookupTime,
+    ) -> Result<Isometry3<f64>, TfLookupError> {
         self.buffer.lookup(&self.base_frame, source, time)
     }
 
@@ -148,7 +152,10 @@ impl TargetFrames {
     /// Call after each `/tf` message and now and then.
     pub fn poll(&mut self, now_ns: i64) -> Option<Result<Isometry3<f64>, TargetRejection>> {
         let p = self.pending.take()?;
-        match self.buffer.lookup(&self.base_frame, &p.frame, LookupTime::At(p.stamp_ns)) {
+        match self
+            .buffer
+            .lookup(&self.base_frame, &p.frame, LookupTime::At(p.stamp_ns))
+        {
             Ok(t_base_frame) => Some(Ok(t_base_frame * p.t_frame_tcp)),
             Err(TfLookupError::NotYet { .. }) if now_ns - p.waiting_since_ns < TF_WAIT_NS => {
                 self.pending = Some(p);
@@ -248,7 +255,15 @@ mod tests {
         let pose = |t_s: f64| Isometry3::translation(0.1 * t_s, 0.0, 1.0);
         let t0 = 1_000_000_000_000u64;
         for k in 0..5u64 {
-            f.add_tf(&tf("world", "mover", &pose(k as f64 * 0.1), t0 + k * 100_000_000), false);
+            f.add_tf(
+                &tf(
+                    "world",
+                    "mover",
+                    &pose(k as f64 * 0.1),
+                    t0 + k * 100_000_000,
+                ),
+                false,
+            );
         }
         let tcp = Isometry3::translation(0.0, 0.2, 0.0);
         // between samples: interpolated at the stamp, not the latest
@@ -259,7 +274,10 @@ mod tests {
         assert!((got.translation.vector - Vector3::new(0.04, 0.2, 1.0)).norm() < 1e-12);
         // after the newest sample: waits, then resolves when it arrives
         let late = t0 + 450_000_000;
-        assert_eq!(f.target(&target("mover", &tcp, late), 1_000), TargetOutcome::Waiting);
+        assert_eq!(
+            f.target(&target("mover", &tcp, late), 1_000),
+            TargetOutcome::Waiting
+        );
         assert_eq!(f.poll(2_000), None);
         assert!(f.waiting());
         f.add_tf(&tf("world", "mover", &pose(0.5), t0 + 500_000_000), false);
@@ -269,14 +287,26 @@ mod tests {
         // no newer transform: refused after the wait, also while newer
         // targets keep superseding the waiting one
         let later = t0 + 900_000_000;
-        assert_eq!(f.target(&target("mover", &tcp, later), 0), TargetOutcome::Waiting);
-        assert_eq!(f.target(&target("mover", &tcp, later + 1), TF_WAIT_NS / 2), TargetOutcome::Waiting);
+        assert_eq!(
+            f.target(&target("mover", &tcp, later), 0),
+            TargetOutcome::Waiting
+        );
+        assert_eq!(
+            f.target(&target("mover", &tcp, later + 1), TF_WAIT_NS / 2),
+            TargetOutcome::Waiting
+        );
         assert!(matches!(
             f.target(&target("mover", &tcp, later + 2), TF_WAIT_NS),
             TargetOutcome::Rejected(TargetRejection::NoTransform { .. })
         ));
-        assert_eq!(f.target(&target("mover", &tcp, later + 3), TF_WAIT_NS + 1), TargetOutcome::Waiting);
-        assert!(matches!(f.poll(2 * TF_WAIT_NS + 1), Some(Err(TargetRejection::NoTransform { .. }))));
+        assert_eq!(
+            f.target(&target("mover", &tcp, later + 3), TF_WAIT_NS + 1),
+            TargetOutcome::Waiting
+        );
+        assert!(matches!(
+            f.poll(2 * TF_WAIT_NS + 1),
+            Some(Err(TargetRejection::NoTransform { .. }))
+        ));
         // too old: refused at once
         assert!(matches!(
             f.target(&target("mover", &tcp, t0 - 1), 0),

@@ -179,7 +179,8 @@ fn publisher(
     node_name: &str,
     is_static: bool,
 ) -> Result<(ros2_client::Node, ros2_client::Publisher<TFMessage>, String), TfPublisherError> {
-    let topics = TopicsConfig::load_default().map_err(|e| TfPublisherError::Config(e.to_string()))?;
+    let topics =
+        TopicsConfig::load_default().map_err(|e| TfPublisherError::Config(e.to_string()))?;
     let id = ros_args.identity(node_name).map_err(RosError::from)?;
     let (ctx, env) = super::context_from_env()?;
     log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
@@ -249,7 +250,11 @@ pub fn run_moving(args: Vec<String>) -> Result<(), TfPublisherError> {
     let t_start = o.t_parent_child()?;
     let start_ns = match opts.start_time_s {
         Some(s) if s.is_finite() && s >= 0.0 => (s * 1e9).round() as u64,
-        Some(_) => return Err(TfPublisherError::Usage("--start-time-s must be >= 0".into())),
+        Some(_) => {
+            return Err(TfPublisherError::Usage(
+                "--start-time-s must be >= 0".into(),
+            ))
+        }
         None => wall_ns(),
     };
     let (node, publisher, name) = publisher(&ros_args, "armangle_tf_moving", false)?;
@@ -330,13 +335,19 @@ mod tests {
         .is_err());
         let (_, s) = parse::<StaticOptions>(
             "armangle tf-static",
-            "--parent a --child b --quat 0,0,0,2".split(' ').map(String::from).collect(),
+            "--parent a --child b --quat 0,0,0,2"
+                .split(' ')
+                .map(String::from)
+                .collect(),
         )
         .unwrap();
         assert!(s.transform.t_parent_child().is_err());
         let (_, s) = parse::<StaticOptions>(
             "armangle tf-static",
-            "--parent a --child /a".split(' ').map(String::from).collect(),
+            "--parent a --child /a"
+                .split(' ')
+                .map(String::from)
+                .collect(),
         )
         .unwrap();
         assert!(s.transform.t_parent_child().is_err());
