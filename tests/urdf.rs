@@ -193,3 +193,60 @@ fn not_a_urdf_is_refused() {
     .unwrap_err();
     assert!(e.contains("no chain of 7 revolute joints"), "{e}");
 }
+
+/// `robot: "robot_description[#base=,tip=]"`: the same chain selection and
+/// model as `urdf:PATH`, from the text the node receives on the topic.
+#[test]
+fn robot_description_source_selects_like_the_file_form() {
+    use armangle::config::urdf::{description_source, robot_from_description, ChainSelection};
+    assert!(description_source("kuka_iiwa14_r820").is_none());
+    assert!(description_source("urdf:robot_description").is_none());
+    assert!(description_source("robot_descriptions").is_none());
+    assert_eq!(
+        description_source("robot_description").unwrap().unwrap(),
+        ChainSelection::default()
+    );
+    let sel = description_source("robot_description#tip=lbr_link_7,base=lbr_link_0")
+        .unwrap()
+        .unwrap();
+    assert_eq!(
+        (sel.base.as_deref(), sel.tip.as_deref()),
+        (Some("lbr_link_0"), Some("lbr_link_7"))
+    );
+    let e = description_source("robot_description#top=x")
+        .unwrap()
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("unknown chain option 'top=x'"),
+        "{e}"
+    );
+
+    let text = std::fs::read_to_string(fixture("iiwa14.urdf")).unwrap();
+    for (spec, sel) in [
+        ("", ChainSelection::default()),
+        (
+            "#base=lbr_link_0,tip=lbr_link_ee",
+            ChainSelection {
+                base: Some("lbr_link_0".into()),
+                tip: Some("lbr_link_ee".into()),
+            },
+        ),
+    ] {
+        let from_topic = robot_from_description(&text, &sel).unwrap();
+        let from_file = load(&format!("{}{spec}", fixture("iiwa14.urdf"))).unwrap();
+        assert_eq!(format!("{from_topic:?}"), format!("{from_file:?}"));
+    }
+    // a description that is no S-R-S arm names the source and the joint
+    let panda = std::fs::read_to_string(fixture("panda.urdf")).unwrap();
+    let e = robot_from_description(&panda, &ChainSelection::default()).unwrap_err();
+    assert!(
+        e.to_string().starts_with("robot URDF robot_description: "),
+        "{e}"
+    );
+    assert!(e.to_string().contains("panda_joint4"), "{e}");
+    // only the node can read the topic
+    let e = load_robot_preset("robot_description")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("read by armangle_node only"), "{e}");
+}
