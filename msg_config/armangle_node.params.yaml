@@ -3,7 +3,7 @@
 # (`ros2 param set` answers "read-only at run time: <name>").
 /**:
   ros__parameters:
-    robot: kuka_iiwa14_r820          # preset name or YAML path (read-only)
+    robot: kuka_iiwa14_r820          # preset name, YAML path, urdf:PATH or robot_description (read-only)
     base_frame: ""                   # "" = the robot's base_frame, e.g. world (read-only)
     limit_margin_deg: 2.0            # joint limits tightened by this [deg], [0, 20] (read-only)
     following_error_deg: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0]  # hold at the measured joints beyond this distance from the command [deg], each (0, 90] (read-only)
