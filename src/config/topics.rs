@@ -92,6 +92,8 @@ pub struct NodeTopics {
     pub tf_static: TopicConfig,
     /// Sub: the URDF with `robot:=robot_description` (`std_msgs/String`).
     pub robot_description: TopicConfig,
+    /// Sub: simulated time (`rosgraph_msgs/Clock`), only with `use_sim_time`.
+    pub clock: TopicConfig,
 }
 
 /// `srs_sim`'s topics.

@@ -9,9 +9,9 @@
   (`rejected_frame`), with its reason in the log.
 - A moving transform world -> mover on /tf at 10 Hz (`armangle tf-moving`,
   constant velocity, so that interpolation between samples is exact): a
-  target in `mover`, computed by the test for its stamp (now, or a fixed
-  past instant), lands on one world pose within 1e-6 m only if the node
-  looks the transform up at the target's stamp.
+  target in `mover`, computed by the test for its stamp (now, or 0.35 s
+  ago), lands on one world pose within 1e-6 m only if the node looks the
+  transform up at the target's stamp.
 - The node started with `robot:=robot_description` and only a URDF on that
   topic (the iiwa 14 fixture, published by the test, transient local, before
   and after the node starts, the topic remapped in the second case) tracks
@@ -229,10 +229,10 @@ def test_moving_frame_looked_up_at_the_stamp(probe, stack, start_q, stamp):
     r_w, p_w = kin.fk(q)
     t_goal = pose_h(r_w, p_w)
     t0_ns = stack.tf_t0_ns
-    past_ns = time.time_ns() - 350_000_000
 
     def fn(t):
-        s = time.time_ns() if stamp == "now" else past_ns
+        # (a stamp older than target_timeout_s, 0.5 s, would be refused as stale)
+        s = time.time_ns() - (0 if stamp == "now" else 350_000_000)
         p_m, q_m = fields(np.linalg.inv(t_world_mover(t0_ns, s)) @ t_goal)
         return p_m, q_m, "mover", s
 
