@@ -175,14 +175,6 @@ pub fn stamp_ns(t: &Time) -> Option<u64> {
     Some(t.sec as u64 * 1_000_000_000 + u64::from(t.nanosec))
 }
 
-/// A `builtin_interfaces/Time` from nanoseconds since the epoch.
-pub fn time_from_ns(ns: u64) -> Time {
-    Time {
-        sec: (ns / 1_000_000_000).min(i32::MAX as u64) as i32,
-        nanosec: (ns % 1_000_000_000) as u32,
-    }
-}
-
 /// `geometry_msgs/Transform` → isometry: finite values, quaternion within
 /// 1e-3 of unit norm (then normalized).
 pub fn isometry_from_transform(t: &Transform) -> Result<Isometry3<f64>, String> {

@@ -183,14 +183,14 @@ mod tests {
                 parent,
                 child,
                 t,
-                convert::time_from_ns(stamp_ns),
+                convert::time_from_ns(stamp_ns as i64),
             )],
         }
     }
 
     fn target(frame: &str, t: &Isometry3<f64>, stamp_ns: u64) -> PoseStamped {
         let mut m = convert::pose_stamped_from_isometry(t, frame);
-        m.header.stamp = convert::time_from_ns(stamp_ns);
+        m.header.stamp = convert::time_from_ns(stamp_ns as i64);
         m
     }
 

@@ -217,7 +217,7 @@ pub fn run_static(args: Vec<String>) -> Result<(), TfPublisherError> {
             crate::tf::frame_name(&o.parent),
             crate::tf::frame_name(&o.child),
             &t,
-            convert::time_from_ns(wall_ns()),
+            convert::time_from_ns(wall_ns() as i64),
         )],
     };
     publisher
@@ -287,7 +287,7 @@ pub fn run_moving(args: Vec<String>) -> Result<(), TfPublisherError> {
                             &parent,
                             &child,
                             &opts.pose_at(&t_start, dt_s),
-                            convert::time_from_ns(now),
+                            convert::time_from_ns(now as i64),
                         )],
                     };
                     if publisher.publish(msg).is_err() {
