@@ -2,7 +2,8 @@
 /right with nothing but `-r __ns:=...`.
 
 - Every topic of an arm is in its namespace: the two arms share no topic
-  but /diagnostics, /rosout and /parameter_events, and their statuses on
+  but /diagnostics, /rosout, /parameter_events and the transform tree
+  (/tf, /tf_static), and their statuses on
   /diagnostics carry the namespace (`left/armangle_node`).
 - No topic in the graph has two types (no `/clock` of the wrong type).
 - Both nodes command their arm at the full rate: at least 99 % of the
@@ -31,7 +32,9 @@ import poses
 from rosprobe import decode_float64_multi_array, decode_joint_state, node_proc, sim_proc, wait_until
 
 ARMS = ("left", "right")
-SHARED_OK = {"/diagnostics", "/rosout", "/parameter_events"}
+# /tf and /tf_static: one transform tree for every robot, as tf2_ros has it
+# (absolute names; a robot's frames differ by their names, not by topic).
+SHARED_OK = {"/diagnostics", "/rosout", "/parameter_events", "/tf", "/tf_static"}
 RATE_WINDOW_S = 5.0
 RATE_REQUIRED = 0.99
 # The arm that gets no target must not move at all (noise-free simulator).
