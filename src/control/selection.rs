@@ -158,9 +158,9 @@ impl PeakSelector {
         // The tracked peak of this cycle, if it still exists; else the goal
         // stays at its last λ until a replacement has waited the dwell.
         let ti = nearest(cands, tracked).filter(|&i| {
-            cands
-                .get(i)
-                .is_some_and(|c| c.mu.is_finite() && ang_dist(c.lambda_rad, tracked) <= PEAK_MATCH_MAX_RAD)
+            cands.get(i).is_some_and(|c| {
+                c.mu.is_finite() && ang_dist(c.lambda_rad, tracked) <= PEAK_MATCH_MAX_RAD
+            })
         });
         let mut goal = match ti.and_then(|i| cands.get(i)) {
             Some(c) => *c,
@@ -176,7 +176,9 @@ impl PeakSelector {
         };
         let mut switched = false;
         match best_except(cands, ti).and_then(|i| cands.get(i).copied()) {
-            Some(other) if ti.is_none() || (other.mu > goal.mu && other.mu >= (1.0 + h) * goal.mu) => {
+            Some(other)
+                if ti.is_none() || (other.mu > goal.mu && other.mu >= (1.0 + h) * goal.mu) =>
+            {
                 // The same challenger as before (nearest to its stored λ)?
                 let same = self
                     .challenger
@@ -338,7 +340,9 @@ mod tests {
         let mut s = PeakSelector::new();
         s.update(&[c(0.5, 1.0), c(-1.0, 0.9)], 0, 0.05, 0);
         let l = 0.5 + 0.9 * PEAK_MATCH_MAX_RAD;
-        let r = s.update(&[c(l, 1.0), c(-1.0, 0.9)], MS, 0.05, 50 * MS).unwrap();
+        let r = s
+            .update(&[c(l, 1.0), c(-1.0, 0.9)], MS, 0.05, 50 * MS)
+            .unwrap();
         assert_eq!(r.goal.lambda_rad, l);
         assert!(!r.switched);
         assert_eq!(s.switches(), 0);

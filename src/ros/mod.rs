@@ -5,7 +5,10 @@
 //! - [`convert`]: every conversion between wire, parameter, QoS and domain types;
 //! - [`args`]: the standard `--ros-args` command line and ROS name resolution;
 //! - [`params`]: params YAML files and the parameter services;
-//! - [`demo_targets`]: a built-in demo sequence of target poses.
+//! - [`demo_targets`]: a built-in demo sequence of target poses;
+//! - [`tf`]: targets in any TF frame (`/tf`, `/tf_static`);
+//! - [`tf_publisher`]: `armangle tf-static` / `tf-moving`;
+//! - [`robot_description`]: the robot from the `robot_description` topic.
 //!
 //! This module also builds the DDS context from the environment
 //! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
@@ -20,6 +23,9 @@ pub mod demo_targets;
 pub mod graph;
 pub mod messages;
 pub mod params;
+pub mod robot_description;
+pub mod tf;
+pub mod tf_publisher;
 
 use crate::config::topics::TopicConfig;
 use args::NodeIdentity;
@@ -287,7 +293,9 @@ impl log::Log for DualLogger {
 /// without the leading `/` (`armangle_node`, `left/armangle_node`), so that
 /// the arms of one graph stay apart on the one shared topic.
 pub fn diagnostic_name(id: &args::NodeIdentity) -> String {
-    id.fully_qualified_name().trim_start_matches('/').to_string()
+    id.fully_qualified_name()
+        .trim_start_matches('/')
+        .to_string()
 }
 
 /// The two ERROR records that the DDS stack writes at every teardown, and
