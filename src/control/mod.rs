@@ -16,6 +16,7 @@ pub mod follow;
 pub mod handoff;
 pub mod motion;
 pub mod path;
+pub mod plan;
 pub mod reposition;
 pub mod rt_thread;
 pub mod selection;

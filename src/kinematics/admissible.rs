@@ -675,6 +675,135 @@ impl JointFunctions {
         None
     }
 
+    /// The joints beyond their limit at the arm angle with cosine `c` and
+    /// sine `s`, indexed A1..A7 (A4, constant on the self-motion, is never
+    /// set), with the side each exceeds; `None` where a joint is within its
+    /// limit or unlimited. Evaluates the angles themselves (atan2, acos): for
+    /// reports, not for a cycle. No alloc.
+    pub fn limits_exceeded(&self, c: f64, s: f64) -> [Option<LimitSide>; 7] {
+        let mut out = [None; 7];
+        let at = &self.atan;
+        for (j, &joint) in ATAN_JOINT.iter().enumerate() {
+            let i = joint as usize - 1;
+            if self.unlimited[i] {
+                continue;
+            }
+            let (x, y) = at.xy(j, c, s);
+            let q = super::rotation::wrap_angle(at.off[j] + y.atan2(x));
+            if q.abs() > at.lim[j] {
+                out[i] = Some(if q > 0.0 {
+                    LimitSide::Upper
+                } else {
+                    LimitSide::Lower
+                });
+            }
+        }
+        for j in &self.acos {
+            let Some(i) = (j.joint as usize).checked_sub(1).filter(|&i| i < 7) else {
+                continue;
+            };
+            if !self.unlimited[i] && j.at(c, s) < j.cos_lim {
+                out[i] = Some(j.side);
+            }
+        }
+        out
+    }
+
+    /// The fastest arm-angle rate \[rad/s\] at each arm angle
+    /// (`cos_tab[k]`, `sin_tab[k]`) at which no joint exceeds its velocity
+    /// limit `v_max_rad_s` from the self-motion alone: `min(cap, min_i v_i /
+    /// |dq_i/dλ|)`, with the first λ-derivatives of App. B's closed forms (as
+    /// [`JointFunctions::lambda_derivatives`]; A4 does not move). 0 where a
+    /// joint function is singular. Over the shortest of the three slices;
+    /// AVX2 code where the CPU has it. No alloc.
+    pub fn lambda_rate_limit_slice(
+        &self,
+        cos_tab: &[f64],
+        sin_tab: &[f64],
+        v_max_rad_s: &[f64; 7],
+        cap_rad_s: f64,
+        out: &mut [f64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the features were detected at run time.
+                return unsafe {
+                    self.lambda_rate_limit_avx2(cos_tab, sin_tab, v_max_rad_s, cap_rad_s, out)
+                };
+            }
+        }
+        self.lambda_rate_limit_body(cos_tab, sin_tab, v_max_rad_s, cap_rad_s, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn lambda_rate_limit_avx2(
+        &self,
+        cos_tab: &[f64],
+        sin_tab: &[f64],
+        v_max_rad_s: &[f64; 7],
+        cap_rad_s: f64,
+        out: &mut [f64],
+    ) {
+        self.lambda_rate_limit_body(cos_tab, sin_tab, v_max_rad_s, cap_rad_s, out)
+    }
+
+    #[inline(always)]
+    fn lambda_rate_limit_body(
+        &self,
+        cos_tab: &[f64],
+        sin_tab: &[f64],
+        v_max_rad_s: &[f64; 7],
+        cap_rad_s: f64,
+        out: &mut [f64],
+    ) {
+        let at = &self.atan;
+        let v_atan: [f64; 4] = core::array::from_fn(|j| v_max_rad_s[ATAN_JOINT[j] as usize - 1]);
+        // the zero value's acos joints (joint 0) do not bound
+        let v_acos: [f64; 2] = core::array::from_fn(|m| {
+            let j = &self.acos[m];
+            match (j.joint as usize).checked_sub(1) {
+                Some(i) if i < 7 => v_max_rad_s[i],
+                _ => f64::INFINITY,
+            }
+        });
+        let (ac, ab) = (&self.acos[0], &self.acos[1]);
+        for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
+            let mut r = cap_rad_s;
+            for j in 0..4 {
+                // q = off + atan2(u, v): q' = (u'v − uv') / (u² + v²)
+                let u = at.y[0][j] * s + at.y[1][j] * c;
+                let v = at.x[0][j] * s + at.x[1][j] * c + at.x[2][j];
+                let u1 = at.y[0][j] * c - at.y[1][j] * s;
+                let v1 = at.x[0][j] * c - at.x[1][j] * s;
+                let n0 = (u1 * v - u * v1).abs();
+                let d0 = u * u + v * v;
+                let rj = if d0 > f64::MIN_POSITIVE {
+                    v_atan[j] * d0 / n0
+                } else {
+                    0.0
+                };
+                r = r.min(rj);
+            }
+            for (j, vj) in [ac, ab].into_iter().zip(v_acos) {
+                // |q| = acos(w): |q'| = |w'| / sqrt(1 − w²)
+                let w = j.a + j.bc * c + j.bs * s;
+                let w1 = (j.bs * c - j.bc * s).abs();
+                let g = 1.0 - w * w;
+                let rj = if g > f64::MIN_POSITIVE {
+                    vj * g.sqrt() / w1
+                } else {
+                    0.0
+                };
+                r = r.min(rj);
+            }
+            *o = r;
+        }
+    }
+
     /// True if every joint is within its limit at the arm angle with cosine
     /// `c` and sine `s`. No alloc, no inverse trigonometry.
     #[inline(always)]
