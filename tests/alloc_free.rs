@@ -361,3 +361,53 @@ fn path_follower_step_is_allocation_free() {
     assert_eq!(n, 0, "PathFollower::step allocated {n} times");
     assert!(out.command_rad.is_some());
 }
+
+/// The arm-angle planner after set-up: filling its rows from poses (a
+/// moving window over a ring of rows, as a receding horizon does) and
+/// planning over them, from a free start and from a given λ, completed and
+/// blocked, allocate nothing.
+#[test]
+fn planner_is_allocation_free_after_set_up() {
+    use armangle::control::plan::{PlanEnd, PlanParams, Planner, Start};
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let params: Vec<_> = (0..600)
+        .map(|k| project(&robot, &pose_of(&robot, &config(k)), 0.0).unwrap())
+        .collect();
+    let n = 200;
+    let mut pl = Planner::new(&robot, &grid, n, PlanParams::default()).unwrap();
+    for (k, p) in params.iter().take(n).enumerate() {
+        pl.set_sample(&robot, k, p, k as f64, 0.01);
+    }
+    pl.plan(0, n, Start::Free).unwrap();
+    let (allocs, ends) = count_allocs(|| {
+        let (mut completed, mut blocked, mut mu) = (0, 0, 0.0);
+        for (shift, p) in params.iter().enumerate().skip(n) {
+            // the newest sample replaces the oldest row
+            let first = (shift + 1) % n;
+            // one pose out of reach blocks the plans while it is in the window
+            let mut p = *p;
+            if shift == 300 {
+                p.r_ref_m = 5.0;
+            }
+            pl.set_sample(&robot, shift % n, &p, shift as f64, 0.01);
+            let start = if shift % 2 == 0 {
+                Start::Free
+            } else {
+                Start::Lambda(0.3)
+            };
+            let Ok(r) = pl.plan(first, n, start) else {
+                continue;
+            };
+            mu += pl.mu().iter().sum::<f64>() + pl.lambda_rad().len() as f64;
+            match r.end {
+                PlanEnd::Completed => completed += 1,
+                PlanEnd::Blocked { .. } => blocked += 1,
+            }
+        }
+        (completed, blocked, mu)
+    });
+    assert_eq!(allocs, 0, "the planner allocated {allocs} times");
+    assert_eq!(ends.0 + ends.1, params.len() - n, "every plan ran: {ends:?}");
+    assert!(ends.0 > 0 && ends.1 > 0, "both ends exercised: {ends:?}");
+}

@@ -60,14 +60,16 @@ pub struct PlanParams {
 
 impl Default for PlanParams {
     /// The standard branch, the controller's margin (2°), 97 % of the
-    /// velocity limits, 3 rad/s, w = 1e-3 per rad.
+    /// velocity limits, 3 rad/s (the follower's λ rate bound), w = 1e-6
+    /// per rad: it decides only between paths whose Σ μ differ by less than
+    /// a millionth per radian of motion.
     fn default() -> Self {
         PlanParams {
             branch: Branch::STANDARD,
             margin_rad: 2f64.to_radians(),
             velocity_share: 0.97,
             lambda_rate_max_rad_s: 3.0,
-            motion_penalty: 1e-3,
+            motion_penalty: 1e-6,
         }
     }
 }

@@ -131,3 +131,34 @@ pub fn random_feasible_path(
 pub fn stream_at(p: &TestPath, n: usize, k: usize) -> Isometry3<f64> {
     (p.f)(0.5 * (1.0 - (PI * (k.min(n) as f64) / n as f64).cos()))
 }
+
+/// The waypoints (p at both ends, eq. 20) of a random path in parameter
+/// space for the planner's tests: a random configuration on the standard
+/// branch and one moved from it by up to `reach_rad` per joint (clamped
+/// inside the limits). Every p between them is reachable (r_ref and the q4
+/// limit are intervals), though not every one has admissible arm angles.
+pub fn random_param_waypoints(
+    robot: &RobotModel,
+    r: &mut ChaCha8Rng,
+    reach_rad: f64,
+) -> [armangle::kinematics::TaskParams; 2] {
+    loop {
+        let q0 = random_standard_config(robot, r);
+        let lim = |i: usize| robot.limits.position_rad[i] - 10f64.to_radians();
+        let q1 = Joints::from_fn(|i, _| {
+            let q = q0[i] + r.gen_range(-reach_rad..reach_rad);
+            match i {
+                1 | 5 => q.clamp(0.2, lim(i)),
+                3 => q.clamp(-lim(i), -0.3),
+                _ => q.clamp(-lim(i), lim(i)),
+            }
+        });
+        let (Ok(a), Ok(b)) = (
+            project(robot, &pose_of(robot, &q0), 0.0),
+            project(robot, &pose_of(robot, &q1), 0.0),
+        ) else {
+            continue;
+        };
+        return [a, b];
+    }
+}
