@@ -771,36 +771,45 @@ impl JointFunctions {
             }
         });
         let (ac, ab) = (&self.acos[0], &self.acos[1]);
+        // the least of the squared rates v_i² / q_i'² as a fraction
+        // num / den, compared by cross-multiplication: one division and one
+        // square root per arm angle
+        let cap2 = cap_rad_s * cap_rad_s;
         for ((o, &c), &s) in out.iter_mut().zip(cos_tab).zip(sin_tab) {
-            let mut r = cap_rad_s;
+            let (mut num, mut den) = (cap2, 1.0);
             for j in 0..4 {
                 // q = off + atan2(u, v): q' = (u'v − uv') / (u² + v²)
                 let u = at.y[0][j] * s + at.y[1][j] * c;
                 let v = at.x[0][j] * s + at.x[1][j] * c + at.x[2][j];
                 let u1 = at.y[0][j] * c - at.y[1][j] * s;
                 let v1 = at.x[0][j] * c - at.x[1][j] * s;
-                let n0 = (u1 * v - u * v1).abs();
+                let n0 = u1 * v - u * v1;
                 let d0 = u * u + v * v;
-                let rj = if d0 > f64::MIN_POSITIVE {
-                    v_atan[j] * d0 / n0
+                let vd = v_atan[j] * d0;
+                let (nj, dj) = if d0 > f64::MIN_POSITIVE {
+                    (vd * vd, n0 * n0)
                 } else {
-                    0.0
+                    (0.0, 1.0)
                 };
-                r = r.min(rj);
+                if nj * den < num * dj {
+                    (num, den) = (nj, dj);
+                }
             }
             for (j, vj) in [ac, ab].into_iter().zip(v_acos) {
-                // |q| = acos(w): |q'| = |w'| / sqrt(1 − w²)
+                // |q| = acos(w): q'² = w'² / (1 − w²)
                 let w = j.a + j.bc * c + j.bs * s;
-                let w1 = (j.bs * c - j.bc * s).abs();
+                let w1 = j.bs * c - j.bc * s;
                 let g = 1.0 - w * w;
-                let rj = if g > f64::MIN_POSITIVE {
-                    vj * g.sqrt() / w1
+                let (nj, dj) = if g > f64::MIN_POSITIVE {
+                    (vj * vj * g, w1 * w1)
                 } else {
-                    0.0
+                    (0.0, 1.0)
                 };
-                r = r.min(rj);
+                if nj * den < num * dj {
+                    (num, den) = (nj, dj);
+                }
             }
-            *o = r;
+            *o = (num / den).sqrt();
         }
     }
 
