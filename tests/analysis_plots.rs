@@ -367,3 +367,102 @@ fn cli_writes_pictures_and_rejects_bad_input_in_one_line() {
         );
     }
 }
+
+/// `armangle plot path` draws and prints the planned path beside the two
+/// rules (three mean μ; on the LWR4+ example the plan reaches the end where
+/// local optimization stops, with a mean μ above the greedy rule's), and
+/// `armangle plan` prints λ(s), μ(s) and the blocking point.
+#[test]
+fn plan_and_plot_path_show_the_planned_path() {
+    let ends = [
+        "--robot",
+        "kuka_lwr4plus",
+        "--start",
+        "0.47,-1.7,0.8,-2.64,1.62,0.49",
+        "--end",
+        "0.7,0.82,2.34,-3.11,1.0,0.92",
+    ];
+    let f = out_dir().join("path_planned.png");
+    let o = cli()
+        .args(["plot", "path"])
+        .args(ends)
+        .args(["--out", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let mean = |rule: &str| -> f64 {
+        let l = text
+            .lines()
+            .find(|l| l.starts_with(rule))
+            .unwrap_or_else(|| panic!("no {rule} line in {text}"));
+        l.split("mean μ ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap()
+    };
+    let (local, greedy, planned) = (
+        mean("local optimization"),
+        mean("global with hysteresis"),
+        mean("planned"),
+    );
+    assert!(text.contains("stops at the upper limit of A2"), "{text}");
+    assert!(
+        text.lines().any(|l| l.starts_with("planned") && l.contains("reaches s = 1")),
+        "{text}"
+    );
+    assert!(planned > greedy && greedy > local, "{local} {greedy} {planned}");
+    let (wd, h, rgb) = read_png(&f);
+    assert_eq!((wd, h), (1100, 700));
+    // white pixels inside the chart, below the legend: the planned path
+    // (none without it)
+    let white = |wd: u32, h: u32, rgb: &[u8]| {
+        (0..h as usize)
+            .filter(|&y| y as f64 > 0.25 * h as f64 && (y as f64) < 0.9 * h as f64)
+            .flat_map(|y| (0..wd as usize).map(move |x| (x, y)))
+            .filter(|&(x, _)| x as f64 > 0.1 * wd as f64 && (x as f64) < 0.85 * wd as f64)
+            .filter(|&(x, y)| {
+                let i = 3 * (y * wd as usize + x);
+                rgb[i] > 250 && rgb[i + 1] > 250 && rgb[i + 2] > 250
+            })
+            .count()
+    };
+    let with_plan = white(wd, h, &rgb);
+    let robot = RobotModel::kuka_lwr4plus();
+    let map = compute_map(&robot, &example_path(), MapConfig::default()).unwrap();
+    let rules = [
+        local_optimization_path(&robot, &map),
+        hysteresis_path(&robot, &map, 0.05, 3),
+    ];
+    let f2 = out_dir().join("path_rules_only.png");
+    plot::plot_path(&f2, "rules", &map, &limit_curves(&map), &rules).unwrap();
+    let (w2, h2, rgb2) = read_png(&f2);
+    let without = white(w2, h2, &rgb2);
+    assert!(with_plan > 300 && without < 30, "white pixels: {with_plan} with the plan, {without} without");
+
+    let o = cli().arg("plan").args(ends).arg("--json").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["end"]["kind"], "completed", "{v}");
+    let samples = v["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 100);
+    let mu: Vec<f64> = samples.iter().map(|x| x["mu"].as_f64().unwrap()).collect();
+    let m = mu.iter().sum::<f64>() / mu.len() as f64;
+    assert!((m - v["mean_mu"].as_f64().unwrap()).abs() < 1e-12);
+    // λ moves at most the velocity-bound step between samples (≤ 3 rad/s · 20 ms)
+    for w in samples.windows(2) {
+        let d = w[1]["lambda_deg"].as_f64().unwrap() - w[0]["lambda_deg"].as_f64().unwrap();
+        let d = (d + 180.0).rem_euclid(360.0) - 180.0;
+        assert!(d.abs() <= 3.0f64.to_degrees() * 2.0 / 99.0 + 1e-9, "step {d}°");
+    }
+    // a wider margin closes the way at the end: blocked by the upper limit of A2
+    let o = cli()
+        .arg("plan")
+        .args(ends)
+        .args(["--margin-deg", "12"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    assert!(
+        text.contains("blocked at s = 1.000 by the upper limit of A2"),
+        "{text}"
+    );
+}

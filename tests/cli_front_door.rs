@@ -232,7 +232,7 @@ fn a_file_that_is_no_robot_gives_a_short_error_that_says_so() {
 #[test]
 fn help_text_has_no_markdown_escapes() {
     let mut pages = vec![vec!["--help"]];
-    for c in ["profile", "stats", "placement", "rt-latency"] {
+    for c in ["profile", "plan", "stats", "placement", "rt-latency"] {
         pages.push(vec![c, "--help"]);
     }
     pages.push(vec!["plot", "profile", "--help"]);

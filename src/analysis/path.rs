@@ -464,3 +464,52 @@ pub fn hysteresis_path(
     }
     finish(rule, pts, PathEnd::Completed, sel.switches())
 }
+
+/// The planned arm-angle path ([`crate::control::plan`]) through the poses
+/// p(s_i) of `params` at the path parameters `s`, the path taking
+/// `duration_s` \[s\] at a uniform pace, from any admissible start: the
+/// dynamic program over the 1° grid under the joints' velocity limits.
+/// Returns the path as [`TrackedPath`] (rule "planned") with the plan's
+/// summary. Allocates its planner (offline use).
+pub fn planned_path(
+    robot: &RobotModel,
+    s: &[f64],
+    params: &[TaskParams],
+    duration_s: f64,
+    plan: crate::control::plan::PlanParams,
+) -> Result<(TrackedPath, crate::control::plan::PlanSummary), String> {
+    use crate::control::plan::{BlockCause, PlanEnd, Planner, Start};
+    let n = params.len().min(s.len());
+    if n == 0 {
+        return Err("no poses".into());
+    }
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(format!("the path's duration must be > 0 s, got {duration_s}"));
+    }
+    let grid = SweepGrid::one_degree();
+    let mut pl = Planner::new(robot, &grid, n, plan).map_err(|e| e.to_string())?;
+    let dt = duration_s / (n.max(2) - 1) as f64;
+    for (k, (p, &sk)) in params.iter().zip(s).enumerate() {
+        pl.set_sample(robot, k, p, sk, dt);
+    }
+    let sum = pl.plan(0, n, Start::Free).map_err(|e| e.to_string())?;
+    let points: Vec<(f64, f64, f64)> = pl
+        .s()
+        .iter()
+        .zip(pl.lambda_rad())
+        .zip(pl.mu())
+        .map(|((&s, &l), &m)| (s, l, m))
+        .collect();
+    let end = match sum.end {
+        PlanEnd::Completed => PathEnd::Completed,
+        PlanEnd::Blocked { s, cause, .. } => match cause {
+            BlockCause::JointLimit(b) => PathEnd::JointLimit {
+                s,
+                joint: b.joint,
+                upper: b.side == LimitSide::Upper,
+            },
+            BlockCause::Unreachable(_) | BlockCause::Unlabelled => PathEnd::NoAdmissible { s },
+        },
+    };
+    Ok((finish("planned", points, end, 0), sum))
+}

@@ -40,6 +40,12 @@ enum Cmd {
     /// Example: armangle plot profile --robot kuka_lwr4plus --no-limits --p-red 0.6,0.7,1.4,0.7 --out fig10.png
     #[command(subcommand)]
     Plot(PlotCmd),
+    /// The arm angle planned along a path: dynamic programming over the (s, λ) grid for the
+    /// largest Σ μ under the joint limits (with margin) and the joints' velocity limits; λ(s),
+    /// μ(s), mean μ, and where the path is blocked, by which joint.
+    ///
+    /// Example: armangle plan --robot kuka_lwr4plus --poses path.csv --duration-s 2
+    Plan(PlanArgs),
     /// Sections 4.3–4.5 on N samples: CDFs of normalized μ for the three sampling strategies
     /// (Fig. 7), local optima per pose (Table 1), μ against each parameter (Fig. 8).
     ///
@@ -172,6 +178,9 @@ struct PlotPathArgs {
     /// Hysteresis ratio h: switch peaks when another is ≥ (1 + h)·better.
     #[arg(long, default_value_t = 0.05)]
     hysteresis: f64,
+    /// Duration of the path in s (uniform pace) for the planned path's velocity bounds.
+    #[arg(long, default_value_t = 2.0)]
+    duration_s: f64,
     /// Samples the switching condition must hold before switching.
     #[arg(long, default_value_t = 3)]
     dwell: usize,
@@ -179,6 +188,53 @@ struct PlotPathArgs {
     #[arg(long, default_value = "path.png")]
     out: std::path::PathBuf,
     /// Print a JSON summary instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `armangle plan`.
+#[derive(Args)]
+struct PlanArgs {
+    /// Robot preset name or path to a robot YAML file.
+    #[arg(long, default_value = "kuka_iiwa14_r820")]
+    robot: String,
+    /// Start pose: x,y,z,qx,qy,qz,qw (TCP in the base frame) or p (6 numbers, eq. 20).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        requires = "end",
+        conflicts_with = "poses"
+    )]
+    start: Option<String>,
+    /// End pose, same forms as --start.
+    #[arg(long, allow_hyphen_values = true, requires = "start")]
+    end: Option<String>,
+    /// CSV or JSON file of ≥ 2 poses (one per line / entry, 7 or 6 numbers), passed in order;
+    /// the path interpolates p between them (as `plot path`).
+    #[arg(long)]
+    poses: Option<std::path::PathBuf>,
+    /// Branch as the signs of q2, q4, q6 (see `plot path`).
+    #[arg(long, default_value = "+-+", allow_hyphen_values = true)]
+    branch: String,
+    /// Samples along s.
+    #[arg(long, default_value_t = 100)]
+    steps: usize,
+    /// Duration of the path in s (uniform pace): sets how far λ may move between samples.
+    #[arg(long, default_value_t = 2.0)]
+    duration_s: f64,
+    /// Safety margin subtracted from every joint limit, in degrees (the node's default is 2).
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    margin_deg: f64,
+    /// Share of the joint velocity limits the elbow's motion may use, in (0, 1].
+    #[arg(long, default_value_t = 0.97)]
+    velocity_share: f64,
+    /// Cap on the arm angle's rate, in degrees per second (default 3 rad/s, about 172°/s).
+    #[arg(long)]
+    lambda_rate_max_deg_s: Option<f64>,
+    /// Print every this many samples in the table (all go to --json).
+    #[arg(long, default_value_t = 10)]
+    table_every: usize,
+    /// Machine-readable JSON.
     #[arg(long)]
     json: bool,
 }
@@ -660,6 +716,7 @@ fn main() -> ExitCode {
         Cmd::Profile(a) => profile(a),
         Cmd::Plot(PlotCmd::Profile(a)) => cli_plot::plot_profile(a),
         Cmd::Plot(PlotCmd::Path(a)) => cli_plot::plot_path(a),
+        Cmd::Plan(a) => cli_plot::plan(a),
         Cmd::Stats(a) => cli_plot::stats(a),
         Cmd::Placement(a) => cli_plot::placement(a),
         Cmd::RtLatency(a) => rt_latency(a),

@@ -4,12 +4,13 @@
 
 use super::{
     bound_text, check_margin, check_step, kind, parse_branch, parse_list, resolve_pose,
-    PlacementArgs, PlotPathArgs, PlotProfileArgs, StatsArgs,
+    PlacementArgs, PlanArgs, PlotPathArgs, PlotProfileArgs, StatsArgs,
 };
 use armangle::analysis::path::{
-    compute_map, hysteresis_path, limit_curves, local_optimization_path, MapConfig, PathEnd,
-    TrackedPath,
+    compute_map, hysteresis_path, interpolate, limit_curves, local_optimization_path,
+    planned_path, MapConfig, PathEnd, TrackedPath,
 };
+use armangle::control::plan::PlanParams;
 use armangle::analysis::placement::{
     best_overall, place_for_box, place_for_poses, Placement, PlacementConfig,
 };
@@ -217,6 +218,28 @@ fn end_text(e: &PathEnd) -> String {
     }
 }
 
+/// The waypoints of `plot path` and `plan`: --start and --end, or --poses.
+fn path_waypoints(
+    start: &Option<String>,
+    end: &Option<String>,
+    poses: &Option<std::path::PathBuf>,
+    robot: &RobotModel,
+) -> Result<Vec<TaskParams>, String> {
+    Ok(match (start, end, poses) {
+        (Some(s), Some(e), None) => {
+            vec![pose_arg("start", s, robot)?, pose_arg("end", e, robot)?]
+        }
+        (None, None, Some(f)) => {
+            let w = read_poses(f, robot)?;
+            if w.len() < 2 {
+                return Err(format!("{}: a path needs at least 2 poses", f.display()));
+            }
+            w
+        }
+        _ => return Err("give --start and --end, or --poses FILE (see --help)".into()),
+    })
+}
+
 pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
     plot::check_output(&a.out)?;
     let robot = load_robot(&a.robot, a.no_limits)?;
@@ -231,19 +254,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
             a.steps, a.lambda_steps
         ));
     }
-    let waypoints = match (&a.start, &a.end, &a.poses) {
-        (Some(s), Some(e), None) => {
-            vec![pose_arg("start", s, &robot)?, pose_arg("end", e, &robot)?]
-        }
-        (None, None, Some(f)) => {
-            let w = read_poses(f, &robot)?;
-            if w.len() < 2 {
-                return Err(format!("{}: a path needs at least 2 poses", f.display()));
-            }
-            w
-        }
-        _ => return Err("give --start and --end, or --poses FILE (see --help)".into()),
-    };
+    let waypoints = path_waypoints(&a.start, &a.end, &a.poses, &robot)?;
     let cfg = MapConfig {
         n_s: a.steps,
         n_lambda: a.lambda_steps,
@@ -272,9 +283,15 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
         median_ms: ms(times[runs / 2]),
     };
     let curves = limit_curves(&map);
+    let plan = PlanParams {
+        branch,
+        margin_rad,
+        ..PlanParams::default()
+    };
     let paths = [
         local_optimization_path(&robot, &map),
         hysteresis_path(&robot, &map, a.hysteresis, a.dwell),
+        planned_path(&robot, &map.s, &map.params, a.duration_s, plan)?.0,
     ];
     let title = format!(
         "{}: μ(s, λ) along the path, branch {}",
@@ -322,6 +339,140 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
         );
     }
     println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+// ------------------------------------------------------------ plan
+
+#[derive(Serialize)]
+struct JsonPlanSample {
+    s: f64,
+    lambda_deg: f64,
+    mu: f64,
+}
+
+#[derive(Serialize)]
+struct JsonPlan {
+    robot: String,
+    branch: &'static str,
+    steps: usize,
+    duration_s: f64,
+    margin_deg: f64,
+    end: PathEnd,
+    /// The pose without arm angles on the branch, if that is what blocks.
+    unreachable: Option<String>,
+    mean_mu: f64,
+    motion_deg: f64,
+    peak_lambda_accel_deg_s2: f64,
+    plan_ms: f64,
+    samples: Vec<JsonPlanSample>,
+}
+
+pub fn plan(a: PlanArgs) -> Result<(), String> {
+    use armangle::control::plan::{BlockCause, PlanEnd, Planner, Start};
+    use armangle::kinematics::SweepGrid;
+    let robot = load_robot(&a.robot, false)?;
+    let branch = parse_branch(&a.branch)?;
+    let margin_rad = check_margin(a.margin_deg, &robot)?;
+    if a.steps < 2 || a.steps > 100_000 {
+        return Err(format!("--steps must be in 2..=100000, got {}", a.steps));
+    }
+    if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
+        return Err(format!("--duration-s must be > 0, got {}", a.duration_s));
+    }
+    let params = PlanParams {
+        branch,
+        margin_rad,
+        velocity_share: a.velocity_share,
+        lambda_rate_max_rad_s: a
+            .lambda_rate_max_deg_s
+            .map_or(PlanParams::default().lambda_rate_max_rad_s, f64::to_radians),
+        ..PlanParams::default()
+    };
+    let waypoints = path_waypoints(&a.start, &a.end, &a.poses, &robot)?;
+    let grid = SweepGrid::one_degree();
+    let mut pl = Planner::new(&robot, &grid, a.steps, params).map_err(|e| format!("--{e}"))?;
+    let dt = a.duration_s / (a.steps - 1) as f64;
+    let t0 = Instant::now();
+    for k in 0..a.steps {
+        let s = k as f64 / (a.steps - 1) as f64;
+        pl.set_sample(&robot, k, &interpolate(&waypoints, s), s, dt);
+    }
+    let sum = pl.plan(0, a.steps, Start::Free).map_err(|e| e.to_string())?;
+    let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let (end, unreachable) = match sum.end {
+        PlanEnd::Completed => (PathEnd::Completed, None),
+        PlanEnd::Blocked { s, cause, .. } => match cause {
+            BlockCause::JointLimit(b) => (
+                PathEnd::JointLimit {
+                    s,
+                    joint: b.joint,
+                    upper: b.side == armangle::kinematics::LimitSide::Upper,
+                },
+                None,
+            ),
+            BlockCause::Unreachable(e) => (PathEnd::NoAdmissible { s }, Some(e.to_string())),
+            BlockCause::Unlabelled => (PathEnd::NoAdmissible { s }, None),
+        },
+    };
+    let samples: Vec<JsonPlanSample> = pl
+        .s()
+        .iter()
+        .zip(pl.lambda_rad())
+        .zip(pl.mu())
+        .map(|((&s, &l), &mu)| JsonPlanSample {
+            s,
+            lambda_deg: l.to_degrees(),
+            mu,
+        })
+        .collect();
+    let motion_deg = sum.motion_cells as f64 * grid.step_rad().to_degrees();
+    if a.json {
+        return json_out(&JsonPlan {
+            robot: robot.name.clone(),
+            branch: branch.label(),
+            steps: a.steps,
+            duration_s: a.duration_s,
+            margin_deg: a.margin_deg,
+            end,
+            unreachable,
+            mean_mu: sum.mean_mu,
+            motion_deg,
+            peak_lambda_accel_deg_s2: sum.peak_lambda_accel_rad_s2.to_degrees(),
+            plan_ms,
+            samples,
+        });
+    }
+    println!(
+        "{}, branch {}: {} samples over {} s, 1° grid, margin {}°",
+        robot.name,
+        branch.label(),
+        a.steps,
+        a.duration_s,
+        a.margin_deg
+    );
+    let blocked = match (&end, &unreachable) {
+        (PathEnd::JointLimit { s, joint, upper }, _) => format!(
+            "blocked at s = {s:.3} by the {} limit of A{joint}",
+            if *upper { "upper" } else { "lower" }
+        ),
+        (PathEnd::NoAdmissible { s }, Some(e)) => format!("blocked at s = {s:.3}: {e}"),
+        (PathEnd::NoAdmissible { s }, None) => format!("blocked at s = {s:.3}"),
+        (PathEnd::Completed, _) => "reaches s = 1".into(),
+    };
+    println!(
+        "planned path {blocked}; mean μ {:.5} over {} samples, λ moves {motion_deg:.0}° in all, peak λ acceleration {:.0}°/s²; planned in {plan_ms:.3} ms",
+        sum.mean_mu,
+        samples.len(),
+        sum.peak_lambda_accel_rad_s2.to_degrees()
+    );
+    println!("{:>8} {:>9} {:>9}", "s", "λ [deg]", "μ");
+    let every = a.table_every.max(1);
+    for (k, x) in samples.iter().enumerate() {
+        if k % every == 0 || k + 1 == samples.len() {
+            println!("{:>8.3} {:>9.1} {:>9.5}", x.s, x.lambda_deg, x.mu);
+        }
+    }
     Ok(())
 }
 
