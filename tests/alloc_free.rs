@@ -408,6 +408,10 @@ fn planner_is_allocation_free_after_set_up() {
         (completed, blocked, mu)
     });
     assert_eq!(allocs, 0, "the planner allocated {allocs} times");
-    assert_eq!(ends.0 + ends.1, params.len() - n, "every plan ran: {ends:?}");
+    assert_eq!(
+        ends.0 + ends.1,
+        params.len() - n,
+        "every plan ran: {ends:?}"
+    );
     assert!(ends.0 > 0 && ends.1 > 0, "both ends exercised: {ends:?}");
 }

@@ -396,7 +396,14 @@ fn plan_and_plot_path_show_the_planned_path() {
             .lines()
             .find(|l| l.starts_with(rule))
             .unwrap_or_else(|| panic!("no {rule} line in {text}"));
-        l.split("mean μ ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap()
+        l.split("mean μ ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
     };
     let (local, greedy, planned) = (
         mean("local optimization"),
@@ -405,10 +412,14 @@ fn plan_and_plot_path_show_the_planned_path() {
     );
     assert!(text.contains("stops at the upper limit of A2"), "{text}");
     assert!(
-        text.lines().any(|l| l.starts_with("planned") && l.contains("reaches s = 1")),
+        text.lines()
+            .any(|l| l.starts_with("planned") && l.contains("reaches s = 1")),
         "{text}"
     );
-    assert!(planned > greedy && greedy > local, "{local} {greedy} {planned}");
+    assert!(
+        planned > greedy && greedy > local,
+        "{local} {greedy} {planned}"
+    );
     let (wd, h, rgb) = read_png(&f);
     assert_eq!((wd, h), (1100, 700));
     // white pixels inside the chart, below the legend: the planned path
@@ -435,7 +446,10 @@ fn plan_and_plot_path_show_the_planned_path() {
     plot::plot_path(&f2, "rules", &map, &limit_curves(&map), &rules).unwrap();
     let (w2, h2, rgb2) = read_png(&f2);
     let without = white(w2, h2, &rgb2);
-    assert!(with_plan > 300 && without < 30, "white pixels: {with_plan} with the plan, {without} without");
+    assert!(
+        with_plan > 300 && without < 30,
+        "white pixels: {with_plan} with the plan, {without} without"
+    );
 
     let o = cli().arg("plan").args(ends).arg("--json").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -450,7 +464,10 @@ fn plan_and_plot_path_show_the_planned_path() {
     for w in samples.windows(2) {
         let d = w[1]["lambda_deg"].as_f64().unwrap() - w[0]["lambda_deg"].as_f64().unwrap();
         let d = (d + 180.0).rem_euclid(360.0) - 180.0;
-        assert!(d.abs() <= 3.0f64.to_degrees() * 2.0 / 99.0 + 1e-9, "step {d}°");
+        assert!(
+            d.abs() <= 3.0f64.to_degrees() * 2.0 / 99.0 + 1e-9,
+            "step {d}°"
+        );
     }
     // a wider margin closes the way at the end: blocked by the upper limit of A2
     let o = cli()

@@ -122,7 +122,9 @@ fn brute_force(robot: &RobotModel, params: &[TaskParams], pl: &Planner, margin: 
     let mut cells = Vec::with_capacity(n);
     let (mut mismatches, mut borderline) = (0, 0);
     for (k, p) in params.iter().enumerate() {
-        let row: Vec<_> = (0..m).map(|j| ik_cell(robot, p, pl.lambda_of(j), margin)).collect();
+        let row: Vec<_> = (0..m)
+            .map(|j| ik_cell(robot, p, pl.lambda_of(j), margin))
+            .collect();
         for (j, (ex, border)) in row.iter().enumerate() {
             let ok = ex.iter().all(|e| e.is_none());
             if ok != pl.row_admissible(k)[j] {
@@ -137,7 +139,11 @@ fn brute_force(robot: &RobotModel, params: &[TaskParams], pl: &Planner, margin: 
     }
     let adm: Vec<Vec<bool>> = cells
         .iter()
-        .map(|r| r.iter().map(|(ex, _)| ex.iter().all(|e| e.is_none())).collect())
+        .map(|r| {
+            r.iter()
+                .map(|(ex, _)| ex.iter().all(|e| e.is_none()))
+                .collect()
+        })
         .collect();
     let blame = |k: usize, before: &[bool]| -> Option<JointBound> {
         let mut count = [[0u32; 2]; 7];
@@ -179,7 +185,8 @@ fn brute_force(robot: &RobotModel, params: &[TaskParams], pl: &Planner, margin: 
         let mut next = vec![false; m];
         for a in (0..m).filter(|&a| reach[a]) {
             for (b, nb) in next.iter_mut().enumerate() {
-                if !*nb && step_allowed(m, step, dt, &adm[k], &adm[k + 1], rk, rk1, a, b).is_some() {
+                if !*nb && step_allowed(m, step, dt, &adm[k], &adm[k + 1], rk, rk1, a, b).is_some()
+                {
                     *nb = true;
                 }
             }
@@ -216,13 +223,24 @@ fn greedy_on_grid(pl: &Planner, goals: &[f64], n: usize) -> Option<Vec<usize>> {
     for k in 0..n - 1 {
         let goal = cell(*goals.get(k + 1)?);
         let fwd = (goal + m - cur) % m;
-        let (dir, dist) = if fwd <= m - fwd { (1, fwd) } else { (-1, m - fwd) };
+        let (dir, dist) = if fwd <= m - fwd {
+            (1, fwd)
+        } else {
+            (-1, m - fwd)
+        };
         let (s_dt, rk, rk1) = (pl.row_s_dt(k).1, pl.row_rate(k), pl.row_rate(k + 1));
         let (ak, ak1) = (pl.row_admissible(k), pl.row_admissible(k + 1));
         let at = |d: isize| ((cur as isize + d).rem_euclid(m as isize)) as usize;
         let ok = |b: usize| step_allowed(m, step, s_dt, ak, ak1, rk, rk1, cur, b).is_some();
-        let toward = (0..=dist as isize).rev().map(|d| at(dir * d)).find(|&b| ok(b));
-        let any = || (1..=(m / 2) as isize).flat_map(|d| [at(d), at(-d)]).find(|&b| ok(b));
+        let toward = (0..=dist as isize)
+            .rev()
+            .map(|d| at(dir * d))
+            .find(|&b| ok(b));
+        let any = || {
+            (1..=(m / 2) as isize)
+                .flat_map(|d| [at(d), at(-d)])
+                .find(|&b| ok(b))
+        };
         cur = toward.or_else(any)?;
         out.push(cur);
     }
@@ -275,9 +293,18 @@ fn traps_and_quality(robot: RobotModel, seed: u64) {
         // the planned path obeys the rule, and its μ is IK's
         let step = grid.step_rad();
         for (k, (&c, &mu)) in pl.cells().iter().zip(pl.mu()).enumerate() {
-            let q = ik(&robot, &map.params[k], pl.lambda_of(c as usize), Branch::STANDARD).unwrap();
+            let q = ik(
+                &robot,
+                &map.params[k],
+                pl.lambda_of(c as usize),
+                Branch::STANDARD,
+            )
+            .unwrap();
             let mu_ik = mu_from_joints(&robot, &q);
-            assert!((mu - mu_ik).abs() <= 1e-9 * mu_ik.max(1e-3), "μ {mu} vs IK {mu_ik}");
+            assert!(
+                (mu - mu_ik).abs() <= 1e-9 * mu_ik.max(1e-3),
+                "μ {mu} vs IK {mu_ik}"
+            );
             if k > 0 {
                 let a = pl.cells()[k - 1] as usize;
                 assert!(
@@ -329,17 +356,28 @@ fn traps_and_quality(robot: RobotModel, seed: u64) {
             Some((k, joint)) => {
                 blocked += 1;
                 let PlanEnd::Blocked { sample, cause, .. } = res.end else {
-                    panic!("path {done}: blocked at sample {k} by brute force, the planner completes");
+                    panic!(
+                        "path {done}: blocked at sample {k} by brute force, the planner completes"
+                    );
                 };
                 assert_eq!(sample, k, "path {done}: blocking sample");
                 let want = joint.map(BlockCause::JointLimit);
-                assert_eq!(Some(cause), want, "path {done}: blocking joint at sample {k}");
-                *blocked_joints.entry(format!("{}", joint.unwrap())).or_insert(0) += 1;
+                assert_eq!(
+                    Some(cause),
+                    want,
+                    "path {done}: blocking joint at sample {k}"
+                );
+                *blocked_joints
+                    .entry(format!("{}", joint.unwrap()))
+                    .or_insert(0) += 1;
                 blocked_at.push(k);
             }
         }
     }
-    assert_eq!(mismatches, 0, "admissibility differs from IK away from the limits");
+    assert_eq!(
+        mismatches, 0,
+        "admissibility differs from IK away from the limits"
+    );
     let n_r = ratios.len();
     let at_least = ratios.iter().filter(|&&x| x >= 1.0).count();
     let below_1pc = ratios.iter().filter(|&&x| x < 0.99).count();
@@ -383,7 +421,10 @@ fn traps_and_quality(robot: RobotModel, seed: u64) {
             100.0 * at_least as f64 / n_r as f64
         );
     }
-    assert!(connected > PATHS / 4 && blocked > 5, "the set should hold both kinds");
+    assert!(
+        connected > PATHS / 4 && blocked > 5,
+        "the set should hold both kinds"
+    );
     assert!(
         at_least as f64 >= 0.95 * n_r as f64,
         "planner below the greedy rule on {} of {n_r}",
@@ -437,7 +478,10 @@ fn rate_bound_matches_ik_differences() {
                 continue;
             }
             let got = pl.row_rate(0)[j];
-            assert!((got - w).abs() <= 1e-5 * w.max(1e-3), "ω {got} vs IK differences {w}");
+            assert!(
+                (got - w).abs() <= 1e-5 * w.max(1e-3),
+                "ω {got} vs IK differences {w}"
+            );
             checked += 1;
             capped += (got == par.lambda_rate_max_rad_s) as usize;
         }
@@ -571,5 +615,8 @@ fn dp_equals_exhaustive_search() {
         }
     }
     println!("exhaustive search: {tested:?} (completed, blocked, with exact ties)");
-    assert!(tested.0 > 500 && tested.1 > 200 && tested.2 > 200, "{tested:?}");
+    assert!(
+        tested.0 > 500 && tested.1 > 200 && tested.2 > 200,
+        "{tested:?}"
+    );
 }

@@ -484,7 +484,9 @@ pub fn planned_path(
         return Err("no poses".into());
     }
     if !(duration_s.is_finite() && duration_s > 0.0) {
-        return Err(format!("the path's duration must be > 0 s, got {duration_s}"));
+        return Err(format!(
+            "the path's duration must be > 0 s, got {duration_s}"
+        ));
     }
     let grid = SweepGrid::one_degree();
     let mut pl = Planner::new(robot, &grid, n, plan).map_err(|e| e.to_string())?;

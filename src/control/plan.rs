@@ -38,8 +38,7 @@
 use crate::kinematics::admissible::{admissible_set_into, JointFunctions, PositionLimits};
 use crate::kinematics::ik::elbow_triangle;
 use crate::kinematics::{
-    AdmissibleSet, Branch, JointBound, KinError, NullSpaceCoeffs, RobotModel, SweepGrid,
-    TaskParams,
+    AdmissibleSet, Branch, JointBound, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, TaskParams,
 };
 use core::f64::consts::PI;
 
@@ -217,7 +216,7 @@ pub struct Planner {
 impl Planner {
     /// A planner for paths of up to `capacity` samples on `grid`, for
     /// `robot` (its joint position limits less the margin and its velocity
-    /// limits are taken now). Allocates every table (about 40·m bytes per
+    /// limits are taken now). Allocates every table (about 20·m bytes per
     /// sample). Errors on an empty capacity or a parameter out of range.
     pub fn new(
         robot: &RobotModel,
@@ -304,7 +303,14 @@ impl Planner {
     /// and ω from the closed-form slopes. A pose without arm angles on the
     /// branch (out of reach, q4 beyond its limit) is stored as such (every
     /// cell blocked). Ignored for `row` ≥ capacity. No alloc.
-    pub fn set_sample(&mut self, robot: &RobotModel, row: usize, p: &TaskParams, s: f64, dt_s: f64) {
+    pub fn set_sample(
+        &mut self,
+        robot: &RobotModel,
+        row: usize,
+        p: &TaskParams,
+        s: f64,
+        dt_s: f64,
+    ) {
         if row >= self.cap {
             return;
         }
@@ -427,12 +433,16 @@ impl Planner {
 
     /// Admissibility of row `row` per grid cell.
     pub fn row_admissible(&self, row: usize) -> &[bool] {
-        self.adm.get(row * self.m..(row + 1) * self.m).unwrap_or(&[])
+        self.adm
+            .get(row * self.m..(row + 1) * self.m)
+            .unwrap_or(&[])
     }
 
     /// ω of row `row` per grid cell \[rad/s\].
     pub fn row_rate(&self, row: usize) -> &[f64] {
-        self.rate.get(row * self.m..(row + 1) * self.m).unwrap_or(&[])
+        self.rate
+            .get(row * self.m..(row + 1) * self.m)
+            .unwrap_or(&[])
     }
 
     /// Path parameter and step time of row `row`.
@@ -574,7 +584,12 @@ impl Planner {
                 continue;
             }
             best = match best {
-                Some(b) if !(v > self.v_prev[b] || (v == self.v_prev[b] && self.m_prev[j] < self.m_prev[b])) => Some(b),
+                Some(b)
+                    if !(v > self.v_prev[b]
+                        || (v == self.v_prev[b] && self.m_prev[j] < self.m_prev[b])) =>
+                {
+                    Some(b)
+                }
                 _ => Some(j),
             };
         }
@@ -830,7 +845,12 @@ fn relax_pass(
         .0
         .iter_mut()
         .zip(open.1.iter_mut())
-        .zip(next.0.iter_mut().zip(next.1.iter_mut()).zip(next.2.iter_mut()))
+        .zip(
+            next.0
+                .iter_mut()
+                .zip(next.1.iter_mut())
+                .zip(next.2.iter_mut()),
+        )
         .zip(cur.0.iter().zip(cur.1).zip(cur.2))
         .zip(lim_b)
         .zip(up.v.iter().zip(up.m).zip(up.lim).zip(up.uni))
@@ -876,15 +896,25 @@ fn relax_row_body(
         && [r.adm_a.len(), r.adm_b.len(), r.rate_a.len(), r.rate_b.len()]
             .into_iter()
             .all(ok_len)
-        && [r.mu_b.len(), r.v_prev.len(), r.m_prev.len(), m_cur.len(), back.len()]
-            .into_iter()
-            .all(ok_len)
+        && [
+            r.mu_b.len(),
+            r.v_prev.len(),
+            r.m_prev.len(),
+            m_cur.len(),
+            back.len(),
+        ]
+        .into_iter()
+        .all(ok_len)
         && r.dstep.len() > half)
     {
         return false;
     }
     let mut lim_max = 0.0f64;
-    for ((lb, &b), &rb) in w.lim_b[..m].iter_mut().zip(&r.adm_b[..m]).zip(&r.rate_b[..m]) {
+    for ((lb, &b), &rb) in w.lim_b[..m]
+        .iter_mut()
+        .zip(&r.adm_b[..m])
+        .zip(&r.rate_b[..m])
+    {
         let l = if b { r.dt * rb } else { -1.0 };
         *lb = l;
         lim_max = lim_max.max(l);
@@ -922,7 +952,12 @@ fn relax_row_body(
             .zip(&mut w.best_d[..m])
             .zip(&mut w.open_up[..m])
             .zip(&mut w.open_down[..m])
-            .zip(r.adm_b[..m].iter().zip(&w.src_v[pad..pad + m]).zip(&w.src_m[pad..pad + m]));
+            .zip(
+                r.adm_b[..m]
+                    .iter()
+                    .zip(&w.src_v[pad..pad + m])
+                    .zip(&w.src_m[pad..pad + m]),
+            );
         for (((((bv, bm), bd), ou), od), ((&b, &v), &sm)) in it {
             let ok = b & (v > f64::NEG_INFINITY);
             *bv = if ok { v } else { f64::NEG_INFINITY };

@@ -7,10 +7,9 @@ use super::{
     PlacementArgs, PlanArgs, PlotPathArgs, PlotProfileArgs, StatsArgs,
 };
 use armangle::analysis::path::{
-    compute_map, hysteresis_path, interpolate, limit_curves, local_optimization_path,
-    planned_path, MapConfig, PathEnd, TrackedPath,
+    compute_map, hysteresis_path, interpolate, limit_curves, local_optimization_path, planned_path,
+    MapConfig, PathEnd, TrackedPath,
 };
-use armangle::control::plan::PlanParams;
 use armangle::analysis::placement::{
     best_overall, place_for_box, place_for_poses, Placement, PlacementConfig,
 };
@@ -18,6 +17,7 @@ use armangle::analysis::plot;
 use armangle::analysis::poses::{parse_pose_list, PoseSpec};
 use armangle::analysis::stats::run_stats;
 use armangle::config::load_robot_preset;
+use armangle::control::plan::PlanParams;
 use armangle::kinematics::{RobotModel, TaskParams};
 use serde::Serialize;
 use std::io::IsTerminal;
@@ -398,7 +398,9 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
         let s = k as f64 / (a.steps - 1) as f64;
         pl.set_sample(&robot, k, &interpolate(&waypoints, s), s, dt);
     }
-    let sum = pl.plan(0, a.steps, Start::Free).map_err(|e| e.to_string())?;
+    let sum = pl
+        .plan(0, a.steps, Start::Free)
+        .map_err(|e| e.to_string())?;
     let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
     let (end, unreachable) = match sum.end {
         PlanEnd::Completed => (PathEnd::Completed, None),
