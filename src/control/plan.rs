@@ -629,7 +629,7 @@ impl Planner {
         let mut v_last: Option<f64> = None;
         for k in 1..cells.len() {
             let d = self.signed_cells(cells[k - 1] as usize, cells[k] as usize);
-            motion += d.unsigned_abs() as u64;
+            motion += d.unsigned_abs();
             let t = self.out_dt[k - 1];
             let v = if t > 0.0 {
                 d as f64 * self.step_rad / t

@@ -751,6 +751,8 @@ impl JointFunctions {
         self.lambda_rate_limit_body(cos_tab, sin_tab, v_max_rad_s, cap_rad_s, out)
     }
 
+    // j indexes the coefficient arrays of one lane each
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     fn lambda_rate_limit_body(
         &self,
