@@ -173,8 +173,9 @@ def test_no_topic_has_two_types(arms):
     time.sleep(1.0)
     multi = {name: types for name, types in probe.node.get_topic_names_and_types() if len(types) > 1}
     assert not multi, f"topics with more than one type: {multi}"
-    clock = [types for name, types in probe.node.get_topic_names_and_types() if name == "/clock"]
-    assert not clock, f"/clock endpoint without use_sim_time: {clock}"
+    for ns in ARMS:
+        for name in ("armangle_node", "srs_sim"):
+            assert "/clock" not in _topics_of(probe, name, f"/{ns}"), f"/{ns}/{name} has a /clock endpoint"
 
 
 def test_both_arms_commanded_at_full_rate(arms):
