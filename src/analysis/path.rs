@@ -411,7 +411,9 @@ pub fn local_optimization_path(robot: &RobotModel, map: &PathMap) -> TrackedPath
 /// refined) are the candidates; [`PeakSelector`] keeps the tracked peak and
 /// switches only when another is ≥ (1 + h)·better for `dwell_samples`
 /// consecutive samples. Where a limit pushes λ out of its interval, λ follows
-/// to the nearest admissible value if within 5°, else the path stops.
+/// to the nearest admissible value if within 5°, else the path stops. The
+/// samples are far apart, so the tracked peak is the nearest one, however far
+/// it moved.
 pub fn hysteresis_path(
     robot: &RobotModel,
     map: &PathMap,
@@ -421,7 +423,7 @@ pub fn hysteresis_path(
     let rule = "global with hysteresis";
     let grid = SweepGrid::one_degree();
     let mut res = Box::<SweepResult>::default();
-    let mut sel = PeakSelector::new();
+    let mut sel = PeakSelector::with_match_max_rad(core::f64::consts::PI);
     let mut lam: Option<f64> = None;
     let mut pts = Vec::with_capacity(map.s.len());
     let mut cands: Vec<Candidate> = Vec::with_capacity(crate::kinematics::MAX_PEAKS);

@@ -40,7 +40,7 @@ pub struct Selection {
 }
 
 /// The hysteresis state: the tracked peak and a pending challenger.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PeakSelector {
     /// λ of the tracked peak \[rad\], in the frame of the last update.
     tracked_rad: Option<f64>,
@@ -48,6 +48,14 @@ pub struct PeakSelector {
     challenger: Option<(f64, i64)>,
     /// Deliberate switches so far.
     switches: u64,
+    /// How far the tracked peak may move between updates \[rad\].
+    match_max_rad: f64,
+}
+
+impl Default for PeakSelector {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// The farthest a tracked peak can move between two updates and still be
@@ -94,6 +102,18 @@ impl PeakSelector {
             tracked_rad: None,
             challenger: None,
             switches: 0,
+            match_max_rad: PEAK_MATCH_MAX_RAD,
+        }
+    }
+
+    /// A selector for updates far apart (samples along a path rather than
+    /// control cycles), where a peak may move by up to `match_max_rad`
+    /// \[rad\] between two updates and still be the tracked one; π matches
+    /// the nearest peak whatever its distance.
+    pub const fn with_match_max_rad(match_max_rad: f64) -> Self {
+        PeakSelector {
+            match_max_rad,
+            ..Self::new()
         }
     }
 
@@ -159,7 +179,7 @@ impl PeakSelector {
         // stays at its last λ until a replacement has waited the dwell.
         let ti = nearest(cands, tracked).filter(|&i| {
             cands.get(i).is_some_and(|c| {
-                c.mu.is_finite() && ang_dist(c.lambda_rad, tracked) <= PEAK_MATCH_MAX_RAD
+                c.mu.is_finite() && ang_dist(c.lambda_rad, tracked) <= self.match_max_rad
             })
         });
         let mut goal = match ti.and_then(|i| cands.get(i)) {
