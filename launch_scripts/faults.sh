@@ -11,8 +11,8 @@
 #   launch_scripts/faults.sh --list
 #
 # Scenarios: sim_restart, node_restart, js_drop, js_gaps, sim_stall,
-# margin_start, candle, target_freeze, flood, cpu_hog, bad_joint_states,
-# wrong_frame. Exit status: 0 = all PASS.
+# margin_start, candle, freeze, target_freeze, flood, cpu_hog,
+# bad_joint_states, wrong_frame. Exit status: 0 = all PASS.
 # Logs: out/test-logs/faults-*.log.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"

@@ -38,6 +38,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 import kin  # noqa: E402
 import rosprobe  # noqa: E402
+from conftest import ParamClient  # noqa: E402
 from report_text import joint_state_account  # noqa: E402
 from rosprobe import NODE_STATUS, SIM_STATUS, Series, node_proc, sim_proc, wait_until  # noqa: E402
 
@@ -332,15 +333,21 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
         samples = []  # (t, rss, diag values)
         last_report = t_start
         jumps, first_jump, t_checked = 0, None, t_start
+        jumps_rx, first_jump_rx = 0, None
         while time.monotonic() - t_start < total_s:
             time.sleep(1.0)
             now = time.monotonic()
             # consecutive commands within v_max per cycle (overlapping windows)
             ok_s, det = commands_smooth(probe, t_checked - 0.05, now)
+            # and as received, without the cycle labels
+            ok_r, det_r = commands_smooth_received(probe, t_checked - 0.05, now)
             t_checked = now
             if not ok_s:
                 jumps += 1
                 first_jump = first_jump or det
+            if not ok_r:
+                jumps_rx += 1
+                first_jump_rx = first_jump_rx or det_r
             if not (st.node.alive() and st.sim.alive()):
                 break
             if rss_warm is None and now - t_start >= warm_s:
@@ -401,6 +408,7 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
         print(f"NaN commands             {nan_cmds}")
         print(f"commands beyond limits   {limit_cmds} (probe check: limits less margin)")
         print(f"velocity-limit jumps     {jumps} one-second windows with a step > v_max per cycle (probe check){'; first: ' + first_jump if first_jump else ''}")
+        print(f"received steps           {jumps_rx} one-second windows with a step > v_max over one cycle between consecutive messages as received (no labels){'; first: ' + first_jump_rx if first_jump_rx else ''}")
         print(f"cycles                   {v.get('cycles')}, overruns {v.get('overruns')}, records dropped {v.get('records_dropped')}")
         print(f"period error [us]        p50 {v.get('period_error_us_p50')}  p99 {v.get('period_error_us_p99')}  "
               f"p99.9 {v.get('period_error_us_p99_9')}  max {v.get('period_error_us_max')}")
@@ -423,6 +431,7 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
             ("NaN commands == 0", nan_cmds == 0),
             ("commands within limits less margin", limit_cmds == 0),
             ("commands within the velocity limits (probe)", jumps == 0),
+            ("received steps within v_max per cycle (no labels)", jumps_rx == 0),
             ("node RSS growth after warm-up <= 1 MiB", bool(growth <= 1024)),
             ("tracking again after the soak", recovered),
         ]
@@ -622,6 +631,62 @@ def f_js_gaps(st, probe):
     return ok, "; ".join(details)
 
 
+# The node's default following_error_deg [rad].
+FOLLOWING_ERROR_RAD = math.radians(5.0)
+FOLLOWING_STATE = "holding: the arm does not follow the commands (following error)"
+
+
+@Fault("freeze", ci=True)
+def f_freeze(st, probe):
+    """The arm stops following mid-move (srs_sim freeze:=true for 3 s), then is released."""
+    _track_here(st, probe)
+    pc = ParamClient(probe, "/srs_sim")
+    d0 = st.node_diag(fresh_after=time.monotonic())
+    q0 = probe.current_q()
+    # 40 deg on A1, away from its nearer limit: a move at A1's velocity limit
+    q1 = q0 + np.radians([-40.0 if q0[0] > 0 else 40.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    probe.stream_q(q1)
+    t_move = time.monotonic()
+    wait_until(lambda: len(probe.commands.since(t_move)) > 250, 3.0, what="commands toward the new target")
+    [(done, why)] = pc.set(freeze=True)
+    assert done, f"srs_sim refused freeze: {why}"
+    t_frozen = time.monotonic()
+    time.sleep(3.0)
+    t_release = time.monotonic()
+    [(done, why)] = pc.set(freeze=False)
+    assert done, f"srs_sim refused the release: {why}"
+    t_released = time.monotonic()
+    # the arm as measured while frozen stands still; every command received
+    # meanwhile stays within the bound of it (plus what the command can run
+    # in the 10 ms that a joint state takes to report it)
+    js = np.array([q for _, q in probe.joint_states.since(t_frozen, t_release)])
+    q_frozen = js[-1]
+    arm_spread = float(np.max(np.ptp(js, axis=0)))
+    cmds = np.array([q for _, q in probe.commands.since(t_frozen, t_release)])
+    off = np.max(np.abs(cmds - q_frozen), axis=0)
+    allowed = FOLLOWING_ERROR_RAD + kin.VEL_LIMIT * 0.010
+    held = [d for _, d in probe.diags[NODE_STATUS].since(t_frozen, t_released + 0.5)
+            if d.state == FOLLOWING_STATE]
+    deadline = time.monotonic() + 10.0
+    err = math.inf
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
+        if err < 1e-3:
+            break
+    d1 = st.node_diag(fresh_after=time.monotonic())
+    trips = d1.f("following_errors") - d0.f("following_errors")
+    ok_g, det = _continues_through_gap(probe, t_move - 0.2, t_frozen, time.monotonic())
+    ok = (ok_g and arm_spread < 1e-9 and len(cmds) > 2000 and bool(np.all(off <= allowed)) and held
+          and all(d.level == 2 for d in held) and trips >= 1 and err < 1e-3)
+    return ok, (f"frozen {1e3 * (t_release - t_frozen):.0f} ms {1e3 * (t_frozen - t_move):.0f} ms into a move "
+                f"(the arm moved {math.degrees(arm_spread):.1e} deg meanwhile); {len(cmds)} commands, farthest "
+                f"{np.degrees(off).max():.2f} deg from the frozen arm (bound {math.degrees(FOLLOWING_ERROR_RAD):.0f} "
+                f"deg + 10 ms at v_max); '{held[0].message if held else None}' at level "
+                f"{held[0].level if held else None}; {trips:.0f} re-lock(s); released: on the target "
+                f"{1e3 * err:.2f} mm; {det}")
+
+
 # A re-lock command may differ from the arm by the joint states' own
 # staleness (the arm moved on meanwhile) [rad].
 RELOCK_TOL_RAD = math.radians(0.5)
@@ -799,6 +864,7 @@ def f_flood(st, probe):
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     _track_here(st, probe)
     ok_s, det = commands_smooth(probe, t0, time.monotonic())
+    ok_r, det_r = commands_smooth_received(probe, t0, time.monotonic())
     growth = rss_after - rss_warm
     # The flood may not cost the node's own work its period (own-overrun
     # slots, e.g. from contention with the I/O thread), nor leave the node
@@ -806,7 +872,7 @@ def f_flood(st, probe):
     # same 0.9 as test_rate.py). Or: the node ran at >= 95 % of its rate
     # before the flood.
     ok_cycles = cyc_during >= 0.95 * cyc_before or cyc_during >= 0.9 * baseline["wakeups_per_s"]
-    ok = (ok_s and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
+    ok = (ok_s and ok_r and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
           and st.node.alive())
     return ok, (f"sent {n} targets at {rate_sent:.0f}/s, node accepted {got:.0f}; node cycles/s before "
                 f"{cyc_before:.0f}, during {cyc_during:.0f} (a bare 1 kHz sleeper alongside "
@@ -814,7 +880,7 @@ def f_flood(st, probe):
                 f"{slots:.0f}, lost {dd('slots_lost_platform'):.0f} to the platform and {lost_own:.0f} to own "
                 f"overruns; commands received {cmd_rate:.0f}/s; overruns "
                 f"{d0.f('overruns'):.0f} -> {d1.f('overruns'):.0f}; node RSS {rss_before} KiB before, {rss_warm} "
-                f"after a 5 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}")
+                f"after a 5 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}; as received: {det_r}")
 
 
 def _hog(n=2):
@@ -849,13 +915,14 @@ def f_cpu_hog(st, probe):
     cmds = probe.commands.since(t0 + 0.5, t1)
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     ok_s, det = commands_smooth(probe, t0, t1)
+    ok_r, det_r = commands_smooth_received(probe, t0, t1)
     time.sleep(0.5)
     f = lambda d, k: d.values.get(k)  # noqa: E731
-    ok = ok_s and st.node.alive() and st.sim.alive() and cyc >= 900
+    ok = ok_s and ok_r and st.node.alive() and st.sim.alive() and cyc >= 900
     return ok, (f"period error p99/max [us]: before {f(d_before, 'period_error_us_p99')}/{f(d_before, 'period_error_us_max')}, "
                 f"during the hog {f(d_during, 'period_error_us_p99')}/{f(d_during, 'period_error_us_max')} "
                 f"(overruns {f(d_during, 'overruns')}); node cycles/s during {cyc:.0f}; commands received "
-                f"{cmd_rate:.0f}/s; realtime: {f(d_during, 'realtime')}; {det}")
+                f"{cmd_rate:.0f}/s; realtime: {f(d_during, 'realtime')}; {det}; as received: {det_r}")
 
 
 @Fault("bad_joint_states", ci=True)

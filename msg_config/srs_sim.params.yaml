@@ -9,3 +9,4 @@
     rate_hz: 1000.0                               # /joint_states and simulation rate [Hz] (read-only)
     seed: 1                                       # noise seed (read-only)
     realtime_priority: 70                         # SCHED_FIFO priority of the sim loop, 0 = normal scheduling (read-only)
+    freeze: false                                 # the arm stands still whatever it is commanded (settable at run time)

@@ -64,7 +64,8 @@ impl Default for SimConfig {
 pub struct Violations {
     /// Commands with some |q_i| > q_max_i (+ [`POSITION_TOLERANCE_RAD`]).
     pub position: u64,
-    /// Commands with some |q_i − q_prev_i| / period > v_max_i·(1 + [`VELOCITY_TOLERANCE_REL`]).
+    /// Commands with some |q_i − q_prev_i| / period > v_max_i·(1 + [`VELOCITY_TOLERANCE_REL`])
+    /// that are also that far from where the arm stands.
     pub velocity: u64,
     /// Commands containing NaN or an infinity (ignored by the arm).
     pub non_finite: u64,
@@ -96,6 +97,7 @@ pub struct SimArm {
     violations: Violations,
     commands: u64,
     max_speed_ratio: f64,
+    frozen: bool,
 }
 
 impl SimArm {
@@ -120,7 +122,25 @@ impl SimArm {
             violations: Violations::default(),
             commands: 0,
             max_speed_ratio: 0.0,
+            frozen: false,
         }
+    }
+
+    /// Freezes the arm where it is (a blocked arm, or its drives off: it
+    /// stops at once and stays, whatever it is commanded) or releases it
+    /// (it then tracks the newest command from rest). Commands are still
+    /// received and checked meanwhile. No alloc.
+    pub fn set_frozen(&mut self, frozen: bool) {
+        self.frozen = frozen;
+        if frozen {
+            self.v_rad_s = Joints::zeros();
+        }
+    }
+
+    /// Whether the arm is frozen.
+    #[inline]
+    pub fn frozen(&self) -> bool {
+        self.frozen
     }
 
     /// Receives one position command \[rad\]: checks it against the limits
@@ -144,14 +164,19 @@ impl SimArm {
             self.violations.position += 1;
         }
         if let Some(prev) = self.last_received {
-            let mut bad = false;
+            // Too fast: beyond v_max from the previous command over the
+            // sender's cycles, and beyond v_max over one period from where
+            // the arm stands (a command back to the arm cannot move it fast).
+            let (mut from_prev, mut from_arm) = (0.0f64, 0.0f64);
             for i in 0..7 {
-                let speed = (q_cmd_rad[i] - prev[i]).abs() / (self.cfg.nominal_period_s * periods);
-                let ratio = speed / self.v_max_rad_s[i];
-                self.max_speed_ratio = self.max_speed_ratio.max(ratio);
-                bad |= ratio > 1.0 + VELOCITY_TOLERANCE_REL;
+                let v = self.v_max_rad_s[i];
+                let p = self.cfg.nominal_period_s;
+                from_prev = from_prev.max((q_cmd_rad[i] - prev[i]).abs() / (p * periods) / v);
+                from_arm = from_arm.max((q_cmd_rad[i] - self.q_rad[i]).abs() / p / v);
             }
-            if bad {
+            let ratio = from_prev.min(from_arm);
+            self.max_speed_ratio = self.max_speed_ratio.max(ratio);
+            if ratio > 1.0 + VELOCITY_TOLERANCE_REL {
                 self.violations.velocity += 1;
             }
         }
@@ -178,6 +203,11 @@ impl SimArm {
     pub fn step(&mut self, dt_s: f64) {
         let Some(target) = self.applied else { return };
         if !(dt_s.is_finite() && dt_s > 0.0) {
+            return;
+        }
+        if self.frozen {
+            // released, it starts from rest toward the newest command
+            self.applied_prev = Some(target);
             return;
         }
         let reference_v = self
@@ -285,6 +315,43 @@ mod tests {
         assert_eq!(s.violations().position, 1);
         s.command(&Joints::repeat(f64::NAN));
         assert_eq!(s.violations().non_finite, 1);
+    }
+
+    #[test]
+    fn a_frozen_arm_stands_still_and_resumes_from_rest() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut s = SimArm::new(&robot, SimConfig::default());
+        let mut q = s.position();
+        let dq = 0.5 * robot.limits.velocity_rad_s[0] * 0.001;
+        for _ in 0..100 {
+            q[0] += dq;
+            s.command(&q);
+            s.step(0.001);
+        }
+        assert!(s.velocity()[0] > 0.0);
+        s.set_frozen(true);
+        let held = s.position();
+        for _ in 0..100 {
+            q[0] += dq;
+            s.command(&q);
+            s.step(0.001);
+        }
+        assert_eq!(s.position(), held);
+        assert_eq!(s.velocity(), Joints::zeros());
+        assert_eq!(s.commands_received(), 200);
+        s.set_frozen(false);
+        s.step(0.001);
+        // from rest, within the acceleration limit toward the newest command
+        let a = robot.limits.acceleration_rad_s2[0];
+        assert!(s.velocity()[0] > 0.0 && s.velocity()[0] <= a * 0.001 * (1.0 + 1e-9));
+        // a command back to where the arm stands is not too fast, one as far elsewhere is
+        s.set_frozen(true);
+        s.command(&held);
+        assert_eq!(s.violations().velocity, 0);
+        let mut away = held;
+        away[0] -= held[0] - q[0];
+        s.command(&away);
+        assert_eq!(s.violations().velocity, 1);
     }
 
     #[test]

@@ -80,12 +80,115 @@ fn restart_of_the_arm_relocks_without_a_jump() {
         prev = q;
     }
     assert_eq!(out.state, ControlState::Tracking);
-    // a short gap while the arm follows the (braking) commands does not re-lock
-    for k in 3000..3150 {
-        run(&mut c, k, None, &mut out);
+}
+
+/// Joint-state gaps of 100 ms to 2 s in the middle of a full-speed move,
+/// with an arm that holds the last command it got (no command is sent while
+/// the joint states are stale): the first command after the gap continues
+/// from the last one sent, within one cycle at the velocity limits, and
+/// nothing re-locks.
+#[test]
+fn a_gap_during_motion_continues_from_the_last_command_sent() {
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let tuning = TuningParams::default();
+    let mut c = Controller::new(&robot, SafetyParams::default());
+    let mut out = CycleOutput::default();
+    let q0 = Joints::from([0.3, 0.6, -0.2, -1.2, 0.4, 0.9, 0.1]);
+    let v_cycle = robot.limits.velocity_rad_s.map(|v| v * 1e-3 * (1.0 + 1e-9));
+    let mut seq = 0;
+    let mut k = 0i64;
+    let mut arm = q0;
+    let mut run = |c: &mut Controller,
+                   k: i64,
+                   target: &nalgebra::Isometry3<f64>,
+                   q: Option<Joints>,
+                   out: &mut CycleOutput| {
+        seq += 1;
+        let now = k * 1_000_000;
+        let input = CycleInput {
+            now_ns: now,
+            target: Some(TargetSample {
+                t_base_tcp: *target,
+                received_ns: now,
+                seq,
+            }),
+            joints: q.map(|q| JointSample {
+                q_rad: q,
+                received_ns: now,
+                seq,
+            }),
+        };
+        c.step(&robot, &grid, &tuning, &input, out);
+    };
+    let start = reference::chain(&robot, &q0).t_base_tcp;
+    for _ in 0..500 {
+        run(&mut c, k, &start, Some(arm), &mut out);
+        arm = out.command_rad.unwrap();
+        k += 1;
     }
-    run(&mut c, 3150, Some(out.command_rad.unwrap()), &mut out);
-    assert_eq!(c.stats().resyncs, 1);
+    assert_eq!(out.state, ControlState::Tracking);
+    let mut sign = 1.0;
+    for gap_ms in [100, 260, 300, 450, 600, 2000] {
+        // a goal 40 degrees away on A1: a joint-space move
+        let mut q1 = arm;
+        q1[0] += sign * 40f64.to_radians();
+        sign = -sign;
+        let goal = reference::chain(&robot, &q1).t_base_tcp;
+        // into the move, at a third of some joint's velocity limit
+        let mut moving = false;
+        for _ in 0..3000 {
+            run(&mut c, k, &goal, Some(arm), &mut out);
+            arm = out.command_rad.unwrap();
+            k += 1;
+            moving = (0..7).any(|i| {
+                out.command_velocity_rad_s[i].abs() > 0.3 * robot.limits.velocity_rad_s[i]
+            });
+            if moving {
+                break;
+            }
+        }
+        assert!(
+            moving,
+            "not in motion before the {gap_ms} ms gap: {:?}",
+            out.tracking
+        );
+        // the arm holds the last command it got; no joint states meanwhile
+        let last_sent = arm;
+        for _ in 0..gap_ms {
+            run(&mut c, k, &goal, None, &mut out);
+            k += 1;
+        }
+        run(&mut c, k, &goal, Some(last_sent), &mut out);
+        k += 1;
+        let first = out.command_rad.unwrap();
+        for i in 0..7 {
+            assert!(
+                (first[i] - last_sent[i]).abs() <= v_cycle[i],
+                "{gap_ms} ms gap: first command {first:?} does not continue from the last one sent {last_sent:?}"
+            );
+        }
+        arm = first;
+        // and it reaches the goal smoothly
+        for _ in 0..5000 {
+            run(&mut c, k, &goal, Some(arm), &mut out);
+            let q = out.command_rad.unwrap();
+            for i in 0..7 {
+                assert!(
+                    (q[i] - arm[i]).abs() <= v_cycle[i],
+                    "{gap_ms} ms gap: a step after it"
+                );
+            }
+            arm = q;
+            k += 1;
+        }
+        let reached = reference::chain(&robot, &arm).t_base_tcp;
+        assert!(
+            (reached.translation.vector - goal.translation.vector).norm() < 1e-6,
+            "{gap_ms} ms gap: goal not reached"
+        );
+    }
+    assert_eq!(c.stats().resyncs, 0);
 }
 
 /// A pause of the whole machine (the controller, the arm and the target

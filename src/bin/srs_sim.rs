@@ -38,7 +38,7 @@ const MAX_CATCH_UP_NS: i64 = 20_000_000;
 /// limits), as a real arm keeps moving while its driver process is starved.
 const MAX_STALL_CATCH_UP_S: f64 = 10.0;
 const USAGE: &str = "usage: srs_sim [--ros-args [-p name:=value] [--params-file FILE] [-r __ns:=/ns] [-r __node:=name] [-r from:=to] [--log-level LEVEL]]\n\
-parameters: robot, home_deg, latency_ms, noise_rad, rate_hz, seed, realtime_priority (see msg_config/srs_sim.params.yaml)";
+parameters: robot, home_deg, latency_ms, noise_rad, rate_hz, seed, realtime_priority, freeze (see msg_config/srs_sim.params.yaml)";
 
 fn main() {
     let args = match RosArgs::parse(std::env::args().skip(1)) {
@@ -90,7 +90,13 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         env.range
     );
     let shared = Arc::new(Mutex::new(p.clone()));
-    let opts = params::node_options(Arc::clone(&shared), Box::new(|_| {}));
+    // `freeze`, the one settable parameter, reaches the simulation loop wait-free.
+    let freeze = Arc::new(AtomicBool::new(settings.freeze));
+    let freeze_set = Arc::clone(&freeze);
+    let opts = params::node_options(
+        Arc::clone(&shared),
+        Box::new(move |p: &SimParams| freeze_set.store(p.freeze, Ordering::Relaxed)),
+    );
     let mut node = ctx
         .new_node(
             NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
@@ -152,7 +158,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
                 Ok(s) => info!("simulation loop: {s}"),
                 Err(s) => warn!("simulation loop: {s}"),
             }
-            sim_loop(arm, io, names, hw, rate, &stop_sim)
+            sim_loop(arm, io, names, hw, rate, &stop_sim, &freeze)
         })?;
 
     rt.block_on(ros::wait_for_signal());
@@ -259,6 +265,7 @@ fn sim_loop(
     hw: String,
     rate_hz: f64,
     stop: &AtomicBool,
+    freeze: &AtomicBool,
 ) {
     let period_ns = (1e9 / rate_hz).round() as i64;
     let dt = period_ns as f64 * 1e-9;
@@ -270,6 +277,18 @@ fn sim_loop(
     let mut next_diag = deadline;
     while !stop.load(Ordering::Relaxed) {
         sleep_until_ns(deadline);
+        let frozen = freeze.load(Ordering::Relaxed);
+        if frozen != arm.frozen() {
+            arm.set_frozen(frozen);
+            info!(
+                "{}",
+                if frozen {
+                    "frozen: the arm stands still"
+                } else {
+                    "released"
+                }
+            );
+        }
         // drain every queued command in arrival order (the velocity check
         // compares consecutive commands)
         while let Ok(Some((m, _))) = io.cmd_array.take() {
@@ -315,15 +334,18 @@ fn sim_loop(
         }
         if now >= next_diag {
             next_diag = now + 1_000_000_000;
-            let level = if viol.total() > 0 {
-                DiagnosticStatus::ERROR
+            let (level, message) = if viol.total() > 0 {
+                (
+                    DiagnosticStatus::ERROR,
+                    format!("{} limit-violating commands", viol.total()),
+                )
+            } else if arm.frozen() {
+                (
+                    DiagnosticStatus::WARN,
+                    "frozen: the arm stands still".to_string(),
+                )
             } else {
-                DiagnosticStatus::OK
-            };
-            let message = if viol.total() > 0 {
-                format!("{} limit-violating commands", viol.total())
-            } else {
-                "ok".to_string()
+                (DiagnosticStatus::OK, "ok".to_string())
             };
             let values = vec![
                 ("limit_violations", viol.total().to_string()),
@@ -336,6 +358,7 @@ fn sim_loop(
                 ("joint_states_published", stats.published.to_string()),
                 ("publish_failures", stats.publish_failures.to_string()),
                 ("rate_hz", format!("{rate_hz}")),
+                ("frozen", arm.frozen().to_string()),
             ];
             let _ = io.diagnostics.publish(convert::diagnostic_array(
                 level,

@@ -495,6 +495,11 @@ pub struct SimParams {
     /// stands in for hardware and must not starve the controller. Read-only.
     /// Default 70.
     pub realtime_priority: i64,
+    /// While true the arm stands still whatever it is commanded, as a
+    /// blocked arm or one with its drives off; commands are still received
+    /// and checked. The one parameter settable at run time (for tests of
+    /// the node's following-error guard). Default false.
+    pub freeze: bool,
 }
 
 impl Default for SimParams {
@@ -507,6 +512,7 @@ impl Default for SimParams {
             rate_hz: 1000.0,
             seed: 1,
             realtime_priority: 70,
+            freeze: false,
         }
     }
 }
@@ -530,6 +536,8 @@ pub struct SimSettings {
     pub seed: u64,
     /// SCHED_FIFO priority of the loop thread, 0 = none.
     pub realtime_priority: i32,
+    /// The arm starts frozen.
+    pub freeze: bool,
 }
 
 impl SimParams {
@@ -599,6 +607,7 @@ impl SimParams {
             rate_hz: self.rate_hz,
             seed: self.seed as u64,
             realtime_priority: self.realtime_priority as i32,
+            freeze: self.freeze,
         })
     }
 }

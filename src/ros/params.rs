@@ -185,6 +185,11 @@ impl ParamSchema for SimParams {
             "SCHED_FIFO priority of the simulation loop, 0 = normal scheduling, [0, 99]",
             Some((0.0, 99.0)),
         ),
+        (
+            "freeze",
+            "the arm stands still whatever it is commanded (blocked, drives off); settable",
+            None,
+        ),
     ];
     fn check(&self) -> Result<(), NodeConfigError> {
         SimParams::check(self)
@@ -649,14 +654,15 @@ impl<T: ParamSchema> ParameterServices<T> {
 mod tests {
     use super::*;
 
-    /// Every simulator parameter is read-only at run time (as the README
-    /// says), `realtime_priority` included.
+    /// Every simulator parameter but `freeze` is read-only at run time (as
+    /// the README says), `realtime_priority` included.
     #[test]
-    fn every_simulator_parameter_is_read_only() {
+    fn every_simulator_parameter_but_freeze_is_read_only() {
         for (name, _, _) in SimParams::DOCS {
-            assert!(
+            assert_eq!(
                 SimParams::READ_ONLY.contains(name),
-                "srs_sim parameter {name} is settable at run time"
+                *name != "freeze",
+                "srs_sim parameter {name}: read-only is wrong"
             );
         }
     }
