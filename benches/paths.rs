@@ -10,7 +10,10 @@
 //!   target at the start's arm angle, sent unfiltered (exact on the path,
 //!   ignores μ and every joint limit);
 //! - (c) `step::Controller`, the per-pose rule (best λ of each cycle's pose,
-//!   then a jerk-limited joint filter).
+//!   then a jerk-limited joint filter);
+//! - (d) `PathFollower` with the arm angle planned along the path, known
+//!   ahead (as a path message gives it): `control::horizon`, replanned at
+//!   50 Hz from the follower's λ over the next 2.5 s of announced samples.
 //!
 //! `cargo bench --bench paths [-- N]` (N paths, default 100;
 //! `PATHS_VERBOSE=1`: every run).
@@ -19,6 +22,8 @@
 mod common;
 
 use armangle::control::follow::PathFollower;
+use armangle::control::horizon::{HorizonPlanner, LambdaPlan};
+use armangle::control::plan::{PlanParams, Start};
 use armangle::control::step::Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
@@ -47,6 +52,97 @@ trait Drive {
 }
 
 struct Follower(PathFollower, SweepGrid, TuningParams, CycleOutput);
+/// The follower with the arm angle planned along the path, known ahead (as
+/// from a path message): replanned every [`REPLAN_CYCLES`] from the
+/// follower's λ over the announced samples ahead of its path point.
+struct Planned {
+    f: Follower,
+    planner: HorizonPlanner,
+    plan: Box<LambdaPlan>,
+    poses: Vec<Isometry3<f64>>,
+    times_s: Vec<f64>,
+    cycle: u64,
+}
+/// A planner thread at 50 Hz.
+const REPLAN_CYCLES: u64 = 20;
+/// Announced samples: one every 10 ms of the stream's schedule.
+const ANNOUNCE_EVERY: usize = 10;
+
+impl Planned {
+    fn new(robot: &RobotModel, path: &common::paths::TestPath) -> Self {
+        let n = (path.seconds / DT_S) as usize;
+        // the stream's samples, then its end held for a second (a path
+        // that ends rests there)
+        let hold = (1.0 / DT_S) as usize;
+        let ks: Vec<usize> = (0..=n + hold)
+            .step_by(ANNOUNCE_EVERY)
+            .chain([n + hold])
+            .collect();
+        let grid = SweepGrid::one_degree();
+        Planned {
+            f: Follower(
+                PathFollower::new(robot, SafetyParams::default()),
+                grid.clone(),
+                TuningParams::default(),
+                CycleOutput::default(),
+            ),
+            planner: HorizonPlanner::new(
+                robot,
+                &grid,
+                PlanParams {
+                    lambda_rate_max_rad_s: TuningParams::default().lambda_rate_max_rad_s,
+                    ..PlanParams::default()
+                },
+            )
+            .expect("planner"),
+            plan: Box::default(),
+            poses: ks.iter().map(|&k| stream_at(path, n, k)).collect(),
+            times_s: ks.iter().map(|&k| k as f64 * DT_S).collect(),
+            cycle: 0,
+        }
+    }
+}
+
+impl Drive for Planned {
+    fn step(&mut self, robot: &RobotModel, input: &CycleInput) -> Option<Joints> {
+        if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
+            let (buf, s) = self.f.0.path();
+            let here = buf.pose_at(s);
+            let w = armangle::control::horizon::ROTATION_WEIGHT_M_PER_RAD;
+            let k0 = (0..self.poses.len())
+                .min_by(|&a, &b| {
+                    let d = |k: usize| {
+                        (self.poses[k].translation.vector - here.translation.vector).norm()
+                            + w * self.poses[k].rotation.angle_to(&here.rotation)
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+                .unwrap_or(0);
+            let k1 = (k0 + armangle::control::horizon::PLAN_CAPACITY).min(self.poses.len());
+            let t0 = self.times_s[k0];
+            let ts: Vec<f64> = self.times_s[k0..k1].iter().map(|t| t - t0).collect();
+            if self
+                .planner
+                .plan(
+                    robot,
+                    &self.poses[k0..k1],
+                    &ts,
+                    Start::Lambda(self.f.3.lambda_rad),
+                    input.now_ns,
+                    &mut self.plan,
+                )
+                .is_ok()
+            {
+                self.f.0.set_plan(&self.plan);
+            }
+        }
+        self.cycle += 1;
+        self.f.step(robot, input)
+    }
+    fn stats(&self) -> String {
+        self.f.stats()
+    }
+}
 struct PerPose(Controller, SweepGrid, TuningParams, CycleOutput);
 /// IK at a fixed arm angle, unfiltered.
 struct FixedLambda {
@@ -210,7 +306,7 @@ fn main() {
         "accel"
     );
     let mut all: Vec<Vec<Run>> = Vec::new();
-    for which in 0..3 {
+    for which in 0..4 {
         let mut runs = Vec::new();
         for p in &paths {
             let safety = SafetyParams::default();
@@ -224,6 +320,7 @@ fn main() {
                     CycleOutput::default(),
                 )),
                 1 => Box::new(FixedLambda { lambda_rad: None }),
+                3 => Box::new(Planned::new(&robot, p)),
                 _ => Box::new(PerPose(
                     Controller::new(&robot, safety),
                     grid,
@@ -244,12 +341,14 @@ fn main() {
             "(a) PathFollower",
             "(b) fixed-λ IK, unfiltered",
             "(c) per-pose rule",
+            "(d) PathFollower, planned λ",
         ][which];
         if std::env::var_os("PATHS_VERBOSE").is_some() {
             for (k, (x, p)) in runs.iter().zip(&paths).enumerate() {
                 println!(
-                    "  run {k} kind {}: off {:.4} mm {:.4} deg, lag {:.3} s, violations {}/{} {}",
+                    "  run {k} kind {}: mean μ {:.5}, off {:.4} mm {:.4} deg, lag {:.3} s, violations {}/{} {}",
                     p.kind,
+                    x.mu_sum / x.mu_n as f64,
                     x.max_off_m * 1e3,
                     x.max_off_rad.to_degrees(),
                     x.lag_s,

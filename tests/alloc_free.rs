@@ -415,3 +415,71 @@ fn planner_is_allocation_free_after_set_up() {
     );
     assert!(ends.0 > 0 && ends.1 > 0, "both ends exercised: {ends:?}");
 }
+
+#[test]
+fn horizon_plans_and_the_planned_follower_are_allocation_free() {
+    use armangle::control::follow::PathFollower;
+    use armangle::control::horizon::{HorizonPlanner, LambdaPlan};
+    use armangle::control::plan::{PlanParams, Start};
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let q0 = config(0);
+    let mut q1 = q0;
+    q1[0] += 0.2;
+    q1[3] += 0.1;
+    // a joint-space line sampled every 10 ms for 2 s
+    let poses: Vec<_> = (0..=200)
+        .map(|k| pose_of(&robot, &(q0 + (q1 - q0) * (k as f64 / 200.0))))
+        .collect();
+    let times: Vec<f64> = (0..=200).map(|k| k as f64 * 0.01).collect();
+    let mut hp = HorizonPlanner::new(&robot, &grid, PlanParams::default()).unwrap();
+    let mut plan = Box::<LambdaPlan>::default();
+    let mut f = PathFollower::new(&robot, SafetyParams::default());
+    let tuning = TuningParams::default();
+    let mut out = CycleOutput::default();
+    let (allocs, planned) = count_allocs(|| {
+        let mut q = q0;
+        for k in 0..3000usize {
+            let now = k as i64 * 1_000_000;
+            if k.is_multiple_of(20) {
+                let i = (k / 10).min(200);
+                let ok = hp
+                    .plan(
+                        &robot,
+                        &poses[i..],
+                        &times[i..],
+                        Start::Lambda(out.lambda_rad),
+                        now,
+                        &mut plan,
+                    )
+                    .is_ok();
+                if ok {
+                    f.set_plan(&plan);
+                }
+            }
+            let input = CycleInput {
+                now_ns: now,
+                target: Some(TargetSample {
+                    t_base_tcp: poses[(k / 10).min(200)],
+                    received_ns: now,
+                    seq: k as u64 + 1,
+                }),
+                joints: Some(JointSample {
+                    q_rad: q,
+                    received_ns: now,
+                    seq: k as u64 + 1,
+                }),
+            };
+            f.step(&robot, &grid, &tuning, &input, &mut out);
+            if let Some(c) = out.command_rad {
+                q = c;
+            }
+        }
+        f.stats().planned_cycles
+    });
+    assert_eq!(
+        allocs, 0,
+        "planning or the planned follower allocated {allocs} times"
+    );
+    assert!(planned > 500, "the plan was used in {planned} cycles");
+}

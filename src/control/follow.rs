@@ -18,6 +18,7 @@
 //! (time comes in as [`CycleInput::now_ns`]), no panics. All state is fixed
 //! size and built in [`PathFollower::new`].
 
+use super::horizon::{LambdaPlan, ON_PLAN_MAX_M};
 use super::motion::{
     braking_capability, step_interval, JointBand, JointStepLimits, LimitKind, LimitShares, Step,
     StepProblem,
@@ -87,6 +88,14 @@ pub const FOLLOWING_ERROR_HOLD_S: f64 = 1.0;
 /// bound (the command stopped meanwhile) before the controller re-locks
 /// onto them.
 pub const FOLLOWING_ERROR_TRIP_S: f64 = 0.5;
+
+/// Oldest plan \[s\] the follower takes its λ goal from: a planner that
+/// stopped replanning hands the goal back to the greedy rule.
+pub const PLAN_MAX_AGE_S: f64 = 0.2;
+
+/// How far ahead \[s\] of the nearest plan sample the follower looks for
+/// the planned λ's next turn, its goal ([`LambdaPlan::lambda_turn`]).
+pub const PLAN_LOOK_AHEAD_S: f64 = 1.0;
 
 /// Oldest joint sample \[s\] the following error is judged on.
 const FOLLOWING_SAMPLE_AGE_MAX_S: f64 = 0.02;
@@ -188,6 +197,8 @@ pub struct FollowerStats {
     /// Times the following error tripped (measured joints too far from the
     /// command).
     pub following_errors: u64,
+    /// Cycles whose λ goal came from a plan ([`PathFollower::set_plan`]).
+    pub planned_cycles: u64,
 }
 
 /// A look-ahead point: path length \[m\] and the highest path speed \[m/s\]
@@ -301,6 +312,9 @@ pub struct PathFollower {
     /// braking distance after a joint-state gap, and that allowance \[rad\].
     following_grace_until_ns: Option<i64>,
     return_allow_rad: [f64; 7],
+    /// The latest plan handed over, and the sample last found nearest.
+    plan: Box<LambdaPlan>,
+    plan_hint: Option<usize>,
 }
 
 impl core::fmt::Debug for PathFollower {
@@ -385,7 +399,8 @@ fn pose_distance(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
 impl PathFollower {
     /// A controller for `robot` with the given safety parameters (invalid
     /// values are replaced by the defaults). Allocates once (the λ
-    /// follower); afterwards [`PathFollower::step`] never allocates.
+    /// follower, the plan's slot); afterwards [`PathFollower::step`] and
+    /// [`PathFollower::set_plan`] never allocate.
     pub fn new(robot: &RobotModel, safety: SafetyParams) -> PathFollower {
         let d = SafetyParams::default();
         let safety = SafetyParams {
@@ -472,7 +487,30 @@ impl PathFollower {
             following_over_since_ns: None,
             following_grace_until_ns: None,
             return_allow_rad: [RESYNC_THRESHOLD_RAD; 7],
+            plan: Box::default(),
+            plan_hint: None,
         }
+    }
+
+    /// Hands over a plan of the arm angle along the path ahead
+    /// ([`crate::control::horizon`]): while it is fresh (made within
+    /// [`PLAN_MAX_AGE_S`] of the cycle), of the locked branch and the path
+    /// point is on it, the λ goal is where the plan's λ next turns, within
+    /// [`PLAN_LOOK_AHEAD_S`] of the nearest sample, where that is inside the
+    /// admissible interval holding λ; otherwise the greedy peak. Copies it
+    /// (no alloc).
+    pub fn set_plan(&mut self, plan: &LambdaPlan) {
+        if plan.id != self.plan.id {
+            self.plan_hint = None;
+        }
+        *self.plan = *plan;
+    }
+
+    /// Drops the plan: the λ goal is the greedy peak again.
+    pub fn clear_plan(&mut self) {
+        self.plan.id = 0;
+        self.plan.len = 0;
+        self.plan_hint = None;
     }
 
     /// The safety parameters in use (after validation).
@@ -1772,6 +1810,43 @@ impl PathFollower {
         // The goal in the unwrapped frame of the current λ.
         self.lambda_goal_rad = lambda_now + (goal - lambda_in);
         self.mu_best_reachable = mu_best;
+        if let Some(planned) = self.planned_goal(now_ns, branch, &iv) {
+            self.lambda_goal_rad = lambda_now + (planned - lambda_in);
+            self.stats.planned_cycles += 1;
+        }
+    }
+
+    /// The plan's λ goal in the frame of interval `iv` (see
+    /// [`PathFollower::set_plan`]), if the plan applies. No alloc.
+    fn planned_goal(
+        &mut self,
+        now_ns: i64,
+        branch: Branch,
+        iv: &crate::kinematics::admissible::ArmAngleInterval,
+    ) -> Option<f64> {
+        let plan = &*self.plan;
+        let age_s = now_ns.saturating_sub(plan.made_ns) as f64 * 1e-9;
+        if plan.id == 0
+            || plan.len == 0
+            || plan.branch != branch
+            || age_s.is_nan()
+            || age_s > PLAN_MAX_AGE_S
+        {
+            return None;
+        }
+        let pose = self.path.pose_at(self.s_m);
+        let found = plan.nearest(&pose, self.plan_hint);
+        let (k, d) = found?;
+        if d > ON_PLAN_MAX_M {
+            self.plan_hint = None;
+            return None;
+        }
+        self.plan_hint = Some(k);
+        if k + 1 >= plan.len {
+            // past the plan's end it has nothing to say: the greedy peak
+            return None;
+        }
+        iv.unwrap_into(plan.lambda_turn(k, PLAN_LOOK_AHEAD_S)?)
     }
 
     /// Last safety net on the wanted configuration: finite, inside the

@@ -14,6 +14,7 @@
 
 pub mod follow;
 pub mod handoff;
+pub mod horizon;
 pub mod motion;
 pub mod path;
 pub mod plan;

@@ -297,6 +297,15 @@ impl Planner {
         -PI + j as f64 * self.step_rad
     }
 
+    /// Sets the time \[s\] from row `row`'s sample to the next (as
+    /// `dt_s` of [`Planner::set_sample`]), for a caller that learns it only
+    /// with the next sample. Ignored for `row` ≥ capacity. No alloc.
+    pub fn set_sample_dt(&mut self, row: usize, dt_s: f64) {
+        if let Some(d) = self.dt.get_mut(row) {
+            *d = if dt_s.is_finite() { dt_s.max(0.0) } else { 0.0 };
+        }
+    }
+
     /// Fills row `row` from pose p (eq. 20) at path parameter `s`, with
     /// `dt_s` ≥ 0 the time \[s\] from this sample to the next: μ on the grid
     /// (App. A), admissibility from the closed-form intervals (eqs. 49–59)
