@@ -13,7 +13,9 @@
 //!   then a jerk-limited joint filter);
 //! - (d) `PathFollower` with the arm angle planned along the path, known
 //!   ahead (as a path message gives it): `control::horizon`, replanned at
-//!   50 Hz from the follower's λ over the next 2.5 s of announced samples.
+//!   50 Hz from the follower's λ over the next 2.5 s of announced samples;
+//! - (e) the same without an announced path: planned over the stream
+//!   extrapolated 1 s from its two newest samples.
 //!
 //! `cargo bench --bench paths [-- N]` (N paths, default 100;
 //! `PATHS_VERBOSE=1`: every run).
@@ -22,7 +24,7 @@
 mod common;
 
 use armangle::control::follow::PathFollower;
-use armangle::control::horizon::{HorizonPlanner, LambdaPlan};
+use armangle::control::horizon::{extrapolate_into, HorizonPlanner, LambdaPlan};
 use armangle::control::plan::{PlanParams, Start};
 use armangle::control::step::Controller;
 use armangle::control::{
@@ -62,14 +64,21 @@ struct Planned {
     poses: Vec<Isometry3<f64>>,
     times_s: Vec<f64>,
     cycle: u64,
+    /// No announced path: the stream extrapolated from its newest two
+    /// samples (pose, receive time \[ns\], seq) instead.
+    extrapolate: bool,
+    newest: Option<(Isometry3<f64>, i64, u64)>,
+    previous: Option<(Isometry3<f64>, i64)>,
 }
+/// The extrapolated horizon \[s\].
+const EXTRAPOLATE_S: f64 = 1.0;
 /// A planner thread at 50 Hz.
 const REPLAN_CYCLES: u64 = 20;
 /// Announced samples: one every 10 ms of the stream's schedule.
 const ANNOUNCE_EVERY: usize = 10;
 
 impl Planned {
-    fn new(robot: &RobotModel, path: &common::paths::TestPath) -> Self {
+    fn new(robot: &RobotModel, path: &common::paths::TestPath, extrapolate: bool) -> Self {
         let n = (path.seconds / DT_S) as usize;
         // the stream's samples, then its end held for a second (a path
         // that ends rests there)
@@ -99,12 +108,56 @@ impl Planned {
             poses: ks.iter().map(|&k| stream_at(path, n, k)).collect(),
             times_s: ks.iter().map(|&k| k as f64 * DT_S).collect(),
             cycle: 0,
+            extrapolate,
+            newest: None,
+            previous: None,
         }
     }
 }
 
 impl Drive for Planned {
     fn step(&mut self, robot: &RobotModel, input: &CycleInput) -> Option<Joints> {
+        if let Some(t) = input.target {
+            if self.newest.is_none_or(|(_, _, seq)| seq != t.seq) {
+                self.previous = self.newest.map(|(p, at, _)| (p, at));
+                self.newest = Some((t.t_base_tcp, t.received_ns, t.seq));
+            }
+        }
+        if self.extrapolate {
+            if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
+                if let (Some((last, t1, _)), Some((prev, t0))) = (self.newest, self.previous) {
+                    let mut poses = [Isometry3::identity(); 101];
+                    let mut ts = [0.0; 101];
+                    let dt = (t1 - t0) as f64 * 1e-9;
+                    let n = extrapolate_into(
+                        &last,
+                        &prev,
+                        dt,
+                        EXTRAPOLATE_S,
+                        0.01,
+                        &mut poses,
+                        &mut ts,
+                    );
+                    let lambda = Start::Lambda(self.f.3.lambda_rad);
+                    if self
+                        .planner
+                        .plan(
+                            robot,
+                            &poses[..n],
+                            &ts[..n],
+                            lambda,
+                            input.now_ns,
+                            &mut self.plan,
+                        )
+                        .is_ok()
+                    {
+                        self.f.0.set_plan(&self.plan);
+                    }
+                }
+            }
+            self.cycle += 1;
+            return self.f.step(robot, input);
+        }
         if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
             let (buf, s) = self.f.0.path();
             let here = buf.pose_at(s);
@@ -306,7 +359,7 @@ fn main() {
         "accel"
     );
     let mut all: Vec<Vec<Run>> = Vec::new();
-    for which in 0..4 {
+    for which in 0..5 {
         let mut runs = Vec::new();
         for p in &paths {
             let safety = SafetyParams::default();
@@ -320,7 +373,8 @@ fn main() {
                     CycleOutput::default(),
                 )),
                 1 => Box::new(FixedLambda { lambda_rad: None }),
-                3 => Box::new(Planned::new(&robot, p)),
+                3 => Box::new(Planned::new(&robot, p, false)),
+                4 => Box::new(Planned::new(&robot, p, true)),
                 _ => Box::new(PerPose(
                     Controller::new(&robot, safety),
                     grid,
@@ -342,6 +396,7 @@ fn main() {
             "(b) fixed-λ IK, unfiltered",
             "(c) per-pose rule",
             "(d) PathFollower, planned λ",
+            "(e) planned, extrapolated",
         ][which];
         if std::env::var_os("PATHS_VERBOSE").is_some() {
             for (k, (x, p)) in runs.iter().zip(&paths).enumerate() {

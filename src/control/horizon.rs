@@ -179,6 +179,44 @@ impl LambdaPlan {
     }
 }
 
+/// The path ahead of a stream without an announced path: the newest pose
+/// moved on at the twist between the two newest samples (`prev`, `dt_s`
+/// before `last`), one pose every `step_s` for `horizon_s`, into `poses`
+/// and `times_s` (from 0, `last` first). Returns how many were written
+/// (up to the shorter slice). A stream at rest extrapolates to rest. No
+/// alloc.
+pub fn extrapolate_into(
+    last: &Isometry3<f64>,
+    prev: &Isometry3<f64>,
+    dt_s: f64,
+    horizon_s: f64,
+    step_s: f64,
+    poses: &mut [Isometry3<f64>],
+    times_s: &mut [f64],
+) -> usize {
+    let cap = poses.len().min(times_s.len());
+    if cap == 0 || !(step_s > 0.0 && horizon_s.is_finite()) {
+        return 0;
+    }
+    let (v, w) = if dt_s > 0.0 && dt_s.is_finite() {
+        (
+            (last.translation.vector - prev.translation.vector) / dt_s,
+            // ω in the newest sample's frame: R_last = R_prev · exp(ω̂ dt)
+            (prev.rotation.inverse() * last.rotation).scaled_axis() / dt_s,
+        )
+    } else {
+        (Vector3::zeros(), Vector3::zeros())
+    };
+    let n = ((horizon_s.max(0.0) / step_s).floor() as usize + 1).min(cap);
+    for k in 0..n {
+        let t = k as f64 * step_s;
+        let rot = last.rotation * UnitQuaternion::from_scaled_axis(w * t);
+        poses[k] = Isometry3::from_parts((last.translation.vector + v * t).into(), rot);
+        times_s[k] = t;
+    }
+    n
+}
+
 /// The planner behind [`LambdaPlan`]s: tables for [`PLAN_CAPACITY`]
 /// samples, allocated once by [`HorizonPlanner::new`]; planning allocates
 /// nothing.
@@ -417,6 +455,36 @@ mod tests {
         }
         let far = Isometry3::translation(5.0, 0.0, 0.0) * p0;
         assert!(plan.nearest(&far, None).unwrap().1 > ON_PLAN_MAX_M);
+    }
+
+    #[test]
+    fn extrapolation_continues_the_twist() {
+        let a = Isometry3::from_parts(
+            Vector3::new(0.5, 0.1, 0.6).into(),
+            UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0),
+        );
+        let w = Vector3::new(0.2, -0.5, 0.9);
+        let v = Vector3::new(0.1, -0.05, 0.02);
+        let at = |t: f64| {
+            Isometry3::from_parts(
+                (a.translation.vector + v * t).into(),
+                a.rotation * UnitQuaternion::from_scaled_axis(w * t),
+            )
+        };
+        let mut poses = [Isometry3::identity(); 64];
+        let mut times = [0.0; 64];
+        let n = extrapolate_into(&at(0.01), &at(0.0), 0.01, 0.5, 0.01, &mut poses, &mut times);
+        assert_eq!(n, 51);
+        for k in 0..n {
+            let want = at(0.01 + times[k]);
+            assert!((poses[k].translation.vector - want.translation.vector).norm() < 1e-12);
+            assert!(poses[k].rotation.angle_to(&want.rotation) < 1e-12);
+        }
+        // more than fits: as many as fit
+        assert_eq!(
+            extrapolate_into(&a, &a, 0.01, 5.0, 0.01, &mut poses, &mut times),
+            64
+        );
     }
 
     #[test]
