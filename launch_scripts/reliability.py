@@ -172,7 +172,7 @@ def commands_smooth(probe, t0, t1):
 
 
 def commands_smooth_received(probe, t0, t1):
-    """(ok, detail): consecutive commands as received in [t0, t1), by arrival
+    """(ok, detail, largest ratio): consecutive commands as received in [t0, t1), by arrival
     order and without their cycle labels (what a forward_command_controller
     sees), within the velocity limits over one control cycle (1e-6 relative
     for float rounding). A node restart (cycle count going backwards) starts
@@ -188,8 +188,8 @@ def commands_smooth_received(probe, t0, t1):
         worst = max(worst, ratio)
         if ratio > 1 + 1e-6:
             return False, (f"received step {np.degrees(np.abs(qb - qa)).round(4).tolist()} deg between consecutive "
-                           f"messages at t={tb - t0:.3f}s = {ratio:.2f} x v_max per cycle")
-    return True, f"{len(cmds)} received commands: largest step {worst:.3f} x v_max per cycle"
+                           f"messages at t={tb - t0:.3f}s = {ratio:.2f} x v_max per cycle"), ratio
+    return True, f"{len(cmds)} received commands: largest step {worst:.3f} x v_max per cycle", worst
 
 
 # ----------------------------------------------------------- soak targets
@@ -340,7 +340,7 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
             # consecutive commands within v_max per cycle (overlapping windows)
             ok_s, det = commands_smooth(probe, t_checked - 0.05, now)
             # and as received, without the cycle labels
-            ok_r, det_r = commands_smooth_received(probe, t_checked - 0.05, now)
+            ok_r, det_r, _ = commands_smooth_received(probe, t_checked - 0.05, now)
             t_checked = now
             if not ok_s:
                 jumps += 1
@@ -795,6 +795,33 @@ def f_target_freeze(st, probe):
                 f"(spread {math.degrees(still):.4f} deg); tracking {time.monotonic() - t1:.2f}s after resume; {det}")
 
 
+# A swing of A1 about the arm's configuration (periodic, so a stream that
+# starts over does not jump): the load scenarios judge received commands
+# while the arm moves at a third of A1's velocity limit.
+SWING_AMP_RAD = math.radians(20.0)
+SWING_PERIOD_S = 5.0
+# A received stream is judged in motion when its largest step is at least
+# this share of v_max per cycle.
+IN_MOTION_RATIO = 0.2
+
+
+def _swing_q(q0, t):
+    q = q0.copy()
+    q[0] += SWING_AMP_RAD * math.sin(2 * math.pi * t / SWING_PERIOD_S)
+    return q
+
+
+def _stream_swing(probe, q0):
+    """Stream the swing about q0 at 100 Hz, starting now."""
+    t_start = time.monotonic()
+
+    def at(t):
+        p, qv = kin.pose_msg_fields(_swing_q(q0, t - t_start))
+        return p, qv, "world"
+
+    probe.stream_target(at)
+
+
 def _cycles_rate(st, probe, t0, t1):
     """Node cycles per second between two diagnostics at/after t0 and t1."""
     ds = [d for _, d in probe.diags[NODE_STATUS].since(t0, t1)]
@@ -805,19 +832,23 @@ def _cycles_rate(st, probe, t0, t1):
 
 @Fault("flood", ci=True)
 def f_flood(st, probe):
-    """/target_pose at 10 kHz for 5 s (valid poses)."""
+    """/target_pose at 10 kHz for 5 s (valid poses of a swing of A1)."""
     _track_here(st, probe)
     time.sleep(2.5)
     t_b0 = time.monotonic() - 2.5
     t_b1 = time.monotonic()
     rss_before = rss_kib(st.node.pid)
     q = probe.current_q()
-    p, qv = kin.pose_msg_fields(q)
-    m = PoseStamped()
-    m.header.frame_id = "world"
-    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
-    (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w) = (float(v) for v in qv)
-    raw = serialize_message(m)
+    # the swing about the arm, one pose per 0.1 ms of it for one period
+    raws = []
+    for k in range(int(SWING_PERIOD_S * 10_000)):
+        p, qv = kin.pose_msg_fields(_swing_q(q, k / 10_000))
+        m = PoseStamped()
+        m.header.frame_id = "world"
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
+        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+         m.pose.orientation.w) = (float(v) for v in qv)
+        raws.append(serialize_message(m))
     probe.stop_stream()
     # A separate best-effort publisher, paced at 10 kHz in 1 ms batches.
     pub = probe.node.create_publisher(PoseStamped, "/target_pose", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -828,7 +859,7 @@ def f_flood(st, probe):
         while time.monotonic() - t_start < seconds:
             target = int((time.monotonic() - t_start) * 10_000)
             while k < target:
-                pub.publish(raw)
+                pub.publish(raws[k % len(raws)])
                 k += 1
             time.sleep(0.0005)
         return k
@@ -864,7 +895,7 @@ def f_flood(st, probe):
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     _track_here(st, probe)
     ok_s, det = commands_smooth(probe, t0, time.monotonic())
-    ok_r, det_r = commands_smooth_received(probe, t0, time.monotonic())
+    ok_r, det_r, worst_r = commands_smooth_received(probe, t0, t1)
     growth = rss_after - rss_warm
     # The flood may not cost the node's own work its period (own-overrun
     # slots, e.g. from contention with the I/O thread), nor leave the node
@@ -872,7 +903,7 @@ def f_flood(st, probe):
     # same 0.9 as test_rate.py). Or: the node ran at >= 95 % of its rate
     # before the flood.
     ok_cycles = cyc_during >= 0.95 * cyc_before or cyc_during >= 0.9 * baseline["wakeups_per_s"]
-    ok = (ok_s and ok_r and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
+    ok = (ok_s and ok_r and worst_r >= IN_MOTION_RATIO and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
           and st.node.alive())
     return ok, (f"sent {n} targets at {rate_sent:.0f}/s, node accepted {got:.0f}; node cycles/s before "
                 f"{cyc_before:.0f}, during {cyc_during:.0f} (a bare 1 kHz sleeper alongside "
@@ -889,7 +920,7 @@ def _hog(n=2):
 
 @Fault("cpu_hog")
 def f_cpu_hog(st, probe):
-    """A busy loop on each of the 2 cores for 10 s; period error before/during."""
+    """A busy loop on each of the 2 cores for 10 s while A1 swings; period error before/during."""
     # Fresh node for each window: its timing histogram is cumulative.
     _track_here(st, probe)
     st.node.stop()
@@ -900,6 +931,7 @@ def f_cpu_hog(st, probe):
     st.node.stop()
     st.start_node()
     _track_here(st, probe)
+    _stream_swing(probe, probe.current_q())
     t0 = time.monotonic()
     d_start = st.node_diag(fresh_after=t0)
     hogs = _hog(2)
@@ -915,10 +947,10 @@ def f_cpu_hog(st, probe):
     cmds = probe.commands.since(t0 + 0.5, t1)
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     ok_s, det = commands_smooth(probe, t0, t1)
-    ok_r, det_r = commands_smooth_received(probe, t0, t1)
-    time.sleep(0.5)
+    ok_r, det_r, worst_r = commands_smooth_received(probe, t0, t1)
+    _track_here(st, probe, settle=False)
     f = lambda d, k: d.values.get(k)  # noqa: E731
-    ok = ok_s and ok_r and st.node.alive() and st.sim.alive() and cyc >= 900
+    ok = ok_s and ok_r and worst_r >= IN_MOTION_RATIO and st.node.alive() and st.sim.alive() and cyc >= 900
     return ok, (f"period error p99/max [us]: before {f(d_before, 'period_error_us_p99')}/{f(d_before, 'period_error_us_max')}, "
                 f"during the hog {f(d_during, 'period_error_us_p99')}/{f(d_during, 'period_error_us_max')} "
                 f"(overruns {f(d_during, 'overruns')}); node cycles/s during {cyc:.0f}; commands received "
