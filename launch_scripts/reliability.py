@@ -488,6 +488,19 @@ def _first_command_after(probe, t, timeout=10.0):
     raise AssertionError("no command after the fault")
 
 
+def _on_target(probe, q1, timeout=10.0):
+    """The TCP's distance [m] from FK(q1) once within 1 mm of it, or after
+    `timeout` s."""
+    deadline = time.monotonic() + timeout
+    err = math.inf
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
+        if err < 1e-3:
+            break
+    return err
+
+
 @Fault("sim_restart")
 def f_sim_restart(st, probe):
     """Kill -9 srs_sim, restart it 1 s later where the arm was."""
@@ -579,13 +592,7 @@ def f_sim_stall(st, probe):
     t1 = time.monotonic()
     probe.wait_state("tracking", timeout=5, after=t1)
     # settled on the new target
-    deadline = time.monotonic() + 10.0
-    err = math.inf
-    while time.monotonic() < deadline:
-        time.sleep(0.2)
-        err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
-        if err < 1e-3:
-            break
+    err = _on_target(probe, q1)
     ok_s, det = commands_smooth(probe, t_move - 0.5, time.monotonic())
     ok = ok_s and err < 1e-3 and st.sim.alive() and st.node.alive()
     return ok, (f"sim stopped {1e3 * (t1 - t0):.0f} ms, {1e3 * (t0 - t_move):.0f} ms into a move; tracking again; "
@@ -615,13 +622,7 @@ def f_js_gaps(st, probe):
         time.sleep(gap)
         st.sim.resume()
         t1 = time.monotonic()
-        deadline = time.monotonic() + 10.0
-        err = math.inf
-        while time.monotonic() < deadline:
-            time.sleep(0.2)
-            err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
-            if err < 1e-3:
-                break
+        err = _on_target(probe, q1)
         ok_g, det = _continues_through_gap(probe, t_move - 0.2, t0, time.monotonic())
         ok_g = ok_g and err < 1e-3
         ok = ok and ok_g
@@ -667,13 +668,7 @@ def f_freeze(st, probe):
     allowed = FOLLOWING_ERROR_RAD + kin.VEL_LIMIT * 0.010
     held = [d for _, d in probe.diags[NODE_STATUS].since(t_frozen, t_released + 0.5)
             if d.state == FOLLOWING_STATE]
-    deadline = time.monotonic() + 10.0
-    err = math.inf
-    while time.monotonic() < deadline:
-        time.sleep(0.2)
-        err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
-        if err < 1e-3:
-            break
+    err = _on_target(probe, q1)
     d1 = st.node_diag(fresh_after=time.monotonic())
     trips = d1.f("following_errors") - d0.f("following_errors")
     ok_g, det = _continues_through_gap(probe, t_move - 0.2, t_frozen, time.monotonic())
