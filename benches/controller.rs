@@ -21,7 +21,6 @@
 //!
 //! Run: `cargo bench --bench controller`.
 
-use armangle::control::rt_thread::{now_ns, sleep_until_ns};
 use armangle::control::step::Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
@@ -32,6 +31,7 @@ use armangle::kinematics::{
     elbow_triangle, fk, project_with_trig, Branch, Joints, NullSpaceCoeffs, PositionLimits,
     RobotModel, SweepGrid, SweepResult,
 };
+use armangle::rt::clock::{now_ns, sleep_until_ns};
 use armangle::sim::{SimArm, SimConfig};
 use criterion::black_box;
 use nalgebra::Isometry3;

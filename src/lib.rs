@@ -6,6 +6,8 @@
 //!
 //! - [`kinematics`]: pure, allocation-free closed forms (projection, IK, FK,
 //!   manipulability, admissible arm-angle intervals, the sweep, batch).
+//! - [`control`]: the pure controller step (selection, motion, planning).
+//! - [`rt`]: the OS layer: clocks, real-time set-up, hand-offs, the 1 kHz thread.
 //! - [`config`]: typed, validated YAML configuration (robot presets).
 //! - [`tf`]: a tf2-style transform buffer (frame tree, history, interpolation).
 //!
@@ -43,6 +45,7 @@ pub mod control;
 pub mod kinematics;
 #[cfg(feature = "ros")]
 pub mod ros;
+pub mod rt;
 pub mod sim;
 pub mod tf;
 pub mod viz;

@@ -8,7 +8,6 @@
 //! targets, target jumps, NaN / unreachable / stale targets and stale joint
 //! states (after one warm-up cycle), and the real-time side of the hand-offs.
 
-use armangle::control::handoff::{channels, CycleRecord};
 use armangle::control::step::Controller;
 use armangle::control::{
     ControlState, CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
@@ -19,6 +18,7 @@ use armangle::kinematics::{
     fk, project, project_with_triangle, Branch, Joints, NullSpaceCoeffs, PositionLimits,
     RobotModel, SweepGrid, SweepResult,
 };
+use armangle::rt::handoff::{channels, CycleRecord};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -2,14 +2,14 @@
 //! the overrun is counted, the next deadline is re-anchored to the end of
 //! the slow cycle plus one period, and the missed slots are skipped — no
 //! burst of catch-up cycles. (The pure policy is unit-tested in
-//! `rt_thread::tests`; this runs the thread itself, under normal
+//! `armangle::rt::timing`'s tests; this runs the thread itself, under normal
 //! scheduling, so it holds without real-time privileges.)
 
-use armangle::control::handoff::CycleRecord;
-use armangle::control::rt_thread::RtHandles;
-use armangle::control::rt_thread::{spawn, RtOptions};
 use armangle::control::{SafetyParams, TuningParams};
 use armangle::kinematics::{RobotModel, SweepGrid};
+use armangle::rt::handoff::CycleRecord;
+use armangle::rt::sched::RtOptions;
+use armangle::rt::thread::{spawn, RtHandles};
 use std::sync::Arc;
 
 /// The control thread for the iiwa 14 with default parameters, under
@@ -122,7 +122,7 @@ fn cache_warm_up_runs_before_every_cycle_and_leaves_the_cycles_on_time() {
     let mut q1 = q0;
     q1[0] += 0.05;
     q1[3] += 0.05;
-    let now_ns = armangle::control::rt_thread::now_ns;
+    let now_ns = armangle::rt::clock::now_ns;
     h.io.set_target(Some(armangle::control::TargetSample {
         t_base_tcp: armangle::kinematics::reference::chain(&robot, &q1).t_base_tcp,
         received_ns: now_ns(),

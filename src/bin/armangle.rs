@@ -751,7 +751,8 @@ fn main() -> ExitCode {
 /// `armangle rt-latency`: the node's wake-up loop with no work
 /// ([`measure_wake_latency`]), reported as period error.
 fn rt_latency(a: RtLatencyArgs) -> Result<(), String> {
-    use armangle::control::rt_thread::{measure_wake_latency, RtOptions};
+    use armangle::rt::latency::measure_wake_latency;
+    use armangle::rt::sched::RtOptions;
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
         return Err(format!("--seconds {} must be in (0, 86400]", a.seconds));
     }

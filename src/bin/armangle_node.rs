@@ -8,7 +8,7 @@
 //!    publishes commands (1 kHz), telemetry, profile, /diagnostics,
 //!    ~/markers (built here from the telemetry and the latest target)
 //! ```
-//! The real-time thread ([`armangle::control::rt_thread`]) never publishes,
+//! The real-time thread ([`armangle::rt::thread`]) never publishes,
 //! awaits, logs or locks; subscriptions validate and hand over the latest
 //! value; the `armangle-io` thread drains every cycle record and publishes.
 //!
@@ -16,8 +16,6 @@
 
 use armangle::config::node::{CommandInterface, NodeParams, NodeSettings};
 use armangle::config::topics::TopicsConfig;
-use armangle::control::handoff::{CycleRecord, Doorbell, ProfileSnapshot, TimingStats};
-use armangle::control::rt_thread::{self, now_ns, RtOptions, RtSetupReport, SetupOutcome};
 use armangle::control::{ControlState, HoldReason, JointSample, TargetSample, TuningParams};
 use armangle::kinematics::{project, Joints, RobotModel, SweepGrid};
 use armangle::ros::args::RosArgs;
@@ -28,6 +26,11 @@ use armangle::ros::messages::{
 };
 use armangle::ros::tf::{TargetFrames, TargetOutcome};
 use armangle::ros::{self as ros, params, RosError, Throttle};
+use armangle::rt::clock::now_ns;
+use armangle::rt::doorbell::Doorbell;
+use armangle::rt::handoff::{CycleRecord, ProfileSnapshot};
+use armangle::rt::sched::{RtOptions, RtSetupReport, SetupOutcome};
+use armangle::rt::timing::TimingStats;
 use armangle::viz;
 use futures::StreamExt;
 use log::{error, info, warn};
@@ -50,7 +53,7 @@ const STALL_NS: i64 = 200_000_000;
 const MARKER_LIFETIME_PERIODS: f64 = 10.0;
 
 fn main() {
-    let malloc_tuned = armangle::control::rt_thread::tune_malloc();
+    let malloc_tuned = armangle::rt::sched::tune_malloc();
     let args = match RosArgs::parse(std::env::args().skip(1)) {
         Ok(a) => a,
         Err(e) => {
@@ -163,7 +166,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         cache_warm_up: settings.cache_warm_up,
         inject_slow_cycle: None,
     };
-    let rt = rt_thread::spawn(
+    let rt = armangle::rt::thread::spawn(
         Arc::new(settings.robot.clone()),
         grid,
         settings.safety,
@@ -180,7 +183,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     // The node's other threads (DDS, I/O, ROS) start after this and inherit
     // the mask: the pinned control thread keeps its CPU's caches.
     if let (Some(cpu), SetupOutcome::Ok) = (settings.cpu_affinity, rt.setup.affinity) {
-        match rt_thread::keep_off_cpu(cpu) {
+        match armangle::rt::sched::keep_off_cpu(cpu) {
             SetupOutcome::Ok => info!("other threads kept off CPU {cpu}"),
             SetupOutcome::Failed(e) => {
                 warn!(

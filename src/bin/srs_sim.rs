@@ -13,7 +13,6 @@
 
 use armangle::config::node::SimParams;
 use armangle::config::topics::TopicsConfig;
-use armangle::control::rt_thread::{now_ns, sleep_until_ns};
 use armangle::kinematics::Joints;
 use armangle::ros::args::RosArgs;
 use armangle::ros::convert::{self, CommandRejection};
@@ -21,6 +20,7 @@ use armangle::ros::messages::{
     DiagnosticArray, DiagnosticStatus, Float64, Float64MultiArray, JointState, JointTrajectory,
 };
 use armangle::ros::{self as ros, params, RosError, Throttle};
+use armangle::rt::clock::{now_ns, sleep_until_ns};
 use armangle::sim::{SimArm, SimConfig};
 use log::{error, info, warn};
 use ros2_client::{NodeName, Publisher, Subscription};
@@ -171,18 +171,12 @@ fn set_fifo(prio: i32) -> Result<String, String> {
     if prio <= 0 {
         return Ok("normal scheduling (realtime_priority 0)".into());
     }
-    let param = libc::sched_param {
-        sched_priority: prio,
-    };
-    // SAFETY: plain syscall on the calling thread with a valid parameter.
-    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
-    if rc == 0 {
-        Ok(format!("SCHED_FIFO {prio}"))
-    } else {
-        Err(format!(
+    match armangle::rt::sched::set_fifo(prio) {
+        armangle::rt::sched::SetupOutcome::Failed(rc) => Err(format!(
             "no SCHED_FIFO ({}): normal scheduling",
             std::io::Error::from_raw_os_error(rc)
-        ))
+        )),
+        _ => Ok(format!("SCHED_FIFO {prio}")),
     }
 }
 

@@ -5,20 +5,18 @@
 //! angle with hysteresis, moves λ under rate/acceleration limits, solves IK on
 //! the locked branch and passes the result through a jerk-limited 7-DOF
 //! ruckig filter. No allocation, no locks, no I/O, no clocks: time comes in
-//! as `now_ns`. [`rt_thread`] runs it on a dedicated real-time thread with
-//! wait-free hand-offs ([`handoff`]).
+//! as `now_ns`. [`crate::rt::thread`] runs it on a dedicated real-time
+//! thread with wait-free hand-offs ([`crate::rt::handoff`]).
 //!
 //! INTERFACE CONTRACT (shared with the ROS adapter, `src/ros/` and
 //! `src/bin/armangle_node.rs`): the types in this file are the boundary.
 //! Change them only together with their users.
 
 pub mod follow;
-pub mod handoff;
 pub mod motion;
 pub mod path;
 pub mod plan;
 pub mod reposition;
-pub mod rt_thread;
 pub mod selection;
 pub mod step;
 pub mod trajectory;
@@ -294,7 +292,7 @@ impl TrackingStatus {
 }
 
 /// What one cycle produced; `Copy`, fixed size (the profile is sent
-/// separately at a lower rate, see [`rt_thread`]).
+/// separately at a lower rate, see [`crate::rt::thread`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleOutput {
     /// Joint position command \[rad\], within limits less margin; `None` only

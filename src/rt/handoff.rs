@@ -7,9 +7,9 @@
 //! buffers. The real-time side only ever *tries*: nothing here blocks,
 //! allocates (after [`channels`]) or locks.
 
-use super::{CycleInput, CycleOutput, JointSample, TargetSample, TuningParams};
+use super::timing::TimingStats;
+use crate::control::{CycleInput, CycleOutput, JointSample, TargetSample, TuningParams};
 use crate::kinematics::{SweepGrid, SweepResult, MAX_GRID_POINTS};
-use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 
 /// Capacity of the null-space profile snapshot (= the largest sweep grid).
 pub const PROFILE_CAPACITY: usize = MAX_GRID_POINTS;
@@ -22,7 +22,7 @@ pub const DEFAULT_RECORD_CAPACITY: usize = 512;
 pub struct CycleRecord {
     /// What the controller produced.
     pub output: CycleOutput,
-    /// Monotonic time of the cycle \[ns\] ([`super::rt_thread::now_ns`] clock).
+    /// Monotonic time of the cycle \[ns\] ([`super::clock::now_ns`] clock).
     pub now_ns: i64,
     /// Time spent in reading inputs + `step()` \[ns\].
     pub compute_ns: i64,
@@ -128,56 +128,6 @@ impl ProfileSnapshot {
             }
         }
     }
-}
-
-/// Percentiles of a timing distribution \[ns\].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub struct TimingSummary {
-    /// Median \[ns\] (1 µs resolution).
-    pub p50_ns: i64,
-    /// 99th percentile \[ns\] (1 µs resolution).
-    pub p99_ns: i64,
-    /// 99.9th percentile \[ns\] (1 µs resolution).
-    pub p99_9_ns: i64,
-    /// Maximum \[ns\] (exact).
-    pub max_ns: i64,
-}
-
-/// Timing statistics of the real-time loop since it started.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub struct TimingStats {
-    /// Cycles run.
-    pub cycles: u64,
-    /// Cycles that ended after the next deadline.
-    pub overruns: u64,
-    /// Records dropped because the ring was full.
-    pub dropped_records: u64,
-    /// Compute time per cycle (wall time: includes any time the thread was
-    /// preempted or its CPU was taken away).
-    pub compute: TimingSummary,
-    /// CPU time per cycle (`CLOCK_THREAD_CPUTIME_ID`: the work itself).
-    pub compute_cpu: TimingSummary,
-    /// |wake-up − deadline|.
-    pub period_error: TimingSummary,
-    /// Period slots skipped because the thread was not running when it
-    /// should have been: it woke a period or more late, or it overran while
-    /// its cycle used less CPU time than one period (preempted, or its
-    /// virtual CPU descheduled). The platform's doing, not the cycle's.
-    pub slots_lost_platform: u64,
-    /// Period slots skipped because a cycle's own CPU time exceeded the
-    /// period (too much work per cycle).
-    pub slots_lost_own: u64,
-    /// Cycles in which the controller's final clamp overrode the filter.
-    pub clamped_cycles: u64,
-    /// Cycles whose step needed the acceleration bands relaxed.
-    pub accel_relaxed_cycles: u64,
-    /// Times the following error tripped.
-    pub following_errors: u64,
-    /// Cache warm-up steps run ([`super::rt_thread::RtOptions::cache_warm_up`]).
-    pub warm_ups: u64,
-    /// Of those, warm-ups that ended after their deadline (and so delayed
-    /// the cycle): the deadline spin is too short for a cold step.
-    pub warm_ups_late: u64,
 }
 
 /// The ROS side's ends: writers of the inputs, readers of the outputs.
@@ -319,99 +269,6 @@ pub fn channels(tuning: TuningParams, record_capacity: usize) -> (RosSide, RtSid
         },
     )
 }
-
-/// A wake-up call from the real-time thread to one waiting thread, so the
-/// I/O thread publishes each cycle's command as soon as it is pushed
-/// instead of at a fixed phase after the deadline.
-///
-/// [`Doorbell::ring`] never blocks: a counter increment and, only while the
-/// other side sleeps, one `FUTEX_WAKE` (a non-blocking system call; the
-/// kernel holds its futex-bucket spinlock for the wake-up itself). A ring
-/// is never lost: [`Doorbell::wait`] sleeps only while the counter still
-/// has the value the caller saw before it last looked for work.
-#[derive(Debug, Default)]
-pub struct Doorbell {
-    seq: AtomicU32,
-    sleeping: AtomicBool,
-}
-
-impl Doorbell {
-    /// A doorbell nobody has rung.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// The ring count, to pass to [`Doorbell::wait`] *before* looking for
-    /// work (so a ring in between ends the wait at once).
-    #[inline]
-    pub fn seen(&self) -> u32 {
-        self.seq.load(Ordering::SeqCst)
-    }
-
-    /// Wakes the waiter, if any. Wait-free, no alloc, never blocks.
-    #[inline]
-    pub fn ring(&self) {
-        self.seq.fetch_add(1, Ordering::SeqCst);
-        if self.sleeping.load(Ordering::SeqCst) {
-            futex_wake(&self.seq);
-        }
-    }
-
-    /// Sleeps until a ring after `seen` or the absolute CLOCK_MONOTONIC
-    /// time `deadline_ns`, whichever is first (spurious returns possible:
-    /// callers re-check their work). Not for the real-time thread.
-    pub fn wait(&self, seen: u32, deadline_ns: i64) {
-        self.sleeping.store(true, Ordering::SeqCst);
-        if self.seq.load(Ordering::SeqCst) == seen {
-            futex_wait_until(&self.seq, seen, deadline_ns);
-        }
-        self.sleeping.store(false, Ordering::SeqCst);
-    }
-}
-
-#[cfg(target_os = "linux")]
-fn futex_wake(a: &AtomicU32) {
-    // SAFETY: a valid, aligned u32 for the call; FUTEX_WAKE only reads it.
-    unsafe {
-        libc::syscall(
-            libc::SYS_futex,
-            a.as_ptr(),
-            libc::FUTEX_WAKE | libc::FUTEX_PRIVATE_FLAG,
-            1i32,
-        );
-    }
-}
-
-#[cfg(target_os = "linux")]
-fn futex_wait_until(a: &AtomicU32, seen: u32, deadline_ns: i64) {
-    let ts = super::rt_thread::timespec_from_ns(deadline_ns);
-    // FUTEX_WAIT_BITSET takes an absolute CLOCK_MONOTONIC timeout; it
-    // returns at once (EAGAIN) if the value is no longer `seen`, and on a
-    // signal (EINTR) or the timeout: the caller's loop re-checks.
-    // SAFETY: a valid u32 and timespec for the duration of the call.
-    unsafe {
-        libc::syscall(
-            libc::SYS_futex,
-            a.as_ptr(),
-            libc::FUTEX_WAIT_BITSET | libc::FUTEX_PRIVATE_FLAG,
-            seen,
-            &ts as *const libc::timespec,
-            core::ptr::null::<u32>(),
-            libc::FUTEX_BITSET_MATCH_ANY,
-        );
-    }
-}
-
-#[cfg(not(target_os = "linux"))]
-fn futex_wake(_: &AtomicU32) {}
-
-#[cfg(not(target_os = "linux"))]
-fn futex_wait_until(_: &AtomicU32, _: u32, deadline_ns: i64) {
-    // no futex: poll at 100 µs
-    let now = super::rt_thread::now_ns();
-    super::rt_thread::sleep_until_ns(deadline_ns.min(now + 100_000));
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -461,43 +318,5 @@ mod tests {
         assert!(!p.valid);
         assert_eq!(p.cycle, 3);
         assert!(ros.new_profile().is_none());
-    }
-
-    #[test]
-    fn doorbell_wakes_a_waiter_and_never_loses_a_ring() {
-        use std::sync::Arc;
-        let bell = Arc::new(Doorbell::new());
-        // a ring between `seen` and `wait` ends the wait at once
-        let seen = bell.seen();
-        bell.ring();
-        let t0 = crate::control::rt_thread::now_ns();
-        bell.wait(seen, t0 + 2_000_000_000);
-        assert!(crate::control::rt_thread::now_ns() - t0 < 1_000_000_000);
-        // no ring: the wait ends at its deadline, not before
-        let seen = bell.seen();
-        let t0 = crate::control::rt_thread::now_ns();
-        bell.wait(seen, t0 + 20_000_000);
-        assert!(crate::control::rt_thread::now_ns() - t0 >= 19_000_000);
-        // a ring from another thread wakes a sleeping waiter
-        let (b2, got) = (Arc::clone(&bell), Arc::new(AtomicU32::new(0)));
-        let g2 = Arc::clone(&got);
-        let waiter = std::thread::spawn(move || {
-            for _ in 0..100 {
-                let seen = b2.seen();
-                if g2.load(Ordering::SeqCst) == 100 {
-                    break;
-                }
-                b2.wait(seen, crate::control::rt_thread::now_ns() + 5_000_000_000);
-            }
-        });
-        let t0 = crate::control::rt_thread::now_ns();
-        for _ in 0..100 {
-            std::thread::sleep(std::time::Duration::from_micros(200));
-            got.fetch_add(1, Ordering::SeqCst);
-            bell.ring();
-        }
-        waiter.join().unwrap();
-        // 100 rings in ~20 ms + wake-ups, nowhere near one 5 s timeout
-        assert!(crate::control::rt_thread::now_ns() - t0 < 4_000_000_000);
     }
 }
