@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# THE test command: builds, runs every Rust test (with and without the ROS
+# THE test command: checks formatting and lints (clippy, with and without
+# the ROS feature), builds, runs every Rust test (with and without the ROS
 # feature), keeps the benches compiling, installs the Python test
 # environment if needed and runs the rclpy black-box tests of the real
 # binaries inside a private network namespace (DDS never leaves the host).
@@ -33,7 +34,22 @@ step() {
     SUMMARY+=("$(printf '%-45s %4ds' "$name" $((SECONDS - t)))")
 }
 
+# The linters first: a formatting or lint error fails in a minute, before
+# the long builds and tests.
+ensure_lint_tools() {
+    if ! cargo fmt --version >/dev/null 2>&1 || ! cargo clippy --version >/dev/null 2>&1; then
+        command -v rustup >/dev/null || die "cargo fmt / cargo clippy missing and no rustup to install them"
+        rustup component add clippy rustfmt
+    fi
+}
+
 if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
+    step "lint tools (clippy, rustfmt)" ensure_lint_tools
+    step "cargo fmt --check" cargo fmt --check
+    step "cargo clippy --all-targets -- -D warnings" \
+        cargo clippy --all-targets -- -D warnings
+    step "cargo clippy --no-default-features --all-targets -- -D warnings" \
+        cargo clippy --no-default-features --all-targets -- -D warnings
     # One profile (release) for everything: the binaries, the tests and the
     # benches then share one set of compiled dependencies.
     step "cargo build --release --bins" cargo build --release --bins

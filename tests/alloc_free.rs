@@ -48,21 +48,28 @@ fn note() {
     }
 }
 
+// SAFETY: every method forwards to `System` with the caller's arguments
+// unchanged, so this allocator keeps `System`'s guarantees.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         note();
-        System.alloc(l)
+        // SAFETY: the caller upholds `GlobalAlloc::alloc`'s contract for `l`.
+        unsafe { System.alloc(l) }
     }
     unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
         note();
-        System.alloc_zeroed(l)
+        // SAFETY: the caller upholds `GlobalAlloc::alloc_zeroed`'s contract for `l`.
+        unsafe { System.alloc_zeroed(l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         note();
-        System.realloc(p, l, n)
+        // SAFETY: `p` was allocated by `System` (every allocation goes
+        // there) with layout `l`; the caller upholds the rest.
+        unsafe { System.realloc(p, l, n) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
+        // SAFETY: `p` was allocated by `System` with layout `l`.
+        unsafe { System.dealloc(p, l) }
     }
 }
 

@@ -8,15 +8,11 @@ use armangle::control::follow::PathFollower as Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TrackingMode, TuningParams,
 };
-use armangle::kinematics::admissible::admissible_set;
 use armangle::kinematics::reference::chain;
-use armangle::kinematics::sweep::sweep;
-use armangle::kinematics::{
-    project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult, TaskParams,
-};
+use armangle::kinematics::{Joints, RobotModel, SweepGrid};
 use armangle::sim::{SimArm, SimConfig};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
+use nalgebra::Isometry3;
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 
@@ -171,22 +167,6 @@ impl Loop {
             "{what}: commands beyond the acceleration limits"
         );
     }
-}
-
-fn sweep_of(
-    robot: &RobotModel,
-    p: &TaskParams,
-    branch: Branch,
-    grid: &SweepGrid,
-) -> Option<(armangle::kinematics::AdmissibleSet, SweepResult)> {
-    let set = admissible_set(robot, p, branch, margin()).ok()?;
-    if set.is_empty() {
-        return None;
-    }
-    let c = NullSpaceCoeffs::new(robot, p).ok()?;
-    let mut res = SweepResult::default();
-    sweep(&c, &set, grid, &mut res);
-    Some((set, res))
 }
 
 /// What one run along a path showed.

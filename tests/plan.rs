@@ -155,10 +155,10 @@ fn brute_force(robot: &RobotModel, params: &[TaskParams], pl: &Planner, margin: 
             }
         }
         let mut best: Option<(usize, usize, u32)> = None;
-        for i in 0..7 {
-            for sd in 0..2 {
-                if count[i][sd] > best.map_or(0, |b| b.2) {
-                    best = Some((i, sd, count[i][sd]));
+        for (i, sides) in count.iter().enumerate() {
+            for (sd, &n) in sides.iter().enumerate() {
+                if n > best.map_or(0, |b| b.2) {
+                    best = Some((i, sd, n));
                 }
             }
         }
