@@ -5,10 +5,11 @@
 //! - [`convert`]: every conversion between wire, parameter, QoS and domain types;
 //! - [`args`]: the standard `--ros-args` command line and ROS name resolution;
 //! - [`params`]: params YAML files and the parameter services;
-//! - [`demo_targets`]: a built-in demo sequence of target poses;
 //! - [`tf`]: targets in any TF frame (`/tf`, `/tf_static`);
 //! - [`tf_publisher`]: `armangle tf-static` / `tf-moving`;
-//! - [`robot_description`]: the robot from the `robot_description` topic.
+//! - [`robot_description`]: the robot from the `robot_description` topic;
+//! - [`node`]: the parts of `armangle_node` (control thread start-up,
+//!   endpoints, subscription tasks, the I/O thread, diagnostics).
 //!
 //! This module also builds the DDS context from the environment
 //! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
@@ -19,9 +20,9 @@
 pub mod args;
 pub mod clock;
 pub mod convert;
-pub mod demo_targets;
 pub mod graph;
 pub mod messages;
+pub mod node;
 pub mod params;
 pub mod robot_description;
 pub mod tf;

@@ -2,9 +2,9 @@
 //! `stats`, `placement`): argument handling and printing only; the work is in
 //! `armangle::analysis`.
 
-use super::{
+use super::args::{PlacementArgs, PlanArgs, PlotPathArgs, PlotProfileArgs, StatsArgs};
+use super::pose::{
     bound_text, check_margin, check_step, kind, parse_branch, parse_list, resolve_pose,
-    PlacementArgs, PlanArgs, PlotPathArgs, PlotProfileArgs, StatsArgs,
 };
 use armangle::analysis::path::{
     compute_map, hysteresis_path, interpolate, limit_curves, local_optimization_path, planned_path,
@@ -242,21 +242,22 @@ fn path_waypoints(
 
 pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
     plot::check_output(&a.out)?;
-    let robot = load_robot(&a.robot, a.no_limits)?;
-    let branch = parse_branch(&a.branch)?;
+    let robot = load_robot(&a.path.robot, a.no_limits)?;
+    let branch = parse_branch(&a.path.branch)?;
     let margin_rad = check_margin(a.margin_deg, &robot)?;
     if !(a.hysteresis.is_finite() && a.hysteresis >= 0.0) {
         return Err(format!("--hysteresis must be ≥ 0, got {}", a.hysteresis));
     }
-    if a.steps < 2 || a.lambda_steps < 3 || a.steps > 100_000 || a.lambda_steps > 100_000 {
+    if a.path.steps < 2 || a.lambda_steps < 3 || a.path.steps > 100_000 || a.lambda_steps > 100_000
+    {
         return Err(format!(
             "--steps must be in 2..=100000 and --lambda-steps in 3..=100000, got {} and {}",
-            a.steps, a.lambda_steps
+            a.path.steps, a.lambda_steps
         ));
     }
-    let waypoints = path_waypoints(&a.start, &a.end, &a.poses, &robot)?;
+    let waypoints = path_waypoints(&a.path.start, &a.path.end, &a.path.poses, &robot)?;
     let cfg = MapConfig {
-        n_s: a.steps,
+        n_s: a.path.steps,
         n_lambda: a.lambda_steps,
         branch,
         margin_rad,
@@ -276,7 +277,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
     times.sort();
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
     let timing = JsonTiming {
-        n_s: a.steps,
+        n_s: a.path.steps,
         n_lambda: a.lambda_steps,
         runs,
         min_ms: ms(times[0]),
@@ -314,7 +315,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
     }
     println!(
         "map μ(s, λ) {} × {}: computed in {:.3} ms (median of {runs}; min {:.3} ms; drawing excluded)",
-        a.steps, a.lambda_steps, timing.median_ms, timing.min_ms
+        a.path.steps, a.lambda_steps, timing.median_ms, timing.min_ms
     );
     let mut joints: Vec<u8> = curves.iter().map(|c| c.joint).collect();
     joints.sort();
@@ -371,11 +372,14 @@ struct JsonPlan {
 pub fn plan(a: PlanArgs) -> Result<(), String> {
     use armangle::control::plan::{BlockCause, PlanEnd, Planner, Start};
     use armangle::kinematics::SweepGrid;
-    let robot = load_robot(&a.robot, false)?;
-    let branch = parse_branch(&a.branch)?;
+    let robot = load_robot(&a.path.robot, false)?;
+    let branch = parse_branch(&a.path.branch)?;
     let margin_rad = check_margin(a.margin_deg, &robot)?;
-    if a.steps < 2 || a.steps > 100_000 {
-        return Err(format!("--steps must be in 2..=100000, got {}", a.steps));
+    if a.path.steps < 2 || a.path.steps > 100_000 {
+        return Err(format!(
+            "--steps must be in 2..=100000, got {}",
+            a.path.steps
+        ));
     }
     if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
         return Err(format!("--duration-s must be > 0, got {}", a.duration_s));
@@ -389,17 +393,17 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
             .map_or(PlanParams::default().lambda_rate_max_rad_s, f64::to_radians),
         ..PlanParams::default()
     };
-    let waypoints = path_waypoints(&a.start, &a.end, &a.poses, &robot)?;
+    let waypoints = path_waypoints(&a.path.start, &a.path.end, &a.path.poses, &robot)?;
     let grid = SweepGrid::one_degree();
-    let mut pl = Planner::new(&robot, &grid, a.steps, params).map_err(|e| format!("--{e}"))?;
-    let dt = a.duration_s / (a.steps - 1) as f64;
+    let mut pl = Planner::new(&robot, &grid, a.path.steps, params).map_err(|e| format!("--{e}"))?;
+    let dt = a.duration_s / (a.path.steps - 1) as f64;
     let t0 = Instant::now();
-    for k in 0..a.steps {
-        let s = k as f64 / (a.steps - 1) as f64;
+    for k in 0..a.path.steps {
+        let s = k as f64 / (a.path.steps - 1) as f64;
         pl.set_sample(&robot, k, &interpolate(&waypoints, s), s, dt);
     }
     let sum = pl
-        .plan(0, a.steps, Start::Free)
+        .plan(0, a.path.steps, Start::Free)
         .map_err(|e| e.to_string())?;
     let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
     let (end, unreachable) = match sum.end {
@@ -433,7 +437,7 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
         return json_out(&JsonPlan {
             robot: robot.name.clone(),
             branch: branch.label(),
-            steps: a.steps,
+            steps: a.path.steps,
             duration_s: a.duration_s,
             margin_deg: a.margin_deg,
             end,
@@ -449,7 +453,7 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
         "{}, branch {}: {} samples over {} s, 1° grid, margin {}°",
         robot.name,
         branch.label(),
-        a.steps,
+        a.path.steps,
         a.duration_s,
         a.margin_deg
     );

@@ -13,15 +13,15 @@
 //! admissible set and the target moves smoothly (C² in time); at each
 //! waypoint it dwells so the controller can settle on a peak.
 
-use super::args::RosArgs;
-use super::{convert, messages::PoseStamped, params, RosError};
-use crate::config::load_robot_preset;
-use crate::config::topics::TopicsConfig;
-use crate::kinematics::admissible::admissible_set;
-use crate::kinematics::sweep::{sweep, PeakKind};
-use crate::kinematics::{
+use armangle::config::load_robot_preset;
+use armangle::config::topics::TopicsConfig;
+use armangle::kinematics::admissible::admissible_set;
+use armangle::kinematics::sweep::{sweep, PeakKind};
+use armangle::kinematics::{
     fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
 };
+use armangle::ros::args::RosArgs;
+use armangle::ros::{convert, messages::PoseStamped, params, RosError};
 use clap::Parser;
 use nalgebra::Isometry3;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -238,7 +238,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             "need 0 < --rate-hz <= 1000, --move-s >= 0, --dwell-s >= 0".into(),
         ));
     }
-    super::init_logging(ros_args.log_filter());
+    armangle::ros::init_logging(ros_args.log_filter());
     let robot = load_robot_preset(&opts.robot).map_err(|e| DemoError::Config(e.to_string()))?;
     let wps = choose_waypoints(&robot, opts.waypoints);
     for (i, w) in wps.iter().enumerate() {
@@ -277,11 +277,11 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
     let id = ros_args
         .identity("armangle_demo_targets")
         .map_err(RosError::from)?;
-    let (ctx, env) = super::context_from_env()?;
+    let (ctx, env) = armangle::ros::context_from_env()?;
     log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
     let node_opts = params::node_options(
         Arc::new(std::sync::Mutex::new(
-            crate::config::node::NodeParams::default(),
+            armangle::config::node::NodeParams::default(),
         )),
         Box::new(|_| {}),
     )
@@ -294,7 +294,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
         )
         .map_err(|e| RosError::create("node", e))?;
     let (publisher, name) =
-        super::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
+        armangle::ros::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()

@@ -1,0 +1,206 @@
+//! `armangle profile`: μ(λ) of one pose as text, CSV or JSON.
+
+use super::args::ProfileArgs;
+use super::pose::{bound_text, check_margin, check_step, kind, resolve_pose};
+use armangle::kinematics::admissible::admissible_set;
+use armangle::kinematics::sweep::sweep;
+use armangle::kinematics::{KinError, NullSpaceCoeffs, SweepGrid, SweepResult};
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct JsonBound {
+    joint: u8,
+    side: &'static str,
+}
+
+#[derive(Serialize)]
+struct JsonInterval {
+    lo_deg: f64,
+    hi_deg: f64,
+    lo_bound: Option<JsonBound>,
+    hi_bound: Option<JsonBound>,
+}
+
+#[derive(Serialize)]
+struct JsonPeak {
+    lambda_deg: f64,
+    mu: f64,
+    interval: u8,
+    kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct JsonProfile {
+    robot: String,
+    branch: &'static str,
+    p: [f64; 6],
+    q4_deg: f64,
+    intervals: Vec<JsonInterval>,
+    peaks: Vec<JsonPeak>,
+    global: Option<JsonPeak>,
+    lambda_deg: Vec<f64>,
+    mu: Vec<Option<f64>>,
+}
+
+fn bound(b: Option<armangle::kinematics::JointBound>) -> Option<JsonBound> {
+    b.map(|b| JsonBound {
+        joint: b.joint,
+        side: if b.side == armangle::kinematics::LimitSide::Upper {
+            "+"
+        } else {
+            "-"
+        },
+    })
+}
+
+/// Runs `armangle profile`.
+pub fn profile(a: ProfileArgs) -> Result<(), String> {
+    check_step(a.step_deg)?;
+    if !(a.table_every_deg.is_finite() && a.table_every_deg > 0.0 && a.table_every_deg <= 360.0) {
+        return Err(format!(
+            "--table-every-deg {} must be in (0, 360]",
+            a.table_every_deg
+        ));
+    }
+    let (robot, p, branch) = resolve_pose(&a.pose, a.no_limits)?;
+    let margin = check_margin(a.margin_deg, &robot)?;
+    let grid = SweepGrid::new(a.step_deg.to_radians())
+        .map_err(|_| format!("--step-deg {}: no grid", a.step_deg))?;
+    let coeffs = NullSpaceCoeffs::new(&robot, &p).map_err(|e: KinError| e.to_string())?;
+    let set = admissible_set(&robot, &p, branch, margin).map_err(|e| {
+        if a.margin_deg > 0.0 {
+            format!("{e} (the limits less --margin-deg {})", a.margin_deg)
+        } else {
+            e.to_string()
+        }
+    })?;
+    let mut res = SweepResult::default();
+    sweep(&coeffs, &set, &grid, &mut res);
+    let n = grid.len();
+    let lam_deg: Vec<f64> = (0..n).map(|k| grid.lambda(k).to_degrees()).collect();
+    let mu_all: Vec<f64> = (0..n).map(|k| coeffs.mu_at(grid.lambda(k))).collect();
+    let admissible: Vec<bool> = (0..n).map(|k| res.mu_at_grid(k).is_finite()).collect();
+    let pv = [
+        p.r_ref_m,
+        p.gamma_ref_rad,
+        p.beta_ref_rad,
+        p.gamma_ee_rad,
+        p.beta_ee_rad,
+        p.psi_ee_rad,
+    ];
+    if a.csv {
+        println!("lambda_deg,mu,admissible");
+        for k in 0..n {
+            println!("{:.6},{:.9},{}", lam_deg[k], mu_all[k], admissible[k] as u8);
+        }
+        return Ok(());
+    }
+    let jpeak = |pk: &armangle::kinematics::Peak| JsonPeak {
+        lambda_deg: pk.lambda_rad.to_degrees(),
+        mu: pk.mu,
+        interval: pk.interval,
+        kind: kind(pk.kind),
+    };
+    if a.json {
+        let j = JsonProfile {
+            robot: robot.name.clone(),
+            branch: branch.label(),
+            p: pv,
+            q4_deg: -coeffs.triangle.q4_abs_rad.to_degrees()
+                * if branch.elbow_flipped() { -1.0 } else { 1.0 },
+            intervals: set
+                .intervals()
+                .iter()
+                .map(|iv| JsonInterval {
+                    lo_deg: iv.lo_rad.to_degrees(),
+                    hi_deg: iv.hi_rad.to_degrees(),
+                    lo_bound: bound(iv.lo_bound),
+                    hi_bound: bound(iv.hi_bound),
+                })
+                .collect(),
+            peaks: res.peaks().iter().map(jpeak).collect(),
+            global: res.global_peak().as_ref().map(jpeak),
+            lambda_deg: lam_deg,
+            mu: (0..n)
+                .map(|k| Some(res.mu_at_grid(k)).filter(|v| v.is_finite()))
+                .collect(),
+        };
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
+    println!(
+        "robot   {}   branch {} (signs of q2, q4, q6)",
+        robot.name,
+        branch.label()
+    );
+    println!(
+        "p       r_ref {:.4} m  γ_ref {:.2}°  β_ref {:.2}°  γ_EE {:.2}°  β_EE {:.2}°  ψ_EE {:.2}°",
+        p.r_ref_m,
+        p.gamma_ref_rad.to_degrees(),
+        p.beta_ref_rad.to_degrees(),
+        p.gamma_ee_rad.to_degrees(),
+        p.beta_ee_rad.to_degrees(),
+        p.psi_ee_rad.to_degrees()
+    );
+    println!("|q4|    {:.2}°", coeffs.triangle.q4_abs_rad.to_degrees());
+    println!();
+    if set.is_empty() {
+        println!("admissible λ: none (every arm angle violates a joint limit on this branch)");
+    } else {
+        println!(
+            "admissible λ intervals ({:.2}° in all):",
+            set.total_width_rad().to_degrees()
+        );
+        println!(
+            "  {:>9} {:>9} {:>8}  bounded by",
+            "from °", "to °", "width °"
+        );
+        for iv in set.intervals() {
+            println!(
+                "  {:>9.3} {:>9.3} {:>8.3}  {} / {}",
+                iv.lo_rad.to_degrees(),
+                iv.hi_rad.to_degrees(),
+                iv.width_rad().to_degrees(),
+                bound_text(iv.lo_bound),
+                bound_text(iv.hi_bound)
+            );
+        }
+    }
+    println!();
+    println!("local maxima of μ:");
+    println!("  {:>9} {:>9} {:>8}  where", "λ °", "μ", "interval");
+    let g = res.global;
+    for (i, pk) in res.peaks().iter().enumerate() {
+        let star = if Some(i as u8) == g {
+            "  <- global"
+        } else {
+            ""
+        };
+        println!(
+            "  {:>9.3} {:>9.6} {:>8}  {}{}",
+            pk.lambda_rad.to_degrees(),
+            pk.mu,
+            pk.interval,
+            kind(pk.kind),
+            star
+        );
+    }
+    println!();
+    println!("μ(λ) every {}° ('x' = inadmissible):", a.table_every_deg);
+    let every = ((a.table_every_deg / grid.step_rad().to_degrees()).round() as usize).max(1);
+    let mx = mu_all.iter().cloned().fold(1e-12, f64::max);
+    for k in (0..n).step_by(every) {
+        let bar = "#".repeat((40.0 * mu_all[k] / mx).round() as usize);
+        println!(
+            "  {:>8.1}  {:.6} {} {}",
+            lam_deg[k],
+            mu_all[k],
+            if admissible[k] { ' ' } else { 'x' },
+            bar
+        );
+    }
+    Ok(())
+}
