@@ -43,6 +43,14 @@ ensure_lint_tools() {
     fi
 }
 
+# The kinematics and control core must not pull in the CLI's or the
+# analysis' dependencies.
+check_core_dependencies() {
+    local found
+    found=$(cargo tree --no-default-features -e normal --prefix none | grep -E '^(clap|plotters|rayon) ' || true)
+    [[ -z "$found" ]] || die "the core (--no-default-features) depends on: $found"
+}
+
 if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
     step "lint tools (clippy, rustfmt)" ensure_lint_tools
     step "cargo fmt --check" cargo fmt --check
@@ -50,6 +58,7 @@ if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
         cargo clippy --all-targets -- -D warnings
     step "cargo clippy --no-default-features --all-targets -- -D warnings" \
         cargo clippy --no-default-features --all-targets -- -D warnings
+    step "core dependencies (no clap, plotters, rayon)" check_core_dependencies
     # One profile (release) for everything: the binaries, the tests and the
     # benches then share one set of compiled dependencies.
     step "cargo build --release --bins" cargo build --release --bins

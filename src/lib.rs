@@ -11,7 +11,9 @@
 //! - [`config`]: typed, validated YAML configuration (robot presets).
 //! - [`tf`]: a tf2-style transform buffer (frame tree, history, interpolation).
 //!
-//! The core builds without the default `ros` feature.
+//! The core builds without the default features: `ros` (the ROS 2
+//! adapter), `cli` (the `armangle` tool), `analysis` (statistics,
+//! placement, plots) and `parallel` (the batch on all CPUs).
 //!
 //! # Example: the null space of one pose
 //! ```

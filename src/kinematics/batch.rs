@@ -1,7 +1,8 @@
 //! Batch evaluation of μ for N samples on all cores (Sec. 4.2, eq. 60).
 //!
-//! Structure-of-arrays in, one μ per sample out; rayon splits the work into
-//! chunks. Each sample costs the coefficients of one [`NullSpaceCoeffs`]
+//! Structure-of-arrays in, one μ per sample out; with the `parallel`
+//! feature rayon splits the work into chunks, without it the chunks run
+//! one after the other on the calling thread (same results). Each sample costs the coefficients of one [`NullSpaceCoeffs`]
 //! and one μ²: no matrices.
 
 use super::admissible::{JointFunctions, PositionLimits};
@@ -13,6 +14,7 @@ use super::lanes::{Avx2Fma, Avx512};
 use super::manipulability::NullSpaceCoeffs;
 use super::robot::RobotModel;
 use super::tsp::TaskParams;
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 /// Samples per rayon task.
@@ -395,22 +397,23 @@ pub fn evaluate_mu(
     if mu_out.len() != n {
         return Err(LengthMismatch);
     }
-    mu_out
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(ci, chunk)| {
-            let a = ci * CHUNK;
-            let b = a + chunk.len();
-            mu_chunk(
-                robot,
-                &inp.r_ref_m[a..b],
-                &inp.beta_ref_rad[a..b],
-                &inp.gamma_ee_rad[a..b],
-                &inp.beta_ee_rad[a..b],
-                &inp.lambda_rad[a..b],
-                chunk,
-            );
-        });
+    #[cfg(feature = "parallel")]
+    let chunks = mu_out.par_chunks_mut(CHUNK);
+    #[cfg(not(feature = "parallel"))]
+    let chunks = mu_out.chunks_mut(CHUNK);
+    chunks.enumerate().for_each(|(ci, chunk)| {
+        let a = ci * CHUNK;
+        let b = a + chunk.len();
+        mu_chunk(
+            robot,
+            &inp.r_ref_m[a..b],
+            &inp.beta_ref_rad[a..b],
+            &inp.gamma_ee_rad[a..b],
+            &inp.beta_ee_rad[a..b],
+            &inp.lambda_rad[a..b],
+            chunk,
+        );
+    });
     Ok(())
 }
 
@@ -429,20 +432,24 @@ pub fn evaluate_mu_admissible(
     }
     // the limits' sines and cosines once, not per sample
     let limits = PositionLimits::new(robot, 0.0);
-    mu_out
+    #[cfg(feature = "parallel")]
+    let chunks = mu_out
         .par_chunks_mut(CHUNK)
-        .zip(admissible_out.par_chunks_mut(CHUNK))
-        .enumerate()
-        .for_each(|(ci, (m, a))| {
-            let chunk = AdmissibleChunk {
-                robot,
-                limits: &limits,
-                inp: &inp,
-                branch,
-                base: ci * CHUNK,
-            };
-            chunk.run(m, a)
-        });
+        .zip(admissible_out.par_chunks_mut(CHUNK));
+    #[cfg(not(feature = "parallel"))]
+    let chunks = mu_out
+        .chunks_mut(CHUNK)
+        .zip(admissible_out.chunks_mut(CHUNK));
+    chunks.enumerate().for_each(|(ci, (m, a))| {
+        let chunk = AdmissibleChunk {
+            robot,
+            limits: &limits,
+            inp: &inp,
+            branch,
+            base: ci * CHUNK,
+        };
+        chunk.run(m, a)
+    });
     Ok(())
 }
 
