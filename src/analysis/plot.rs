@@ -18,6 +18,7 @@ use crate::kinematics::{
 };
 use core::f64::consts::PI;
 use nalgebra::Vector3;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
@@ -236,8 +237,42 @@ fn draw_profile<DB: DrawingBackend>(
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(e2s)?;
+    draw_inadmissible(&mut chart, &d.set, mu_max)?;
+    let pts: Vec<(f64, f64)> = d
+        .lambda_rad
+        .iter()
+        .zip(&d.mu)
+        .map(|(l, m)| (l.to_degrees(), *m))
+        .collect();
+    chart
+        .draw_series(LineSeries::new(pts, BLUE.stroke_width(2)))
+        .map_err(e2s)?
+        .label("μ(λ)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    draw_peaks(&mut chart, d, mu_max)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(e2s)?;
+    Ok(())
+}
+
+/// The cartesian λ \[°\] × μ and s × λ \[°\] charts of the profile and path plots.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Shades the inadmissible λ ranges of `set`, each labelled by its bounding
+/// joints.
+fn draw_inadmissible<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    set: &AdmissibleSet,
+    mu_max: f64,
+) -> Result<(), String> {
     let shade = RGBColor(230, 80, 60).mix(0.22);
-    for (lo, hi, l1, l2) in inadmissible_ranges_deg(&d.set) {
+    for (lo, hi, l1, l2) in inadmissible_ranges_deg(set) {
         chart
             .draw_series(std::iter::once(Rectangle::new(
                 [(lo, 0.0), (hi, mu_max)],
@@ -264,17 +299,16 @@ fn draw_profile<DB: DrawingBackend>(
             )))
             .map_err(e2s)?;
     }
-    let pts: Vec<(f64, f64)> = d
-        .lambda_rad
-        .iter()
-        .zip(&d.mu)
-        .map(|(l, m)| (l.to_degrees(), *m))
-        .collect();
-    chart
-        .draw_series(LineSeries::new(pts, BLUE.stroke_width(2)))
-        .map_err(e2s)?
-        .label("μ(λ)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    Ok(())
+}
+
+/// Marks the local maxima of the profile, the global one highlighted and
+/// labelled.
+fn draw_peaks<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    d: &ProfileData,
+    mu_max: f64,
+) -> Result<(), String> {
     let wrap = |l: f64| {
         let mut x = l.to_degrees();
         while x > 180.0 {
@@ -319,14 +353,6 @@ fn draw_profile<DB: DrawingBackend>(
             )))
             .map_err(e2s)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(e2s)?;
     Ok(())
 }
 
@@ -374,8 +400,25 @@ fn draw_path<DB: DrawingBackend>(
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(e2s)?;
-    let (ns, nl) = (map.config.n_s, map.config.n_lambda);
     let mu_max = map.mu_max().max(1e-12);
+    chart.draw_series(map_cells(map, mu_max)).map_err(e2s)?;
+    draw_limit_curves(&mut chart, curves)?;
+    draw_tracked_paths(&mut chart, paths)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e2s)?;
+    draw_colorbar(&bar, 0.0, mu_max, "μ")
+}
+
+/// The heat map of μ(s, λ): one cell per map sample, coloured by μ / `mu_max`
+/// (grey where μ is undefined), dimmed where the λ is inadmissible.
+fn map_cells(map: &PathMap, mu_max: f64) -> Vec<Rectangle<(f64, f64)>> {
+    let (ns, nl) = (map.config.n_s, map.config.n_lambda);
     let ds = 1.0 / (ns - 1) as f64;
     let dl = 360.0 / (nl - 1) as f64;
     let mut cells = Vec::with_capacity(ns * nl);
@@ -405,7 +448,14 @@ fn draw_path<DB: DrawingBackend>(
             cells.push(Rectangle::new([(s0, l0), (s1, l1)], c.filled()));
         }
     }
-    chart.draw_series(cells).map_err(e2s)?;
+    cells
+}
+
+/// Draws the joint-limit curves λ(s, q_max), each labelled by its joint.
+fn draw_limit_curves<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    curves: &[LimitCurve],
+) -> Result<(), String> {
     let red = RGBColor(220, 20, 20);
     let mut labelled = false;
     for c in curves {
@@ -431,6 +481,15 @@ fn draw_path<DB: DrawingBackend>(
                 .map_err(e2s)?;
         }
     }
+    Ok(())
+}
+
+/// Draws the tracked paths (broken where λ wraps across ±180°) with their
+/// mean μ and how they ended, and marks their ends.
+fn draw_tracked_paths<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    paths: &[TrackedPath],
+) -> Result<(), String> {
     let styles = [
         RGBColor(30, 90, 255),
         RGBColor(255, 140, 0),
@@ -479,15 +538,7 @@ fn draw_path<DB: DrawingBackend>(
             .collect();
         chart.draw_series(marks).map_err(e2s)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(e2s)?;
-    draw_colorbar(&bar, 0.0, mu_max, "μ")
+    Ok(())
 }
 
 fn draw_colorbar<DB: DrawingBackend>(

@@ -264,6 +264,14 @@ impl NodeParams {
     /// Range checks of every field; no file access. The error names the
     /// parameter and its range.
     pub fn check(&self) -> Result<(), NodeConfigError> {
+        self.check_controller()?;
+        self.check_realtime()?;
+        self.check_rates()
+    }
+
+    /// The robot, the cycle, the sweep grid and the controller's tuning and
+    /// safety limits.
+    fn check_controller(&self) -> Result<(), NodeConfigError> {
         if self.robot.is_empty() {
             return Err(NodeConfigError::Invalid {
                 name: "robot",
@@ -344,6 +352,11 @@ impl NodeParams {
             10.0,
             "(0, 10]",
         )?;
+        Ok(())
+    }
+
+    /// The real-time thread's set-up.
+    fn check_realtime(&self) -> Result<(), NodeConfigError> {
         int_in_range(
             "realtime_priority",
             self.realtime_priority,
@@ -373,6 +386,11 @@ impl NodeParams {
                     .into(),
             });
         }
+        Ok(())
+    }
+
+    /// The publish rates.
+    fn check_rates(&self) -> Result<(), NodeConfigError> {
         positive(
             "telemetry_rate_hz",
             self.telemetry_rate_hz,

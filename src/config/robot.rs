@@ -150,51 +150,84 @@ impl RobotConfig {
 
     /// Validates and converts to the immutable model.
     pub fn validate(&self) -> Result<RobotModel, RobotConfigError> {
-        let bad = |what: String| RobotConfigError::Invalid {
+        self.check_links()?;
+        self.check_names()?;
+        let limits = self.limits()?;
+        let tool = self.tool_model()?;
+        let l = &self.links;
+        Ok(RobotModel {
+            name: self.name.clone(),
+            base_frame: self.base_frame.clone(),
+            joint_names: self.joint_names.clone(),
+            d_bs_m: l.d_bs_m,
+            d_se_m: l.d_se_m,
+            d_ew_m: l.d_ew_m,
+            d_wf_m: l.d_wf_m,
+            tool,
+            limits,
+            joint_signs: [1.0; 7],
+        })
+    }
+
+    /// The error `what` of this robot.
+    fn bad(&self, what: String) -> RobotConfigError {
+        RobotConfigError::Invalid {
             name: self.name.clone(),
             what,
-        };
+        }
+    }
+
+    /// The link lengths, within [`LINK_MIN_M`]..[`LINK_MAX_M`] (the base and
+    /// flange offsets may be 0).
+    fn check_links(&self) -> Result<(), RobotConfigError> {
         let l = &self.links;
         // Bounded so that the closed forms stay well conditioned (a fuzzed
         // 1e57 m link made FK fail on a "validated" robot); any real arm is
         // far inside.
         for (n, v) in [("d_bs_m", l.d_bs_m), ("d_wf_m", l.d_wf_m)] {
             if !(v.is_finite() && (0.0..=LINK_MAX_M).contains(&v)) {
-                return Err(bad(format!(
-                    "links.{n} = {v} must be in [0, {LINK_MAX_M}] m"
-                )));
+                return Err(self.bad(format!("links.{n} = {v} must be in [0, {LINK_MAX_M}] m")));
             }
         }
         for (n, v) in [("d_se_m", l.d_se_m), ("d_ew_m", l.d_ew_m)] {
             if !(v.is_finite() && (LINK_MIN_M..=LINK_MAX_M).contains(&v)) {
-                return Err(bad(format!(
+                return Err(self.bad(format!(
                     "links.{n} = {v} must be in [{LINK_MIN_M}, {LINK_MAX_M}] m"
                 )));
             }
         }
+        Ok(())
+    }
+
+    /// The robot's, the base frame's and the joints' names: not empty, the
+    /// joints' distinct.
+    fn check_names(&self) -> Result<(), RobotConfigError> {
         if self.name.is_empty() || self.base_frame.is_empty() {
-            return Err(bad("name and base_frame must not be empty".into()));
+            return Err(self.bad("name and base_frame must not be empty".into()));
         }
         if self.joint_names.iter().any(|n| n.is_empty()) {
-            return Err(bad("joint names must not be empty".into()));
+            return Err(self.bad("joint names must not be empty".into()));
         }
         for i in 0..7 {
             for j in 0..i {
                 if self.joint_names[i] == self.joint_names[j] {
-                    return Err(bad(format!(
+                    return Err(self.bad(format!(
                         "joint name '{}' appears twice",
                         self.joint_names[i]
                     )));
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The joint limits in radians, acceleration and jerk defaulting to
+    /// multiples of the velocity limits.
+    fn limits(&self) -> Result<JointLimits, RobotConfigError> {
         let check = |what: &str, v: &[f64; 7], max: f64| -> Result<(), RobotConfigError> {
             for (i, x) in v.iter().enumerate() {
                 if !(x.is_finite() && *x > 0.0 && *x <= max) {
-                    return Err(bad(format!(
-                        "{what}[A{}] = {x} must be in (0, {max}]",
-                        i + 1
-                    )));
+                    return Err(self.bad(format!("{what}[A{}] = {x} must be in (0, {max}]", i + 1)));
                 }
             }
             Ok(())
@@ -216,42 +249,31 @@ impl RobotConfig {
             }
             None => acc.map(|a| a * DEFAULT_JERK_PER_ACCEL),
         };
-        let tool = match &self.tool {
-            None => Tool::default(),
-            Some(t) => {
-                if !(0.0..=LINK_MAX_M).contains(&t.length_m)
-                    || !t.rpy_deg.iter().all(|v| v.is_finite())
-                {
-                    return Err(bad(format!(
-                        "tool.length_m must be in [0, {LINK_MAX_M}] m and tool.rpy_deg finite"
-                    )));
-                }
-                let [r, p, y] = t.rpy_deg.map(f64::to_radians);
-                let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), y)
-                    * Rotation3::from_axis_angle(&Vector3::y_axis(), p)
-                    * Rotation3::from_axis_angle(&Vector3::x_axis(), r);
-                Tool {
-                    length_m: t.length_m,
-                    r_flange_tcp: *rot.matrix(),
-                }
-            }
+        Ok(JointLimits {
+            position_rad: self.position_limit_deg.map(f64::to_radians),
+            velocity_rad_s: vel,
+            acceleration_rad_s2: acc,
+            jerk_rad_s3: jerk,
+        })
+    }
+
+    /// The tool (none: the flange), its length bounded as the links'.
+    fn tool_model(&self) -> Result<Tool, RobotConfigError> {
+        let Some(t) = &self.tool else {
+            return Ok(Tool::default());
         };
-        Ok(RobotModel {
-            name: self.name.clone(),
-            base_frame: self.base_frame.clone(),
-            joint_names: self.joint_names.clone(),
-            d_bs_m: l.d_bs_m,
-            d_se_m: l.d_se_m,
-            d_ew_m: l.d_ew_m,
-            d_wf_m: l.d_wf_m,
-            tool,
-            limits: JointLimits {
-                position_rad: self.position_limit_deg.map(f64::to_radians),
-                velocity_rad_s: vel,
-                acceleration_rad_s2: acc,
-                jerk_rad_s3: jerk,
-            },
-            joint_signs: [1.0; 7],
+        if !(0.0..=LINK_MAX_M).contains(&t.length_m) || !t.rpy_deg.iter().all(|v| v.is_finite()) {
+            return Err(self.bad(format!(
+                "tool.length_m must be in [0, {LINK_MAX_M}] m and tool.rpy_deg finite"
+            )));
+        }
+        let [r, p, y] = t.rpy_deg.map(f64::to_radians);
+        let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), y)
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), p)
+            * Rotation3::from_axis_angle(&Vector3::x_axis(), r);
+        Ok(Tool {
+            length_m: t.length_m,
+            r_flange_tcp: *rot.matrix(),
         })
     }
 }

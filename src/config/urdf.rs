@@ -240,113 +240,161 @@ pub fn chain_from_urdf_str(
     tip: Option<&str>,
 ) -> Result<UrdfChain, String> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| format!("not a readable URDF: {e}"))?;
-    let by_child: HashMap<&str, &urdf_rs::Joint> = robot
-        .joints
-        .iter()
-        .map(|j| (j.child.link.as_str(), j))
-        .collect();
-    let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
-    let base = match base {
-        Some(b) => {
-            if !links.contains(&b) {
-                return Err(format!("no link '{b}' (base)"));
-            }
-            b
-        }
-        None => {
-            let roots: Vec<&str> = links
+    let tree = Tree::new(&robot);
+    let base = tree.base(base)?;
+    let tip = tree.tip(base, tip)?;
+    let joints = tree
+        .path(base, &tip)
+        .ok_or_else(|| format!("link '{tip}' does not hang below '{base}'"))?;
+    let (segments, t_joint7_tip) = segments_of(&joints, base, &tip)?;
+    Ok(UrdfChain {
+        robot_name: robot.name.clone(),
+        base_link: base.to_string(),
+        tip_link: tip,
+        segments,
+        t_joint7_tip,
+    })
+}
+
+/// The links and joints of a URDF, joints found by their child link.
+struct Tree<'a> {
+    robot: &'a urdf_rs::Robot,
+    by_child: HashMap<&'a str, &'a urdf_rs::Joint>,
+    links: Vec<&'a str>,
+}
+
+fn movable(j: &urdf_rs::Joint) -> bool {
+    j.joint_type != urdf_rs::JointType::Fixed
+}
+
+fn revolute(j: &urdf_rs::Joint) -> bool {
+    matches!(
+        j.joint_type,
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
+    )
+}
+
+impl<'a> Tree<'a> {
+    fn new(robot: &'a urdf_rs::Robot) -> Self {
+        Tree {
+            robot,
+            by_child: robot
+                .joints
                 .iter()
-                .copied()
-                .filter(|l| !by_child.contains_key(l))
-                .collect();
-            match roots.as_slice() {
-                [r] => *r,
-                _ => {
-                    return Err(format!(
+                .map(|j| (j.child.link.as_str(), j))
+                .collect(),
+            links: robot.links.iter().map(|l| l.name.as_str()).collect(),
+        }
+    }
+
+    /// The named base link, or else the one root link.
+    fn base<'b>(&self, base: Option<&'b str>) -> Result<&'b str, String>
+    where
+        'a: 'b,
+    {
+        match base {
+            Some(b) => {
+                if !self.links.contains(&b) {
+                    return Err(format!("no link '{b}' (base)"));
+                }
+                Ok(b)
+            }
+            None => {
+                let roots: Vec<&str> = self
+                    .links
+                    .iter()
+                    .copied()
+                    .filter(|l| !self.by_child.contains_key(l))
+                    .collect();
+                match roots.as_slice() {
+                    [r] => Ok(*r),
+                    _ => Err(format!(
                         "{} root links; name one with #base=LINK",
                         roots.len()
-                    ))
+                    )),
                 }
             }
         }
-    };
-    // Path base → link as joints, or None if `base` is not an ancestor.
-    let path_to = |link: &str| -> Option<Vec<&urdf_rs::Joint>> {
+    }
+
+    /// Path base → link as joints, or None if `base` is not an ancestor.
+    fn path(&self, base: &str, link: &str) -> Option<Vec<&'a urdf_rs::Joint>> {
         let mut out = Vec::new();
         let mut l = link;
         while l != base {
-            let j = by_child.get(l)?;
+            let j = self.by_child.get(l)?;
             out.push(*j);
             l = j.parent.link.as_str();
-            if out.len() > robot.joints.len() {
+            if out.len() > self.robot.joints.len() {
                 return None; // a cycle
             }
         }
         out.reverse();
         Some(out)
-    };
-    let movable = |j: &urdf_rs::Joint| j.joint_type != urdf_rs::JointType::Fixed;
-    let revolute = |j: &urdf_rs::Joint| {
-        matches!(
-            j.joint_type,
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
-        )
-    };
-    let tip: String = match tip {
-        Some(t) => {
-            if !links.contains(&t) {
+    }
+
+    /// The named tip link, or else the end of the one chain of 7 revolute
+    /// joints below `base`, followed down its fixed joints.
+    fn tip(&self, base: &str, tip: Option<&str>) -> Result<String, String> {
+        if let Some(t) = tip {
+            if !self.links.contains(&t) {
                 return Err(format!("no link '{t}' (tip)"));
             }
-            t.to_string()
+            return Ok(t.to_string());
         }
-        None => {
-            // Links with exactly 7 movable joints above them, all revolute.
-            let arm: Vec<&str> = links
-                .iter()
-                .copied()
-                .filter(|l| {
-                    path_to(l).is_some_and(|p| {
-                        p.iter().filter(|j| movable(j)).count() == 7
-                            && p.iter().filter(|j| movable(j)).all(|j| revolute(j))
-                    })
+        // Links with exactly 7 movable joints above them, all revolute.
+        let arm: Vec<&str> = self
+            .links
+            .iter()
+            .copied()
+            .filter(|l| {
+                self.path(base, l).is_some_and(|p| {
+                    p.iter().filter(|j| movable(j)).count() == 7
+                        && p.iter().filter(|j| movable(j)).all(|j| revolute(j))
                 })
+            })
+            .collect();
+        if arm.is_empty() {
+            return Err(format!("no chain of 7 revolute joints below link '{base}'"));
+        }
+        // All must hang below the same seventh joint.
+        let seventh = |l: &str| {
+            self.path(base, l)
+                .and_then(|p| p.into_iter().filter(|j| movable(j)).nth(6))
+                .map(|j| j.child.link.clone())
+        };
+        let s0 = seventh(arm[0]);
+        if arm.iter().any(|l| seventh(l) != s0) {
+            return Err("several chains of 7 revolute joints; name the tip with #tip=LINK".into());
+        }
+        // Down from the seventh joint's child while one fixed joint leads on.
+        let mut t = s0.unwrap_or_default();
+        loop {
+            let kids: Vec<&str> = self
+                .robot
+                .joints
+                .iter()
+                .filter(|j| j.parent.link == t && !movable(j))
+                .map(|j| j.child.link.as_str())
                 .collect();
-            if arm.is_empty() {
-                return Err(format!("no chain of 7 revolute joints below link '{base}'"));
-            }
-            // All must hang below the same seventh joint.
-            let seventh = |l: &str| {
-                path_to(l)
-                    .and_then(|p| p.into_iter().filter(|j| movable(j)).nth(6))
-                    .map(|j| j.child.link.clone())
-            };
-            let s0 = seventh(arm[0]);
-            if arm.iter().any(|l| seventh(l) != s0) {
-                return Err(
-                    "several chains of 7 revolute joints; name the tip with #tip=LINK".into(),
-                );
-            }
-            // Down from the seventh joint's child while one fixed joint leads on.
-            let mut t = s0.unwrap_or_default();
-            loop {
-                let kids: Vec<&str> = robot
-                    .joints
-                    .iter()
-                    .filter(|j| j.parent.link == t && !movable(j))
-                    .map(|j| j.child.link.as_str())
-                    .collect();
-                match kids.as_slice() {
-                    [k] => t = k.to_string(),
-                    _ => break t,
-                }
+            match kids.as_slice() {
+                [k] => t = k.to_string(),
+                _ => return Ok(t),
             }
         }
-    };
-    let joints =
-        path_to(&tip).ok_or_else(|| format!("link '{tip}' does not hang below '{base}'"))?;
+    }
+}
+
+/// The 7 revolute segments of the joints from `base` to `tip` (fixed joints
+/// folded into the next segment) and the fixed transform after the last.
+fn segments_of(
+    joints: &[&urdf_rs::Joint],
+    base: &str,
+    tip: &str,
+) -> Result<(Vec<Segment>, Isometry3<f64>), String> {
     let mut segments = Vec::new();
     let mut acc = Isometry3::identity();
-    for j in &joints {
+    for j in joints {
         let t = pose_of(&j.origin);
         match j.joint_type {
             urdf_rs::JointType::Fixed => acc *= t,
@@ -380,13 +428,7 @@ pub fn chain_from_urdf_str(
             segments.len()
         ));
     }
-    Ok(UrdfChain {
-        robot_name: robot.name.clone(),
-        base_link: base.to_string(),
-        tip_link: tip,
-        segments,
-        t_joint7_tip: acc,
-    })
+    Ok((segments, acc))
 }
 
 fn pose_of(p: &urdf_rs::Pose) -> Isometry3<f64> {

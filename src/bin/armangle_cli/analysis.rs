@@ -8,7 +8,7 @@ use super::pose::{
 };
 use armangle::analysis::path::{
     compute_map, hysteresis_path, interpolate, limit_curves, local_optimization_path, planned_path,
-    MapConfig, PathEnd, TrackedPath,
+    LimitCurve, MapConfig, PathEnd, TrackedPath,
 };
 use armangle::analysis::placement::{
     best_overall, place_for_box, place_for_poses, Placement, PlacementConfig,
@@ -263,26 +263,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
         margin_rad,
     };
     let map = compute_map(&robot, &waypoints, cfg)?;
-    // Time the map arithmetic alone over repeated runs (no drawing).
-    let runs = 21;
-    let mut times: Vec<Duration> = (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            let m = compute_map(&robot, &waypoints, cfg);
-            let d = t.elapsed();
-            std::hint::black_box(m).ok();
-            d
-        })
-        .collect();
-    times.sort();
-    let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    let timing = JsonTiming {
-        n_s: a.path.steps,
-        n_lambda: a.lambda_steps,
-        runs,
-        min_ms: ms(times[0]),
-        median_ms: ms(times[runs / 2]),
-    };
+    let timing = time_map(&robot, &waypoints, cfg);
     let curves = limit_curves(&map);
     let plan = PlanParams {
         branch,
@@ -313,9 +294,41 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
             paths: &paths,
         });
     }
+    print_path_summary(&timing, &curves, &paths);
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// The map arithmetic alone (no drawing), timed over repeated runs.
+fn time_map(robot: &RobotModel, waypoints: &[TaskParams], cfg: MapConfig) -> JsonTiming {
+    // Time the map arithmetic alone over repeated runs (no drawing).
+    let runs = 21;
+    let mut times: Vec<Duration> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            let m = compute_map(robot, waypoints, cfg);
+            let d = t.elapsed();
+            std::hint::black_box(m).ok();
+            d
+        })
+        .collect();
+    times.sort();
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    JsonTiming {
+        n_s: cfg.n_s,
+        n_lambda: cfg.n_lambda,
+        runs,
+        min_ms: ms(times[0]),
+        median_ms: ms(times[runs / 2]),
+    }
+}
+
+/// The text summary of `plot path`: the map's timing, the joint-limit
+/// curves and each path's mean μ and end.
+fn print_path_summary(timing: &JsonTiming, curves: &[LimitCurve], paths: &[TrackedPath]) {
     println!(
-        "map μ(s, λ) {} × {}: computed in {:.3} ms (median of {runs}; min {:.3} ms; drawing excluded)",
-        a.path.steps, a.lambda_steps, timing.median_ms, timing.min_ms
+        "map μ(s, λ) {} × {}: computed in {:.3} ms (median of {}; min {:.3} ms; drawing excluded)",
+        timing.n_s, timing.n_lambda, timing.median_ms, timing.runs, timing.min_ms
     );
     let mut joints: Vec<u8> = curves.iter().map(|c| c.joint).collect();
     joints.sort();
@@ -325,7 +338,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
         curves.len(),
         joints
     );
-    for p in &paths {
+    for p in paths {
         println!(
             "{:<24} mean μ {:.5} over {} samples, {}{}",
             p.rule,
@@ -339,8 +352,6 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
             }
         );
     }
-    println!("wrote {}", a.out.display());
-    Ok(())
 }
 
 // ------------------------------------------------------------ plan
@@ -370,7 +381,7 @@ struct JsonPlan {
 }
 
 pub fn plan(a: PlanArgs) -> Result<(), String> {
-    use armangle::control::plan::{BlockCause, PlanEnd, Planner, Start};
+    use armangle::control::plan::{Planner, Start};
     use armangle::kinematics::SweepGrid;
     let robot = load_robot(&a.path.robot, false)?;
     let branch = parse_branch(&a.path.branch)?;
@@ -406,21 +417,7 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
         .plan(0, a.path.steps, Start::Free)
         .map_err(|e| e.to_string())?;
     let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let (end, unreachable) = match sum.end {
-        PlanEnd::Completed => (PathEnd::Completed, None),
-        PlanEnd::Blocked { s, cause, .. } => match cause {
-            BlockCause::JointLimit(b) => (
-                PathEnd::JointLimit {
-                    s,
-                    joint: b.joint,
-                    upper: b.side == armangle::kinematics::LimitSide::Upper,
-                },
-                None,
-            ),
-            BlockCause::Unreachable(e) => (PathEnd::NoAdmissible { s }, Some(e.to_string())),
-            BlockCause::Unlabelled => (PathEnd::NoAdmissible { s }, None),
-        },
-    };
+    let (end, unreachable) = plan_end(sum.end);
     let samples: Vec<JsonPlanSample> = pl
         .s()
         .iter()
@@ -457,15 +454,7 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
         a.duration_s,
         a.margin_deg
     );
-    let blocked = match (&end, &unreachable) {
-        (PathEnd::JointLimit { s, joint, upper }, _) => format!(
-            "blocked at s = {s:.3} by the {} limit of A{joint}",
-            if *upper { "upper" } else { "lower" }
-        ),
-        (PathEnd::NoAdmissible { s }, Some(e)) => format!("blocked at s = {s:.3}: {e}"),
-        (PathEnd::NoAdmissible { s }, None) => format!("blocked at s = {s:.3}"),
-        (PathEnd::Completed, _) => "reaches s = 1".into(),
-    };
+    let blocked = blocked_text(&end, unreachable.as_deref());
     println!(
         "planned path {blocked}; mean μ {:.5} over {} samples, λ moves {motion_deg:.0}° in all, peak λ acceleration {:.0}°/s²; planned in {plan_ms:.3} ms",
         sum.mean_mu,
@@ -480,6 +469,39 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// How a plan ended, as a path end and, when a pose was unreachable, why.
+fn plan_end(e: armangle::control::plan::PlanEnd) -> (PathEnd, Option<String>) {
+    use armangle::control::plan::{BlockCause, PlanEnd};
+    match e {
+        PlanEnd::Completed => (PathEnd::Completed, None),
+        PlanEnd::Blocked { s, cause, .. } => match cause {
+            BlockCause::JointLimit(b) => (
+                PathEnd::JointLimit {
+                    s,
+                    joint: b.joint,
+                    upper: b.side == armangle::kinematics::LimitSide::Upper,
+                },
+                None,
+            ),
+            BlockCause::Unreachable(e) => (PathEnd::NoAdmissible { s }, Some(e.to_string())),
+            BlockCause::Unlabelled => (PathEnd::NoAdmissible { s }, None),
+        },
+    }
+}
+
+/// Where and why the planned path stops (`reaches s = 1` if it does not).
+fn blocked_text(end: &PathEnd, unreachable: Option<&str>) -> String {
+    match (end, unreachable) {
+        (PathEnd::JointLimit { s, joint, upper }, _) => format!(
+            "blocked at s = {s:.3} by the {} limit of A{joint}",
+            if *upper { "upper" } else { "lower" }
+        ),
+        (PathEnd::NoAdmissible { s }, Some(e)) => format!("blocked at s = {s:.3}: {e}"),
+        (PathEnd::NoAdmissible { s }, None) => format!("blocked at s = {s:.3}"),
+        (PathEnd::Completed, _) => "reaches s = 1".into(),
+    }
 }
 
 // ------------------------------------------------------------ stats
@@ -610,26 +632,7 @@ pub fn placement(a: PlacementArgs) -> Result<(), String> {
     plot::check_output(&a.out)?;
     let robot = load_robot(&a.robot, false)?;
     let margin_rad = check_margin(a.margin_deg, &robot)?;
-    let box_size = a
-        .r#box
-        .as_deref()
-        .map(|s| parse_list::<3>("box", s))
-        .transpose()?;
-    if let Some(b) = box_size {
-        if b.iter().any(|v| *v < 0.0) {
-            return Err(format!("--box sizes must be ≥ 0, got {b:?}"));
-        }
-    }
-    let g = parse_list::<3>("box-grid", &a.box_grid)?;
-    if g.iter().any(|v| *v < 1.0 || *v > 20.0 || v.fract() != 0.0) {
-        return Err(format!(
-            "--box-grid needs three integers in 1..=20, got '{}'",
-            a.box_grid
-        ));
-    }
-    if a.starts == 0 || a.local_starts == 0 || a.candidates == 0 {
-        return Err("--starts, --local-starts and --candidates must be ≥ 1".into());
-    }
+    let (box_size, g) = box_options(&a)?;
     let branch = parse_branch(&a.branch)?;
     plot::init_font()?;
     let cfg = PlacementConfig {
@@ -672,6 +675,51 @@ pub fn placement(a: PlacementArgs) -> Result<(), String> {
             r#box: boxed.as_ref().map(|(p, b)| (p, *b)),
         });
     }
+    print_overall(&overall);
+    if let Some(t) = &tasks {
+        print_placement("best placement for the task poses (eq. 66):", t);
+    }
+    if let Some((b, s)) = &boxed {
+        print_placement(
+            &format!(
+                "best placement for the box {:.3} × {:.3} × {:.3} m (eq. 68):",
+                s[0], s[1], s[2]
+            ),
+            b,
+        );
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// The box options of `placement`: the box size (if any) and its grid,
+/// checked along with the search counts.
+fn box_options(a: &PlacementArgs) -> Result<(Option<[f64; 3]>, [f64; 3]), String> {
+    let box_size = a
+        .r#box
+        .as_deref()
+        .map(|s| parse_list::<3>("box", s))
+        .transpose()?;
+    if let Some(b) = box_size {
+        if b.iter().any(|v| *v < 0.0) {
+            return Err(format!("--box sizes must be ≥ 0, got {b:?}"));
+        }
+    }
+    let g = parse_list::<3>("box-grid", &a.box_grid)?;
+    if g.iter().any(|v| *v < 1.0 || *v > 20.0 || v.fract() != 0.0) {
+        return Err(format!(
+            "--box-grid needs three integers in 1..=20, got '{}'",
+            a.box_grid
+        ));
+    }
+    if a.starts == 0 || a.local_starts == 0 || a.candidates == 0 {
+        return Err("--starts, --local-starts and --candidates must be ≥ 1".into());
+    }
+    Ok((box_size, g))
+}
+
+/// The text report of the best overall configuration (eq. 64).
+fn print_overall(overall: &armangle::analysis::placement::OverallBest) {
     println!(
         "best overall configuration (eq. 64, joint limits ignored): μ_max = {:.5}",
         overall.mu_max
@@ -699,18 +747,4 @@ pub fn placement(a: PlacementArgs) -> Result<(), String> {
         overall.parameter_space_optimum[0],
         overall.parameter_space_optimum[4].to_degrees()
     );
-    if let Some(t) = &tasks {
-        print_placement("best placement for the task poses (eq. 66):", t);
-    }
-    if let Some((b, s)) = &boxed {
-        print_placement(
-            &format!(
-                "best placement for the box {:.3} × {:.3} × {:.3} m (eq. 68):",
-                s[0], s[1], s[2]
-            ),
-            b,
-        );
-    }
-    println!("wrote {}", a.out.display());
-    Ok(())
 }

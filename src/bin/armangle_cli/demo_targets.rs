@@ -241,31 +241,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
     armangle::ros::init_logging(ros_args.log_filter());
     let robot = load_robot_preset(&opts.robot).map_err(|e| DemoError::Config(e.to_string()))?;
     let wps = choose_waypoints(&robot, opts.waypoints);
-    for (i, w) in wps.iter().enumerate() {
-        let t = &w.t_base_tcp.translation;
-        let qd: Vec<String> = w
-            .q_rad
-            .iter()
-            .map(|x| format!("{:.0}", x.to_degrees()))
-            .collect();
-        let line = format!(
-            "waypoint {}: q = [{}] deg, p = ({:.3}, {:.3}, {:.3}) m, {} peaks (+{} at limits), intervals {}",
-            i + 1,
-            qd.join(", "),
-            t.x,
-            t.y,
-            t.z,
-            w.n_interior_peaks,
-            w.n_end_peaks,
-            w.intervals
-        );
-        // `--list` is the command's output (stdout, for pipes); otherwise a log record.
-        if opts.list {
-            println!("{line}");
-        } else {
-            log::info!("{line}");
-        }
-    }
+    print_waypoints(&wps, opts.list);
     if opts.list {
         return Ok(());
     }
@@ -295,6 +271,55 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
         .map_err(|e| RosError::create("node", e))?;
     let (publisher, name) =
         armangle::ros::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
+    let (stop, worker) = stop_on_signal()?;
+    let pass_s = (path.len() - 1) as f64 * (opts.move_s + opts.dwell_s);
+    log::info!(
+        "publishing {} waypoints on {name} at {} Hz, {:.0} s per pass",
+        wps.len(),
+        opts.rate_hz,
+        pass_s
+    );
+    // give discovery a moment so the first poses are not lost
+    std::thread::sleep(Duration::from_millis(1000));
+    publish_passes(&publisher, &robot, &path, &opts, &stop);
+    drop(publisher);
+    drop(node);
+    drop(worker); // detached: it ends with the process
+    Ok(())
+}
+
+/// Prints the waypoints: on stdout with `--list` (the command's output,
+/// for pipes), else as log records.
+fn print_waypoints(wps: &[Waypoint], list: bool) {
+    for (i, w) in wps.iter().enumerate() {
+        let t = &w.t_base_tcp.translation;
+        let qd: Vec<String> = w
+            .q_rad
+            .iter()
+            .map(|x| format!("{:.0}", x.to_degrees()))
+            .collect();
+        let line = format!(
+            "waypoint {}: q = [{}] deg, p = ({:.3}, {:.3}, {:.3}) m, {} peaks (+{} at limits), intervals {}",
+            i + 1,
+            qd.join(", "),
+            t.x,
+            t.y,
+            t.z,
+            w.n_interior_peaks,
+            w.n_end_peaks,
+            w.intervals
+        );
+        if list {
+            println!("{line}");
+        } else {
+            log::info!("{line}");
+        }
+    }
+}
+
+/// A flag set on SIGINT or SIGTERM, by a thread of its own (detached: it
+/// ends with the process).
+fn stop_on_signal() -> Result<(Arc<AtomicBool>, std::thread::JoinHandle<()>), DemoError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -316,15 +341,18 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             })
         })
         .map_err(|e| RosError::create("thread", e))?;
-    let pass_s = (path.len() - 1) as f64 * (opts.move_s + opts.dwell_s);
-    log::info!(
-        "publishing {} waypoints on {name} at {} Hz, {:.0} s per pass",
-        wps.len(),
-        opts.rate_hz,
-        pass_s
-    );
-    // give discovery a moment so the first poses are not lost
-    std::thread::sleep(Duration::from_millis(1000));
+    Ok((stop, worker))
+}
+
+/// Publishes the poses along `path` at `opts.rate_hz`, `opts.loops` times
+/// (0: until `stop`).
+fn publish_passes(
+    publisher: &ros2_client::Publisher<PoseStamped>,
+    robot: &RobotModel,
+    path: &[Joints],
+    opts: &DemoOptions,
+    stop: &AtomicBool,
+) {
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     let mut pass = 0u32;
     'outer: while opts.loops == 0 || pass < opts.loops {
@@ -335,7 +363,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
                 break 'outer;
             }
             let t = t0.elapsed().as_secs_f64();
-            let Some(pose) = pose_at(&robot, &path, opts.move_s, opts.dwell_s, t) else {
+            let Some(pose) = pose_at(robot, path, opts.move_s, opts.dwell_s, t) else {
                 break;
             };
             if let Err(e) = publisher.publish(convert::pose_stamped_from_isometry(
@@ -352,10 +380,6 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
         pass += 1;
         log::info!("pass {pass} done");
     }
-    drop(publisher);
-    drop(node);
-    drop(worker); // detached: it ends with the process
-    Ok(())
 }
 
 #[cfg(test)]

@@ -4,7 +4,10 @@ use super::args::ProfileArgs;
 use super::pose::{bound_text, check_margin, check_step, kind, resolve_pose};
 use armangle::kinematics::admissible::admissible_set;
 use armangle::kinematics::sweep::sweep;
-use armangle::kinematics::{KinError, NullSpaceCoeffs, SweepGrid, SweepResult};
+use armangle::kinematics::{
+    AdmissibleSet, Branch, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
+    TaskParams,
+};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -53,6 +56,23 @@ fn bound(b: Option<armangle::kinematics::JointBound>) -> Option<JsonBound> {
     })
 }
 
+/// One pose's μ(λ), computed once for every output form.
+struct Profile {
+    robot: RobotModel,
+    p: TaskParams,
+    branch: Branch,
+    coeffs: NullSpaceCoeffs,
+    set: AdmissibleSet,
+    grid: SweepGrid,
+    res: SweepResult,
+    /// The grid's λ \[deg\].
+    lam_deg: Vec<f64>,
+    /// μ on the grid, admissible or not.
+    mu_all: Vec<f64>,
+    /// Whether each grid λ is admissible.
+    admissible: Vec<bool>,
+}
+
 /// Runs `armangle profile`.
 pub fn profile(a: ProfileArgs) -> Result<(), String> {
     check_step(a.step_deg)?;
@@ -62,6 +82,20 @@ pub fn profile(a: ProfileArgs) -> Result<(), String> {
             a.table_every_deg
         ));
     }
+    let pr = compute(&a)?;
+    if a.csv {
+        print_csv(&pr);
+        return Ok(());
+    }
+    if a.json {
+        return print_json(pr);
+    }
+    print_text(&pr, a.table_every_deg);
+    Ok(())
+}
+
+/// The pose, its admissible set and the sweep of the options `a`.
+fn compute(a: &ProfileArgs) -> Result<Profile, String> {
     let (robot, p, branch) = resolve_pose(&a.pose, a.no_limits)?;
     let margin = check_margin(a.margin_deg, &robot)?;
     let grid = SweepGrid::new(a.step_deg.to_radians())
@@ -80,6 +114,45 @@ pub fn profile(a: ProfileArgs) -> Result<(), String> {
     let lam_deg: Vec<f64> = (0..n).map(|k| grid.lambda(k).to_degrees()).collect();
     let mu_all: Vec<f64> = (0..n).map(|k| coeffs.mu_at(grid.lambda(k))).collect();
     let admissible: Vec<bool> = (0..n).map(|k| res.mu_at_grid(k).is_finite()).collect();
+    Ok(Profile {
+        robot,
+        p,
+        branch,
+        coeffs,
+        set,
+        grid,
+        res,
+        lam_deg,
+        mu_all,
+        admissible,
+    })
+}
+
+/// `lambda_deg,mu,admissible`, one line per grid point.
+fn print_csv(pr: &Profile) {
+    println!("lambda_deg,mu,admissible");
+    for k in 0..pr.grid.len() {
+        println!(
+            "{:.6},{:.9},{}",
+            pr.lam_deg[k], pr.mu_all[k], pr.admissible[k] as u8
+        );
+    }
+}
+
+/// The profile as pretty JSON.
+fn print_json(pr: Profile) -> Result<(), String> {
+    let Profile {
+        robot,
+        p,
+        branch,
+        coeffs,
+        set,
+        grid,
+        res,
+        lam_deg,
+        ..
+    } = pr;
+    let n = grid.len();
     let pv = [
         p.r_ref_m,
         p.gamma_ref_rad,
@@ -88,49 +161,58 @@ pub fn profile(a: ProfileArgs) -> Result<(), String> {
         p.beta_ee_rad,
         p.psi_ee_rad,
     ];
-    if a.csv {
-        println!("lambda_deg,mu,admissible");
-        for k in 0..n {
-            println!("{:.6},{:.9},{}", lam_deg[k], mu_all[k], admissible[k] as u8);
-        }
-        return Ok(());
-    }
     let jpeak = |pk: &armangle::kinematics::Peak| JsonPeak {
         lambda_deg: pk.lambda_rad.to_degrees(),
         mu: pk.mu,
         interval: pk.interval,
         kind: kind(pk.kind),
     };
-    if a.json {
-        let j = JsonProfile {
-            robot: robot.name.clone(),
-            branch: branch.label(),
-            p: pv,
-            q4_deg: -coeffs.triangle.q4_abs_rad.to_degrees()
-                * if branch.elbow_flipped() { -1.0 } else { 1.0 },
-            intervals: set
-                .intervals()
-                .iter()
-                .map(|iv| JsonInterval {
-                    lo_deg: iv.lo_rad.to_degrees(),
-                    hi_deg: iv.hi_rad.to_degrees(),
-                    lo_bound: bound(iv.lo_bound),
-                    hi_bound: bound(iv.hi_bound),
-                })
-                .collect(),
-            peaks: res.peaks().iter().map(jpeak).collect(),
-            global: res.global_peak().as_ref().map(jpeak),
-            lambda_deg: lam_deg,
-            mu: (0..n)
-                .map(|k| Some(res.mu_at_grid(k)).filter(|v| v.is_finite()))
-                .collect(),
-        };
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?
-        );
-        return Ok(());
-    }
+    let j = JsonProfile {
+        robot: robot.name.clone(),
+        branch: branch.label(),
+        p: pv,
+        q4_deg: -coeffs.triangle.q4_abs_rad.to_degrees()
+            * if branch.elbow_flipped() { -1.0 } else { 1.0 },
+        intervals: set
+            .intervals()
+            .iter()
+            .map(|iv| JsonInterval {
+                lo_deg: iv.lo_rad.to_degrees(),
+                hi_deg: iv.hi_rad.to_degrees(),
+                lo_bound: bound(iv.lo_bound),
+                hi_bound: bound(iv.hi_bound),
+            })
+            .collect(),
+        peaks: res.peaks().iter().map(jpeak).collect(),
+        global: res.global_peak().as_ref().map(jpeak),
+        lambda_deg: lam_deg,
+        mu: (0..n)
+            .map(|k| Some(res.mu_at_grid(k)).filter(|v| v.is_finite()))
+            .collect(),
+    };
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?
+    );
+    Ok(())
+}
+
+/// The text report: the pose, the admissible intervals, the local maxima
+/// and a μ(λ) table every `table_every_deg`.
+fn print_text(pr: &Profile, table_every_deg: f64) {
+    let Profile {
+        robot,
+        p,
+        branch,
+        coeffs,
+        set,
+        grid,
+        res,
+        lam_deg,
+        mu_all,
+        admissible,
+    } = pr;
+    let n = grid.len();
     println!(
         "robot   {}   branch {} (signs of q2, q4, q6)",
         robot.name,
@@ -147,28 +229,7 @@ pub fn profile(a: ProfileArgs) -> Result<(), String> {
     );
     println!("|q4|    {:.2}°", coeffs.triangle.q4_abs_rad.to_degrees());
     println!();
-    if set.is_empty() {
-        println!("admissible λ: none (every arm angle violates a joint limit on this branch)");
-    } else {
-        println!(
-            "admissible λ intervals ({:.2}° in all):",
-            set.total_width_rad().to_degrees()
-        );
-        println!(
-            "  {:>9} {:>9} {:>8}  bounded by",
-            "from °", "to °", "width °"
-        );
-        for iv in set.intervals() {
-            println!(
-                "  {:>9.3} {:>9.3} {:>8.3}  {} / {}",
-                iv.lo_rad.to_degrees(),
-                iv.hi_rad.to_degrees(),
-                iv.width_rad().to_degrees(),
-                bound_text(iv.lo_bound),
-                bound_text(iv.hi_bound)
-            );
-        }
-    }
+    print_intervals(set);
     println!();
     println!("local maxima of μ:");
     println!("  {:>9} {:>9} {:>8}  where", "λ °", "μ", "interval");
@@ -189,8 +250,8 @@ pub fn profile(a: ProfileArgs) -> Result<(), String> {
         );
     }
     println!();
-    println!("μ(λ) every {}° ('x' = inadmissible):", a.table_every_deg);
-    let every = ((a.table_every_deg / grid.step_rad().to_degrees()).round() as usize).max(1);
+    println!("μ(λ) every {}° ('x' = inadmissible):", table_every_deg);
+    let every = ((table_every_deg / grid.step_rad().to_degrees()).round() as usize).max(1);
     let mx = mu_all.iter().cloned().fold(1e-12, f64::max);
     for k in (0..n).step_by(every) {
         let bar = "#".repeat((40.0 * mu_all[k] / mx).round() as usize);
@@ -202,5 +263,30 @@ pub fn profile(a: ProfileArgs) -> Result<(), String> {
             bar
         );
     }
-    Ok(())
+}
+
+/// The admissible intervals with their bounding joints.
+fn print_intervals(set: &AdmissibleSet) {
+    if set.is_empty() {
+        println!("admissible λ: none (every arm angle violates a joint limit on this branch)");
+        return;
+    }
+    println!(
+        "admissible λ intervals ({:.2}° in all):",
+        set.total_width_rad().to_degrees()
+    );
+    println!(
+        "  {:>9} {:>9} {:>8}  bounded by",
+        "from °", "to °", "width °"
+    );
+    for iv in set.intervals() {
+        println!(
+            "  {:>9.3} {:>9.3} {:>8.3}  {} / {}",
+            iv.lo_rad.to_degrees(),
+            iv.hi_rad.to_degrees(),
+            iv.width_rad().to_degrees(),
+            bound_text(iv.lo_bound),
+            bound_text(iv.hi_bound)
+        );
+    }
 }
