@@ -532,7 +532,6 @@ fn check_srs(c: &UrdfChain, l: &[Line; 7], at: &str) -> Result<(), String> {
 
 /// The model of a chain: S-R-S checks, derivation, verification.
 pub fn model_from_chain(c: &UrdfChain) -> Result<RobotModel, String> {
-    let n = |i: usize| format!("joint '{}' (A{})", c.segments[i].name, i + 1);
     for (k, q) in CHECK_CONFIGS.iter().enumerate() {
         let at = if k == 0 {
             " in the zero configuration".to_string()
@@ -542,8 +541,44 @@ pub fn model_from_chain(c: &UrdfChain) -> Result<RobotModel, String> {
         let (_, l) = c.frames(&Joints::from(*q));
         check_srs(c, &l, &at)?;
     }
-    // Zero configuration: directions and signs.
+    // Zero configuration: directions and signs, then the link lengths.
     let (t_tip0, l) = c.frames(&Joints::zeros());
+    let signs = axis_signs(c, &l)?;
+    let [d_bs, d_se, d_ew, d_wf] = link_lengths(c, &l, &t_tip0)?;
+    let limits = joint_limits(c)?;
+    let r_tool: Matrix3<f64> = *t_tip0.rotation.to_rotation_matrix().matrix();
+    let model = RobotModel {
+        name: if c.robot_name.is_empty() {
+            "urdf".to_string()
+        } else {
+            c.robot_name.clone()
+        },
+        base_frame: c.base_link.clone(),
+        joint_names: c.joint_names(),
+        d_bs_m: d_bs,
+        d_se_m: d_se,
+        d_ew_m: d_ew,
+        d_wf_m: d_wf,
+        tool: Tool {
+            length_m: 0.0,
+            r_flange_tcp: *Rotation3::from_matrix(&r_tool).matrix(),
+        },
+        limits,
+        joint_signs: signs,
+    };
+    verify(c, &model)?;
+    Ok(model)
+}
+
+/// `joint 'NAME' (Ai)` of segment `i`, for errors.
+fn joint_text(c: &UrdfChain, i: usize) -> String {
+    format!("joint '{}' (A{})", c.segments[i].name, i + 1)
+}
+
+/// The sign of each joint's axis `l` at zero against the closed-form
+/// convention's axis (an error if not parallel to it).
+fn axis_signs(c: &UrdfChain, l: &[Line; 7]) -> Result<[f64; 7], String> {
+    let n = |i: usize| joint_text(c, i);
     let mut signs = [1.0; 7];
     for i in 0..7 {
         let m = Vector3::from(MODEL_AXES[i]);
@@ -566,6 +601,14 @@ pub fn model_from_chain(c: &UrdfChain) -> Result<RobotModel, String> {
         }
         signs[i] = dot.signum();
     }
+    Ok(signs)
+}
+
+/// d_bs, d_se, d_ew and d_wf \[m\] of the chain at zero, from its axes `l`
+/// and its tip pose `t_tip0`: the shoulder on the base z axis, the tip on
+/// the last axis, every length within the model's bounds.
+fn link_lengths(c: &UrdfChain, l: &[Line; 7], t_tip0: &Isometry3<f64>) -> Result<[f64; 4], String> {
+    let n = |i: usize| joint_text(c, i);
     let d = dist_point_line(&Vector3::zeros(), &l[0]);
     if d > AXIS_OFFSET_TOL_M {
         return Err(format!(
@@ -607,7 +650,15 @@ pub fn model_from_chain(c: &UrdfChain) -> Result<RobotModel, String> {
             ));
         }
     }
-    // Limits.
+    Ok([d_bs, d_se, d_ew, d_wf])
+}
+
+/// The joint limits \[rad, rad/s, rad/s², rad/s³\]: position and velocity
+/// from the URDF; acceleration and jerk from it where it gives all seven,
+/// else from the preset with the same position and velocity limits, else
+/// multiples of the velocity limits.
+fn joint_limits(c: &UrdfChain) -> Result<JointLimits, String> {
+    let n = |i: usize| joint_text(c, i);
     let mut pos = [0.0; 7];
     let mut vel = [0.0; 7];
     let mut acc_urdf = [f64::INFINITY; 7];
@@ -654,33 +705,12 @@ pub fn model_from_chain(c: &UrdfChain) -> Result<RobotModel, String> {
     } else {
         acc.map(|a| a * DEFAULT_JERK_PER_ACCEL)
     };
-    let r_tool: Matrix3<f64> = *t_tip0.rotation.to_rotation_matrix().matrix();
-    let model = RobotModel {
-        name: if c.robot_name.is_empty() {
-            "urdf".to_string()
-        } else {
-            c.robot_name.clone()
-        },
-        base_frame: c.base_link.clone(),
-        joint_names: c.joint_names(),
-        d_bs_m: d_bs,
-        d_se_m: d_se,
-        d_ew_m: d_ew,
-        d_wf_m: d_wf,
-        tool: Tool {
-            length_m: 0.0,
-            r_flange_tcp: *Rotation3::from_matrix(&r_tool).matrix(),
-        },
-        limits: JointLimits {
-            position_rad: pos,
-            velocity_rad_s: vel,
-            acceleration_rad_s2: acc,
-            jerk_rad_s3: jerk,
-        },
-        joint_signs: signs,
-    };
-    verify(c, &model)?;
-    Ok(model)
+    Ok(JointLimits {
+        position_rad: pos,
+        velocity_rad_s: vel,
+        acceleration_rad_s2: acc,
+        jerk_rad_s3: jerk,
+    })
 }
 
 /// The shipped preset whose position and velocity limits these are (1e-9).
