@@ -17,16 +17,14 @@
 
 use armangle::config::node::NodeParams;
 use armangle::config::topics::TopicsConfig;
-use armangle::control::TuningParams;
 use armangle::ros::args::RosArgs;
 use armangle::ros::node::control::{exit_summary, start_control_thread};
 use armangle::ros::node::counters::Counters;
-use armangle::ros::node::io::{io_loop, IoContext, IoRing};
+use armangle::ros::node::io::{IoContext, IoRing, IoThread};
 use armangle::ros::node::{endpoints, tasks};
-use armangle::ros::{self as ros, params, RosError};
+use armangle::ros::{self as ros, params};
 use log::{error, info, warn};
-use ros2_client::NodeName;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -84,7 +82,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
 
     // ---- the real-time thread first: it pre-faults and locks memory
     let control = start_control_thread(&settings)?;
-    // (what the I/O thread reports about it, before its handles move out)
+    // The I/O thread's facts are read before the handles move out of `control`.
     let ctx_io = IoContext::new(&settings, &control, ros::diagnostic_name(&id));
     let rt = control.handles;
     let (stop_rt, doorbell, rt_join, io_side) = (rt.stop, rt.doorbell, rt.join, rt.io);
@@ -93,23 +91,8 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (ctx, env) = ros::context_from_env()?;
     info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
     let shared = Arc::new(Mutex::new(p.clone()));
-    let tuning_in = Mutex::new(io_side.tuning);
-    let on_change = Box::new(move |np: &NodeParams| {
-        let tp: TuningParams = np.tuning();
-        if let Ok(mut t) = tuning_in.lock() {
-            t.write(tp);
-        }
-        info!("tuning updated: {tp:?}");
-    });
-    let opts = params::node_options(Arc::clone(&shared), on_change);
-    let mut node = ctx
-        .new_node(
-            NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
-            opts,
-        )
-        .map_err(|e| RosError::create("node", e))?;
-    ros::attach_rosout(&node);
-    let param_services = params::ParameterServices::new(&mut node, Arc::clone(&shared))?;
+    let (mut node, param_services) =
+        endpoints::create_node(&ctx, &id, Arc::clone(&shared), io_side.tuning)?;
     let ep = endpoints::create(
         &mut node,
         &id,
@@ -152,27 +135,13 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     ));
 
     // ---- I/O thread
-    let stop_io = Arc::new(AtomicBool::new(false));
-    let outputs = ep.outputs;
-    let mut ring = IoRing {
+    let ring = IoRing {
         records: io_side.records,
         profile: io_side.profile,
         timing: io_side.timing,
         target: target_io_out,
     };
-    let (io_stop, io_counters) = (Arc::clone(&stop_io), Arc::clone(&counters));
-    let io = std::thread::Builder::new()
-        .name("armangle-io".into())
-        .spawn(move || {
-            io_loop(
-                &mut ring,
-                &outputs,
-                &ctx_io,
-                &io_counters,
-                &io_stop,
-                &doorbell,
-            )
-        })?;
+    let io = IoThread::spawn(ring, ep.outputs, ctx_io, counters, doorbell)?;
 
     rt_tokio.block_on(ros::wait_for_signal());
     info!("shutting down: stopping the control thread");
@@ -181,8 +150,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         Ok(exit) => info!("{}", exit_summary(&exit.timing)),
         Err(_) => error!("control thread panicked"),
     }
-    stop_io.store(true, Ordering::Relaxed);
-    if io.join().is_err() {
+    if !io.stop_and_join() {
         error!("I/O thread panicked");
     }
     drop(node);

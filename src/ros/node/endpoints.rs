@@ -1,17 +1,50 @@
-//! The node's subscriptions and publishers, on the names and QoS of
-//! `msg_config/topics.yaml` after remapping.
+//! The node itself, with its parameter services, and its subscriptions and
+//! publishers, on the names and QoS of `msg_config/topics.yaml` after
+//! remapping.
 
 use super::io::Outputs;
-use crate::config::node::CommandInterface;
+use crate::config::node::{CommandInterface, NodeParams};
 use crate::config::topics::NodeTopics;
+use crate::control::TuningParams;
 use crate::ros::args::NodeIdentity;
 use crate::ros::messages::{
     Clock, DiagnosticArray, Float64, Float64MultiArray, JointState, JointTrajectory, MarkerArray,
     PoseStamped, TFMessage,
 };
+use crate::ros::params::{self, ParameterServices, SharedParams};
 use crate::ros::{self as ros, RosError};
 use log::info;
-use ros2_client::{Node, Subscription};
+use ros2_client::{Context, Node, NodeName, Subscription};
+use std::sync::{Arc, Mutex};
+
+/// The node `id` with `/rosout` and its parameter services on `shared`;
+/// every accepted parameter change writes the new tuning to `tuning` (the
+/// control thread's input).
+pub fn create_node(
+    ctx: &Context,
+    id: &NodeIdentity,
+    shared: SharedParams<NodeParams>,
+    tuning: triple_buffer::Input<TuningParams>,
+) -> Result<(Node, ParameterServices<NodeParams>), RosError> {
+    let tuning_in = Mutex::new(tuning);
+    let on_change = Box::new(move |np: &NodeParams| {
+        let tp: TuningParams = np.tuning();
+        if let Ok(mut t) = tuning_in.lock() {
+            t.write(tp);
+        }
+        info!("tuning updated: {tp:?}");
+    });
+    let opts = params::node_options(Arc::clone(&shared), on_change);
+    let mut node = ctx
+        .new_node(
+            NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
+            opts,
+        )
+        .map_err(|e| RosError::create("node", e))?;
+    ros::attach_rosout(&node);
+    let param_services = ParameterServices::new(&mut node, shared)?;
+    Ok((node, param_services))
+}
 
 /// Everything the node subscribes to, and the I/O thread's publishers.
 pub struct Endpoints {

@@ -169,6 +169,37 @@ pub fn markers_message(
     })
 }
 
+/// The running `armangle-io` thread.
+pub struct IoThread {
+    stop: Arc<AtomicBool>,
+    join: std::thread::JoinHandle<()>,
+}
+
+impl IoThread {
+    /// Starts the `armangle-io` thread running [`io_loop`] on these
+    /// hand-offs and publishers.
+    pub fn spawn(
+        mut ring: IoRing,
+        outputs: Outputs,
+        ctx: IoContext,
+        counters: Arc<Counters>,
+        doorbell: Arc<Doorbell>,
+    ) -> std::io::Result<Self> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let stop_io = Arc::clone(&stop);
+        let join = std::thread::Builder::new()
+            .name("armangle-io".into())
+            .spawn(move || io_loop(&mut ring, &outputs, &ctx, &counters, &stop_io, &doorbell))?;
+        Ok(IoThread { stop, join })
+    }
+
+    /// Stops the loop and joins the thread; false if it panicked.
+    pub fn stop_and_join(self) -> bool {
+        self.stop.store(true, Ordering::Relaxed);
+        self.join.join().is_ok()
+    }
+}
+
 /// The I/O loop's state between wake-ups.
 struct IoState {
     last: Option<CycleRecord>,
