@@ -154,3 +154,73 @@ pub fn exit_summary(t: &TimingStats) -> String {
         t.warm_ups_late
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::node::NodeParams;
+
+    fn settings() -> NodeSettings {
+        NodeParams::default()
+            .validate()
+            .expect("default parameters")
+    }
+
+    #[test]
+    fn realtime_text_names_each_refused_step() {
+        let mut s = settings();
+        s.realtime_priority = 80;
+        s.cpu_affinity = Some(1);
+        s.cpu_dma_latency_us = Some(0);
+        let report = RtSetupReport {
+            fifo: SetupOutcome::Failed(libc::EPERM),
+            mlock: SetupOutcome::Ok,
+            affinity: SetupOutcome::Failed(libc::EINVAL),
+            cpu_latency: SetupOutcome::Ok,
+        };
+        assert_eq!(
+            realtime_text(&report, &s),
+            "no SCHED_FIFO (EPERM): normal scheduling, mlockall, \
+             not pinned to CPU 1 (EINVAL), cpu_dma_latency 0 us"
+        );
+    }
+
+    #[test]
+    fn realtime_text_without_requests() {
+        let mut s = settings();
+        s.realtime_priority = 0;
+        s.cpu_affinity = None;
+        s.cpu_dma_latency_us = None;
+        s.deadline_spin_ns = 0;
+        s.cache_warm_up = false;
+        let report = RtSetupReport {
+            fifo: SetupOutcome::NotRequested,
+            mlock: SetupOutcome::NotRequested,
+            affinity: SetupOutcome::NotRequested,
+            cpu_latency: SetupOutcome::NotRequested,
+        };
+        assert_eq!(
+            realtime_text(&report, &s),
+            "normal scheduling (realtime_priority 0)"
+        );
+        assert_eq!(errno_name(12345), "errno 12345");
+    }
+
+    #[test]
+    fn exit_summary_in_microseconds() {
+        let mut t = TimingStats {
+            cycles: 1000,
+            overruns: 2,
+            ..TimingStats::default()
+        };
+        t.compute.p50_ns = 12_345;
+        let s = exit_summary(&t);
+        assert!(
+            s.starts_with(
+                "control thread stopped after 1000 cycles: compute p50/p99/max 12/0/0 us"
+            ),
+            "{s}"
+        );
+        assert!(s.contains("2 overruns"), "{s}");
+    }
+}
