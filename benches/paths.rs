@@ -10,7 +10,12 @@
 //!   target at the start's arm angle, sent unfiltered (exact on the path,
 //!   ignores μ and every joint limit);
 //! - (c) `step::Controller`, the per-pose rule (best λ of each cycle's pose,
-//!   then a jerk-limited joint filter).
+//!   then a jerk-limited joint filter);
+//! - (d) `PathFollower` with the arm angle planned along the path, known
+//!   ahead (as a path message gives it): `control::horizon`, replanned at
+//!   50 Hz from the follower's λ over the next 2.5 s of announced samples;
+//! - (e) the same without an announced path: planned over the stream
+//!   extrapolated 1 s from its two newest samples.
 //!
 //! `cargo bench --bench paths [-- N]` (N paths, default 100;
 //! `PATHS_VERBOSE=1`: every run).
@@ -19,6 +24,8 @@
 mod common;
 
 use armangle::control::follow::PathFollower;
+use armangle::control::horizon::{extrapolate_into, HorizonPlanner, LambdaPlan};
+use armangle::control::plan::{PlanParams, Start};
 use armangle::control::step::Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
@@ -47,6 +54,148 @@ trait Drive {
 }
 
 struct Follower(PathFollower, SweepGrid, TuningParams, CycleOutput);
+/// The follower with the arm angle planned along the path, known ahead (as
+/// from a path message): replanned every [`REPLAN_CYCLES`] from the
+/// follower's λ over the announced samples ahead of its path point.
+struct Planned {
+    f: Follower,
+    planner: HorizonPlanner,
+    plan: Box<LambdaPlan>,
+    poses: Vec<Isometry3<f64>>,
+    times_s: Vec<f64>,
+    cycle: u64,
+    /// No announced path: the stream extrapolated from its newest two
+    /// samples (pose, receive time \[ns\], seq) instead.
+    extrapolate: bool,
+    newest: Option<(Isometry3<f64>, i64, u64)>,
+    previous: Option<(Isometry3<f64>, i64)>,
+}
+/// The extrapolated horizon \[s\].
+const EXTRAPOLATE_S: f64 = 1.0;
+/// A planner thread at 50 Hz.
+const REPLAN_CYCLES: u64 = 20;
+/// Announced samples: one every 10 ms of the stream's schedule.
+const ANNOUNCE_EVERY: usize = 10;
+
+impl Planned {
+    fn new(robot: &RobotModel, path: &common::paths::TestPath, extrapolate: bool) -> Self {
+        let n = (path.seconds / DT_S) as usize;
+        // the stream's samples, then its end held for a second (a path
+        // that ends rests there)
+        let hold = (1.0 / DT_S) as usize;
+        let ks: Vec<usize> = (0..=n + hold)
+            .step_by(ANNOUNCE_EVERY)
+            .chain([n + hold])
+            .collect();
+        let grid = SweepGrid::one_degree();
+        Planned {
+            f: Follower(
+                PathFollower::new(robot, SafetyParams::default()),
+                grid.clone(),
+                TuningParams::default(),
+                CycleOutput::default(),
+            ),
+            planner: HorizonPlanner::new(
+                robot,
+                &grid,
+                PlanParams {
+                    lambda_rate_max_rad_s: TuningParams::default().lambda_rate_max_rad_s,
+                    ..PlanParams::default()
+                },
+            )
+            .expect("planner"),
+            plan: Box::default(),
+            poses: ks.iter().map(|&k| stream_at(path, n, k)).collect(),
+            times_s: ks.iter().map(|&k| k as f64 * DT_S).collect(),
+            cycle: 0,
+            extrapolate,
+            newest: None,
+            previous: None,
+        }
+    }
+}
+
+impl Drive for Planned {
+    fn step(&mut self, robot: &RobotModel, input: &CycleInput) -> Option<Joints> {
+        if let Some(t) = input.target {
+            if self.newest.is_none_or(|(_, _, seq)| seq != t.seq) {
+                self.previous = self.newest.map(|(p, at, _)| (p, at));
+                self.newest = Some((t.t_base_tcp, t.received_ns, t.seq));
+            }
+        }
+        if self.extrapolate {
+            if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
+                if let (Some((last, t1, _)), Some((prev, t0))) = (self.newest, self.previous) {
+                    let mut poses = [Isometry3::identity(); 101];
+                    let mut ts = [0.0; 101];
+                    let dt = (t1 - t0) as f64 * 1e-9;
+                    let n = extrapolate_into(
+                        &last,
+                        &prev,
+                        dt,
+                        EXTRAPOLATE_S,
+                        0.01,
+                        &mut poses,
+                        &mut ts,
+                    );
+                    let lambda = Start::Lambda(self.f.3.lambda_rad);
+                    if self
+                        .planner
+                        .plan(
+                            robot,
+                            &poses[..n],
+                            &ts[..n],
+                            lambda,
+                            input.now_ns,
+                            &mut self.plan,
+                        )
+                        .is_ok()
+                    {
+                        self.f.0.set_plan(&self.plan);
+                    }
+                }
+            }
+            self.cycle += 1;
+            return self.f.step(robot, input);
+        }
+        if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
+            let (buf, s) = self.f.0.path();
+            let here = buf.pose_at(s);
+            let w = armangle::control::horizon::ROTATION_WEIGHT_M_PER_RAD;
+            let k0 = (0..self.poses.len())
+                .min_by(|&a, &b| {
+                    let d = |k: usize| {
+                        (self.poses[k].translation.vector - here.translation.vector).norm()
+                            + w * self.poses[k].rotation.angle_to(&here.rotation)
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+                .unwrap_or(0);
+            let k1 = (k0 + armangle::control::horizon::PLAN_CAPACITY).min(self.poses.len());
+            let t0 = self.times_s[k0];
+            let ts: Vec<f64> = self.times_s[k0..k1].iter().map(|t| t - t0).collect();
+            if self
+                .planner
+                .plan(
+                    robot,
+                    &self.poses[k0..k1],
+                    &ts,
+                    Start::Lambda(self.f.3.lambda_rad),
+                    input.now_ns,
+                    &mut self.plan,
+                )
+                .is_ok()
+            {
+                self.f.0.set_plan(&self.plan);
+            }
+        }
+        self.cycle += 1;
+        self.f.step(robot, input)
+    }
+    fn stats(&self) -> String {
+        self.f.stats()
+    }
+}
 struct PerPose(Controller, SweepGrid, TuningParams, CycleOutput);
 /// IK at a fixed arm angle, unfiltered.
 struct FixedLambda {
@@ -210,7 +359,7 @@ fn main() {
         "accel"
     );
     let mut all: Vec<Vec<Run>> = Vec::new();
-    for which in 0..3 {
+    for which in 0..5 {
         let mut runs = Vec::new();
         for p in &paths {
             let safety = SafetyParams::default();
@@ -224,6 +373,8 @@ fn main() {
                     CycleOutput::default(),
                 )),
                 1 => Box::new(FixedLambda { lambda_rad: None }),
+                3 => Box::new(Planned::new(&robot, p, false)),
+                4 => Box::new(Planned::new(&robot, p, true)),
                 _ => Box::new(PerPose(
                     Controller::new(&robot, safety),
                     grid,
@@ -244,12 +395,15 @@ fn main() {
             "(a) PathFollower",
             "(b) fixed-λ IK, unfiltered",
             "(c) per-pose rule",
+            "(d) PathFollower, planned λ",
+            "(e) planned, extrapolated",
         ][which];
         if std::env::var_os("PATHS_VERBOSE").is_some() {
             for (k, (x, p)) in runs.iter().zip(&paths).enumerate() {
                 println!(
-                    "  run {k} kind {}: off {:.4} mm {:.4} deg, lag {:.3} s, violations {}/{} {}",
+                    "  run {k} kind {}: mean μ {:.5}, off {:.4} mm {:.4} deg, lag {:.3} s, violations {}/{} {}",
                     p.kind,
+                    x.mu_sum / x.mu_n as f64,
                     x.max_off_m * 1e3,
                     x.max_off_rad.to_degrees(),
                     x.lag_s,

@@ -38,6 +38,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 import kin  # noqa: E402
 import rosprobe  # noqa: E402
+from conftest import ParamClient  # noqa: E402
 from report_text import joint_state_account  # noqa: E402
 from rosprobe import NODE_STATUS, SIM_STATUS, Series, node_proc, sim_proc, wait_until  # noqa: E402
 
@@ -171,7 +172,7 @@ def commands_smooth(probe, t0, t1):
 
 
 def commands_smooth_received(probe, t0, t1):
-    """(ok, detail): consecutive commands as received in [t0, t1), by arrival
+    """(ok, detail, largest ratio): consecutive commands as received in [t0, t1), by arrival
     order and without their cycle labels (what a forward_command_controller
     sees), within the velocity limits over one control cycle (1e-6 relative
     for float rounding). A node restart (cycle count going backwards) starts
@@ -187,8 +188,8 @@ def commands_smooth_received(probe, t0, t1):
         worst = max(worst, ratio)
         if ratio > 1 + 1e-6:
             return False, (f"received step {np.degrees(np.abs(qb - qa)).round(4).tolist()} deg between consecutive "
-                           f"messages at t={tb - t0:.3f}s = {ratio:.2f} x v_max per cycle")
-    return True, f"{len(cmds)} received commands: largest step {worst:.3f} x v_max per cycle"
+                           f"messages at t={tb - t0:.3f}s = {ratio:.2f} x v_max per cycle"), ratio
+    return True, f"{len(cmds)} received commands: largest step {worst:.3f} x v_max per cycle", worst
 
 
 # ----------------------------------------------------------- soak targets
@@ -332,15 +333,21 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
         samples = []  # (t, rss, diag values)
         last_report = t_start
         jumps, first_jump, t_checked = 0, None, t_start
+        jumps_rx, first_jump_rx = 0, None
         while time.monotonic() - t_start < total_s:
             time.sleep(1.0)
             now = time.monotonic()
             # consecutive commands within v_max per cycle (overlapping windows)
             ok_s, det = commands_smooth(probe, t_checked - 0.05, now)
+            # and as received, without the cycle labels
+            ok_r, det_r, _ = commands_smooth_received(probe, t_checked - 0.05, now)
             t_checked = now
             if not ok_s:
                 jumps += 1
                 first_jump = first_jump or det
+            if not ok_r:
+                jumps_rx += 1
+                first_jump_rx = first_jump_rx or det_r
             if not (st.node.alive() and st.sim.alive()):
                 break
             if rss_warm is None and now - t_start >= warm_s:
@@ -401,6 +408,7 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
         print(f"NaN commands             {nan_cmds}")
         print(f"commands beyond limits   {limit_cmds} (probe check: limits less margin)")
         print(f"velocity-limit jumps     {jumps} one-second windows with a step > v_max per cycle (probe check){'; first: ' + first_jump if first_jump else ''}")
+        print(f"received steps           {jumps_rx} one-second windows with a step > v_max over one cycle between consecutive messages as received (no labels){'; first: ' + first_jump_rx if first_jump_rx else ''}")
         print(f"cycles                   {v.get('cycles')}, overruns {v.get('overruns')}, records dropped {v.get('records_dropped')}")
         print(f"period error [us]        p50 {v.get('period_error_us_p50')}  p99 {v.get('period_error_us_p99')}  "
               f"p99.9 {v.get('period_error_us_p99_9')}  max {v.get('period_error_us_max')}")
@@ -423,6 +431,7 @@ def soak(minutes: float, seed: int, node_args=()) -> int:
             ("NaN commands == 0", nan_cmds == 0),
             ("commands within limits less margin", limit_cmds == 0),
             ("commands within the velocity limits (probe)", jumps == 0),
+            ("received steps within v_max per cycle (no labels)", jumps_rx == 0),
             ("node RSS growth after warm-up <= 1 MiB", bool(growth <= 1024)),
             ("tracking again after the soak", recovered),
         ]
@@ -622,6 +631,62 @@ def f_js_gaps(st, probe):
     return ok, "; ".join(details)
 
 
+# The node's default following_error_deg [rad].
+FOLLOWING_ERROR_RAD = math.radians(5.0)
+FOLLOWING_STATE = "holding: the arm does not follow the commands (following error)"
+
+
+@Fault("freeze", ci=True)
+def f_freeze(st, probe):
+    """The arm stops following mid-move (srs_sim freeze:=true for 3 s), then is released."""
+    _track_here(st, probe)
+    pc = ParamClient(probe, "/srs_sim")
+    d0 = st.node_diag(fresh_after=time.monotonic())
+    q0 = probe.current_q()
+    # 40 deg on A1, away from its nearer limit: a move at A1's velocity limit
+    q1 = q0 + np.radians([-40.0 if q0[0] > 0 else 40.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    probe.stream_q(q1)
+    t_move = time.monotonic()
+    wait_until(lambda: len(probe.commands.since(t_move)) > 250, 3.0, what="commands toward the new target")
+    [(done, why)] = pc.set(freeze=True)
+    assert done, f"srs_sim refused freeze: {why}"
+    t_frozen = time.monotonic()
+    time.sleep(3.0)
+    t_release = time.monotonic()
+    [(done, why)] = pc.set(freeze=False)
+    assert done, f"srs_sim refused the release: {why}"
+    t_released = time.monotonic()
+    # the arm as measured while frozen stands still; every command received
+    # meanwhile stays within the bound of it (plus what the command can run
+    # in the 10 ms that a joint state takes to report it)
+    js = np.array([q for _, q in probe.joint_states.since(t_frozen, t_release)])
+    q_frozen = js[-1]
+    arm_spread = float(np.max(np.ptp(js, axis=0)))
+    cmds = np.array([q for _, q in probe.commands.since(t_frozen, t_release)])
+    off = np.max(np.abs(cmds - q_frozen), axis=0)
+    allowed = FOLLOWING_ERROR_RAD + kin.VEL_LIMIT * 0.010
+    held = [d for _, d in probe.diags[NODE_STATUS].since(t_frozen, t_released + 0.5)
+            if d.state == FOLLOWING_STATE]
+    deadline = time.monotonic() + 10.0
+    err = math.inf
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        err = float(np.linalg.norm(kin.fk(probe.current_q())[1] - kin.fk(q1)[1]))
+        if err < 1e-3:
+            break
+    d1 = st.node_diag(fresh_after=time.monotonic())
+    trips = d1.f("following_errors") - d0.f("following_errors")
+    ok_g, det = _continues_through_gap(probe, t_move - 0.2, t_frozen, time.monotonic())
+    ok = (ok_g and arm_spread < 1e-9 and len(cmds) > 2000 and bool(np.all(off <= allowed)) and held
+          and all(d.level == 2 for d in held) and trips >= 1 and err < 1e-3)
+    return ok, (f"frozen {1e3 * (t_release - t_frozen):.0f} ms {1e3 * (t_frozen - t_move):.0f} ms into a move "
+                f"(the arm moved {math.degrees(arm_spread):.1e} deg meanwhile); {len(cmds)} commands, farthest "
+                f"{np.degrees(off).max():.2f} deg from the frozen arm (bound {math.degrees(FOLLOWING_ERROR_RAD):.0f} "
+                f"deg + 10 ms at v_max); '{held[0].message if held else None}' at level "
+                f"{held[0].level if held else None}; {trips:.0f} re-lock(s); released: on the target "
+                f"{1e3 * err:.2f} mm; {det}")
+
+
 # A re-lock command may differ from the arm by the joint states' own
 # staleness (the arm moved on meanwhile) [rad].
 RELOCK_TOL_RAD = math.radians(0.5)
@@ -730,6 +795,33 @@ def f_target_freeze(st, probe):
                 f"(spread {math.degrees(still):.4f} deg); tracking {time.monotonic() - t1:.2f}s after resume; {det}")
 
 
+# A swing of A1 about the arm's configuration (periodic, so a stream that
+# starts over does not jump): the load scenarios judge received commands
+# while the arm moves at a third of A1's velocity limit.
+SWING_AMP_RAD = math.radians(20.0)
+SWING_PERIOD_S = 5.0
+# A received stream is judged in motion when its largest step is at least
+# this share of v_max per cycle.
+IN_MOTION_RATIO = 0.2
+
+
+def _swing_q(q0, t):
+    q = q0.copy()
+    q[0] += SWING_AMP_RAD * math.sin(2 * math.pi * t / SWING_PERIOD_S)
+    return q
+
+
+def _stream_swing(probe, q0):
+    """Stream the swing about q0 at 100 Hz, starting now."""
+    t_start = time.monotonic()
+
+    def at(t):
+        p, qv = kin.pose_msg_fields(_swing_q(q0, t - t_start))
+        return p, qv, "world"
+
+    probe.stream_target(at)
+
+
 def _cycles_rate(st, probe, t0, t1):
     """Node cycles per second between two diagnostics at/after t0 and t1."""
     ds = [d for _, d in probe.diags[NODE_STATUS].since(t0, t1)]
@@ -740,19 +832,23 @@ def _cycles_rate(st, probe, t0, t1):
 
 @Fault("flood", ci=True)
 def f_flood(st, probe):
-    """/target_pose at 10 kHz for 5 s (valid poses)."""
+    """/target_pose at 10 kHz for 5 s (valid poses of a swing of A1)."""
     _track_here(st, probe)
     time.sleep(2.5)
     t_b0 = time.monotonic() - 2.5
     t_b1 = time.monotonic()
     rss_before = rss_kib(st.node.pid)
     q = probe.current_q()
-    p, qv = kin.pose_msg_fields(q)
-    m = PoseStamped()
-    m.header.frame_id = "world"
-    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
-    (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w) = (float(v) for v in qv)
-    raw = serialize_message(m)
+    # the swing about the arm, one pose per 0.1 ms of it for one period
+    raws = []
+    for k in range(int(SWING_PERIOD_S * 10_000)):
+        p, qv = kin.pose_msg_fields(_swing_q(q, k / 10_000))
+        m = PoseStamped()
+        m.header.frame_id = "world"
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p)
+        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+         m.pose.orientation.w) = (float(v) for v in qv)
+        raws.append(serialize_message(m))
     probe.stop_stream()
     # A separate best-effort publisher, paced at 10 kHz in 1 ms batches.
     pub = probe.node.create_publisher(PoseStamped, "/target_pose", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -763,7 +859,7 @@ def f_flood(st, probe):
         while time.monotonic() - t_start < seconds:
             target = int((time.monotonic() - t_start) * 10_000)
             while k < target:
-                pub.publish(raw)
+                pub.publish(raws[k % len(raws)])
                 k += 1
             time.sleep(0.0005)
         return k
@@ -799,6 +895,7 @@ def f_flood(st, probe):
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     _track_here(st, probe)
     ok_s, det = commands_smooth(probe, t0, time.monotonic())
+    ok_r, det_r, worst_r = commands_smooth_received(probe, t0, t1)
     growth = rss_after - rss_warm
     # The flood may not cost the node's own work its period (own-overrun
     # slots, e.g. from contention with the I/O thread), nor leave the node
@@ -806,7 +903,7 @@ def f_flood(st, probe):
     # same 0.9 as test_rate.py). Or: the node ran at >= 95 % of its rate
     # before the flood.
     ok_cycles = cyc_during >= 0.95 * cyc_before or cyc_during >= 0.9 * baseline["wakeups_per_s"]
-    ok = (ok_s and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
+    ok = (ok_s and ok_r and worst_r >= IN_MOTION_RATIO and rate_sent >= 9_000 and ok_cycles and lost_own <= 0.01 * slots and growth <= 1024
           and st.node.alive())
     return ok, (f"sent {n} targets at {rate_sent:.0f}/s, node accepted {got:.0f}; node cycles/s before "
                 f"{cyc_before:.0f}, during {cyc_during:.0f} (a bare 1 kHz sleeper alongside "
@@ -814,7 +911,7 @@ def f_flood(st, probe):
                 f"{slots:.0f}, lost {dd('slots_lost_platform'):.0f} to the platform and {lost_own:.0f} to own "
                 f"overruns; commands received {cmd_rate:.0f}/s; overruns "
                 f"{d0.f('overruns'):.0f} -> {d1.f('overruns'):.0f}; node RSS {rss_before} KiB before, {rss_warm} "
-                f"after a 5 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}")
+                f"after a 5 s warm-up flood, {rss_after} after the 5 s flood ({growth:+d} KiB); {det}; as received: {det_r}")
 
 
 def _hog(n=2):
@@ -823,7 +920,7 @@ def _hog(n=2):
 
 @Fault("cpu_hog")
 def f_cpu_hog(st, probe):
-    """A busy loop on each of the 2 cores for 10 s; period error before/during."""
+    """A busy loop on each of the 2 cores for 10 s while A1 swings; period error before/during."""
     # Fresh node for each window: its timing histogram is cumulative.
     _track_here(st, probe)
     st.node.stop()
@@ -834,6 +931,7 @@ def f_cpu_hog(st, probe):
     st.node.stop()
     st.start_node()
     _track_here(st, probe)
+    _stream_swing(probe, probe.current_q())
     t0 = time.monotonic()
     d_start = st.node_diag(fresh_after=t0)
     hogs = _hog(2)
@@ -849,13 +947,14 @@ def f_cpu_hog(st, probe):
     cmds = probe.commands.since(t0 + 0.5, t1)
     cmd_rate = len(cmds) / max(1e-3, t1 - t0 - 0.5)
     ok_s, det = commands_smooth(probe, t0, t1)
-    time.sleep(0.5)
+    ok_r, det_r, worst_r = commands_smooth_received(probe, t0, t1)
+    _track_here(st, probe, settle=False)
     f = lambda d, k: d.values.get(k)  # noqa: E731
-    ok = ok_s and st.node.alive() and st.sim.alive() and cyc >= 900
+    ok = ok_s and ok_r and worst_r >= IN_MOTION_RATIO and st.node.alive() and st.sim.alive() and cyc >= 900
     return ok, (f"period error p99/max [us]: before {f(d_before, 'period_error_us_p99')}/{f(d_before, 'period_error_us_max')}, "
                 f"during the hog {f(d_during, 'period_error_us_p99')}/{f(d_during, 'period_error_us_max')} "
                 f"(overruns {f(d_during, 'overruns')}); node cycles/s during {cyc:.0f}; commands received "
-                f"{cmd_rate:.0f}/s; realtime: {f(d_during, 'realtime')}; {det}")
+                f"{cmd_rate:.0f}/s; realtime: {f(d_during, 'realtime')}; {det}; as received: {det_r}")
 
 
 @Fault("bad_joint_states", ci=True)

@@ -13,6 +13,7 @@
 //! Change them only together with their users.
 
 pub mod follow;
+pub mod horizon;
 pub mod motion;
 pub mod path;
 pub mod plan;
