@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# THE test command: builds, runs every Rust test (with and without the ROS
+# THE test command: checks formatting and lints (clippy, with and without
+# the ROS feature), builds, runs every Rust test (with and without the ROS
 # feature), keeps the benches compiling, installs the Python test
 # environment if needed and runs the rclpy black-box tests of the real
 # binaries inside a private network namespace (DDS never leaves the host).
@@ -33,13 +34,40 @@ step() {
     SUMMARY+=("$(printf '%-45s %4ds' "$name" $((SECONDS - t)))")
 }
 
+# The linters first: a formatting or lint error fails in a minute, before
+# the long builds and tests.
+ensure_lint_tools() {
+    if ! cargo fmt --version >/dev/null 2>&1 || ! cargo clippy --version >/dev/null 2>&1; then
+        command -v rustup >/dev/null || die "cargo fmt / cargo clippy missing and no rustup to install them"
+        rustup component add clippy rustfmt
+    fi
+}
+
+# The kinematics and control core must not pull in the CLI's or the
+# analysis' dependencies.
+check_core_dependencies() {
+    local found
+    found=$(cargo tree --no-default-features -e normal --prefix none | grep -E '^(clap|plotters|rayon) ' || true)
+    [[ -z "$found" ]] || die "the core (--no-default-features) depends on: $found"
+}
+
 if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
+    step "lint tools (clippy, rustfmt)" ensure_lint_tools
+    step "cargo fmt --check" cargo fmt --check
+    step "cargo clippy --all-targets -- -D warnings" \
+        cargo clippy --all-targets -- -D warnings
+    step "cargo clippy --no-default-features --all-targets -- -D warnings" \
+        cargo clippy --no-default-features --all-targets -- -D warnings
+    step "core dependencies (no clap, plotters, rayon)" check_core_dependencies
     # One profile (release) for everything: the binaries, the tests and the
     # benches then share one set of compiled dependencies.
     step "cargo build --release --bins" cargo build --release --bins
     step "cargo test --release" cargo test --release
     step "cargo test --release --no-default-features --lib --tests" \
         cargo test --release --no-default-features --lib --tests
+    # without ROS but with the CLI and the analysis (their tests need them)
+    step "cargo test --release --no-default-features --features cli --lib --tests" \
+        cargo test --release --no-default-features --features cli --lib --tests
     step "cargo bench --no-run" cargo bench --no-run
 else
     log "ARMANGLE_SKIP_RUST=1: skipping the Rust steps (binaries must be built)"

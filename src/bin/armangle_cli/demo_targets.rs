@@ -13,15 +13,15 @@
 //! admissible set and the target moves smoothly (C² in time); at each
 //! waypoint it dwells so the controller can settle on a peak.
 
-use super::args::RosArgs;
-use super::{convert, messages::PoseStamped, params, RosError};
-use crate::config::load_robot_preset;
-use crate::config::topics::TopicsConfig;
-use crate::kinematics::admissible::admissible_set;
-use crate::kinematics::sweep::{sweep, PeakKind};
-use crate::kinematics::{
+use armangle::config::load_robot_preset;
+use armangle::config::topics::TopicsConfig;
+use armangle::kinematics::admissible::admissible_set;
+use armangle::kinematics::sweep::{sweep, PeakKind};
+use armangle::kinematics::{
     fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
 };
+use armangle::ros::args::RosArgs;
+use armangle::ros::{convert, messages::PoseStamped, params, RosError};
 use clap::Parser;
 use nalgebra::Isometry3;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -238,9 +238,59 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             "need 0 < --rate-hz <= 1000, --move-s >= 0, --dwell-s >= 0".into(),
         ));
     }
-    super::init_logging(ros_args.log_filter());
+    armangle::ros::init_logging(ros_args.log_filter());
     let robot = load_robot_preset(&opts.robot).map_err(|e| DemoError::Config(e.to_string()))?;
     let wps = choose_waypoints(&robot, opts.waypoints);
+    print_waypoints(&wps, opts.list);
+    if opts.list {
+        return Ok(());
+    }
+    let mut path = vec![home_q()];
+    path.extend(wps.iter().map(|w| w.q_rad));
+    path.push(home_q());
+
+    let topics = TopicsConfig::load_default().map_err(|e| DemoError::Config(e.to_string()))?;
+    let id = ros_args
+        .identity("armangle_demo_targets")
+        .map_err(RosError::from)?;
+    let (ctx, env) = armangle::ros::context_from_env()?;
+    log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
+    let node_opts = params::node_options(
+        Arc::new(std::sync::Mutex::new(
+            armangle::config::node::NodeParams::default(),
+        )),
+        Box::new(|_| {}),
+    )
+    .start_parameter_services(false);
+    let mut node = ctx
+        .new_node(
+            ros2_client::NodeName::new(&id.namespace, &id.name)
+                .map_err(|e| RosError::create("node name", e))?,
+            node_opts,
+        )
+        .map_err(|e| RosError::create("node", e))?;
+    let (publisher, name) =
+        armangle::ros::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
+    let (stop, worker) = stop_on_signal()?;
+    let pass_s = (path.len() - 1) as f64 * (opts.move_s + opts.dwell_s);
+    log::info!(
+        "publishing {} waypoints on {name} at {} Hz, {:.0} s per pass",
+        wps.len(),
+        opts.rate_hz,
+        pass_s
+    );
+    // give discovery a moment so the first poses are not lost
+    std::thread::sleep(Duration::from_millis(1000));
+    publish_passes(&publisher, &robot, &path, &opts, &stop);
+    drop(publisher);
+    drop(node);
+    drop(worker); // detached: it ends with the process
+    Ok(())
+}
+
+/// Prints the waypoints: on stdout with `--list` (the command's output,
+/// for pipes), else as log records.
+fn print_waypoints(wps: &[Waypoint], list: bool) {
     for (i, w) in wps.iter().enumerate() {
         let t = &w.t_base_tcp.translation;
         let qd: Vec<String> = w
@@ -259,42 +309,17 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             w.n_end_peaks,
             w.intervals
         );
-        // `--list` is the command's output (stdout, for pipes); otherwise a log record.
-        if opts.list {
+        if list {
             println!("{line}");
         } else {
             log::info!("{line}");
         }
     }
-    if opts.list {
-        return Ok(());
-    }
-    let mut path = vec![home_q()];
-    path.extend(wps.iter().map(|w| w.q_rad));
-    path.push(home_q());
+}
 
-    let topics = TopicsConfig::load_default().map_err(|e| DemoError::Config(e.to_string()))?;
-    let id = ros_args
-        .identity("armangle_demo_targets")
-        .map_err(RosError::from)?;
-    let (ctx, env) = super::context_from_env()?;
-    log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
-    let node_opts = params::node_options(
-        Arc::new(std::sync::Mutex::new(
-            crate::config::node::NodeParams::default(),
-        )),
-        Box::new(|_| {}),
-    )
-    .start_parameter_services(false);
-    let mut node = ctx
-        .new_node(
-            ros2_client::NodeName::new(&id.namespace, &id.name)
-                .map_err(|e| RosError::create("node name", e))?,
-            node_opts,
-        )
-        .map_err(|e| RosError::create("node", e))?;
-    let (publisher, name) =
-        super::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
+/// A flag set on SIGINT or SIGTERM, by a thread of its own (detached: it
+/// ends with the process).
+fn stop_on_signal() -> Result<(Arc<AtomicBool>, std::thread::JoinHandle<()>), DemoError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -316,15 +341,18 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             })
         })
         .map_err(|e| RosError::create("thread", e))?;
-    let pass_s = (path.len() - 1) as f64 * (opts.move_s + opts.dwell_s);
-    log::info!(
-        "publishing {} waypoints on {name} at {} Hz, {:.0} s per pass",
-        wps.len(),
-        opts.rate_hz,
-        pass_s
-    );
-    // give discovery a moment so the first poses are not lost
-    std::thread::sleep(Duration::from_millis(1000));
+    Ok((stop, worker))
+}
+
+/// Publishes the poses along `path` at `opts.rate_hz`, `opts.loops` times
+/// (0: until `stop`).
+fn publish_passes(
+    publisher: &ros2_client::Publisher<PoseStamped>,
+    robot: &RobotModel,
+    path: &[Joints],
+    opts: &DemoOptions,
+    stop: &AtomicBool,
+) {
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     let mut pass = 0u32;
     'outer: while opts.loops == 0 || pass < opts.loops {
@@ -335,7 +363,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
                 break 'outer;
             }
             let t = t0.elapsed().as_secs_f64();
-            let Some(pose) = pose_at(&robot, &path, opts.move_s, opts.dwell_s, t) else {
+            let Some(pose) = pose_at(robot, path, opts.move_s, opts.dwell_s, t) else {
                 break;
             };
             if let Err(e) = publisher.publish(convert::pose_stamped_from_isometry(
@@ -352,10 +380,6 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
         pass += 1;
         log::info!("pass {pass} done");
     }
-    drop(publisher);
-    drop(node);
-    drop(worker); // detached: it ends with the process
-    Ok(())
 }
 
 #[cfg(test)]
