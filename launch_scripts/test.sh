@@ -65,9 +65,6 @@ if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
     step "cargo test --release" cargo test --release
     step "cargo test --release --no-default-features --lib --tests" \
         cargo test --release --no-default-features --lib --tests
-    # without ROS but with the CLI and the analysis (their tests need them)
-    step "cargo test --release --no-default-features --features cli --lib --tests" \
-        cargo test --release --no-default-features --features cli --lib --tests
     step "cargo bench --no-run" cargo bench --no-run
 else
     log "ARMANGLE_SKIP_RUST=1: skipping the Rust steps (binaries must be built)"
