@@ -6,6 +6,26 @@ use armangle::control::follow::PathFollower as Controller;
 use armangle::control::*;
 use armangle::kinematics::*;
 
+/// Cycle `k` (1 ms cycles) with `target` and the joints `q` (none: stale),
+/// both received now.
+fn input_at(k: i64, target: &nalgebra::Isometry3<f64>, q: Option<Joints>) -> CycleInput {
+    let now = k * 1_000_000;
+    let seq = k as u64 + 1;
+    CycleInput {
+        now_ns: now,
+        target: Some(TargetSample {
+            t_base_tcp: *target,
+            received_ns: now,
+            seq,
+        }),
+        joints: q.map(|q| JointSample {
+            q_rad: q,
+            received_ns: now,
+            seq,
+        }),
+    }
+}
+
 #[test]
 fn restart_of_the_arm_relocks_without_a_jump() {
     let robot = RobotModel::kuka_iiwa14_r820();
@@ -19,24 +39,8 @@ fn restart_of_the_arm_relocks_without_a_jump() {
         &Joints::from([0.35, 0.55, -0.2, -1.25, 0.4, 0.95, 0.1]),
     )
     .t_base_tcp;
-    let mut seq = 0;
-    let mut run = |c: &mut Controller, k: i64, q: Option<Joints>, out: &mut CycleOutput| {
-        seq += 1;
-        let now = k * 1_000_000;
-        let input = CycleInput {
-            now_ns: now,
-            target: Some(TargetSample {
-                t_base_tcp: target,
-                received_ns: now,
-                seq,
-            }),
-            joints: q.map(|q| JointSample {
-                q_rad: q,
-                received_ns: now,
-                seq,
-            }),
-        };
-        c.step(&robot, &grid, &tuning, &input, out);
+    let run = |c: &mut Controller, k: i64, q: Option<Joints>, out: &mut CycleOutput| {
+        c.step(&robot, &grid, &tuning, &input_at(k, &target, q), out);
     };
     for k in 0..500 {
         run(&mut c, k, Some(q0), &mut out);
@@ -96,30 +100,14 @@ fn a_gap_during_motion_continues_from_the_last_command_sent() {
     let mut out = CycleOutput::default();
     let q0 = Joints::from([0.3, 0.6, -0.2, -1.2, 0.4, 0.9, 0.1]);
     let v_cycle = robot.limits.velocity_rad_s.map(|v| v * 1e-3 * (1.0 + 1e-9));
-    let mut seq = 0;
     let mut k = 0i64;
     let mut arm = q0;
-    let mut run = |c: &mut Controller,
-                   k: i64,
-                   target: &nalgebra::Isometry3<f64>,
-                   q: Option<Joints>,
-                   out: &mut CycleOutput| {
-        seq += 1;
-        let now = k * 1_000_000;
-        let input = CycleInput {
-            now_ns: now,
-            target: Some(TargetSample {
-                t_base_tcp: *target,
-                received_ns: now,
-                seq,
-            }),
-            joints: q.map(|q| JointSample {
-                q_rad: q,
-                received_ns: now,
-                seq,
-            }),
-        };
-        c.step(&robot, &grid, &tuning, &input, out);
+    let run = |c: &mut Controller,
+               k: i64,
+               target: &nalgebra::Isometry3<f64>,
+               q: Option<Joints>,
+               out: &mut CycleOutput| {
+        c.step(&robot, &grid, &tuning, &input_at(k, target, q), out);
     };
     let start = reference::chain(&robot, &q0).t_base_tcp;
     for _ in 0..500 {

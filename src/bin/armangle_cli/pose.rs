@@ -2,12 +2,11 @@
 //! lists, branches, margins, grid steps and the pose options.
 
 use super::args::PoseArgs;
+use armangle::analysis::poses::PoseSpec;
 use armangle::config::load_robot_preset;
 use armangle::kinematics::reference::chain;
 use armangle::kinematics::sweep::PeakKind;
-use armangle::kinematics::tsp::project_parts;
 use armangle::kinematics::{Branch, Joints, RobotModel, SweepGrid, TaskParams};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// `N` finite comma-separated numbers of option `--what`.
 pub fn parse_list<const N: usize>(what: &str, s: &str) -> Result<[f64; N], String> {
@@ -93,26 +92,11 @@ pub fn resolve_pose(
     }
     let mut branch = parse_branch(&a.branch)?;
     let p = if let Some(s) = &a.pose {
-        let v = parse_list::<7>("pose", s)?;
-        let q = Quaternion::new(v[6], v[3], v[4], v[5]);
-        if (q.norm() - 1.0).abs() > 1e-3 {
-            return Err(format!("--pose quaternion norm {:.6} is not 1", q.norm()));
-        }
-        let r = UnitQuaternion::from_quaternion(q)
-            .to_rotation_matrix()
-            .into_inner();
-        project_parts(&robot, &Vector3::new(v[0], v[1], v[2]), &r, 0.0)
-            .map_err(|e| e.to_string())?
+        PoseSpec::Pose(parse_list::<7>("pose", s)?)
+            .to_params(&robot)
+            .map_err(|e| format!("--pose {e}"))?
     } else if let Some(s) = &a.p {
-        let v = parse_list::<6>("p", s)?;
-        TaskParams {
-            r_ref_m: v[0],
-            gamma_ref_rad: v[1],
-            beta_ref_rad: v[2],
-            gamma_ee_rad: v[3],
-            beta_ee_rad: v[4],
-            psi_ee_rad: v[5],
-        }
+        PoseSpec::Params(parse_list::<6>("p", s)?).to_params(&robot)?
     } else if let Some(s) = &a.p_red {
         TaskParams::from_reduced(parse_list::<4>("p-red", s)?)
     } else if let Some(s) = &a.joints {
