@@ -13,7 +13,7 @@ ARMANGLE_PY="${ARMANGLE_VENV}/bin/python"
 ARMANGLE_PY_PACKAGES=(
     "ros-jazzy-rclpy[fastrtps]" ros-jazzy-geometry-msgs ros-jazzy-sensor-msgs
     ros-jazzy-std-msgs ros-jazzy-trajectory-msgs ros-jazzy-diagnostic-msgs
-    ros-jazzy-visualization-msgs ros-jazzy-std-srvs ruckig pytest numpy
+    ros-jazzy-visualization-msgs ros-jazzy-std-srvs ros-jazzy-nav-msgs ruckig pytest numpy
 )
 
 log() { printf '[%s] %s\n' "$(date -u +%H:%M:%S)" "$*" >&2; }
@@ -51,6 +51,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: F401
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401
 from trajectory_msgs.msg import JointTrajectory  # noqa: F401
 from visualization_msgs.msg import Marker  # noqa: F401
+from nav_msgs.msg import Path  # noqa: F401
 from std_srvs.srv import Trigger  # noqa: F401
 from rcl_interfaces.srv import SetParameters  # noqa: F401
 EOF

@@ -16,6 +16,12 @@ armangle_node:
       reliability: best_effort
       history_depth: 1
       reason: "only the latest target matters; a best-effort keep-last-1 reader matches any writer and drops a 10 kHz burst in DDS instead of queueing it"
+  target_path:
+    name: ~/target_path
+    qos:
+      reliability: reliable
+      history_depth: 1
+      reason: "nav_msgs/Path announcing the path the target stream will run along; reliable so one large message is never lost and default-QoS publishers (rclpy, rclcpp, nav2) match; volatile, since a transient-local reader would not match a volatile writer; a newer path replaces the older"
   joint_states:
     name: joint_states
     qos:

@@ -490,3 +490,87 @@ fn horizon_plans_and_the_planned_follower_are_allocation_free() {
     );
     assert!(planned > 500, "the plan was used in {planned} cycles");
 }
+
+/// The node's planner thread replans as the node does (over the announced
+/// path, then over the extrapolated stream) without allocating, and the
+/// follower takes its plans.
+#[test]
+fn receding_replans_are_allocation_free() {
+    use armangle::control::follow::PathFollower;
+    use armangle::control::horizon::LambdaPlan;
+    use armangle::control::plan::PlanParams;
+    use armangle::control::receding::{
+        AnnouncedPath, PlanFeedback, PlanSource, Receding, StreamPair, StreamSample,
+    };
+    let robot = RobotModel::kuka_iiwa14_r820();
+    let grid = SweepGrid::one_degree();
+    let q0 = config(0);
+    let mut q1 = q0;
+    q1[0] += 0.2;
+    q1[3] += 0.1;
+    let poses: Vec<_> = (0..=200)
+        .map(|k| pose_of(&robot, &(q0 + (q1 - q0) * (k as f64 / 200.0))))
+        .collect();
+    let times: Vec<f64> = (0..=200).map(|k| k as f64 * 0.01).collect();
+    let path = AnnouncedPath::new(&poses, Some(&times)).unwrap();
+    let mut r = Receding::new(&robot, &grid, PlanParams::default()).unwrap();
+    let mut plan = Box::<LambdaPlan>::default();
+    let mut f = PathFollower::new(&robot, SafetyParams::default());
+    let tuning = TuningParams::default();
+    let mut out = CycleOutput::default();
+    let (allocs, (from_path, from_stream)) = count_allocs(|| {
+        let (mut q, mut pair) = (q0, StreamPair::default());
+        let (mut from_path, mut from_stream) = (0u32, 0u32);
+        for k in 0..3000usize {
+            let now = k as i64 * 1_000_000;
+            let target = TargetSample {
+                t_base_tcp: poses[(k / 10).min(200)],
+                received_ns: now,
+                seq: k as u64 / 10 + 1,
+            };
+            if k.is_multiple_of(10) {
+                pair = pair.push(StreamSample {
+                    pose: target.t_base_tcp,
+                    received_ns: now,
+                    seq: target.seq,
+                });
+            }
+            if k.is_multiple_of(20) {
+                let fb = PlanFeedback {
+                    command_rad: out.command_rad,
+                    lambda_rad: out.lambda_rad,
+                    branch: out.branch,
+                    tracking: out.command_rad.is_some(),
+                };
+                // the first half with the announced path, then without
+                let announced = (k < 1500).then_some(&path);
+                match r
+                    .replan(&robot, &fb, announced, &pair, now, &mut plan)
+                    .source
+                {
+                    PlanSource::Path => from_path += 1,
+                    PlanSource::Stream => from_stream += 1,
+                    PlanSource::None => {}
+                }
+                f.set_plan(&plan);
+            }
+            let input = CycleInput {
+                now_ns: now,
+                target: Some(target),
+                joints: Some(JointSample {
+                    q_rad: q,
+                    received_ns: now,
+                    seq: k as u64 + 1,
+                }),
+            };
+            f.step(&robot, &grid, &tuning, &input, &mut out);
+            if let Some(c) = out.command_rad {
+                q = c;
+            }
+        }
+        (from_path, from_stream)
+    });
+    assert_eq!(allocs, 0, "{allocs} heap allocations while replanning");
+    assert!(from_path > 20, "only {from_path} plans over the path");
+    assert!(from_stream > 20, "only {from_stream} plans over the stream");
+}

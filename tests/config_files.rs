@@ -67,6 +67,7 @@ fn every_topic_of_an_arm_is_relative() {
     let s = &t.srs_sim;
     let all = [
         &n.target_pose,
+        &n.target_path,
         &n.joint_states,
         &n.commands_float64_multi_array,
         &n.commands_joint_trajectory,

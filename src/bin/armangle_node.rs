@@ -4,6 +4,7 @@
 //!  tokio (ROS I/O)                         armangle-rt (SCHED_FIFO, 1 kHz)
 //!  target_pose, /joint_states ──latest──►  control::step()
 //!  parameter services ────────tuning────►
+//!  armangle-plan (50 Hz) ──────plan─────►
 //!  armangle-io thread  ◄──────SPSC ring──  CycleRecord (every cycle)
 //!    publishes commands (1 kHz), telemetry, profile, /diagnostics,
 //!    ~/markers (built here from the telemetry and the latest target)
@@ -21,7 +22,7 @@ use armangle::ros::args::RosArgs;
 use armangle::ros::node::control::{exit_summary, start_control_thread};
 use armangle::ros::node::counters::Counters;
 use armangle::ros::node::io::{IoContext, IoRing, IoThread};
-use armangle::ros::node::{endpoints, tasks};
+use armangle::ros::node::{endpoints, planner, tasks};
 use armangle::ros::{self as ros, params};
 use log::{error, info, warn};
 use std::sync::atomic::Ordering;
@@ -117,11 +118,17 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let counters = Arc::new(Counters::default());
     // The I/O thread's own copy of the latest target (for ~/markers).
     let (target_io_in, target_io_out) = triple_buffer::triple_buffer(&None);
+    let (planner, feeds) = planner::start(&settings, Arc::clone(&shared), io_side.plan)?;
     rt_tokio.spawn(tasks::target_task(
         ep.target,
+        ep.target_path,
         [ep.tf, ep.tf_static],
-        io_side.target,
-        target_io_in,
+        tasks::TargetOutputs {
+            control: io_side.target,
+            io: target_io_in,
+            planner: feeds.stream,
+            path: feeds.path,
+        },
         settings.base_frame.clone(),
         Arc::clone(&shared),
         Arc::clone(&counters),
@@ -140,6 +147,8 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         profile: io_side.profile,
         timing: io_side.timing,
         target: target_io_out,
+        feedback: feeds.feedback,
+        plan_status: Arc::clone(&planner.status),
     };
     let io = IoThread::spawn(ring, ep.outputs, ctx_io, counters, doorbell)?;
 
@@ -152,6 +161,9 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     if !io.stop_and_join() {
         error!("I/O thread panicked");
+    }
+    if !planner.stop_and_join() {
+        error!("planner thread panicked");
     }
     drop(node);
     rt_tokio.shutdown_timeout(Duration::from_millis(500));

@@ -67,6 +67,8 @@ pub struct TopicConfig {
 pub struct NodeTopics {
     /// Sub: target poses (`geometry_msgs/PoseStamped`).
     pub target_pose: TopicConfig,
+    /// Sub: the path the targets will run along (`nav_msgs/Path`).
+    pub target_path: TopicConfig,
     /// Sub: measured joints (`sensor_msgs/JointState`).
     pub joint_states: TopicConfig,
     /// Pub: 1 kHz commands as `std_msgs/Float64MultiArray`.
@@ -230,6 +232,7 @@ impl TopicsConfig {
         let s = &self.srs_sim;
         for (k, t) in [
             ("armangle_node.target_pose", &n.target_pose),
+            ("armangle_node.target_path", &n.target_path),
             ("armangle_node.joint_states", &n.joint_states),
             (
                 "armangle_node.commands_float64_multi_array",

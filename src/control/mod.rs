@@ -17,6 +17,7 @@ pub mod horizon;
 pub mod motion;
 pub mod path;
 pub mod plan;
+pub mod receding;
 pub mod reposition;
 pub mod selection;
 pub mod step;

@@ -141,20 +141,74 @@ pub fn target_from_pose_stamped(
 /// [`target_from_pose_stamped`] except for the frame (which must only be
 /// non-empty).
 pub fn pose_in_header_frame(msg: &PoseStamped) -> Result<Isometry3<f64>, TargetRejection> {
-    let p = &msg.pose.position;
-    let o = &msg.pose.orientation;
-    if ![p.x, p.y, p.z, o.x, o.y, o.z, o.w]
-        .iter()
-        .all(|v| v.is_finite())
-    {
-        return Err(TargetRejection::NonFinite);
-    }
     if crate::tf::frame_name(&msg.header.frame_id).is_empty() {
+        if !pose_is_finite(&msg.pose) {
+            return Err(TargetRejection::NonFinite);
+        }
         return Err(TargetRejection::Frame {
             got: msg.header.frame_id.clone(),
             expected: "a named frame".to_string(),
         });
     }
+    isometry_from_pose(&msg.pose)
+}
+
+fn pose_is_finite(pose: &Pose) -> bool {
+    let (p, o) = (&pose.position, &pose.orientation);
+    [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
+        .iter()
+        .all(|v| v.is_finite())
+}
+
+/// A `nav_msgs/Path` in its own frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathInFrame {
+    /// The path's frame.
+    pub frame: String,
+    /// The poses in it.
+    pub poses: Vec<Isometry3<f64>>,
+    /// Their stamps \[s\] (`None` unless every pose is stamped).
+    pub stamps_s: Option<Vec<f64>>,
+}
+
+/// `nav_msgs/Path` → its frame, its poses and their stamps. Each pose's own
+/// frame must be empty or the path's; every pose is validated as a target
+/// is.
+pub fn path_in_header_frame(msg: &Path) -> Result<PathInFrame, TargetRejection> {
+    let frame = crate::tf::frame_name(&msg.header.frame_id);
+    if frame.is_empty() {
+        return Err(TargetRejection::Frame {
+            got: msg.header.frame_id.clone(),
+            expected: "a named frame".to_string(),
+        });
+    }
+    let mut poses = Vec::with_capacity(msg.poses.len());
+    let mut stamps = Vec::with_capacity(msg.poses.len());
+    for p in &msg.poses {
+        let own = crate::tf::frame_name(&p.header.frame_id);
+        if !own.is_empty() && own != frame {
+            return Err(TargetRejection::Frame {
+                got: p.header.frame_id.clone(),
+                expected: msg.header.frame_id.clone(),
+            });
+        }
+        poses.push(isometry_from_pose(&p.pose)?);
+        stamps.push(stamp_ns(&p.header.stamp).map(|ns| ns as f64 * 1e-9));
+    }
+    Ok(PathInFrame {
+        frame: frame.to_string(),
+        poses,
+        stamps_s: stamps.into_iter().collect(),
+    })
+}
+
+/// A `geometry_msgs/Pose` as an isometry: finite, quaternion within
+/// [`QUATERNION_NORM_TOL`] of unit norm (then normalized).
+fn isometry_from_pose(pose: &Pose) -> Result<Isometry3<f64>, TargetRejection> {
+    if !pose_is_finite(pose) {
+        return Err(TargetRejection::NonFinite);
+    }
+    let (p, o) = (&pose.position, &pose.orientation);
     let q = NaQuaternion::new(o.w, o.x, o.y, o.z);
     let norm = q.norm();
     if (norm - 1.0).abs() > QUATERNION_NORM_TOL {

@@ -129,6 +129,16 @@ pub struct PoseStamped {
 }
 message!(PoseStamped, "geometry_msgs", "PoseStamped");
 
+/// `nav_msgs/Path`: `std_msgs/Header header`, `geometry_msgs/PoseStamped[] poses`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Path {
+    /// The frame of every pose, and the path's stamp.
+    pub header: Header,
+    /// The poses in order; their stamps are their times.
+    pub poses: Vec<PoseStamped>,
+}
+message!(Path, "nav_msgs", "Path");
+
 /// `sensor_msgs/JointState`: `Header header`, `string[] name`,
 /// `float64[] position`, `float64[] velocity`, `float64[] effort`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

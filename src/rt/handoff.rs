@@ -4,10 +4,12 @@
 //! the tuning. Out: every cycle's [`CycleRecord`] through an SPSC ring
 //! (`rtrb`; a full ring drops the record and counts it), and, at a lower
 //! rate, the latest null-space profile and timing statistics through triple
-//! buffers. The real-time side only ever *tries*: nothing here blocks,
+//! buffers. From the planner thread, the latest [`LambdaPlan`] (a triple
+//! buffer of its own). The real-time side only ever *tries*: nothing here blocks,
 //! allocates (after [`channels`]) or locks.
 
 use super::timing::TimingStats;
+use crate::control::horizon::LambdaPlan;
 use crate::control::{CycleInput, CycleOutput, JointSample, TargetSample, TuningParams};
 use crate::kinematics::{SweepGrid, SweepResult, MAX_GRID_POINTS};
 
@@ -138,6 +140,8 @@ pub struct RosSide {
     pub joints: triple_buffer::Input<Option<JointSample>>,
     /// Tuning parameters.
     pub tuning: triple_buffer::Input<TuningParams>,
+    /// The planner thread's latest plan (an empty one withdraws it).
+    pub plan: triple_buffer::Input<LambdaPlan>,
     /// Every cycle's record, in order (drain it regularly).
     pub records: rtrb::Consumer<CycleRecord>,
     /// Latest null-space profile (about 10 Hz).
@@ -182,6 +186,7 @@ pub struct RtSide {
     target: triple_buffer::Output<Option<TargetSample>>,
     joints: triple_buffer::Output<Option<JointSample>>,
     tuning: triple_buffer::Output<TuningParams>,
+    plan: triple_buffer::Output<LambdaPlan>,
     records: rtrb::Producer<CycleRecord>,
     profile: triple_buffer::Input<ProfileSnapshot>,
     timing: triple_buffer::Input<TimingStats>,
@@ -197,6 +202,15 @@ impl RtSide {
             joints: *self.joints.read(),
         };
         (input, *self.tuning.read())
+    }
+
+    /// The newest plan if one arrived since the last call. Wait-free.
+    pub fn new_plan(&mut self) -> Option<&LambdaPlan> {
+        if self.plan.updated() {
+            Some(self.plan.read())
+        } else {
+            None
+        }
     }
 
     /// Pushes a record (filling in `dropped_records`); a full ring drops it
@@ -246,6 +260,7 @@ pub fn channels(tuning: TuningParams, record_capacity: usize) -> (RosSide, RtSid
     let (t_in, t_out) = triple_buffer::triple_buffer(&None);
     let (j_in, j_out) = triple_buffer::triple_buffer(&None);
     let (u_in, u_out) = triple_buffer::triple_buffer(&tuning);
+    let (plan_in, plan_out) = triple_buffer::triple_buffer(&LambdaPlan::default());
     let (r_prod, r_cons) = rtrb::RingBuffer::new(record_capacity.max(1));
     let (p_in, p_out) = triple_buffer::triple_buffer(&ProfileSnapshot::default());
     let (s_in, s_out) = triple_buffer::triple_buffer(&TimingStats::default());
@@ -254,6 +269,7 @@ pub fn channels(tuning: TuningParams, record_capacity: usize) -> (RosSide, RtSid
             target: t_in,
             joints: j_in,
             tuning: u_in,
+            plan: plan_in,
             records: r_cons,
             profile: p_out,
             timing: s_out,
@@ -262,6 +278,7 @@ pub fn channels(tuning: TuningParams, record_capacity: usize) -> (RosSide, RtSid
             target: t_out,
             joints: j_out,
             tuning: u_out,
+            plan: plan_out,
             records: r_prod,
             profile: p_in,
             timing: s_in,
@@ -318,5 +335,12 @@ mod tests {
         assert!(!p.valid);
         assert_eq!(p.cycle, 3);
         assert!(ros.new_profile().is_none());
+        assert!(rt.new_plan().is_none());
+        ros.plan.write(LambdaPlan {
+            id: 7,
+            ..LambdaPlan::default()
+        });
+        assert_eq!(rt.new_plan().map(|p| p.id), Some(7));
+        assert!(rt.new_plan().is_none());
     }
 }

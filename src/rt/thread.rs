@@ -112,6 +112,7 @@ impl Loop {
             clamped_cycles: st.clamped_cycles,
             accel_relaxed_cycles: st.accel_relaxed_cycles,
             following_errors: st.following_errors,
+            planned_cycles: st.planned_cycles,
             warm_ups: self.warm_ups,
             warm_ups_late: self.warm_ups_late,
         }
@@ -152,6 +153,12 @@ impl Loop {
             let tuning: TuningParams;
             let input;
             (input, tuning) = self.rt.read_inputs(wake);
+            if let Some(plan) = self.rt.new_plan() {
+                self.ctrl.set_plan(plan);
+                if let Some(sh) = self.shadow.as_mut() {
+                    sh.0.set_plan(plan);
+                }
+            }
             self.ctrl
                 .step(&self.robot, &self.grid, &tuning, &input, &mut self.out);
             if let Some((c, ns)) = self.inject_slow_cycle {

@@ -154,6 +154,8 @@ pub struct TimingStats {
     pub accel_relaxed_cycles: u64,
     /// Times the following error tripped.
     pub following_errors: u64,
+    /// Cycles whose λ goal came from the planner's plan.
+    pub planned_cycles: u64,
     /// Cache warm-up steps run ([`super::sched::RtOptions::cache_warm_up`]).
     pub warm_ups: u64,
     /// Of those, warm-ups that ended after their deadline (and so delayed

@@ -16,6 +16,10 @@ pub struct Counters {
     pub rejected_nonfinite: AtomicU64,
     /// Targets refused as stale.
     pub rejected_stale: AtomicU64,
+    /// Paths accepted on `~/target_path`.
+    pub paths_received: AtomicU64,
+    /// Paths refused (frame, stamps, values, length).
+    pub rejected_path: AtomicU64,
     /// Joint states accepted.
     pub joint_states_received: AtomicU64,
     /// Joint states refused.

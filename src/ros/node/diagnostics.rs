@@ -2,6 +2,7 @@
 //! key/value pairs, from the latest cycle record and the timing statistics.
 
 use super::counters::{get, Counters};
+use super::planner::PlanStatus;
 use crate::control::{ControlState, HoldReason, TrackingMode};
 use crate::ros::convert;
 use crate::ros::messages::DiagnosticStatus;
@@ -85,9 +86,16 @@ pub fn values(
     timing: &TimingStats,
     c: &Counters,
     io: IoCounts,
+    plan: &PlanStatus,
     realtime: &str,
 ) -> Vec<(&'static str, String)> {
     let o = &rec.output;
+    let plan_age_ms =
+        if plan.made_ns > 0 && plan.source != crate::control::receding::PlanSource::None {
+            format!("{:.1}", (rec.now_ns - plan.made_ns).max(0) as f64 * 1e-6)
+        } else {
+            "nan".into()
+        };
     let us = |ns: i64| format!("{:.1}", ns as f64 / 1000.0);
     vec![
         ("state", state_text(&o.state).to_string()),
@@ -112,6 +120,18 @@ pub fn values(
             format!("{:.3}", o.tracking.target_error_m * 1e3),
         ),
         ("path_lag_s", format!("{:.3}", o.tracking.lag_s)),
+        ("plan_source", plan.source.name().to_string()),
+        ("plan_horizon_s", format!("{:.3}", plan.horizon_s)),
+        ("plan_age_ms", plan_age_ms),
+        ("plan_mean_mu_ahead", format!("{:.6}", plan.mean_mu)),
+        ("plan_blocked_ahead", plan.blocked_ahead.clone()),
+        ("planned_cycles", timing.planned_cycles.to_string()),
+        ("plans_made", plan.plans.to_string()),
+        (
+            "plan_compute_us_max",
+            format!("{:.1}", plan.compute_max_ns as f64 / 1000.0),
+        ),
+        ("target_path_s", format!("{:.2}", plan.path_duration_s)),
         (
             "accel_relaxed_cycles",
             timing.accel_relaxed_cycles.to_string(),
@@ -151,6 +171,8 @@ pub fn values(
             get(&c.rejected_joint_state).to_string(),
         ),
         ("targets_received", get(&c.targets_received).to_string()),
+        ("paths_received", get(&c.paths_received).to_string()),
+        ("rejected_path", get(&c.rejected_path).to_string()),
         (
             "tf_transforms_received",
             get(&c.tf_transforms_received).to_string(),
@@ -220,11 +242,19 @@ mod tests {
             commands_published: 7,
             publish_failures: 1,
         };
-        let v = values(&rec, &TimingStats::default(), &c, io, "SCHED_FIFO 80");
+        let plan = PlanStatus::default();
+        let v = values(
+            &rec,
+            &TimingStats::default(),
+            &c,
+            io,
+            &plan,
+            "SCHED_FIFO 80",
+        );
         let keys: Vec<&str> = v.iter().map(|(k, _)| *k).collect();
         assert_eq!(keys.first(), Some(&"state"));
         assert_eq!(keys.last(), Some(&"realtime"));
-        assert_eq!(keys.len(), 49);
+        assert_eq!(keys.len(), 60);
         let get = |k: &str| v.iter().find(|(n, _)| *n == k).map(|(_, x)| x.as_str());
         assert_eq!(get("cycle"), Some("42"));
         assert_eq!(get("overruns"), Some("3"));
@@ -233,5 +263,8 @@ mod tests {
         assert_eq!(get("publish_failures"), Some("1"));
         assert_eq!(get("rejected_stale"), Some("1"));
         assert_eq!(get("realtime"), Some("SCHED_FIFO 80"));
+        assert_eq!(get("plan_source"), Some("none"));
+        assert_eq!(get("plan_age_ms"), Some("nan"));
+        assert_eq!(get("plan_blocked_ahead"), Some("none"));
     }
 }

@@ -9,7 +9,7 @@ use crate::control::TuningParams;
 use crate::ros::args::NodeIdentity;
 use crate::ros::messages::{
     Clock, DiagnosticArray, Float64, Float64MultiArray, JointState, JointTrajectory, MarkerArray,
-    PoseStamped, TFMessage,
+    Path, PoseStamped, TFMessage,
 };
 use crate::ros::params::{self, ParameterServices, SharedParams};
 use crate::ros::{self as ros, RosError};
@@ -50,6 +50,8 @@ pub fn create_node(
 pub struct Endpoints {
     /// Target poses.
     pub target: Subscription<PoseStamped>,
+    /// The path the targets will run along.
+    pub target_path: Subscription<Path>,
     /// Measured joints.
     pub joints: Subscription<JointState>,
     /// `/tf`.
@@ -73,6 +75,7 @@ pub fn create(
     use_sim_time: bool,
 ) -> Result<Endpoints, RosError> {
     let (target, n_target) = ros::subscription::<PoseStamped>(node, id, &t.target_pose)?;
+    let (target_path, n_path) = ros::subscription::<Path>(node, id, &t.target_path)?;
     let (joints, n_joints) = ros::subscription::<JointState>(node, id, &t.joint_states)?;
     let (tf, n_tf) = ros::subscription::<TFMessage>(node, id, &t.tf)?;
     let (tf_static, n_tf_static) = ros::subscription::<TFMessage>(node, id, &t.tf_static)?;
@@ -103,10 +106,11 @@ pub fn create(
         None
     };
     info!(
-        "sub {n_target}, {n_joints}, {n_tf}, {n_tf_static}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_track}, {n_prof}, {n_markers}"
+        "sub {n_target}, {n_path}, {n_joints}, {n_tf}, {n_tf_static}; pub {n_cmd}, {n_diag}, {n_arm}, {n_mu}, {n_track}, {n_prof}, {n_markers}"
     );
     Ok(Endpoints {
         target,
+        target_path,
         joints,
         tf,
         tf_static,

@@ -6,8 +6,10 @@
 use super::control::ControlThread;
 use super::counters::Counters;
 use super::diagnostics::{self, IoCounts, STALL_NS};
+use super::planner::PlanStatus;
 use crate::config::node::NodeSettings;
-use crate::control::{ControlState, HoldReason, TargetSample};
+use crate::control::receding::PlanFeedback;
+use crate::control::{ControlState, HoldReason, TargetSample, TrackingMode};
 use crate::kinematics::{project, RobotModel};
 use crate::ros::convert;
 use crate::ros::messages::{
@@ -118,6 +120,21 @@ pub struct IoRing {
     pub timing: triple_buffer::Output<TimingStats>,
     /// The latest valid target (a copy of what the control thread gets).
     pub target: triple_buffer::Output<Option<TargetSample>>,
+    /// The planner's view of the latest cycle.
+    pub feedback: triple_buffer::Input<Option<PlanFeedback>>,
+    /// The planner's latest report.
+    pub plan_status: Arc<std::sync::Mutex<PlanStatus>>,
+}
+
+/// What the planner needs of a cycle's output.
+pub fn plan_feedback(o: &crate::control::CycleOutput) -> PlanFeedback {
+    PlanFeedback {
+        command_rad: o.command_rad,
+        lambda_rad: o.lambda_rad,
+        branch: o.branch,
+        tracking: o.state == ControlState::Tracking
+            && o.tracking.mode != TrackingMode::Repositioning,
+    }
 }
 
 /// Draws the null space of `target` for `~/markers`: the scene of
@@ -352,6 +369,7 @@ pub fn io_loop(
         }
         st.take_profile(&mut ring.profile, ctx);
         let Some(rec) = st.last else { continue };
+        ring.feedback.write(Some(plan_feedback(&rec.output)));
         if now >= st.next_tel {
             st.next_tel = now + ctx.telemetry_period_ns;
             publish_telemetry(&rec, out);
@@ -384,7 +402,12 @@ pub fn io_loop(
             let timing = *ring.timing.read();
             let stalled = now - st.last_record_ns > STALL_NS;
             let (level, message) = diagnostics::status(&rec, &timing, stalled);
-            let values = diagnostics::values(&rec, &timing, c, st.counts, &ctx.realtime);
+            let plan = ring
+                .plan_status
+                .lock()
+                .map(|g| g.clone())
+                .unwrap_or_default();
+            let values = diagnostics::values(&rec, &timing, c, st.counts, &plan, &ctx.realtime);
             let _ = out.diagnostics.publish(convert::diagnostic_array(
                 level,
                 &ctx.status_name,

@@ -5,29 +5,44 @@
 
 use super::counters::{bump, Counters};
 use crate::config::node::NodeParams;
+use crate::control::receding::{AnnouncedPath, StreamPair, StreamSample};
 use crate::control::{JointSample, TargetSample};
 use crate::kinematics::Joints;
 use crate::ros::convert::{self, TargetRejection};
-use crate::ros::messages::{JointState, PoseStamped, TFMessage};
+use crate::ros::messages::{JointState, Path, PoseStamped, TFMessage};
 use crate::ros::tf::{TargetFrames, TargetOutcome};
 use crate::ros::{self as ros, Throttle};
 use crate::rt::clock::now_ns;
+use crate::tf::{LookupTime, TfLookupError};
 use futures::StreamExt;
-use log::warn;
+use log::{info, warn};
 use ros2_client::Subscription;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+/// Where the target task hands what it receives.
+pub struct TargetOutputs {
+    /// The control thread's target.
+    pub control: triple_buffer::Input<Option<TargetSample>>,
+    /// The I/O thread's copy (for `~/markers`).
+    pub io: triple_buffer::Input<Option<TargetSample>>,
+    /// The planner's newest two targets.
+    pub planner: triple_buffer::Input<StreamPair>,
+    /// The planner's announced path (`None`: withdrawn).
+    pub path: triple_buffer::Input<Option<Arc<AnnouncedPath>>>,
+}
+
 /// Targets in any TF frame: `/tf` and `/tf_static` feed the buffer in this
 /// same task (no lock), each target is expressed in the base frame
-/// ([`TargetFrames`]) before it is handed to the control thread (`input`)
-/// and to the I/O thread (`input_io`, for `~/markers`).
+/// ([`TargetFrames`]) before it is handed to the control thread, the I/O
+/// thread and the planner; paths on `~/target_path` likewise, to the
+/// planner.
 pub async fn target_task(
     sub: Subscription<PoseStamped>,
+    path_sub: Subscription<Path>,
     [tf_sub, tf_static_sub]: [Subscription<TFMessage>; 2],
-    mut input: triple_buffer::Input<Option<TargetSample>>,
-    mut input_io: triple_buffer::Input<Option<TargetSample>>,
+    mut outputs: TargetOutputs,
     base_frame: String,
     params: Arc<Mutex<NodeParams>>,
     c: Arc<Counters>,
@@ -35,12 +50,15 @@ pub async fn target_task(
     let mut throttle = Throttle::new(Duration::from_secs(1));
     let mut read_err_throttle = Throttle::new(Duration::from_secs(1));
     let mut tf_throttle = Throttle::new(Duration::from_secs(1));
+    let mut path_throttle = Throttle::new(Duration::from_secs(1));
     let mut frames = TargetFrames::new(&base_frame);
     let mut seq = 0u64;
+    let mut pair = StreamPair::default();
     let stream = sub.async_stream();
+    let path_stream = path_sub.async_stream();
     let tf_stream = tf_sub.async_stream();
     let tf_static_stream = tf_static_sub.async_stream();
-    futures::pin_mut!(stream, tf_stream, tf_static_stream);
+    futures::pin_mut!(stream, path_stream, tf_stream, tf_static_stream);
     // a waiting target is refused within TF_WAIT_NS even if no /tf comes
     let mut tick = tokio::time::interval(Duration::from_millis(50));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -63,6 +81,18 @@ pub async fn target_task(
                     continue;
                 }
             },
+            r = path_stream.next() => {
+                match r {
+                    Some(Ok((msg, _))) => take_path(&frames, &msg, &mut outputs.path, &c, &mut path_throttle),
+                    Some(Err(e)) => {
+                        if let Some(s) = path_throttle.ready() {
+                            warn!("target_path read error: {e:?} (+{s} suppressed messages)");
+                        }
+                    }
+                    None => {}
+                }
+                continue;
+            }
             r = tf_stream.next() => {
                 tf_update(&mut frames, r, false, &c, &mut tf_throttle);
                 poll_outcome(&mut frames)
@@ -82,8 +112,14 @@ pub async fn target_task(
                     received_ns: now_ns(),
                     seq,
                 });
-                input.write(sample);
-                input_io.write(sample);
+                outputs.control.write(sample);
+                outputs.io.write(sample);
+                pair = pair.push(StreamSample {
+                    pose: t_base_tcp,
+                    received_ns: sample.map_or(0, |t| t.received_ns),
+                    seq,
+                });
+                outputs.planner.write(pair);
                 bump(&c.targets_received);
             }
             TargetOutcome::Rejected(e) => {
@@ -98,6 +134,61 @@ pub async fn target_task(
                 if let Some(s) = throttle.ready() {
                     warn!("rejected target: {e} (this kind: {n}; +{s} suppressed messages)");
                 }
+            }
+        }
+    }
+}
+
+/// A path on `~/target_path`, expressed in the base frame at its stamp (the
+/// latest transform for a zero stamp or one not yet covered), handed to
+/// the planner; a path without poses withdraws the announced one.
+fn take_path(
+    frames: &TargetFrames,
+    msg: &Path,
+    out: &mut triple_buffer::Input<Option<Arc<AnnouncedPath>>>,
+    c: &Counters,
+    throttle: &mut Throttle,
+) {
+    if msg.poses.is_empty() {
+        out.write(None);
+        info!("target_path: empty path, the announced path is withdrawn");
+        return;
+    }
+    let r = convert::path_in_header_frame(msg)
+        .map_err(|e| e.to_string())
+        .and_then(
+            |convert::PathInFrame {
+                 frame,
+                 poses,
+                 stamps_s,
+             }| {
+                let time =
+                    convert::stamp_ns(&msg.header.stamp).map_or(LookupTime::Latest, LookupTime::At);
+                let t_base_frame = match frames.base_from(&frame, time) {
+                    Err(TfLookupError::NotYet { .. }) => {
+                        frames.base_from(&frame, LookupTime::Latest)
+                    }
+                    r => r,
+                }
+                .map_err(|e| format!("no transform from '{frame}' into the base frame: {e}"))?;
+                let in_base: Vec<_> = poses.iter().map(|p| t_base_frame * p).collect();
+                AnnouncedPath::new(&in_base, stamps_s.as_deref()).map_err(|e| e.to_string())
+            },
+        );
+    match r {
+        Ok(p) => {
+            bump(&c.paths_received);
+            info!(
+                "target_path: {} poses over {:.2} s announced",
+                msg.poses.len(),
+                p.duration_s()
+            );
+            out.write(Some(Arc::new(p)));
+        }
+        Err(e) => {
+            let n = bump(&c.rejected_path);
+            if let Some(s) = throttle.ready() {
+                warn!("rejected target_path: {e} (total {n}; +{s} suppressed messages)");
             }
         }
     }

@@ -1,0 +1,140 @@
+"""The planned arm angle along an announced path: a nav_msgs/Path on
+~/target_path, then /target_pose streamed along it. The node plans λ over
+the path ahead (plan_source "path" on /diagnostics, its λ goal taken from
+the plan), every command stays on the path, and the end is reached. A
+path the node cannot use is refused and counted; an empty one withdraws
+it. Without a path, a moving stream is planned over its extrapolation
+(plan_source "stream")."""
+
+import math
+import time
+
+import numpy as np
+from nav_msgs.msg import Path
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+import kin
+import poses
+from rosprobe import NODE_STATUS, wait_until
+from test_tracking import FINAL_POS_TOL_M, FINAL_ROT_TOL_DEG, PATH_POS_TOL_M, PATH_ROT_TOL_RAD, _off_path
+from trajectories import PoseTrajectory, chain_fn
+
+PATH_TOPIC = "/armangle_node/target_path"
+
+
+def _path_publisher(probe):
+    if not hasattr(probe, "_path_pub"):
+        probe._path_pub = probe.node.create_publisher(
+            Path, PATH_TOPIC, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        wait_until(lambda: probe._path_pub.get_subscription_count() > 0, 10.0, what="the node subscribes target_path")
+    return probe._path_pub
+
+
+def _path_message(pose, total, stamp0_ns, dt=0.01, frame="world", stamped=True):
+    msg = Path()
+    msg.header.frame_id = frame
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp0_ns), 1_000_000_000)
+    for t in np.arange(0.0, total + 1e-9, dt):
+        r, p = pose(float(t))
+        ps = PoseStamped()
+        ps.header.frame_id = frame
+        if stamped:
+            ps.header.stamp.sec, ps.header.stamp.nanosec = divmod(int(stamp0_ns + t * 1e9), 1_000_000_000)
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(v) for v in p)
+        q = kin.quat_from_matrix(r)
+        ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z, ps.pose.orientation.w = (
+            float(v) for v in q)
+        msg.poses.append(ps)
+    return msg
+
+
+def _announce_and_stream(probe, stack, segments):
+    """Announce the segments' path, then stream along it; return the
+    commands of the motion, the pose function, the duration, the
+    diagnostics seen during the motion, and the settled joints."""
+    pub = _path_publisher(probe)
+    fn, total, pose = chain_fn(segments, 0.0)
+    before = stack.node_counter("paths_received") or 0.0
+    pub.publish(_path_message(pose, total, probe.node.get_clock().now().nanoseconds))
+    probe.wait_diag(lambda d: d.f("paths_received") > before, 5.0)
+    t0 = time.monotonic() + 0.05
+    fn, total, pose = chain_fn(segments, t0)
+    probe.stream_target(fn)
+    time.sleep(total + 0.05)
+    diags = [d for _, d in probe.diags[NODE_STATUS].since(t0, t0 + total)]
+    r_end, p_end = pose(total)
+    q_final = stack.wait_settled_on(r_end, p_end, timeout=15.0, require_still=False)
+    return probe.commands.since(t0, t0 + total), pose, total, diags, q_final
+
+
+def test_an_announced_path_is_planned_along_and_followed(probe, stack):
+    q0 = probe.current_q()
+    probe.stream_q(q0)
+    probe.wait_state("tracking", timeout=5)
+    qs = [q0] + [poses.rad(q) for q in poses.TOUR_DEG[:2]]
+    segments = [PoseTrajectory.between_configs(a, b) for a, b in zip(qs[:-1], qs[1:])]
+    planned0 = stack.node_counter("planned_cycles")
+    cmds, pose, total, diags, q_final = _announce_and_stream(probe, stack, segments)
+    sources = [d.values.get("plan_source") for d in diags]
+    assert sources.count("path") >= 0.8 * len(sources), f"plan sources during the motion: {sources}"
+    assert all(float(d.values["plan_age_ms"]) < 200.0 for d in diags if d.values.get("plan_source") != "none")
+    planned = stack.node_counter("planned_cycles") - planned0
+    print(f"path of {total:.1f}s: {planned:.0f} cycles took their λ goal from the plan; "
+          f"horizon {diags[-1].values.get('plan_horizon_s')} s, "
+          f"mean μ ahead {diags[-1].values.get('plan_mean_mu_ahead')}")
+    assert planned > 0.5 * 1000 * total, f"only {planned} planned cycles in {total:.1f} s"
+    cp, cr = _off_path(cmds, pose, total)
+    assert cp.max() < PATH_POS_TOL_M, f"commands off the path by {cp.max()*1e3:.3f} mm"
+    assert cr.max() < PATH_ROT_TOL_RAD, f"commands' orientation off the path by {cr.max():.5f} rad"
+    e_p, e_r = kin.pose_error(q_final, *kin.fk(qs[-1]))
+    assert e_p < FINAL_POS_TOL_M and math.degrees(e_r) < FINAL_ROT_TOL_DEG, (e_p, math.degrees(e_r))
+    stack.assert_sim_clean()
+
+
+def test_a_bad_path_is_refused_and_an_empty_one_withdraws_it(probe, stack):
+    pub = _path_publisher(probe)
+    q = probe.current_q()
+    r, p = kin.fk(q)
+    still = lambda t: (r, p)  # noqa: E731
+    rejected = stack.node_counter("rejected_path")
+    msg = _path_message(still, 0.05, probe.node.get_clock().now().nanoseconds)
+    # stamps that go back in time
+    msg.poses[-1].header.stamp.sec -= 10
+    pub.publish(msg)
+    probe.wait_diag(lambda d: d.f("rejected_path") > rejected, 5.0)
+    # a pose in another frame than the path's
+    msg = _path_message(still, 0.05, probe.node.get_clock().now().nanoseconds)
+    msg.poses[0].header.frame_id = "camera"
+    pub.publish(msg)
+    probe.wait_diag(lambda d: d.f("rejected_path") > rejected + 1, 5.0)
+    # an unknown frame
+    pub.publish(_path_message(still, 0.05, probe.node.get_clock().now().nanoseconds, frame="nowhere"))
+    probe.wait_diag(lambda d: d.f("rejected_path") > rejected + 2, 5.0)
+    # a good path without stamps, then the empty path that withdraws it
+    received = stack.node_counter("paths_received")
+    pub.publish(_path_message(still, 0.05, 0, stamped=False))
+    d = probe.wait_diag(lambda d: d.f("paths_received") > received, 5.0)
+    assert float(d.values["target_path_s"]) >= 0.0
+    pub.publish(Path(header=msg.header))
+    probe.wait_diag(lambda d: float(d.values["target_path_s"]) == 0.0 and d.values["plan_source"] != "path", 5.0)
+
+
+def test_without_a_path_a_moving_stream_is_planned_over_its_extrapolation(probe, stack):
+    q0 = probe.current_q()
+    r0, p0 = kin.fk(q0)
+    p1 = p0 + np.array([0.0, 0.15, 0.0])
+    seg = PoseTrajectory.between(r0, p0, r0, p1)
+    t0 = time.monotonic() + 0.05
+    fn, total, pose = chain_fn([seg], t0)
+    probe.stream_target(fn)
+    time.sleep(total + 0.05)
+    diags = [d for _, d in probe.diags[NODE_STATUS].since(t0 + 0.3, t0 + total - 0.3)]
+    sources = [d.values.get("plan_source") for d in diags]
+    assert "stream" in sources, sources
+    cp, cr = _off_path(probe.commands.since(t0, t0 + total), pose, total)
+    assert cp.max() < PATH_POS_TOL_M, f"commands off the path by {cp.max()*1e3:.3f} mm"
+    assert cr.max() < PATH_ROT_TOL_RAD
+    stack.wait_settled_on(r0, p1, timeout=15.0, require_still=False)
+    # at rest: no plan
+    probe.wait_diag(lambda d: d.values.get("plan_source") == "none", 5.0)
