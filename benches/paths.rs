@@ -11,11 +11,11 @@
 //!   ignores μ and every joint limit);
 //! - (c) `step::Controller`, the per-pose rule (best λ of each cycle's pose,
 //!   then a jerk-limited joint filter);
-//! - (d) `PathFollower` with the arm angle planned along the path, known
-//!   ahead (as a path message gives it): `control::horizon`, replanned at
-//!   50 Hz from the follower's λ over the next 2.5 s of announced samples;
-//! - (e) the same without an announced path: planned over the stream
-//!   extrapolated 1 s from its two newest samples.
+//! - (d) `PathFollower` with the node's planner (`control::receding`,
+//!   replanned at 50 Hz from the follower's λ) over the path announced
+//!   ahead, as a path message gives it: 2 s ahead of the tool;
+//! - (e) the same without an announced path: over the stream extrapolated
+//!   1 s from its two newest samples, handed over only against a trap.
 //!
 //! `cargo bench --bench paths [-- N]` (N paths, default 100;
 //! `PATHS_VERBOSE=1`: every run).
@@ -24,8 +24,11 @@
 mod common;
 
 use armangle::control::follow::PathFollower;
-use armangle::control::horizon::{extrapolate_into, HorizonPlanner, LambdaPlan};
-use armangle::control::plan::{PlanParams, Start};
+use armangle::control::horizon::LambdaPlan;
+use armangle::control::plan::PlanParams;
+use armangle::control::receding::{
+    AnnouncedPath, PlanFeedback, Receding, StreamPair, StreamSample,
+};
 use armangle::control::step::Controller;
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TuningParams,
@@ -54,31 +57,24 @@ trait Drive {
 }
 
 struct Follower(PathFollower, SweepGrid, TuningParams, CycleOutput);
-/// The follower with the arm angle planned along the path, known ahead (as
-/// from a path message): replanned every [`REPLAN_CYCLES`] from the
-/// follower's λ over the announced samples ahead of its path point.
+/// The follower with the node's planner ([`Receding`], replanned every
+/// [`REPLAN_CYCLES`] as the planner thread does): over the announced path
+/// (as from a path message), or, without one, over the extrapolated stream.
 struct Planned {
     f: Follower,
-    planner: HorizonPlanner,
+    receding: Receding,
     plan: Box<LambdaPlan>,
-    poses: Vec<Isometry3<f64>>,
-    times_s: Vec<f64>,
+    path: Option<AnnouncedPath>,
+    stream: StreamPair,
     cycle: u64,
-    /// No announced path: the stream extrapolated from its newest two
-    /// samples (pose, receive time \[ns\], seq) instead.
-    extrapolate: bool,
-    newest: Option<(Isometry3<f64>, i64, u64)>,
-    previous: Option<(Isometry3<f64>, i64)>,
 }
-/// The extrapolated horizon \[s\].
-const EXTRAPOLATE_S: f64 = 1.0;
 /// A planner thread at 50 Hz.
 const REPLAN_CYCLES: u64 = 20;
 /// Announced samples: one every 10 ms of the stream's schedule.
 const ANNOUNCE_EVERY: usize = 10;
 
 impl Planned {
-    fn new(robot: &RobotModel, path: &common::paths::TestPath, extrapolate: bool) -> Self {
+    fn new(robot: &RobotModel, path: &common::paths::TestPath, announced: bool) -> Self {
         let n = (path.seconds / DT_S) as usize;
         // the stream's samples, then its end held for a second (a path
         // that ends rests there)
@@ -87,7 +83,13 @@ impl Planned {
             .step_by(ANNOUNCE_EVERY)
             .chain([n + hold])
             .collect();
+        let poses: Vec<_> = ks.iter().map(|&k| stream_at(path, n, k)).collect();
+        let times: Vec<f64> = ks.iter().map(|&k| k as f64 * DT_S).collect();
         let grid = SweepGrid::one_degree();
+        let params = PlanParams {
+            lambda_rate_max_rad_s: TuningParams::default().lambda_rate_max_rad_s,
+            ..PlanParams::default()
+        };
         Planned {
             f: Follower(
                 PathFollower::new(robot, SafetyParams::default()),
@@ -95,22 +97,11 @@ impl Planned {
                 TuningParams::default(),
                 CycleOutput::default(),
             ),
-            planner: HorizonPlanner::new(
-                robot,
-                &grid,
-                PlanParams {
-                    lambda_rate_max_rad_s: TuningParams::default().lambda_rate_max_rad_s,
-                    ..PlanParams::default()
-                },
-            )
-            .expect("planner"),
+            receding: Receding::new(robot, &grid, params).expect("planner"),
             plan: Box::default(),
-            poses: ks.iter().map(|&k| stream_at(path, n, k)).collect(),
-            times_s: ks.iter().map(|&k| k as f64 * DT_S).collect(),
+            path: announced.then(|| AnnouncedPath::new(&poses, Some(&times)).expect("path")),
+            stream: StreamPair::default(),
             cycle: 0,
-            extrapolate,
-            newest: None,
-            previous: None,
         }
     }
 }
@@ -118,76 +109,32 @@ impl Planned {
 impl Drive for Planned {
     fn step(&mut self, robot: &RobotModel, input: &CycleInput) -> Option<Joints> {
         if let Some(t) = input.target {
-            if self.newest.is_none_or(|(_, _, seq)| seq != t.seq) {
-                self.previous = self.newest.map(|(p, at, _)| (p, at));
-                self.newest = Some((t.t_base_tcp, t.received_ns, t.seq));
+            if self.stream.newest.is_none_or(|s| s.seq != t.seq) {
+                self.stream = self.stream.push(StreamSample {
+                    pose: t.t_base_tcp,
+                    received_ns: t.received_ns,
+                    seq: t.seq,
+                });
             }
         }
-        if self.extrapolate {
-            if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
-                if let (Some((last, t1, _)), Some((prev, t0))) = (self.newest, self.previous) {
-                    let mut poses = [Isometry3::identity(); 101];
-                    let mut ts = [0.0; 101];
-                    let dt = (t1 - t0) as f64 * 1e-9;
-                    let n = extrapolate_into(
-                        &last,
-                        &prev,
-                        dt,
-                        EXTRAPOLATE_S,
-                        0.01,
-                        &mut poses,
-                        &mut ts,
-                    );
-                    let lambda = Start::Lambda(self.f.3.lambda_rad);
-                    if self
-                        .planner
-                        .plan(
-                            robot,
-                            &poses[..n],
-                            &ts[..n],
-                            lambda,
-                            input.now_ns,
-                            &mut self.plan,
-                        )
-                        .is_ok()
-                    {
-                        self.f.0.set_plan(&self.plan);
-                    }
-                }
-            }
-            self.cycle += 1;
-            return self.f.step(robot, input);
-        }
-        if self.cycle.is_multiple_of(REPLAN_CYCLES) && self.f.3.command_rad.is_some() {
-            let (buf, s) = self.f.0.path();
-            let here = buf.pose_at(s);
-            let w = armangle::control::horizon::ROTATION_WEIGHT_M_PER_RAD;
-            let k0 = (0..self.poses.len())
-                .min_by(|&a, &b| {
-                    let d = |k: usize| {
-                        (self.poses[k].translation.vector - here.translation.vector).norm()
-                            + w * self.poses[k].rotation.angle_to(&here.rotation)
-                    };
-                    d(a).total_cmp(&d(b))
-                })
-                .unwrap_or(0);
-            let k1 = (k0 + armangle::control::horizon::PLAN_CAPACITY).min(self.poses.len());
-            let t0 = self.times_s[k0];
-            let ts: Vec<f64> = self.times_s[k0..k1].iter().map(|t| t - t0).collect();
-            if self
-                .planner
-                .plan(
-                    robot,
-                    &self.poses[k0..k1],
-                    &ts,
-                    Start::Lambda(self.f.3.lambda_rad),
-                    input.now_ns,
-                    &mut self.plan,
-                )
-                .is_ok()
-            {
-                self.f.0.set_plan(&self.plan);
-            }
+        if self.cycle.is_multiple_of(REPLAN_CYCLES) {
+            let o = &self.f.3;
+            let fb = PlanFeedback {
+                command_rad: o.command_rad,
+                lambda_rad: o.lambda_rad,
+                branch: o.branch,
+                tracking: o.state == armangle::control::ControlState::Tracking
+                    && o.tracking.mode != armangle::control::TrackingMode::Repositioning,
+            };
+            self.receding.replan(
+                robot,
+                &fb,
+                self.path.as_ref(),
+                &self.stream,
+                input.now_ns,
+                &mut self.plan,
+            );
+            self.f.0.set_plan(&self.plan);
         }
         self.cycle += 1;
         self.f.step(robot, input)
@@ -373,8 +320,8 @@ fn main() {
                     CycleOutput::default(),
                 )),
                 1 => Box::new(FixedLambda { lambda_rad: None }),
-                3 => Box::new(Planned::new(&robot, p, false)),
-                4 => Box::new(Planned::new(&robot, p, true)),
+                3 => Box::new(Planned::new(&robot, p, true)),
+                4 => Box::new(Planned::new(&robot, p, false)),
                 _ => Box::new(PerPose(
                     Controller::new(&robot, safety),
                     grid,

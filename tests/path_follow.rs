@@ -1,10 +1,15 @@
-//! Deterministic closed-loop tests of [`PathFollower`] (the path-following
-//! controller, not yet in the node) driving a `SimArm` with an injected
-//! clock (1 ms cycles), no DDS, robot `kuka_iiwa14_r820`: random feasible
-//! paths of several kinds, streamed at 1 kHz and 250 Hz, measured against
-//! the geometric path.
+//! Deterministic closed-loop tests of [`PathFollower`] (the node's
+//! controller) driving a `SimArm` with an injected clock (1 ms cycles), no
+//! DDS, robot `kuka_iiwa14_r820`: random feasible paths of several kinds,
+//! streamed at 1 kHz and 250 Hz, measured against the geometric path; with
+//! the greedy rule alone and with the node's planner over the extrapolated
+//! stream ([`Receding`], replanned every 20 cycles as the planner thread
+//! does at 50 Hz).
 
 use armangle::control::follow::PathFollower as Controller;
+use armangle::control::horizon::LambdaPlan;
+use armangle::control::plan::PlanParams;
+use armangle::control::receding::{PlanFeedback, Receding, StreamPair, StreamSample};
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TrackingMode, TuningParams,
 };
@@ -45,7 +50,20 @@ struct Loop {
     /// The same in cycles it reported (`accel_relaxed_cycles`).
     accel_violations_reported: u64,
     nan_outputs: u64,
+    /// The node's planner over the extrapolated stream, when planned.
+    planner: Option<Planner>,
 }
+
+/// The planner thread's part, run in the loop every [`REPLAN_CYCLES`].
+struct Planner {
+    receding: Receding,
+    plan: Box<LambdaPlan>,
+    stream: StreamPair,
+    cycle: u64,
+}
+
+/// The planner thread's period, in cycles.
+const REPLAN_CYCLES: u64 = 20;
 
 impl Loop {
     fn new(home: Joints, noise_std_rad: f64, latency_cycles: usize, seed: u64) -> Self {
@@ -76,7 +94,57 @@ impl Loop {
             accel_violations: 0,
             accel_violations_reported: 0,
             nan_outputs: 0,
+            planner: None,
         }
+    }
+
+    /// The same loop with the node's planner (tuning's λ rate cap).
+    fn planned(mut self) -> Self {
+        let params = PlanParams {
+            lambda_rate_max_rad_s: self.tuning.lambda_rate_max_rad_s,
+            ..PlanParams::default()
+        };
+        self.planner = Some(Planner {
+            receding: Receding::new(&self.robot, &self.grid, params).expect("planner"),
+            plan: Box::default(),
+            stream: StreamPair::default(),
+            cycle: 0,
+        });
+        self
+    }
+
+    /// The planner's step before a cycle: a new target joins the stream,
+    /// and every [`REPLAN_CYCLES`] it replans from the last output.
+    fn replan(&mut self, target: Option<&TargetSample>) {
+        let Some(p) = self.planner.as_mut() else {
+            return;
+        };
+        if let Some(t) = target {
+            if p.stream
+                .newest
+                .is_none_or(|n| n.received_ns != t.received_ns)
+            {
+                p.stream = p.stream.push(StreamSample {
+                    pose: t.t_base_tcp,
+                    received_ns: t.received_ns,
+                    seq: t.seq,
+                });
+            }
+        }
+        if p.cycle.is_multiple_of(REPLAN_CYCLES) {
+            let o = &self.out;
+            let fb = PlanFeedback {
+                command_rad: o.command_rad,
+                lambda_rad: o.lambda_rad,
+                branch: o.branch,
+                tracking: o.state == armangle::control::ControlState::Tracking
+                    && o.tracking.mode != TrackingMode::Repositioning,
+            };
+            p.receding
+                .replan(&self.robot, &fb, None, &p.stream, self.now_ns, &mut p.plan);
+            self.ctrl.set_plan(&p.plan);
+        }
+        p.cycle += 1;
     }
 
     /// One cycle. `pose`: the target (None: none published); `target_stamp`
@@ -98,6 +166,7 @@ impl Loop {
             received_ns: joint_stamp.unwrap_or(self.now_ns),
             seq: self.seq,
         });
+        self.replan(target.as_ref());
         let input = CycleInput {
             now_ns: self.now_ns,
             target,
@@ -179,6 +248,8 @@ struct PathRun {
     slowed_cycles: u64,
     max_lag_s: f64,
     swung_deg: f64,
+    /// Mean μ of the arm over the motion and the hold.
+    mean_mu: f64,
 }
 
 /// Streams `f(u)` (u from 0 to 1 with a smooth start and stop) over
@@ -205,7 +276,9 @@ fn run_path(
         slowed_cycles: 0,
         max_lag_s: 0.0,
         swung_deg: 0.0,
+        mean_mu: 0.0,
     };
+    let mut mu_sum = 0.0;
     let mut target = at(0);
     let mut stamp = lp.now_ns;
     for k in 0..m {
@@ -223,7 +296,9 @@ fn run_path(
         run.swung_deg = run
             .swung_deg
             .max(wrap(lp.out.lambda_rad - l0).abs().to_degrees());
+        mu_sum += armangle::kinematics::mu_from_joints(&lp.robot, &lp.arm.position());
     }
+    run.mean_mu = mu_sum / m.max(1) as f64;
     run.final_error_m = pose_error(&lp.robot, &lp.arm.position(), &at(n)).0;
     run.blocked_at_end = lp.out.tracking.mode == TrackingMode::Blocked;
     run
@@ -310,4 +385,105 @@ fn moving_targets_keep_the_tool_on_the_path() {
     );
     assert!(slowed_runs >= 1, "no run exercised the time scaling");
     assert!(swings >= 5, "too few runs moved the elbow");
+}
+
+/// The tool pointing down (flange z along −z of the base), turned `yaw_rad`
+/// about the vertical, at `p`.
+fn down(p: [f64; 3], yaw_rad: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        nalgebra::Translation3::new(p[0], p[1], p[2]),
+        nalgebra::UnitQuaternion::from_euler_angles(PI, 0.0, yaw_rad),
+    )
+}
+
+/// The motion streams new users try first (tool down, smooth start and
+/// stop): a 0.24 m line with a 35° turn in 3 s and in 1 s, a 0.1 m circle
+/// with a ±20° twist in 6 s, and a line at 0.7 m height passing 0.14 m from
+/// the base axis in 3 s.
+#[allow(clippy::type_complexity)]
+fn first_streams() -> Vec<(&'static str, Box<dyn Fn(f64) -> Isometry3<f64>>, f64)> {
+    let line = |u: f64| down([0.55, -0.12 + 0.24 * u, 0.35], 35f64.to_radians() * u);
+    vec![
+        ("line 3 s", Box::new(line), 3.0),
+        ("line 1 s", Box::new(line), 1.0),
+        (
+            "circle 6 s",
+            Box::new(|u: f64| {
+                let a = 2.0 * PI * u;
+                down(
+                    [0.6 + 0.1 * a.cos(), 0.1 * a.sin(), 0.4],
+                    20f64.to_radians() * a.sin(),
+                )
+            }),
+            6.0,
+        ),
+        (
+            "line near the base axis 3 s",
+            Box::new(|u: f64| down([-0.2 + 0.4 * u, 0.14, 0.7], 0.0)),
+            3.0,
+        ),
+    ]
+}
+
+/// The node's planner over the extrapolated stream (no announced path)
+/// does no worse than the greedy rule alone on the first streams, at
+/// 250 Hz from the simulator's home: the same guarantees (on the path, end
+/// reached, no violation), and a mean μ at least the greedy one's. (It
+/// hands a plan over only against a trap it sees coming, which none of
+/// these streams has: an ungated plan over the guessed path lost 0.2 % of
+/// μ on the 3 s line.)
+#[test]
+fn the_extrapolating_planner_does_no_worse_than_the_greedy_rule() {
+    let home = SimConfig::default().home_rad;
+    for (name, f, seconds) in first_streams() {
+        let mut runs = Vec::new();
+        for planned in [false, true] {
+            let mut lp = Loop::new(home, 0.0, 0, 1);
+            if planned {
+                lp = lp.planned();
+            }
+            // a jump to the start: the repositioning move, then rest
+            lp.run_static(&f(0.0), 4.0);
+            let e0 = pose_error(&lp.robot, &lp.arm.position(), &f(0.0)).0;
+            assert!(
+                e0 < 1e-9,
+                "{name}: the jump to the start ended {e0:.3e} m away"
+            );
+            let run = run_path(&mut lp, f.as_ref(), seconds, 4, 2.0);
+            lp.assert_clean(name);
+            let st = lp.ctrl.stats();
+            println!(
+                "{name} {}: {run:?}, planned cycles {}",
+                if planned { "planned" } else { "greedy" },
+                st.planned_cycles
+            );
+            assert_eq!(st.clamped_cycles, 0, "{name}: safety net acted");
+            if st.accel_relaxed_cycles == 0 {
+                assert!(
+                    run.max_off_m <= 0.5e-3 && run.max_off_rad <= 0.005,
+                    "{name}: off the path by {:.3} mm / {:.4} rad",
+                    run.max_off_m * 1e3,
+                    run.max_off_rad
+                );
+            }
+            assert!(
+                run.blocked_at_end || run.final_error_m < 1e-6,
+                "{name}: end missed by {:.3e} m",
+                run.final_error_m
+            );
+            assert!(planned || st.planned_cycles == 0, "{name}: planned cycles");
+            runs.push(run);
+        }
+        let (g, p) = (&runs[0], &runs[1]);
+        assert!(
+            !p.blocked_at_end || g.blocked_at_end,
+            "{name}: blocked only with the planner"
+        );
+        assert!(
+            p.mean_mu >= g.mean_mu,
+            "{name}: mean μ {:.6} planned < {:.6} greedy",
+            p.mean_mu,
+            g.mean_mu
+        );
+    }
 }

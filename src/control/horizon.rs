@@ -226,6 +226,8 @@ pub struct HorizonPlanner {
     next_id: u64,
     /// The input sample of each planned one.
     index: Box<[usize; PLAN_CAPACITY]>,
+    /// Rows of the last plan.
+    rows: usize,
 }
 
 impl HorizonPlanner {
@@ -239,6 +241,7 @@ impl HorizonPlanner {
             planner: Planner::new(robot, grid, PLAN_CAPACITY, params)?,
             next_id: 1,
             index: Box::new([0; PLAN_CAPACITY]),
+            rows: 0,
         })
     }
 
@@ -265,6 +268,58 @@ impl HorizonPlanner {
                 .unwrap_or(false)
                 .then(|| self.planner.lambda_of(j))
         })
+    }
+
+    /// Where the greedy rule would be trapped on the last plan's samples:
+    /// the first sample (index within the plan) at which the admissible run
+    /// of cells holding its λ has closed, or `None` if it gets through. The
+    /// rule as the follower runs it, on the grid: from the cell nearest to
+    /// `start_lambda_rad`, each sample step moves λ toward the best μ of the
+    /// run that holds it, by at most the λ rate cap, stepping off cells that
+    /// close under it. No alloc.
+    pub fn greedy_blocked_at(&self, start_lambda_rad: f64) -> Option<usize> {
+        let pl = &self.planner;
+        let m = pl.n_lambda();
+        if m == 0 || self.rows == 0 {
+            return None;
+        }
+        let step = 2.0 * core::f64::consts::PI / m as f64;
+        let x = (self.nearest_admissible(start_lambda_rad)? + core::f64::consts::PI) / step;
+        let mut j = (x.round() as i64).rem_euclid(m as i64) as usize;
+        let rate = pl.params().lambda_rate_max_rad_s;
+        for k in 1..self.rows {
+            let (_, dt) = pl.row_s_dt(k - 1);
+            let reach = ((rate * dt.max(0.0)) / step + 1e-9).floor() as usize;
+            let adm = pl.row_admissible(k);
+            let mu = pl.row_mu(k);
+            let ok = |c: usize| adm.get(c).copied().unwrap_or(false);
+            let cell = |from: usize, d: i64| (from as i64 + d).rem_euclid(m as i64) as usize;
+            // the cell it can stand on: its own, or the nearest within reach
+            let Some(d0) = (0..=reach as i64)
+                .flat_map(|d| [d, -d])
+                .find(|&d| ok(cell(j, d)))
+            else {
+                return Some(k);
+            };
+            j = cell(j, d0);
+            let left = reach.saturating_sub(d0.unsigned_abs() as usize) as i64;
+            // the best μ of the run holding j (its peak), and a step toward it
+            let mut best = (0i64, mu.get(j).copied().unwrap_or(f64::NAN));
+            for dir in [-1i64, 1] {
+                for d in 1..m as i64 {
+                    let c = cell(j, dir * d);
+                    if !ok(c) {
+                        break;
+                    }
+                    let v = mu.get(c).copied().unwrap_or(f64::NAN);
+                    if best.1.is_nan() || v > best.1 {
+                        best = (dir * d, v);
+                    }
+                }
+            }
+            j = cell(j, best.0.clamp(-left, left));
+        }
+        None
     }
 
     /// Shortest time between planned samples \[s\]: [`CELLS_PER_SAMPLE`]
@@ -324,6 +379,7 @@ impl HorizonPlanner {
             prev = Some(k);
         }
         let used = taken;
+        self.rows = used;
         if used == 0 {
             out.len = 0;
             return Err(PlanError::BadRange);
@@ -380,6 +436,46 @@ mod tests {
             })
             .collect();
         (poses, (0..=200).map(|k| k as f64 * 0.01).collect())
+    }
+
+    /// A map whose run holding λ forks: from sample 10 on the cells of the
+    /// μ peak close, the ones left of them stay open.
+    fn fork(hp: &mut HorizonPlanner, closes: bool) {
+        let m = hp.planner.n_lambda();
+        for k in 0..20 {
+            let mu: Vec<f64> = (0..m)
+                .map(|j| 0.1 - (j as f64 - 180.0).abs() * 1e-4)
+                .collect();
+            let adm: Vec<bool> = (0..m)
+                .map(|j| (100..=200).contains(&j) && !(closes && k >= 10 && j >= 150))
+                .collect();
+            hp.planner
+                .set_row(k, k as f64 * 0.01, 0.1, &mu, &adm, &vec![1.0; m]);
+        }
+        hp.rows = 20;
+    }
+
+    #[test]
+    fn the_greedy_rule_is_caught_where_its_run_closes() {
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let grid = SweepGrid::one_degree();
+        let params = PlanParams {
+            lambda_rate_max_rad_s: 0.5,
+            ..PlanParams::default()
+        };
+        let mut hp = HorizonPlanner::new(&robot, &grid, params).unwrap();
+        let start = hp.planner.lambda_of(140);
+        fork(&mut hp, false);
+        assert_eq!(hp.greedy_blocked_at(start), None);
+        fork(&mut hp, true);
+        // 0.5 rad/s for 0.1 s: 2 cells a step, from 140 to 158 by sample 9
+        assert_eq!(hp.greedy_blocked_at(start), Some(10));
+        // the plan stays left of the closing cells and gets through
+        let sum = hp.planner.plan(0, 20, Start::Lambda(start)).unwrap();
+        assert_eq!(sum.end, PlanEnd::Completed);
+        assert!(hp.planner.cells().iter().skip(10).all(|&c| c < 150));
+        // a start already past the fork's reach is blocked at once
+        assert_eq!(hp.greedy_blocked_at(hp.planner.lambda_of(199)), Some(10));
     }
 
     #[test]

@@ -5,7 +5,10 @@
 //!   arm's tool and the newest target are both on it: the [`PATH_HORIZON_S`]
 //!   of it ahead of the tool;
 //! - otherwise the target stream, extrapolated for [`STREAM_HORIZON_S`] at
-//!   the twist between its two newest samples, while it moves.
+//!   the twist between its two newest samples, while it moves; a plan over
+//!   that guess is handed over only when the greedy rule would be trapped
+//!   within it ([`HorizonPlanner::greedy_blocked_at`]), since on a guessed
+//!   path the greedy peak is the better bet for μ.
 //!
 //! With neither (a target at rest, a stale stream, an arm not tracking) the
 //! plan is empty and the follower keeps its greedy rule. [`Receding::replan`]
@@ -387,6 +390,13 @@ impl Receding {
         if result.is_err() {
             out.len = 0;
         }
+        // a guessed future is worth following only to escape a trap the
+        // greedy rule would walk into; otherwise its μ is the greedy's to lose
+        if source == PlanSource::Stream && self.planner.greedy_blocked_at(fb.lambda_rad).is_none() {
+            out.len = 0;
+            out.id = 0;
+            return none;
+        }
         Replan {
             source,
             horizon_s: times.last().copied().unwrap_or(0.0),
@@ -576,7 +586,8 @@ mod tests {
             "{}",
             plan.lambda_rad[0]
         );
-        // a target off the announced path: the stream instead
+        // a target off the announced path: the stream instead, planned but
+        // not handed over while the greedy rule gets through the horizon
         let away = s(pose(0.6, 0.0, 0.4, 0.0), 1010, 2);
         let away_prev = s(pose(0.599, 0.0, 0.4, 0.0), 1000, 1);
         let out = r.replan(
@@ -590,8 +601,9 @@ mod tests {
             now,
             &mut plan,
         );
-        assert_eq!(out.source, PlanSource::Stream);
-        assert!((out.horizon_s - STREAM_HORIZON_S).abs() < 1e-9);
+        assert_eq!((out.source, plan.len), (PlanSource::None, 0));
+        assert_eq!(r.planner.greedy_blocked_at(fb.lambda_rad), None);
+        assert!(r.planner.min_sample_dt_s() > 0.0);
         // a stream at rest, or stale: no plan
         let out = r.replan(
             &robot,
