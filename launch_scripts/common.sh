@@ -28,8 +28,23 @@ ros_env() {
     export RUST_LOG="${RUST_LOG:-info,rustdds=error,ros2_client=warn}"
 }
 
+# The `security` feature (a default one) links the system OpenSSL: its
+# headers and pkg-config entry must be there before any cargo build. On a
+# fresh machine (CI runs as root) they are installed with apt-get.
+ensure_openssl_dev() {
+    pkg-config --exists openssl 2>/dev/null && return 0
+    if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+        log "installing libssl-dev pkg-config (OpenSSL, for the security feature)"
+        DEBIAN_FRONTEND=noninteractive apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libssl-dev pkg-config >/dev/null
+    fi
+    pkg-config --exists openssl 2>/dev/null \
+        || die "OpenSSL development files missing: apt-get install libssl-dev pkg-config (or build without SROS2: --no-default-features --features ros,cli)"
+}
+
 # Build every binary in release (all default features, i.e. with ROS).
 build_release() {
+    ensure_openssl_dev
     log "cargo build --release --bins"
     (cd "$ARMANGLE_ROOT" && cargo build --release --bins)
 }

@@ -53,6 +53,7 @@ check_core_dependencies() {
 
 if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
     step "lint tools (clippy, rustfmt)" ensure_lint_tools
+    step "OpenSSL headers (libssl-dev, pkg-config)" ensure_openssl_dev
     step "cargo fmt --check" cargo fmt --check
     step "cargo clippy --all-targets -- -D warnings" \
         cargo clippy --all-targets -- -D warnings

@@ -75,6 +75,18 @@ enum Cmd {
     #[cfg(feature = "ros")]
     #[command(disable_help_flag = true)]
     TfMoving(DemoArgs),
+    /// Count joint states and commands once a second, as JSON lines (ROS 2).
+    ///
+    /// Example: armangle watch --seconds 10
+    #[cfg(feature = "ros")]
+    #[command(disable_help_flag = true)]
+    Watch(DemoArgs),
+    /// An SROS2 keystore and its enclaves, without the ROS 2 CLI.
+    ///
+    /// Example: armangle keystore create ks && armangle keystore enclave ks /armangle_node
+    #[cfg(feature = "security")]
+    #[command(subcommand)]
+    Keystore(armangle_cli::keystore::KeystoreCmd),
 }
 
 fn main() -> ExitCode {
@@ -118,6 +130,10 @@ fn main() -> ExitCode {
         Cmd::TfStatic(d) => ros_tools::tf_publisher(d.rest, false),
         #[cfg(feature = "ros")]
         Cmd::TfMoving(d) => ros_tools::tf_publisher(d.rest, true),
+        #[cfg(feature = "ros")]
+        Cmd::Watch(d) => armangle_cli::watch::run(d.rest),
+        #[cfg(feature = "security")]
+        Cmd::Keystore(k) => armangle_cli::keystore::keystore(k),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -77,6 +77,9 @@ pub struct RosArgs {
     pub params_files: Vec<PathBuf>,
     /// `--log-level` values (`LEVEL` or `logger:=LEVEL`).
     pub log_levels: Vec<String>,
+    /// `-e/--enclave` (the last one wins): the SROS2 enclave, see
+    /// [`crate::ros::security`].
+    pub enclave: Option<String>,
     /// Arguments outside `--ros-args` sections (without `argv[0]`).
     pub app_args: Vec<String>,
 }
@@ -179,9 +182,7 @@ impl RosArgs {
                 }
                 "--params-file" => out.params_files.push(PathBuf::from(value(&a)?)),
                 "--log-level" => out.log_levels.push(value(&a)?),
-                "-e" | "--enclave" => {
-                    value(&a)?;
-                }
+                "-e" | "--enclave" => out.enclave = Some(value(&a)?),
                 "--enable-rosout-logs"
                 | "--disable-rosout-logs"
                 | "--enable-stdout-logs"
@@ -371,6 +372,17 @@ mod tests {
         assert_eq!(a.params[0].value, yaml_serde::Value::from(0.1));
         assert_eq!(a.params[1].value, yaml_serde::Value::from("kuka_lwr4plus"));
         assert_eq!(a.params_files, [PathBuf::from("f.yaml")]);
+        assert_eq!(a.enclave, None);
+    }
+
+    #[test]
+    fn enclave_last_wins() {
+        let a = parse("--ros-args -e /first --enclave /armangle_node");
+        assert_eq!(a.enclave.as_deref(), Some("/armangle_node"));
+        assert!(matches!(
+            RosArgs::parse(["--ros-args", "-e"]),
+            Err(ArgsError::MissingValue(_))
+        ));
     }
 
     #[test]

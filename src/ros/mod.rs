@@ -9,11 +9,13 @@
 //! - [`tf_publisher`]: `armangle tf-static` / `tf-moving`;
 //! - [`robot_description`]: the robot from the `robot_description` topic;
 //! - [`node`]: the parts of `armangle_node` (control thread start-up,
-//!   endpoints, subscription tasks, the I/O thread, diagnostics).
+//!   endpoints, subscription tasks, the I/O thread, diagnostics);
+//! - [`security`]: SROS2 enclaves from `ROS_SECURITY_*` and `--enclave`;
+//!   [`keystore`] makes them (feature `security`).
 //!
 //! This module also builds the DDS context from the environment
-//! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
-//! which ros2-client does not read itself. The real-time control thread
+//! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`,
+//! `ROS_SECURITY_*`), which ros2-client does not read itself. The real-time control thread
 //! never touches anything here: poses travel ros → hand-off → control →
 //! hand-off → ros.
 
@@ -21,10 +23,13 @@ pub mod args;
 pub mod clock;
 pub mod convert;
 pub mod graph;
+#[cfg(feature = "security")]
+pub mod keystore;
 pub mod messages;
 pub mod node;
 pub mod params;
 pub mod robot_description;
+pub mod security;
 pub mod tf;
 pub mod tf_publisher;
 
@@ -52,6 +57,9 @@ pub enum RosError {
     /// Parameters were refused.
     #[error(transparent)]
     Params(#[from] params::ParamsError),
+    /// No secured participant under `ROS_SECURITY_STRATEGY=Enforce`.
+    #[error("DDS security (ROS_SECURITY_STRATEGY=Enforce): {0}")]
+    Security(#[from] security::SecurityError),
     /// ros2-client could not create an entity.
     #[error("ros2-client: {what}: {detail}")]
     Create {
@@ -120,25 +128,92 @@ impl RosEnv {
     }
 }
 
-/// A DDS context on `env.domain_id`; with [`DiscoveryRange::Localhost`] the
-/// participant uses and advertises only 127.0.0.1, so no traffic leaves
-/// this machine.
-pub fn context_for(env: RosEnv) -> Result<Context, RosError> {
-    use ros2_client::dds::rustdds::DomainParticipantBuilder;
-    let mut b = DomainParticipantBuilder::new(env.domain_id);
+/// The participant builder on `env.domain_id`; with
+/// [`DiscoveryRange::Localhost`] the participant uses and advertises only
+/// 127.0.0.1, so no traffic leaves this machine.
+fn participant_builder(env: RosEnv) -> ros2_client::dds::rustdds::DomainParticipantBuilder {
+    let mut b = ros2_client::dds::rustdds::DomainParticipantBuilder::new(env.domain_id);
     if env.range == DiscoveryRange::Localhost {
         b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
     }
-    let dp = b
+    b
+}
+
+/// An unsecured DDS context on `env.domain_id` (see [`participant_builder`]).
+pub fn context_for(env: RosEnv) -> Result<Context, RosError> {
+    let dp = participant_builder(env)
         .build()
         .map_err(|e| RosError::create("DDS domain participant", e))?;
     Context::from_domain_participant(dp).map_err(|e| RosError::create("context", e))
 }
 
-/// [`context_for`] of [`RosEnv::from_env`].
+/// A DDS context secured with the enclave in `dir` (key not encrypted, as
+/// sros2 makes them); the error is RustDDS', formatted.
+#[cfg(feature = "security")]
+pub fn secured_context_for(env: RosEnv, dir: &std::path::Path) -> Result<Context, String> {
+    use ros2_client::dds::rustdds::DomainParticipantSecurityConfigFiles;
+    let files = DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new());
+    let dp = participant_builder(env)
+        .builtin_security(files)
+        .build()
+        .map_err(|e| format!("{e:?}"))?;
+    Context::from_domain_participant(dp).map_err(|e| format!("{e:?}"))
+}
+
+/// The context `plan` asks for: unsecured for [`security::SecurityPlan::Off`],
+/// unsecured with a warning for a Permissive fallback, secured otherwise
+/// (a refused enclave is an error under Enforce, a warning and an unsecured
+/// context under Permissive).
+pub fn context_with_plan(env: RosEnv, plan: &security::SecurityPlan) -> Result<Context, RosError> {
+    use security::{SecurityError, SecurityPlan, Strategy};
+    let fallback = |e: &SecurityError| {
+        log::warn!(
+            "ROS_SECURITY_ENABLE=true but {e}: starting UNSECURED (ROS_SECURITY_STRATEGY is Permissive; Enforce refuses to start)"
+        );
+        context_for(env)
+    };
+    match plan {
+        SecurityPlan::Off => context_for(env),
+        SecurityPlan::Unsecured(e) => fallback(e),
+        SecurityPlan::Enclave {
+            name,
+            dir,
+            strategy,
+        } => {
+            #[cfg(feature = "security")]
+            let r = secured_context_for(env, dir);
+            #[cfg(not(feature = "security"))]
+            let r: Result<Context, String> = Err(SecurityError::NotBuilt.to_string());
+            match r {
+                Ok(ctx) => {
+                    log::info!("DDS security: enclave {name} ({})", dir.display());
+                    Ok(ctx)
+                }
+                Err(detail) => {
+                    let e = SecurityError::Refused {
+                        enclave: name.clone(),
+                        dir: dir.clone(),
+                        detail,
+                    };
+                    match strategy {
+                        Strategy::Enforce => Err(e.into()),
+                        Strategy::Permissive => fallback(&e),
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The context of this process: [`RosEnv::from_env`], and the security of
+/// `ROS_SECURITY_*` and this process' `--enclave` ([`security::plan`]).
 pub fn context_from_env() -> Result<(Context, RosEnv), RosError> {
     let env = RosEnv::from_env()?;
-    Ok((context_for(env)?, env))
+    let plan = security::plan(
+        &security::SecurityVars::from_env(),
+        security::enclave_from_process_args().as_deref(),
+    )?;
+    Ok((context_with_plan(env, &plan)?, env))
 }
 
 /// The ros2-client [`Name`] of an absolute, already resolved topic name.

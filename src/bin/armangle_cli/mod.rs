@@ -5,8 +5,12 @@ pub mod analysis;
 pub mod args;
 #[cfg(feature = "ros")]
 pub mod demo_targets;
+#[cfg(feature = "security")]
+pub mod keystore;
 pub mod pose;
 pub mod profile;
 #[cfg(feature = "ros")]
 pub mod ros_tools;
 pub mod rt_latency;
+#[cfg(feature = "ros")]
+pub mod watch;
