@@ -138,7 +138,9 @@ def test_secured_stack_tracks_and_unsecured_peers_are_shut_out(probe, procs, key
         assert dq < 1e-3, f"the unsecured publisher moved the arm by {dq} rad: {ln}"
         assert ln["commands"] > 800, f"commands stalled under attack: {ln}"
     assert probe.commands.count_since(t0) == 0, "the unsecured subscriber received commands"
-    assert probe.joint_states.count_since(t0) == 0, "the unsecured subscriber received joint states"
+    # (it hears its own joint states, and only those)
+    theirs = [q for _, q in probe.joint_states.since(t0) if np.abs(np.asarray(q) - q_far).max() > 1e-9]
+    assert not theirs, f"the unsecured subscriber received {len(theirs)} joint states of the secured sim"
     assert probe.diags[NODE_STATUS].count_since(t0) == 0, "the unsecured subscriber received diagnostics"
     assert time.monotonic() - t_att < 10
 
@@ -193,4 +195,4 @@ def test_enclave_without_publish_permission_is_refused(keystore):
     finally:
         p.stop()
     assert rc not in (0, None), log
-    assert "target_pose" in log, log
+    assert "not allowed by security" in log and "rt/target_pose" in log, log
