@@ -626,6 +626,21 @@ mod tests {
         let text = std::fs::read_to_string(&p7s).unwrap();
         std::fs::write(&p7s, text.replace("rt/*", "rt/x")).unwrap();
         assert!(crate::ros::secured_context_for(env, &dir).is_err());
+        // which stops the process under Enforce and falls back under Permissive
+        use crate::ros::security::{SecurityError, SecurityPlan, Strategy};
+        let plan = |strategy| SecurityPlan::Enclave {
+            name: "/armangle_test".into(),
+            dir: dir.clone(),
+            strategy,
+        };
+        match crate::ros::context_with_plan(env, &plan(Strategy::Enforce)) {
+            Err(crate::ros::RosError::Security(SecurityError::Refused { enclave, .. })) => {
+                assert_eq!(enclave, "/armangle_test")
+            }
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("a tampered enclave was accepted under Enforce"),
+        }
+        assert!(crate::ros::context_with_plan(env, &plan(Strategy::Permissive)).is_ok());
         std::fs::remove_dir_all(&ks).unwrap();
     }
 }

@@ -26,10 +26,16 @@ struct WatchOptions {
 /// Runs `armangle watch [--seconds S] [--ros-args ...]`.
 pub fn run(args: Vec<String>) -> Result<(), String> {
     let ros_args = RosArgs::parse(args).map_err(|e| e.to_string())?;
-    let opts = WatchOptions::try_parse_from(
+    let opts = match WatchOptions::try_parse_from(
         std::iter::once("armangle watch".to_string()).chain(ros_args.app_args.iter().cloned()),
-    )
-    .map_err(|e| e.to_string())?;
+    ) {
+        Ok(o) => o,
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelp => {
+            print!("{}", e.render());
+            return Ok(());
+        }
+        Err(e) => return Err(e.to_string()),
+    };
     armangle::ros::init_logging(ros_args.log_filter());
     watch(&ros_args, &opts).map_err(|e| e.to_string())
 }
