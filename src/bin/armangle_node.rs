@@ -19,13 +19,12 @@
 use armangle::config::node::NodeParams;
 use armangle::config::topics::TopicsConfig;
 use armangle::ros::args::RosArgs;
-use armangle::ros::node::control::{exit_summary, start_control_thread};
+use armangle::ros::node::control::{start_control_thread, startup_text, stop_threads};
 use armangle::ros::node::counters::Counters;
 use armangle::ros::node::io::{IoContext, IoRing, IoThread};
 use armangle::ros::node::{endpoints, planner, tasks};
 use armangle::ros::{self as ros, params};
 use log::{error, info, warn};
-use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -71,15 +70,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
         info!("stopped while waiting for robot_description");
         return Ok(());
     };
-    info!(
-        "{}: robot {} (base frame '{}'), period {} us, grid {:.4} deg, commands as {:?}",
-        id.fully_qualified_name(),
-        settings.robot.name,
-        settings.base_frame,
-        p.cycle_period_us,
-        settings.sweep_step_rad.to_degrees(),
-        settings.command_interface
-    );
+    info!("{}", startup_text(&id.fully_qualified_name(), &settings));
 
     // ---- the real-time thread first: it pre-faults and locks memory
     let control = start_control_thread(&settings)?;
@@ -153,18 +144,7 @@ fn run(args: &RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let io = IoThread::spawn(ring, ep.outputs, ctx_io, counters, doorbell)?;
 
     rt_tokio.block_on(ros::wait_for_signal());
-    info!("shutting down: stopping the control thread");
-    stop_rt.store(true, Ordering::Relaxed);
-    match rt_join.join() {
-        Ok(exit) => info!("{}", exit_summary(&exit.timing)),
-        Err(_) => error!("control thread panicked"),
-    }
-    if !io.stop_and_join() {
-        error!("I/O thread panicked");
-    }
-    if !planner.stop_and_join() {
-        error!("planner thread panicked");
-    }
+    stop_threads(stop_rt, rt_join, io, planner);
     drop(node);
     rt_tokio.shutdown_timeout(Duration::from_millis(500));
     Ok(())

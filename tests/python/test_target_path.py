@@ -3,8 +3,9 @@
 the path ahead (plan_source "path" on /diagnostics, its λ goal taken from
 the plan), every command stays on the path, and the end is reached. A
 path the node cannot use is refused and counted; an empty one withdraws
-it. Without a path, a moving stream is planned over its extrapolation
-(plan_source "stream")."""
+it. Without a path, a moving stream without a trap ahead is left to the
+greedy rule (plan_source "none"): a plan over its extrapolation is handed
+over only against a trap."""
 
 import math
 import time
@@ -120,7 +121,7 @@ def test_a_bad_path_is_refused_and_an_empty_one_withdraws_it(probe, stack):
     probe.wait_diag(lambda d: float(d.values["target_path_s"]) == 0.0 and d.values["plan_source"] != "path", 5.0)
 
 
-def test_without_a_path_a_moving_stream_is_planned_over_its_extrapolation(probe, stack):
+def test_without_a_path_an_ordinary_stream_is_left_to_the_greedy_rule(probe, stack):
     q0 = probe.current_q()
     r0, p0 = kin.fk(q0)
     p1 = p0 + np.array([0.0, 0.15, 0.0])
@@ -131,10 +132,8 @@ def test_without_a_path_a_moving_stream_is_planned_over_its_extrapolation(probe,
     time.sleep(total + 0.05)
     diags = [d for _, d in probe.diags[NODE_STATUS].since(t0 + 0.3, t0 + total - 0.3)]
     sources = [d.values.get("plan_source") for d in diags]
-    assert "stream" in sources, sources
+    assert sources and set(sources) == {"none"}, sources
     cp, cr = _off_path(probe.commands.since(t0, t0 + total), pose, total)
     assert cp.max() < PATH_POS_TOL_M, f"commands off the path by {cp.max()*1e3:.3f} mm"
     assert cr.max() < PATH_ROT_TOL_RAD
     stack.wait_settled_on(r0, p1, timeout=15.0, require_still=False)
-    # at rest: no plan
-    probe.wait_diag(lambda d: d.values.get("plan_source") == "none", 5.0)

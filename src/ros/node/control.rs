@@ -1,12 +1,15 @@
 //! Starting the node's real-time control thread, and the texts that
 //! describe its set-up and its run.
 
+use super::io::IoThread;
+use super::planner::PlannerThread;
 use crate::config::node::NodeSettings;
 use crate::kinematics::SweepGrid;
 use crate::rt::sched::{keep_off_cpu, RtOptions, RtSetupReport, SetupOutcome};
-use crate::rt::thread::{spawn, RtHandles};
+use crate::rt::thread::{spawn, RtExit, RtHandles};
 use crate::rt::timing::TimingStats;
-use log::{info, warn};
+use log::{error, info, warn};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 /// The running control thread and what the I/O thread reports about it.
@@ -76,6 +79,40 @@ pub fn start_control_thread(
         grid_step_rad,
         grid_len,
     })
+}
+
+/// The start-up log line of node `fqn` with these settings.
+pub fn startup_text(fqn: &str, settings: &NodeSettings) -> String {
+    format!(
+        "{fqn}: robot {} (base frame '{}'), period {} us, grid {:.4} deg, commands as {:?}",
+        settings.robot.name,
+        settings.base_frame,
+        (settings.safety.cycle_period_s * 1e6).round(),
+        settings.sweep_step_rad.to_degrees(),
+        settings.command_interface
+    )
+}
+
+/// Stops the control thread (logging its final statistics), then the I/O
+/// and planner threads, which read from it.
+pub fn stop_threads(
+    stop: Arc<AtomicBool>,
+    join: std::thread::JoinHandle<RtExit>,
+    io: IoThread,
+    planner: PlannerThread,
+) {
+    info!("shutting down: stopping the control thread");
+    stop.store(true, Ordering::Relaxed);
+    match join.join() {
+        Ok(exit) => info!("{}", exit_summary(&exit.timing)),
+        Err(_) => error!("control thread panicked"),
+    }
+    if !io.stop_and_join() {
+        error!("I/O thread panicked");
+    }
+    if !planner.stop_and_join() {
+        error!("planner thread panicked");
+    }
 }
 
 /// The symbolic name of the error numbers the set-up returns (`errno N`
