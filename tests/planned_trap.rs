@@ -9,17 +9,21 @@
 //!   one part closes; λ, following the greedy peak, is in that part and
 //!   cannot leave it in time, so the follower stops on the path, blocked,
 //!   short of the end;
-//! - planned: the arm angle planned along the announced path
-//!   (`control::horizon`, replanned every 20 cycles from the follower's λ
-//!   and path point, as `benches/paths.rs` (d)) moves λ to the side that
-//!   continues, and the end is reached on the path.
+//! - planned: the node's planner (`control::receding`, replanned every 20
+//!   cycles from the follower's last output, as the planner thread does)
+//!   over the announced path moves λ to the side that continues, and the
+//!   end is reached on the path;
+//! - the same planner without the announced path, over the extrapolated
+//!   stream: reported, with the guarantees of every run (on the path, the
+//!   safety net idle).
 
 use armangle::config::robot::load_robot_preset;
 use armangle::control::follow::PathFollower;
-use armangle::control::horizon::{
-    HorizonPlanner, LambdaPlan, PLAN_CAPACITY, ROTATION_WEIGHT_M_PER_RAD,
-};
+use armangle::control::horizon::{HorizonPlanner, LambdaPlan, ROTATION_WEIGHT_M_PER_RAD};
 use armangle::control::plan::{PlanEnd, PlanParams, Start};
+use armangle::control::receding::{
+    AnnouncedPath, PlanFeedback, Receding, StreamPair, StreamSample,
+};
 use armangle::control::{
     CycleInput, CycleOutput, JointSample, SafetyParams, TargetSample, TrackingMode, TuningParams,
 };
@@ -180,7 +184,18 @@ struct Run {
     clamped_cycles: u64,
 }
 
-fn drive(trap: &Trap, planned: bool) -> Run {
+/// How λ is chosen in a drive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Planning {
+    /// The follower's greedy rule alone.
+    Greedy,
+    /// The node's planner with the path announced.
+    Announced,
+    /// The node's planner over the stream alone.
+    Stream,
+}
+
+fn drive(trap: &Trap, planning: Planning) -> Run {
     let robot = &trap.robot;
     let poses = &trap.poses;
     let n = poses.len();
@@ -189,7 +204,7 @@ fn drive(trap: &Trap, planned: bool) -> Run {
     let mut f = PathFollower::new(robot, SafetyParams::default());
     let mut out = CycleOutput::default();
     let mut arm = SimArm::new(robot, SimConfig::default());
-    let mut planner = HorizonPlanner::new(
+    let mut receding = Receding::new(
         robot,
         &grid,
         PlanParams {
@@ -199,12 +214,14 @@ fn drive(trap: &Trap, planned: bool) -> Run {
     )
     .expect("planner");
     let mut plan: Box<LambdaPlan> = Box::default();
+    let mut stream = StreamPair::default();
     let announced: Vec<_> = poses
         .iter()
         .copied()
         .chain(std::iter::repeat_n(poses[n - 1], END_HOLD_ANNOUNCED))
         .collect();
     let announced_t: Vec<f64> = (0..announced.len()).map(|k| k as f64 * 0.01).collect();
+    let path = AnnouncedPath::new(&announced, Some(&announced_t)).expect("path");
     let along: Vec<f64> = std::iter::once(0.0)
         .chain(poses.windows(2).scan(0.0, |s, w| {
             *s += (w[1].translation.vector - w[0].translation.vector).norm();
@@ -247,38 +264,26 @@ fn drive(trap: &Trap, planned: bool) -> Run {
                     .is_some_and(|q| pose_gap(&chain(robot, &q).t_base_tcp, &poses[0]) < 1e-6);
             run.lambda_start_rad = out.lambda_rad;
         }
-        // the planner: from the follower's λ over the announced samples
-        // ahead of its path point
-        if planned
-            && k.is_multiple_of(REPLAN_CYCLES)
-            && target.is_some()
-            && out.command_rad.is_some()
-        {
-            let (buf, s) = f.path();
-            let here = buf.pose_at(s);
-            let k0 = (0..announced.len())
-                .min_by(|&a, &b| {
-                    pose_gap(&announced[a], &here).total_cmp(&pose_gap(&announced[b], &here))
-                })
-                .unwrap_or(0);
-            let k1 = (k0 + PLAN_CAPACITY).min(announced.len());
-            let ts: Vec<f64> = announced_t[k0..k1]
-                .iter()
-                .map(|t| t - announced_t[k0])
-                .collect();
-            if planner
-                .plan(
-                    robot,
-                    &announced[k0..k1],
-                    &ts,
-                    Start::Lambda(out.lambda_rad),
-                    now,
-                    &mut plan,
-                )
-                .is_ok()
-            {
-                f.set_plan(&plan);
-            }
+        // the planner thread: the newest two targets, and a replan every
+        // REPLAN_CYCLES from the last output
+        if let (Some(t), true) = (target, stamp == now) {
+            stream = stream.push(StreamSample {
+                pose: t,
+                received_ns: stamp,
+                seq,
+            });
+        }
+        if planning != Planning::Greedy && k.is_multiple_of(REPLAN_CYCLES) {
+            let fb = PlanFeedback {
+                command_rad: out.command_rad,
+                lambda_rad: out.lambda_rad,
+                branch: out.branch,
+                tracking: out.state == armangle::control::ControlState::Tracking
+                    && out.tracking.mode != TrackingMode::Repositioning,
+            };
+            let announced = (planning == Planning::Announced).then_some(&path);
+            receding.replan(robot, &fb, announced, &stream, now, &mut plan);
+            f.set_plan(&plan);
         }
         let input = CycleInput {
             now_ns: now,
@@ -367,16 +372,23 @@ fn whole_path_plan(trap: &Trap, lambda_rad: f64) -> PlanEnd {
 
 fn check(name: &str) {
     let trap = load(name);
-    let greedy = drive(&trap, false);
-    let planned = drive(&trap, true);
+    let greedy = drive(&trap, Planning::Greedy);
+    let planned = drive(&trap, Planning::Announced);
+    let streamed = drive(&trap, Planning::Stream);
     let length_m = trap
         .poses
         .windows(2)
         .map(|w| (w[1].translation.vector - w[0].translation.vector).norm())
         .sum::<f64>();
-    println!("{name}: path {length_m:.4} m long\n  greedy  {greedy:?}\n  planned {planned:?}");
+    println!(
+        "{name}: path {length_m:.4} m long\n  greedy  {greedy:?}\n  planned {planned:?}\n  stream  {streamed:?}"
+    );
 
-    for (what, r) in [("greedy", &greedy), ("planned", &planned)] {
+    for (what, r) in [
+        ("greedy", &greedy),
+        ("planned", &planned),
+        ("stream", &streamed),
+    ] {
         assert!(
             r.settled,
             "{name} {what}: not at the start pose when the stream began"
