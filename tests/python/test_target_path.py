@@ -7,8 +7,10 @@ it. Without a path, a moving stream without a trap ahead is left to the
 greedy rule (plan_source "none"): a plan over its extrapolation is handed
 over only against a trap."""
 
+import json
 import math
 import time
+from pathlib import Path as FilePath
 
 import numpy as np
 from nav_msgs.msg import Path
@@ -22,6 +24,7 @@ from test_tracking import FINAL_POS_TOL_M, FINAL_ROT_TOL_DEG, PATH_POS_TOL_M, PA
 from trajectories import PoseTrajectory, chain_fn
 
 PATH_TOPIC = "/armangle_node/target_path"
+REPO_ROOT = FilePath(__file__).resolve().parents[2]
 
 
 def _path_publisher(probe):
@@ -137,3 +140,102 @@ def test_without_a_path_an_ordinary_stream_is_left_to_the_greedy_rule(probe, sta
     assert cp.max() < PATH_POS_TOL_M, f"commands off the path by {cp.max()*1e3:.3f} mm"
     assert cr.max() < PATH_ROT_TOL_RAD
     stack.wait_settled_on(r0, p1, timeout=15.0, require_still=False)
+
+
+TRAP = REPO_ROOT / "tests" / "fixtures" / "trap_paths" / "iiwa14_split_interval.json"
+
+
+def _trap_run(probe, stack, fx, announce):
+    """Hold the trap's start (the node repositions to the global μ peak
+    there), optionally announce the path, stream its samples verbatim at
+    100 Hz, hold the end; return (commands, μ samples, diagnostics, settled
+    joints or None) of the stream and the end hold."""
+    r0 = kin.matrix_from_quat(fx["start"]["q_xyzw"])
+    p0 = np.array(fx["start"]["p"])
+    probe.stream_static(p0, fx["start"]["q_xyzw"])
+    stack.wait_settled_on(r0, p0, timeout=fx["start_hold_s"] + 10.0)
+    samples = fx["samples"]
+    if announce:
+        pub = _path_publisher(probe)
+        before = stack.node_counter("paths_received") or 0.0
+        msg = Path()
+        msg.header.frame_id = "world"
+        stamp0 = probe.node.get_clock().now().nanoseconds
+        for s in samples:
+            ps = PoseStamped()
+            ps.header.frame_id = "world"
+            ps.header.stamp.sec, ps.header.stamp.nanosec = divmod(int(stamp0 + s["t_s"] * 1e9), 1_000_000_000)
+            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = s["p"]
+            (ps.pose.orientation.x, ps.pose.orientation.y,
+             ps.pose.orientation.z, ps.pose.orientation.w) = s["q_xyzw"]
+            msg.poses.append(ps)
+        pub.publish(msg)
+        probe.wait_diag(lambda d: d.f("paths_received") > before, 5.0)
+    else:
+        _path_publisher(probe).publish(Path(header=Path().header))
+        probe.wait_diag(lambda d: float(d.values["target_path_s"]) == 0.0, 5.0)
+    rate = fx["rate_hz"]
+    total = (len(samples) - 1) / rate
+    t0 = time.monotonic() + 0.02
+
+    def fn(t):
+        s = samples[min(max(int((t - t0) * rate + 1e-6), 0), len(samples) - 1)]
+        return np.array(s["p"]), np.array(s["q_xyzw"]), "world"
+
+    probe.stream_target(fn)
+    t1 = t0 + total + fx["end_hold_s"]
+    time.sleep(t1 - time.monotonic())
+    cmds = probe.commands.since(t0, t1)
+    mus = [m for _, m in probe.manipulability.since(t0, t1)]
+    diags = [d for _, d in probe.diags[NODE_STATUS].since(t0, t1 + 1.0)]
+    r_end = kin.matrix_from_quat(samples[-1]["q_xyzw"])
+    p_end = np.array(samples[-1]["p"])
+    e_p, e_r = kin.pose_error(probe.current_q(), r_end, p_end)
+    return cmds, mus, diags, (e_p, e_r)
+
+
+def _trap_off_path(cmds, samples):
+    """Largest distance [m] of a command's flange from the samples'
+    polyline, and its orientation error [rad] at the nearer sample."""
+    pts = np.array([s["p"] for s in samples])
+    rs = [kin.matrix_from_quat(s["q_xyzw"]) for s in samples]
+    seg = pts[1:] - pts[:-1]
+    seg_len2 = np.maximum((seg * seg).sum(axis=1), 1e-30)
+    worst_p, worst_r = 0.0, 0.0
+    for _, q in cmds[::5]:
+        r, p = kin.fk(q)
+        u = np.clip(((p - pts[:-1]) * seg).sum(axis=1) / seg_len2, 0.0, 1.0)
+        d = np.linalg.norm(pts[:-1] + seg * u[:, None] - p, axis=1)
+        k = int(np.argmin(d))
+        a = min(kin.rotation_angle(r, rs[k]), kin.rotation_angle(r, rs[k + 1]))
+        worst_p, worst_r = max(worst_p, d[k]), max(worst_r, a)
+    return worst_p, worst_r
+
+
+def test_an_announced_path_gets_the_arm_out_of_a_greedy_trap(probe, stack):
+    """On this path the admissible interval holding λ splits ahead and the
+    part the greedy peak leads into closes at A2's limit: without the
+    path the node stops on the path, blocked, short of the end; with the
+    path announced it reaches the end on the path, with a higher mean μ."""
+    fx = json.loads(TRAP.read_text())
+    assert fx["robot"] == "kuka_iiwa14_r820"
+    cmds_g, mu_g, diags_g, (end_g, _) = _trap_run(probe, stack, fx, announce=False)
+    cmds_p, mu_p, diags_p, (end_p, end_pr) = _trap_run(probe, stack, fx, announce=True)
+    off_g = _trap_off_path(cmds_g, fx["samples"])
+    off_p = _trap_off_path(cmds_p, fx["samples"])
+    blocked_g = [d.message for d in diags_g if d.values.get("tracking", "").startswith("blocked")]
+    sources_p = {d.values.get("plan_source") for d in diags_p}
+    print(f"trap without the path: {end_g*1e3:.1f} mm short of the end, {blocked_g[-1:]}, "
+          f"mean μ {np.mean(mu_g):.5f}, commands off the path {off_g[0]*1e3:.4f} mm / {off_g[1]:.5f} rad; "
+          f"with it: end {end_p*1e3:.4f} mm, mean μ {np.mean(mu_p):.5f}, off {off_p[0]*1e3:.4f} mm / {off_p[1]:.5f} rad, "
+          f"plan sources {sources_p}")
+    # without the path: trapped, and stopped on the path
+    assert blocked_g, [d.values.get("tracking") for d in diags_g]
+    assert end_g > 10e-3, f"reached the end without the path ({end_g*1e3:.2f} mm)"
+    assert off_g[0] < PATH_POS_TOL_M and off_g[1] < PATH_ROT_TOL_RAD, off_g
+    # with it: the end, on the path, with no less μ
+    assert "path" in sources_p, sources_p
+    assert end_p < FINAL_POS_TOL_M and math.degrees(end_pr) < FINAL_ROT_TOL_DEG, (end_p, end_pr)
+    assert off_p[0] < PATH_POS_TOL_M and off_p[1] < PATH_ROT_TOL_RAD, off_p
+    assert np.mean(mu_p) >= np.mean(mu_g), (np.mean(mu_p), np.mean(mu_g))
+    stack.assert_sim_clean()
