@@ -119,13 +119,7 @@ impl Drive for Planned {
         }
         if self.cycle.is_multiple_of(REPLAN_CYCLES) {
             let o = &self.f.3;
-            let fb = PlanFeedback {
-                command_rad: o.command_rad,
-                lambda_rad: o.lambda_rad,
-                branch: o.branch,
-                tracking: o.state == armangle::control::ControlState::Tracking
-                    && o.tracking.mode != armangle::control::TrackingMode::Repositioning,
-            };
+            let fb = PlanFeedback::from_output(o);
             self.receding.replan(
                 robot,
                 &fb,

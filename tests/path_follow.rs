@@ -133,13 +133,7 @@ impl Loop {
         }
         if p.cycle.is_multiple_of(REPLAN_CYCLES) {
             let o = &self.out;
-            let fb = PlanFeedback {
-                command_rad: o.command_rad,
-                lambda_rad: o.lambda_rad,
-                branch: o.branch,
-                tracking: o.state == armangle::control::ControlState::Tracking
-                    && o.tracking.mode != TrackingMode::Repositioning,
-            };
+            let fb = PlanFeedback::from_output(o);
             p.receding
                 .replan(&self.robot, &fb, None, &p.stream, self.now_ns, &mut p.plan);
             self.ctrl.set_plan(&p.plan);

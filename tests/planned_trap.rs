@@ -274,13 +274,7 @@ fn drive(trap: &Trap, planning: Planning) -> Run {
             });
         }
         if planning != Planning::Greedy && k.is_multiple_of(REPLAN_CYCLES) {
-            let fb = PlanFeedback {
-                command_rad: out.command_rad,
-                lambda_rad: out.lambda_rad,
-                branch: out.branch,
-                tracking: out.state == armangle::control::ControlState::Tracking
-                    && out.tracking.mode != TrackingMode::Repositioning,
-            };
+            let fb = PlanFeedback::from_output(&out);
             let announced = (planning == Planning::Announced).then_some(&path);
             receding.replan(robot, &fb, announced, &stream, now, &mut plan);
             f.set_plan(&plan);

@@ -244,6 +244,19 @@ pub struct PlanFeedback {
     pub tracking: bool,
 }
 
+impl PlanFeedback {
+    /// What the planner needs of a cycle's output.
+    pub fn from_output(o: &crate::control::CycleOutput) -> Self {
+        PlanFeedback {
+            command_rad: o.command_rad,
+            lambda_rad: o.lambda_rad,
+            branch: o.branch,
+            tracking: o.state == crate::control::ControlState::Tracking
+                && o.tracking.mode != crate::control::TrackingMode::Repositioning,
+        }
+    }
+}
+
 /// Where a plan's poses came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlanSource {

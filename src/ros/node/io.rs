@@ -9,7 +9,7 @@ use super::diagnostics::{self, IoCounts, STALL_NS};
 use super::planner::PlanStatus;
 use crate::config::node::NodeSettings;
 use crate::control::receding::PlanFeedback;
-use crate::control::{ControlState, HoldReason, TargetSample, TrackingMode};
+use crate::control::{ControlState, HoldReason, TargetSample};
 use crate::kinematics::{project, RobotModel};
 use crate::ros::convert;
 use crate::ros::messages::{
@@ -124,17 +124,6 @@ pub struct IoRing {
     pub feedback: triple_buffer::Input<Option<PlanFeedback>>,
     /// The planner's latest report.
     pub plan_status: Arc<std::sync::Mutex<PlanStatus>>,
-}
-
-/// What the planner needs of a cycle's output.
-pub fn plan_feedback(o: &crate::control::CycleOutput) -> PlanFeedback {
-    PlanFeedback {
-        command_rad: o.command_rad,
-        lambda_rad: o.lambda_rad,
-        branch: o.branch,
-        tracking: o.state == ControlState::Tracking
-            && o.tracking.mode != TrackingMode::Repositioning,
-    }
 }
 
 /// Draws the null space of `target` for `~/markers`: the scene of
@@ -369,7 +358,8 @@ pub fn io_loop(
         }
         st.take_profile(&mut ring.profile, ctx);
         let Some(rec) = st.last else { continue };
-        ring.feedback.write(Some(plan_feedback(&rec.output)));
+        ring.feedback
+            .write(Some(PlanFeedback::from_output(&rec.output)));
         if now >= st.next_tel {
             st.next_tel = now + ctx.telemetry_period_ns;
             publish_telemetry(&rec, out);
