@@ -282,12 +282,14 @@ impl PlanSource {
 /// What one [`Receding::replan`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Replan {
-    /// Where the poses came from (`None`: the plan was emptied).
+    /// Where the poses came from (`None`: no poses to plan over).
     pub source: PlanSource,
     /// The time the poses span \[s\].
     pub horizon_s: f64,
     /// The planner's result (`None` without poses).
     pub result: Option<Result<PlanSummary, PlanError>>,
+    /// Planned over the stream but emptied: the greedy rule gets through.
+    pub withheld: bool,
 }
 
 /// The planner thread's state: the horizon planner and the poses of one
@@ -346,9 +348,9 @@ impl Receding {
 
     /// Replans into `out` at `now_ns`: over the announced `path` ahead of
     /// the tool when the tool and the newest target are on it, else over
-    /// the extrapolated `stream` while it moves, else
-    /// an empty plan (`out.len == 0`). Plans on the feedback's branch from
-    /// its λ. Allocates only when the branch changes.
+    /// the extrapolated `stream` while it moves (emptied again, `withheld`,
+    /// unless the greedy rule would be trapped within it), else an empty
+    /// plan (`out.len == 0`). Plans on the feedback's branch from its λ. Allocates only when the branch changes.
     pub fn replan(
         &mut self,
         robot: &RobotModel,
@@ -363,6 +365,7 @@ impl Receding {
             source: PlanSource::None,
             horizon_s: 0.0,
             result: None,
+            withheld: false,
         };
         out.len = 0;
         out.id = 0;
@@ -405,15 +408,17 @@ impl Receding {
         }
         // a guessed future is worth following only to escape a trap the
         // greedy rule would walk into; otherwise its μ is the greedy's to lose
-        if source == PlanSource::Stream && self.planner.greedy_blocked_at(fb.lambda_rad).is_none() {
+        let withheld =
+            source == PlanSource::Stream && self.planner.greedy_blocked_at(fb.lambda_rad).is_none();
+        if withheld {
             out.len = 0;
             out.id = 0;
-            return none;
         }
         Replan {
             source,
             horizon_s: times.last().copied().unwrap_or(0.0),
             result: Some(result),
+            withheld,
         }
     }
 
@@ -614,7 +619,10 @@ mod tests {
             now,
             &mut plan,
         );
-        assert_eq!((out.source, plan.len), (PlanSource::None, 0));
+        assert_eq!(
+            (out.source, out.withheld, plan.len),
+            (PlanSource::Stream, true, 0)
+        );
         assert_eq!(r.planner.greedy_blocked_at(fb.lambda_rad), None);
         assert!(r.planner.min_sample_dt_s() > 0.0);
         // a stream at rest, or stale: no plan
