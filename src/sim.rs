@@ -292,9 +292,116 @@ impl SimArm {
     }
 }
 
+/// Sender cycles from the tagged command `last_cycle` to the tagged command
+/// `cycle` (1 when either is untagged or the tag did not advance), the
+/// periods a command's velocity is judged over: a lost message must not
+/// make the next one look too fast.
+#[inline]
+pub fn command_periods(cycle: Option<u64>, last_cycle: Option<u64>) -> u64 {
+    match (cycle, last_cycle) {
+        (Some(c), Some(p)) if c > p => c - p,
+        _ => 1,
+    }
+}
+
+/// Up to this much lateness \[ns\] a [`Pacer`] catches up cycle by cycle
+/// (so short hiccups, e.g. a slow publish, do not lower the rate); beyond
+/// it, it re-anchors.
+pub const MAX_CATCH_UP_NS: i64 = 20_000_000;
+
+/// After a longer stall the arm is moved through the lost time in cycle
+/// steps, up to this long \[s\] (enough to cross any joint's range at its
+/// limits), as a real arm keeps moving while its driver process is starved.
+pub const MAX_STALL_CATCH_UP_S: f64 = 10.0;
+
+/// Absolute deadlines of a fixed-rate loop. Time comes in as arguments
+/// (any monotonic clock in ns), so the pacing is testable without a clock.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Pacer {
+    period_ns: i64,
+    deadline_ns: i64,
+    max_stall_steps: i64,
+}
+
+impl Pacer {
+    /// A loop at `rate_hz` (> 0) whose first deadline is one period after
+    /// `now_ns`.
+    pub fn new(rate_hz: f64, now_ns: i64) -> Self {
+        let period_ns = (1e9 / rate_hz).round() as i64;
+        Pacer {
+            period_ns,
+            deadline_ns: now_ns + period_ns,
+            max_stall_steps: (MAX_STALL_CATCH_UP_S * rate_hz) as i64,
+        }
+    }
+
+    /// The period \[ns\].
+    #[inline]
+    pub fn period_ns(&self) -> i64 {
+        self.period_ns
+    }
+
+    /// The period \[s\].
+    #[inline]
+    pub fn period_s(&self) -> f64 {
+        self.period_ns as f64 * 1e-9
+    }
+
+    /// The deadline of the next cycle \[ns\].
+    #[inline]
+    pub fn deadline_ns(&self) -> i64 {
+        self.deadline_ns
+    }
+
+    /// Moves to the next deadline after a cycle that ended at `now_ns`.
+    /// Returns how many extra steps the arm is to take: 0, unless the loop
+    /// is more than [`MAX_CATCH_UP_NS`] late (stopped, starved), when it
+    /// re-anchors one period after `now_ns` instead of a burst of cycles
+    /// and the arm's own time runs on through the lost periods (at most
+    /// [`MAX_STALL_CATCH_UP_S`]).
+    pub fn advance(&mut self, now_ns: i64) -> u64 {
+        self.deadline_ns += self.period_ns;
+        if now_ns <= self.deadline_ns + MAX_CATCH_UP_NS {
+            return 0;
+        }
+        let lost = (now_ns - self.deadline_ns) / self.period_ns;
+        self.deadline_ns = now_ns + self.period_ns;
+        lost.clamp(0, self.max_stall_steps) as u64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn command_periods_count_the_sender_cycles_between_tags() {
+        assert_eq!(command_periods(Some(7), Some(4)), 3);
+        assert_eq!(command_periods(Some(4), Some(4)), 1);
+        assert_eq!(command_periods(Some(3), Some(4)), 1);
+        assert_eq!(command_periods(None, Some(4)), 1);
+        assert_eq!(command_periods(Some(4), None), 1);
+    }
+
+    #[test]
+    fn pacer_catches_up_short_delays_and_reanchors_after_a_stall() {
+        let mut p = Pacer::new(1000.0, 0);
+        assert_eq!((p.period_ns(), p.deadline_ns()), (1_000_000, 1_000_000));
+        assert!((p.period_s() - 1e-3).abs() < 1e-15);
+        // on time, and late by less than the catch-up window: cycle by cycle
+        assert_eq!(p.advance(1_000_100), 0);
+        assert_eq!(p.deadline_ns(), 2_000_000);
+        assert_eq!(p.advance(2_000_000 + MAX_CATCH_UP_NS), 0);
+        assert_eq!(p.deadline_ns(), 3_000_000);
+        // a 100 ms stall: re-anchored, the arm stepped through the lost time
+        let now = 3_000_000 + 100_000_000;
+        assert_eq!(p.advance(now), 99);
+        assert_eq!(p.deadline_ns(), now + 1_000_000);
+        // a stall longer than the arm catches up through
+        let now = p.deadline_ns() + 60_000_000_000;
+        assert_eq!(p.advance(now), (MAX_STALL_CATCH_UP_S * 1000.0) as u64);
+        assert_eq!(p.deadline_ns(), now + 1_000_000);
+    }
 
     #[test]
     fn counts_violations() {

@@ -9,7 +9,8 @@
 //! - [`tf_publisher`]: `armangle tf-static` / `tf-moving`;
 //! - [`robot_description`]: the robot from the `robot_description` topic;
 //! - [`node`]: the parts of `armangle_node` (control thread start-up,
-//!   endpoints, subscription tasks, the I/O thread, diagnostics).
+//!   endpoints, subscription tasks, the I/O thread, diagnostics);
+//! - [`sim_node`]: the parts of `srs_sim` (its endpoints and simulation loop).
 //!
 //! This module also builds the DDS context from the environment
 //! ([`context_from_env`]: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`),
@@ -25,6 +26,7 @@ pub mod messages;
 pub mod node;
 pub mod params;
 pub mod robot_description;
+pub mod sim_node;
 pub mod tf;
 pub mod tf_publisher;
 
