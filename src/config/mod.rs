@@ -1,6 +1,7 @@
 //! Typed, validated configuration loaded from YAML (`msg_config/`).
 
 pub mod node;
+pub mod param_spec;
 pub mod robot;
 pub mod topics;
 pub mod urdf;

@@ -12,6 +12,7 @@ use super::args::{NodeIdentity, RosArgs};
 use super::convert;
 use super::RosError;
 use crate::config::node::{NodeConfigError, NodeParams, SimParams};
+use crate::config::param_spec::ParamSpec;
 use futures::StreamExt;
 use ros2_client::parameters::raw;
 use ros2_client::qos::{History, WhenFull};
@@ -29,168 +30,26 @@ use yaml_serde::{Mapping, Value};
 pub trait ParamSchema:
     Serialize + DeserializeOwned + Clone + Default + PartialEq + Send + Sync + 'static
 {
-    /// Names that cannot change at run time.
+    /// The parameter table (name, range, read-only, description), which
+    /// the read-only set, the checks and the descriptors come from.
+    const PARAMS: &'static [ParamSpec<Self>];
+    /// Names that cannot change at run time (the table's read-only rows).
     const READ_ONLY: &'static [&'static str];
     /// Range checks (cheap, no I/O); the error text is the rejection reason.
     fn check(&self) -> Result<(), NodeConfigError>;
-    /// Per parameter: description (with unit and range) and, for numbers,
-    /// the range `(from, to)` advertised by `describe_parameters`.
-    const DOCS: &'static [ParamDoc];
 }
 
 impl ParamSchema for NodeParams {
+    const PARAMS: &'static [ParamSpec<Self>] = NodeParams::PARAMS;
     const READ_ONLY: &'static [&'static str] = NodeParams::READ_ONLY;
-    const DOCS: &'static [ParamDoc] = &[
-        ("robot", "robot preset name or YAML path", None),
-        (
-            "base_frame",
-            "frame target poses must be given in; empty = the robot's base_frame",
-            None,
-        ),
-        (
-            "limit_margin_deg",
-            "joint limits are tightened by this [deg], [0, 20]",
-            Some((0.0, 20.0)),
-        ),
-        (
-            "following_error_deg",
-            "per joint A1..A7: the node holds at the measured joints when they are farther than this from the last command [deg], each in (0, 90]",
-            None,
-        ),
-        (
-            "cycle_period_us",
-            "control cycle period [us], [250, 20000]",
-            Some((250.0, 20000.0)),
-        ),
-        (
-            "sweep_step_deg",
-            "arm-angle sweep grid step [deg], [0.25, 10]",
-            Some((0.25, 10.0)),
-        ),
-        (
-            "hysteresis_ratio",
-            "switch peaks only if mu_new >= (1 + h) mu_tracked, [0, 1]",
-            Some((0.0, 1.0)),
-        ),
-        (
-            "dwell_time_s",
-            "how long the switch condition must hold [s], [0, 10]",
-            Some((0.0, 10.0)),
-        ),
-        (
-            "lambda_rate_max_deg_s",
-            "max arm-angle rate [deg/s], (0, 720]",
-            Some((0.0, 720.0)),
-        ),
-        (
-            "lambda_accel_max_deg_s2",
-            "max arm-angle acceleration [deg/s^2], (0, 7200]",
-            Some((0.0, 7200.0)),
-        ),
-        (
-            "target_timeout_s",
-            "hold when the target is older than this [s], (0, 3600]",
-            Some((0.0, 3600.0)),
-        ),
-        (
-            "joint_state_timeout_s",
-            "hold when joint states are older than this [s], (0, 10]",
-            Some((0.0, 10.0)),
-        ),
-        (
-            "use_sim_time",
-            "stamp headers with, and judge target stamps by, the time on /clock instead of the wall clock",
-            None,
-        ),
-        (
-            "command_interface",
-            "float64_multi_array or joint_trajectory",
-            None,
-        ),
-        (
-            "realtime_priority",
-            "SCHED_FIFO priority of the control thread, 0 = normal scheduling, [0, 99]",
-            Some((0.0, 99.0)),
-        ),
-        ("lock_memory", "mlockall at start-up", None),
-        (
-            "cpu_affinity",
-            "CPU the control thread is pinned to (the other threads keep off it), -1 = none",
-            Some((-1.0, 1023.0)),
-        ),
-        (
-            "cpu_dma_latency_us",
-            "CPU wake-up latency requested via /dev/cpu_dma_latency while running [us], -1 = none, [-1, 10000]",
-            Some((-1.0, 10000.0)),
-        ),
-        (
-            "deadline_spin_us",
-            "the control thread wakes this long before each deadline and busy-waits to it [us], [0, 500]",
-            Some((0.0, 500.0)),
-        ),
-        (
-            "cache_warm_up",
-            "run the step once on a shadow controller in the deadline spin, so the real step finds warm caches (needs deadline_spin_us > 0)",
-            None,
-        ),
-        (
-            "telemetry_rate_hz",
-            "rate of ~/arm_angle and ~/manipulability [Hz], (0, 1000]",
-            Some((0.0, 1000.0)),
-        ),
-        (
-            "profile_rate_hz",
-            "rate of ~/null_space_profile [Hz], (0, 100]",
-            Some((0.0, 100.0)),
-        ),
-        (
-            "diagnostics_rate_hz",
-            "rate of /diagnostics [Hz], (0, 100]",
-            Some((0.0, 100.0)),
-        ),
-        (
-            "markers_rate_hz",
-            "rate of ~/markers (visualization_msgs/MarkerArray for RViz) [Hz], (0, 100]",
-            Some((0.0, 100.0)),
-        ),
-    ];
     fn check(&self) -> Result<(), NodeConfigError> {
         NodeParams::check(self)
     }
 }
 
 impl ParamSchema for SimParams {
+    const PARAMS: &'static [ParamSpec<Self>] = SimParams::PARAMS;
     const READ_ONLY: &'static [&'static str] = SimParams::READ_ONLY;
-    const DOCS: &'static [ParamDoc] = &[
-        ("robot", "robot preset name or YAML path", None),
-        ("home_deg", "start configuration A1..A7 [deg]", None),
-        (
-            "latency_ms",
-            "command-to-motion latency [ms], whole 1 ms cycles, [0, 64]",
-            Some((0.0, 64.0)),
-        ),
-        (
-            "noise_rad",
-            "std. dev. of Gaussian noise on published positions [rad], [0, 0.1]",
-            Some((0.0, 0.1)),
-        ),
-        (
-            "rate_hz",
-            "/joint_states and simulation rate [Hz], [1, 2000]",
-            Some((1.0, 2000.0)),
-        ),
-        ("seed", "noise seed", None),
-        (
-            "realtime_priority",
-            "SCHED_FIFO priority of the simulation loop, 0 = normal scheduling, [0, 99]",
-            Some((0.0, 99.0)),
-        ),
-        (
-            "freeze",
-            "the arm stands still whatever it is commanded (blocked, drives off); settable",
-            None,
-        ),
-    ];
     fn check(&self) -> Result<(), NodeConfigError> {
         SimParams::check(self)
     }
@@ -433,10 +292,6 @@ pub fn validate_change<T: ParamSchema>(
     Ok(t)
 }
 
-/// One parameter's documentation: name, description (with unit and range)
-/// and the numeric range `(from, to)`, if any.
-pub type ParamDoc = (&'static str, &'static str, Option<(f64, f64)>);
-
 /// NodeOptions (rosout on; ros2-client's own parameter services off, as
 /// [`ParameterServices`] serves them) that declare every field of `shared`
 /// as a parameter, validate
@@ -534,31 +389,32 @@ impl<T: ParamSchema> ParameterServices<T> {
             .as_ref()
             .map(ParameterValue::to_parameter_type_raw)
             .unwrap_or(0);
-        let doc = T::DOCS.iter().find(|(n, _, _)| *n == name);
-        let (floating_point_range, integer_range) = match (doc.and_then(|d| d.2), &value) {
-            (Some((lo, hi)), Some(ParameterValue::Double(_))) => (
-                vec![raw::FloatingPointRange {
-                    from_value: lo,
-                    to_value: hi,
-                    step: 0.0,
-                }],
-                vec![],
-            ),
-            (Some((lo, hi)), Some(ParameterValue::Integer(_))) => (
-                vec![],
-                vec![raw::IntegerRange {
-                    from_value: lo as i64,
-                    to_value: hi as i64,
-                    step: 1,
-                }],
-            ),
-            _ => (vec![], vec![]),
-        };
+        let spec = T::PARAMS.iter().find(|p| p.name == name);
+        let (floating_point_range, integer_range) =
+            match (spec.and_then(|p| p.range.bounds()), &value) {
+                (Some((lo, hi)), Some(ParameterValue::Double(_))) => (
+                    vec![raw::FloatingPointRange {
+                        from_value: lo,
+                        to_value: hi,
+                        step: 0.0,
+                    }],
+                    vec![],
+                ),
+                (Some((lo, hi)), Some(ParameterValue::Integer(_))) => (
+                    vec![],
+                    vec![raw::IntegerRange {
+                        from_value: lo as i64,
+                        to_value: hi as i64,
+                        step: 1,
+                    }],
+                ),
+                _ => (vec![], vec![]),
+            };
         let read_only = T::READ_ONLY.contains(&name);
         raw::ParameterDescriptor {
             name: name.to_string(),
             r#type: ptype,
-            description: doc.map(|d| d.1.to_string()).unwrap_or_default(),
+            description: spec.map(ParamSpec::describe).unwrap_or_default(),
             additional_constraints: if read_only {
                 "read-only at run time".into()
             } else {
@@ -658,11 +514,12 @@ mod tests {
     /// the README says), `realtime_priority` included.
     #[test]
     fn every_simulator_parameter_but_freeze_is_read_only() {
-        for (name, _, _) in SimParams::DOCS {
+        for p in SimParams::PARAMS {
             assert_eq!(
-                SimParams::READ_ONLY.contains(name),
-                *name != "freeze",
-                "srs_sim parameter {name}: read-only is wrong"
+                SimParams::READ_ONLY.contains(&p.name),
+                p.name != "freeze",
+                "srs_sim parameter {}: read-only is wrong",
+                p.name
             );
         }
     }

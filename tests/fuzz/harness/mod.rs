@@ -567,7 +567,7 @@ pub fn controller(data: &[u8]) {
 pub fn ros_args(data: &[u8]) {
     use armangle::config::node::{NodeParams, SimParams};
     use armangle::ros::args::{normalize_namespace, RosArgs};
-    use armangle::ros::params::{validate_change, ParamSchema};
+    use armangle::ros::params::validate_change;
     use ros2_client::ParameterValue;
 
     let mut b = Bytes::new(data);
@@ -672,14 +672,17 @@ pub fn ros_args(data: &[u8]) {
         let cur = NodeParams::default();
         let name = pick(
             sel >> 1,
-            &NodeParams::DOCS.iter().map(|d| d.0).collect::<Vec<_>>(),
+            &NodeParams::PARAMS
+                .iter()
+                .map(|p| p.name)
+                .collect::<Vec<_>>(),
         );
         check_change(&cur, &name, &value, validate_change(&cur, &name, &value));
     } else {
         let cur = SimParams::default();
         let name = pick(
             sel >> 1,
-            &SimParams::DOCS.iter().map(|d| d.0).collect::<Vec<_>>(),
+            &SimParams::PARAMS.iter().map(|p| p.name).collect::<Vec<_>>(),
         );
         check_change(&cur, &name, &value, validate_change(&cur, &name, &value));
     }
