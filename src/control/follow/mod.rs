@@ -1,6 +1,6 @@
-//! A path-following controller (same inputs and outputs as
-//! [`super::step::Controller`], which the node runs; this one is not in the
-//! node yet): the target stream as a path → the arm angle's goal with
+//! The node's controller (same inputs and outputs as the per-pose rule
+//! [`super::step::Controller`], kept as the benchmarks' baseline): the
+//! target stream as a path → the arm angle's goal with
 //! hysteresis → the largest step along the path and toward that goal that
 //! the joint limits allow → IK on the locked branch (the online redundancy
 //! resolution of Sec. 5.2, with the admissible intervals of Sec. 3.5 and the
