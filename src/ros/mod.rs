@@ -10,6 +10,7 @@
 //! - [`robot_description`]: the robot from the `robot_description` topic;
 //! - [`node`]: the parts of `armangle_node` (control thread start-up,
 //!   endpoints, subscription tasks, the I/O thread, diagnostics);
+//! - [`sim_node`]: the parts of `srs_sim` (its endpoints and simulation loop);
 //! - [`security`]: SROS2 enclaves from `ROS_SECURITY_*` and `--enclave`;
 //!   [`keystore`] makes them (feature `security`).
 //!
@@ -30,6 +31,7 @@ pub mod node;
 pub mod params;
 pub mod robot_description;
 pub mod security;
+pub mod sim_node;
 pub mod tf;
 pub mod tf_publisher;
 
