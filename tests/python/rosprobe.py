@@ -482,6 +482,13 @@ class Probe:
         self.stream_target(None)
 
     # ------------------------------------------------------- joint states
+    def close_joint_state_publisher(self):
+        """Drop the /joint_states publisher, so that no later node can take
+        its last sample for the arm's state."""
+        if self._js_pub is not None:
+            self.node.destroy_publisher(self._js_pub)
+            self._js_pub = None
+
     def publish_joint_state(self, names, positions):
         if self._js_pub is None:
             self._js_pub = self.node.create_publisher(JointState, "/joint_states", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))

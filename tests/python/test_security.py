@@ -116,7 +116,10 @@ def test_secured_stack_tracks_and_unsecured_peers_are_shut_out(probe, procs, key
                what="secured commands and joint states at ~1 kHz (armangle watch)")
     for p in procs:
         assert p.alive(), f"{p.name} exited:\n{p.log_tail()}"
-        assert "DDS security: enclave" in p.log_tail(400), f"{p.name} not secured:\n{p.log_tail()}"
+        # the whole log: the unsecured probe's discovery floods the tail with
+        # refused-message errors
+        assert "DDS security: enclave" in p.log_path.read_text(errors="replace"), \
+            f"{p.name} not secured:\n{p.log_tail()}"
     q0 = np.array(watch_lines(watch)[-1]["q"])
     assert q0.shape == (7,)
 
@@ -130,6 +133,7 @@ def test_secured_stack_tracks_and_unsecured_peers_are_shut_out(probe, procs, key
         probe.publish_joint_state(kin.JOINT_NAMES, q_far)
         time.sleep(0.01)
     probe.stop_stream()
+    probe.close_joint_state_publisher()
     n_before = len(watch_lines(watch))
     wait_until(lambda: len(watch_lines(watch)) >= n_before + 1, 3, what="a watch line after the attack")
     after = [ln for ln in watch_lines(watch) if ln["t_s"] > 0 and ln["q"]][-4:]

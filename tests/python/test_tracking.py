@@ -59,6 +59,8 @@ def _off_path(motion, pose, total, n=4000):
     ts = np.linspace(0.0, total, n + 1)
     path = [pose(t) for t in ts]
     pts = np.array([p for _, p in path])
+    # unit quaternions of the path's orientations, for angles to many at once
+    quats = np.array([kin.quat_from_matrix(r) for r, _ in path])
     seg = pts[1:] - pts[:-1]
     seg_len2 = np.maximum((seg * seg).sum(axis=1), 1e-30)
     ep, er = [], []
@@ -71,15 +73,17 @@ def _off_path(motion, pose, total, n=4000):
         # points at one position. Orientation: the nearer end of each
         # segment (segments are a fraction of a millimetre and a milliradian).
         near = np.nonzero(d <= d.min() + 2e-3)[0]
-        best = None
-        for k in near:
-            r_k = path[k][0] if u[k] < 0.5 else path[k + 1][0]
-            a = kin.rotation_angle(r, r_k)
-            c = d[k] + 0.2 * a
-            if best is None or c < best[0]:
-                best = (c, d[k], a)
-        ep.append(best[1])
-        er.append(best[2])
+        ends = quats[np.where(u[near] < 0.5, near, near + 1)]
+        qa = kin.quat_from_matrix(r)
+        sign = np.where(ends @ qa < 0.0, -1.0, 1.0)[:, None]
+        # the rotation angle from the chord of the two unit quaternions
+        # (precise near zero, unlike acos of their dot product)
+        a = 4.0 * np.arctan2(np.linalg.norm(qa - sign * ends, axis=1),
+                             np.linalg.norm(qa + sign * ends, axis=1))
+        c = d[near] + 0.2 * a
+        i = int(np.argmin(c))
+        ep.append(d[near][i])
+        er.append(a[i])
     return np.array(ep), np.array(er)
 
 
