@@ -37,9 +37,9 @@ fn uniform_parameter_sampling_averages_50_percent_of_the_maximum() {
         "{}",
         uni.mean_normalized_percent
     );
-    // The ordering of the paper holds; joint-space (paper 37 %) and naive
-    // (paper 43 %) sampling are reported, not asserted against the paper: an
-    // independent reimplementation also gets ≈ 27 % and ≈ 47 %.
+    // What is guaranteed: the paper's ordering of the three strategies (its
+    // joint-space and naive averages differ from ours, as the README's
+    // limitations state).
     let (joint, naive) = (&c.strategies[0], &c.strategies[1]);
     assert!(joint.mean_normalized_percent < naive.mean_normalized_percent);
     assert!(naive.mean_normalized_percent < uni.mean_normalized_percent);

@@ -207,6 +207,18 @@ pub fn context_with_plan(env: RosEnv, plan: &security::SecurityPlan) -> Result<C
     }
 }
 
+/// A node for a command-line tool: no parameter services, no `/rosout`.
+pub fn tool_node(ctx: &Context, id: &NodeIdentity) -> Result<Node, RosError> {
+    ctx.new_node(
+        ros2_client::NodeName::new(&id.namespace, &id.name)
+            .map_err(|e| RosError::create("node name", e))?,
+        ros2_client::NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false),
+    )
+    .map_err(|e| RosError::create("node", e))
+}
+
 /// The context of this process: [`RosEnv::from_env`], and the security of
 /// `ROS_SECURITY_*` and this process' `--enclave` ([`security::plan`]).
 pub fn context_from_env() -> Result<(Context, RosEnv), RosError> {

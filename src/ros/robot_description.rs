@@ -12,7 +12,6 @@ use crate::config::node::{NodeParams, NodeSettings};
 use crate::config::topics::TopicConfig;
 use crate::config::urdf::{description_source, robot_from_description, ChainSelection};
 use futures::StreamExt;
-use ros2_client::{NodeName, NodeOptions};
 use std::time::Duration;
 
 /// How often the wait for the description is logged \[s\].
@@ -53,14 +52,7 @@ pub fn wait_for_description(
     sel: &ChainSelection,
 ) -> Result<Option<String>, RosError> {
     let (ctx, _) = context_from_env()?;
-    let mut node = ctx
-        .new_node(
-            NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
-            NodeOptions::new()
-                .enable_rosout(false)
-                .start_parameter_services(false),
-        )
-        .map_err(|e| RosError::create("node", e))?;
+    let mut node = super::tool_node(&ctx, id)?;
     let (sub, resolved) = subscription::<StringMessage>(&mut node, id, topic)?;
     log::info!(
         "waiting for the robot's URDF on {resolved} (chain base {}, tip {})",

@@ -18,7 +18,6 @@ use super::{convert, RosError};
 use crate::config::topics::TopicsConfig;
 use clap::Parser;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use ros2_client::{NodeName, NodeOptions};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 /// The transform options shared by both commands.
@@ -184,14 +183,7 @@ fn publisher(
     let id = ros_args.identity(node_name).map_err(RosError::from)?;
     let (ctx, env) = super::context_from_env()?;
     log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
-    let mut node = ctx
-        .new_node(
-            NodeName::new(&id.namespace, &id.name).map_err(|e| RosError::create("node name", e))?,
-            NodeOptions::new()
-                .enable_rosout(false)
-                .start_parameter_services(false),
-        )
-        .map_err(|e| RosError::create("node", e))?;
+    let mut node = super::tool_node(&ctx, &id)?;
     let t = &topics.tf_publisher;
     let topic = if is_static { &t.tf_static } else { &t.tf };
     let (p, name) = super::publisher::<TFMessage>(&mut node, &id, topic)?;

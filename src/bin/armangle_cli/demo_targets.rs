@@ -21,7 +21,7 @@ use armangle::kinematics::{
     fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
 };
 use armangle::ros::args::RosArgs;
-use armangle::ros::{convert, messages::PoseStamped, params, RosError};
+use armangle::ros::{convert, messages::PoseStamped, RosError};
 use clap::Parser;
 use nalgebra::Isometry3;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -255,20 +255,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
         .map_err(RosError::from)?;
     let (ctx, env) = armangle::ros::context_from_env()?;
     log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
-    let node_opts = params::node_options(
-        Arc::new(std::sync::Mutex::new(
-            armangle::config::node::NodeParams::default(),
-        )),
-        Box::new(|_| {}),
-    )
-    .start_parameter_services(false);
-    let mut node = ctx
-        .new_node(
-            ros2_client::NodeName::new(&id.namespace, &id.name)
-                .map_err(|e| RosError::create("node name", e))?,
-            node_opts,
-        )
-        .map_err(|e| RosError::create("node", e))?;
+    let mut node = armangle::ros::tool_node(&ctx, &id)?;
     let (publisher, name) =
         armangle::ros::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
     let (stop, worker) = stop_on_signal()?;

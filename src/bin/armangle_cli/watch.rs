@@ -5,7 +5,7 @@
 use armangle::config::topics::TopicsConfig;
 use armangle::ros::args::RosArgs;
 use armangle::ros::messages::{Float64MultiArray, JointState};
-use armangle::ros::{params, RosError};
+use armangle::ros::RosError;
 use clap::Parser;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -44,20 +44,7 @@ fn watch(ros_args: &RosArgs, opts: &WatchOptions) -> Result<(), RosError> {
     let topics = TopicsConfig::load_default().map_err(|e| RosError::create("topics", e))?;
     let id = ros_args.identity("armangle_watch")?;
     let (ctx, _) = armangle::ros::context_from_env()?;
-    let node_opts = params::node_options(
-        Arc::new(std::sync::Mutex::new(
-            armangle::config::node::NodeParams::default(),
-        )),
-        Box::new(|_| {}),
-    )
-    .start_parameter_services(false);
-    let mut node = ctx
-        .new_node(
-            ros2_client::NodeName::new(&id.namespace, &id.name)
-                .map_err(|e| RosError::create("node name", e))?,
-            node_opts,
-        )
-        .map_err(|e| RosError::create("node", e))?;
+    let mut node = armangle::ros::tool_node(&ctx, &id)?;
     // the endpoints of the peers that consume these topics, so the QoS match
     let (js, _) = armangle::ros::subscription::<JointState>(
         &mut node,
