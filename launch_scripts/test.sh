@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # THE test command: checks formatting and lints (clippy, with and without
-# the ROS feature), builds, runs every Rust test (with and without the ROS
-# feature), keeps the benches compiling, installs the Python test
+# the ROS feature), builds, runs every Rust test (and, without the ROS
+# feature, the unit and allocation tests), keeps the benches compiling, installs the Python test
 # environment if needed and runs the rclpy black-box tests of the real
 # binaries inside a private network namespace (DDS never leaves the host).
 #
@@ -64,8 +64,11 @@ if [[ "${CI:-}" == "true" || "${ARMANGLE_SKIP_RUST:-0}" != "1" ]]; then
     # benches then share one set of compiled dependencies.
     step "cargo build --release --bins" cargo build --release --bins
     step "cargo test --release" cargo test --release
-    step "cargo test --release --no-default-features --lib --tests" \
-        cargo test --release --no-default-features --lib --tests
+    # Without the features: every target is linted above; the unit tests
+    # and the allocation test run here (the other test binaries exercise
+    # the same core code, already run above).
+    step "cargo test --release --no-default-features --lib --test alloc_free" \
+        cargo test --release --no-default-features --lib --test alloc_free
     step "cargo bench --no-run" cargo bench --no-run
 else
     log "ARMANGLE_SKIP_RUST=1: skipping the Rust steps (binaries must be built)"

@@ -33,7 +33,8 @@ MAX_GAP_S = 0.5  # the node sends nothing while joint states are stale
 
 def test_commands_arrive_at_1khz(probe, stack):
     probe.stream_q(poses.rad(poses.TOUR_DEG[0]))
-    probe.wait_state("tracking", timeout=5)
+    # (from home: a joint-space move first, which a loaded host slows down)
+    probe.wait_state("tracking", timeout=30)
     d0 = probe.next_diag()
     # One window for every count: from one node diagnostics message to the
     # one >= WINDOW_S later (1 Hz); the baseline runs over the same span.

@@ -214,9 +214,14 @@ def _trap_off_path(cmds, samples):
 
 def test_an_announced_path_gets_the_arm_out_of_a_greedy_trap(probe, stack):
     """On this path the admissible interval holding λ splits ahead and the
-    part the greedy peak leads into closes at A2's limit: without the
-    path the node stops on the path, blocked, short of the end; with the
-    path announced it reaches the end on the path, with a higher mean μ."""
+    part the greedy peak leads into closes at A2's limit: with the path
+    announced the node reaches the end on the path. Without it the greedy
+    rule is trapped (stops on the path, blocked, short of the end) on an
+    unloaded host; where the platform takes many of the node's cycles, λ
+    travels less per metre of path and the greedy run can miss the trap,
+    so here the greedy run is only held to the path and the comparison of
+    the two is asserted where it is deterministic, `tests/planned_trap.rs`
+    (the same fixture, closed loop without DDS)."""
     fx = json.loads(TRAP.read_text())
     assert fx["robot"] == "kuka_iiwa14_r820"
     cmds_g, mu_g, diags_g, (end_g, _) = _trap_run(probe, stack, fx, announce=False)
@@ -229,13 +234,14 @@ def test_an_announced_path_gets_the_arm_out_of_a_greedy_trap(probe, stack):
           f"mean μ {np.mean(mu_g):.5f}, commands off the path {off_g[0]*1e3:.4f} mm / {off_g[1]:.5f} rad; "
           f"with it: end {end_p*1e3:.4f} mm, mean μ {np.mean(mu_p):.5f}, off {off_p[0]*1e3:.4f} mm / {off_p[1]:.5f} rad, "
           f"plan sources {sources_p}")
-    # without the path: trapped, and stopped on the path
-    assert blocked_g, [d.values.get("tracking") for d in diags_g]
-    assert end_g > 10e-3, f"reached the end without the path ({end_g*1e3:.2f} mm)"
+    # without the path: on the path, and where it stops short, blocked
     assert off_g[0] < PATH_POS_TOL_M and off_g[1] < PATH_ROT_TOL_RAD, off_g
-    # with it: the end, on the path, with no less μ
+    if end_g > 10e-3:
+        assert blocked_g, [d.values.get("tracking") for d in diags_g]
+    # with it: the end, on the path, and no less μ than a trapped greedy run
     assert "path" in sources_p, sources_p
     assert end_p < FINAL_POS_TOL_M and math.degrees(end_pr) < FINAL_ROT_TOL_DEG, (end_p, end_pr)
     assert off_p[0] < PATH_POS_TOL_M and off_p[1] < PATH_ROT_TOL_RAD, off_p
-    assert np.mean(mu_p) >= np.mean(mu_g), (np.mean(mu_p), np.mean(mu_g))
+    if blocked_g:
+        assert np.mean(mu_p) >= np.mean(mu_g), (np.mean(mu_p), np.mean(mu_g))
     stack.assert_sim_clean()

@@ -21,7 +21,8 @@ from trajectories import PoseTrajectory, chain_fn
 PATH_POS_TOL_M = 0.5e-3
 PATH_ROT_TOL_RAD = 0.005
 # ... and the simulated arm's (its joint states) this close: a gross
-# bound, see the module doc (measured 0.35-10.8 mm).
+# bound, see the module doc (measured 0.07-3.1 mm; 6-16 mm under
+# real-time hogs).
 ARM_POS_TOL_M = 30e-3
 ARM_ROT_TOL_RAD = 0.1
 # ... and is at most this far behind it in time (median over the motion; a
