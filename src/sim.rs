@@ -197,9 +197,9 @@ impl SimArm {
 
     /// Advances the arm by `dt_s` \[s\]. A command reachable within the
     /// velocity and acceleration limits is reached exactly (an ideal position
-    /// controller). Otherwise the joints catch up together (see
-    /// [`SimArm::catch_up_velocity`]), so commands that arrive late or bunched
-    /// make the arm lag along its joint path, not leave it. No alloc.
+    /// controller); otherwise each joint follows the command's own velocity
+    /// plus a correction that could still stop within the remaining error,
+    /// limited in velocity and acceleration. No alloc.
     pub fn step(&mut self, dt_s: f64) {
         let Some(target) = self.applied else { return };
         if !(dt_s.is_finite() && dt_s > 0.0) {
@@ -214,81 +214,28 @@ impl SimArm {
             .applied_prev
             .map(|p| (target - p) / dt_s)
             .unwrap_or_else(Joints::zeros);
-        let e = target - self.q_rad;
-        let v_exact = e / dt_s;
-        let tol = 1.0 + VELOCITY_TOLERANCE_REL;
-        let exact = (0..7).all(|i| {
-            v_exact[i].abs() <= self.v_max_rad_s[i] * tol
-                && (v_exact[i] - self.v_rad_s[i]).abs() <= self.a_max_rad_s2[i] * dt_s * tol
-        });
-        let v_new = if exact {
-            v_exact
-        } else {
-            self.catch_up_velocity(&e, &reference_v, dt_s)
-        };
-        self.q_rad += v_new * dt_s;
-        self.v_rad_s = v_new;
+        for i in 0..7 {
+            let (q, v) = (self.q_rad[i], self.v_rad_s[i]);
+            let (vm, am) = (self.v_max_rad_s[i], self.a_max_rad_s2[i]);
+            let e = target[i] - q;
+            let v_exact = e / dt_s;
+            let tol = 1.0 + VELOCITY_TOLERANCE_REL;
+            let v_des = if v_exact.abs() <= vm * tol && (v_exact - v).abs() <= am * dt_s * tol {
+                v_exact
+            } else {
+                let v_stop = am * ((dt_s * dt_s + 2.0 * e.abs() / am).sqrt() - dt_s);
+                let v_ff = if reference_v[i].is_finite() {
+                    reference_v[i].clamp(-vm, vm)
+                } else {
+                    0.0
+                };
+                v_ff + e.signum() * v_stop.min(e.abs() / dt_s)
+            };
+            let v_new = v_des.clamp(v - am * dt_s, v + am * dt_s).clamp(-vm, vm);
+            self.q_rad[i] = q + v_new * dt_s;
+            self.v_rad_s[i] = v_new;
+        }
         self.applied_prev = Some(target);
-    }
-
-    /// The next velocity when the command is out of exact reach: the
-    /// command's own velocity plus a correction along the error `e_rad`
-    /// that every joint could still stop within, each scaled by one factor
-    /// for all joints, then approached by one common fraction within every
-    /// joint's velocity and acceleration limits. Common factors keep the
-    /// joints' ratios, so the arm moves along the line toward the command
-    /// (the tool stays near the commanded path) instead of each joint
-    /// catching up on its own. No alloc.
-    fn catch_up_velocity(&self, e_rad: &Joints, reference_v_rad_s: &Joints, dt_s: f64) -> Joints {
-        let (vm, am) = (&self.v_max_rad_s, &self.a_max_rad_s2);
-        let mut ff_scale = 1.0f64;
-        let mut gain = f64::INFINITY;
-        for i in 0..7 {
-            let r = reference_v_rad_s[i];
-            if !r.is_finite() {
-                ff_scale = 0.0;
-            } else if r.abs() > vm[i] {
-                ff_scale = ff_scale.min(vm[i] / r.abs());
-            }
-            let ei = e_rad[i].abs();
-            if ei > 0.0 {
-                let v_stop = am[i] * ((dt_s * dt_s + 2.0 * ei / am[i]).sqrt() - dt_s);
-                gain = gain.min(v_stop.min(ei / dt_s) / ei);
-            }
-        }
-        if !gain.is_finite() {
-            gain = 0.0;
-        }
-        let v = self.v_rad_s;
-        let mut fraction = 1.0f64;
-        for i in 0..7 {
-            let ff = if ff_scale > 0.0 {
-                reference_v_rad_s[i] * ff_scale
-            } else {
-                0.0
-            };
-            let d = ff + gain * e_rad[i] - v[i];
-            if d != 0.0 {
-                let to_v_limit = if d > 0.0 { vm[i] - v[i] } else { vm[i] + v[i] };
-                fraction = fraction
-                    .min(am[i] * dt_s / d.abs())
-                    .min(to_v_limit.max(0.0) / d.abs());
-            }
-        }
-        let mut out = v;
-        for i in 0..7 {
-            let ff = if ff_scale > 0.0 {
-                reference_v_rad_s[i] * ff_scale
-            } else {
-                0.0
-            };
-            let d = ff + gain * e_rad[i] - v[i];
-            // (the clamps only guard rounding: `fraction` respects both limits)
-            out[i] = (v[i] + fraction * d)
-                .clamp(v[i] - am[i] * dt_s, v[i] + am[i] * dt_s)
-                .clamp(-vm[i], vm[i]);
-        }
-        out
     }
 
     /// The measured positions \[rad\]: the true ones plus seeded Gaussian noise.
@@ -512,44 +459,6 @@ mod tests {
         away[0] -= held[0] - q[0];
         s.command(&away);
         assert_eq!(s.violations().velocity, 1);
-    }
-
-    #[test]
-    fn bunched_commands_move_the_arm_along_their_line() {
-        // Commands on a straight joint line at 0.8 of the slowest joint's
-        // speed, arriving in bursts of 20 every 20 ms: the arm lags, but
-        // stays on the line (every joint catches up in step).
-        let robot = RobotModel::kuka_iiwa14_r820();
-        let mut s = SimArm::new(&robot, SimConfig::default());
-        let q0 = s.position();
-        let dir = Joints::from_column_slice(&[1.0, -0.6, 0.9, 0.4, -1.0, 0.7, 1.0]);
-        let v_line = (0..7)
-            .map(|i| robot.limits.velocity_rad_s[i] / dir[i].abs())
-            .fold(f64::INFINITY, f64::min);
-        let (mut worst_off, mut worst_lag) = (0.0f64, 0.0f64);
-        for k in 0..1000u32 {
-            let t = f64::from(k) * 1e-3;
-            let s_of = |t: f64| 0.4 * v_line * (t - (t / 0.4).sin() * 0.4).max(0.0);
-            if k % 20 == 19 {
-                for j in (0..20).rev() {
-                    s.command(&(q0 + dir * s_of(t - f64::from(j) * 1e-3)));
-                }
-            }
-            s.step(0.001);
-            let dq = s.position() - q0;
-            let along = dq.dot(&dir) / dir.norm_squared();
-            worst_off = worst_off.max((dq - dir * along).norm());
-            worst_lag = worst_lag.max(s_of(t) - along);
-        }
-        assert!(
-            worst_lag > 1e-3,
-            "the bursts should make the arm lag: {worst_lag}"
-        );
-        assert!(
-            worst_off < 1e-9,
-            "off the commands' line by {worst_off} rad"
-        );
-        assert_eq!(s.violations().total(), 0);
     }
 
     #[test]

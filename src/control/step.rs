@@ -663,7 +663,6 @@ impl Controller {
         target: &TargetSample,
         branch: Branch,
     ) -> Result<Plan, HoldReason> {
-        let dt = self.safety.cycle_period_s;
         let (p, trig, tri) =
             project_with_triangle(robot, &target.t_base_tcp, self.gamma_ref_prev_rad)
                 .map_err(HoldReason::Unreachable)?;
@@ -695,36 +694,8 @@ impl Controller {
         self.r_base_ref_prev = Some(r_base_ref);
         self.gamma_ref_prev_rad = p.gamma_ref_rad;
 
-        // Current λ: the elbow of the last commanded IK solution (or, after
-        // start-up/hold, of the command) projected on this target's circle.
-        // Using the IK solution rather than the filtered command keeps the
-        // filter's lag out of the λ dynamics.
-        let q_ref = self.q_des_prev.unwrap_or(self.filter.state().q_rad);
-        let lambda_now = arm_angle_of_elbow(robot, &p, &elbow_position_of(robot, &q_ref))
-            .or_else(|| {
-                fk(robot, &q_ref, p.gamma_ref_rad)
-                    .ok()
-                    .map(|s| s.lambda_rad)
-            })
-            .unwrap_or(0.0);
-        let (iv_index, lambda_now) = match set.containing(lambda_now) {
-            Some(i) => (
-                i,
-                set.intervals()
-                    .get(i)
-                    .and_then(|iv| iv.unwrap_into(lambda_now))
-                    .unwrap_or(lambda_now),
-            ),
-            None => {
-                let (i, l) = set
-                    .nearest(lambda_now)
-                    .ok_or(HoldReason::NoAdmissibleArmAngle)?;
-                self.stats.lambda_projections += 1;
-                self.lambda_filter.reset();
-                self.selector.reset();
-                (i, l)
-            }
-        };
+        let (iv_index, lambda_now) = self.current_lambda(robot, &p)?;
+        let set = &self.adm_set;
         let iv = *set
             .intervals()
             .get(iv_index)
@@ -756,8 +727,62 @@ impl Controller {
             self.stats.ik_clamped_cycles += 1;
         }
         let q_des = q_clamped;
-        // Feed-forward velocity and acceleration by backward differences; a
-        // jump (faster than the velocity limits) carries none.
+        self.filter_toward(&q_des);
+        Ok(Plan {
+            p,
+            lambda_goal_rad: lambda_goal,
+            mu_best_reachable,
+        })
+    }
+
+    /// The current λ and the index of the admissible interval holding it:
+    /// the elbow of the last commanded IK solution (or, after start-up or
+    /// a hold, of the command) projected on this target's circle, moved to
+    /// the nearest admissible angle (counted) when outside every interval.
+    fn current_lambda(
+        &mut self,
+        robot: &RobotModel,
+        p: &TaskParams,
+    ) -> Result<(usize, f64), HoldReason> {
+        // Current λ: the elbow of the last commanded IK solution (or, after
+        // start-up/hold, of the command) projected on this target's circle.
+        // Using the IK solution rather than the filtered command keeps the
+        // filter's lag out of the λ dynamics.
+        let q_ref = self.q_des_prev.unwrap_or(self.filter.state().q_rad);
+        let lambda_now = arm_angle_of_elbow(robot, p, &elbow_position_of(robot, &q_ref))
+            .or_else(|| {
+                fk(robot, &q_ref, p.gamma_ref_rad)
+                    .ok()
+                    .map(|s| s.lambda_rad)
+            })
+            .unwrap_or(0.0);
+        let set = &self.adm_set;
+        match set.containing(lambda_now) {
+            Some(i) => Ok((
+                i,
+                set.intervals()
+                    .get(i)
+                    .and_then(|iv| iv.unwrap_into(lambda_now))
+                    .unwrap_or(lambda_now),
+            )),
+            None => {
+                let (i, l) = set
+                    .nearest(lambda_now)
+                    .ok_or(HoldReason::NoAdmissibleArmAngle)?;
+                self.stats.lambda_projections += 1;
+                self.lambda_filter.reset();
+                self.selector.reset();
+                Ok((i, l))
+            }
+        }
+    }
+
+    /// Feeds the IK reference to the joint filter, with feed-forward
+    /// velocity and acceleration by backward differences; a jump (faster
+    /// than the velocity limits) carries none.
+    fn filter_toward(&mut self, q_des: &Joints) {
+        let dt = self.safety.cycle_period_s;
+        let q_des = *q_des;
         let (v_ff, a_ff) = match self.q_des_prev {
             Some(prev) => {
                 let v = (q_des - prev) / dt;
@@ -778,11 +803,6 @@ impl Controller {
         }
         self.v_des_prev = Some(v_ff);
         self.q_des_prev = Some(q_des);
-        Ok(Plan {
-            p,
-            lambda_goal_rad: lambda_goal,
-            mu_best_reachable,
-        })
     }
 
     /// [`swing_caps`] at λ for this cycle's joint functions.

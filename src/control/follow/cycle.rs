@@ -5,8 +5,10 @@ use super::state::{
 };
 
 use crate::control::step::{plausible_joints, sanitize, RESYNC_MIN_GAP_NS, RESYNC_THRESHOLD_RAD};
-use crate::control::{ControlState, CycleInput, CycleOutput, HoldReason, TuningParams};
-use crate::kinematics::{RobotModel, SweepGrid};
+use crate::control::{
+    ControlState, CycleInput, CycleOutput, HoldReason, JointSample, TuningParams,
+};
+use crate::kinematics::{Branch, RobotModel, SweepGrid};
 
 impl PathFollower {
     /// One control cycle; fills every field of `out`. Pure: no alloc, no
@@ -56,6 +58,68 @@ impl PathFollower {
         let fresh = input.joints.filter(|js| {
             joints_age_s <= tuning.joint_state_timeout_s && plausible_joints(robot, &js.q_rad)
         });
+        let following_halt = self.supervise_arm(fresh, running_ns, joints_age_s);
+        let Some(branch) = self.branch.or_else(|| self.start_up(robot, grid, input)) else {
+            self.fill_waiting(out);
+            return;
+        };
+        self.stats.cycles += 1;
+
+        let following_hold = self
+            .following_hold_until_ns
+            .is_some_and(|until| running_ns < until);
+        let hold = self
+            .check_inputs(&tuning, input, joints_age_s, target_age_s)
+            .and_then(|t| {
+                if following_hold {
+                    return Err(HoldReason::FollowingError);
+                }
+                self.ingest(robot, &t, branch);
+                self.rejected.map_or(Ok(()), Err)
+            });
+        if following_halt {
+            self.hold_at_command(robot, branch, HoldReason::FollowingError, input.now_ns, out);
+            return;
+        }
+        if hold == Err(HoldReason::StaleJointState) {
+            // The node sends nothing while the joint states are stale, so the
+            // arm holds the last command it got: so does the controller, at
+            // rest, and it continues from there when they return.
+            self.hold_at_command(
+                robot,
+                branch,
+                HoldReason::StaleJointState,
+                input.now_ns,
+                out,
+            );
+            return;
+        }
+        let moved = if self.joint_move.is_some() || self.pending_jump.is_some() {
+            self.reposition(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch)
+        } else {
+            self.flush_held_back(robot, branch, input.now_ns);
+            let r = self.advance(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch);
+            self.q_want = self.q_path;
+            r
+        };
+        let state = match (hold, moved) {
+            (Err(r), _) | (Ok(()), Err(r)) => ControlState::Holding(r),
+            (Ok(()), Ok(())) => ControlState::Tracking,
+        };
+        self.safety_net();
+        self.fill(robot, branch, state, input.now_ns, out);
+    }
+
+    /// Supervises the arm through its joint states: a return after a gap
+    /// (continue, or re-lock farther off), the braking allowance a gap
+    /// leaves, and the following error. Returns whether the command must
+    /// stop where it is this cycle. No alloc.
+    fn supervise_arm(
+        &mut self,
+        fresh: Option<JointSample>,
+        running_ns: i64,
+        joints_age_s: f64,
+    ) -> bool {
         // Joint states back after a gap (no command was sent meanwhile): the
         // arm braked by itself when the commands stopped, so it may stand up
         // to its braking distance past the last command, to which it
@@ -141,67 +205,22 @@ impl PathFollower {
             (None, Some(t0)) => Some(t0),
             (None, None) => Some(running_ns),
         };
-        let Some(branch) = self.branch.or_else(|| self.start_up(robot, grid, input)) else {
-            self.fill_waiting(out);
-            return;
-        };
-        self.stats.cycles += 1;
+        following_halt
+    }
 
-        let following_hold = self
-            .following_hold_until_ns
-            .is_some_and(|until| running_ns < until);
-        let hold = self
-            .check_inputs(&tuning, input, joints_age_s, target_age_s)
-            .and_then(|t| {
-                if following_hold {
-                    return Err(HoldReason::FollowingError);
-                }
-                self.ingest(robot, &t, branch);
-                self.rejected.map_or(Ok(()), Err)
-            });
-        if following_halt {
-            self.halt();
-            self.q_want = self.q_cmd;
-            self.safety_net();
-            self.fill(
-                robot,
-                branch,
-                ControlState::Holding(HoldReason::FollowingError),
-                input.now_ns,
-                out,
-            );
-            return;
-        }
-        if hold == Err(HoldReason::StaleJointState) {
-            // The node sends nothing while the joint states are stale, so the
-            // arm holds the last command it got: so does the controller, at
-            // rest, and it continues from there when they return.
-            self.halt();
-            self.q_want = self.q_cmd;
-            self.safety_net();
-            self.fill(
-                robot,
-                branch,
-                ControlState::Holding(HoldReason::StaleJointState),
-                input.now_ns,
-                out,
-            );
-            return;
-        }
-        let moved = if self.joint_move.is_some() || self.pending_jump.is_some() {
-            self.reposition(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch)
-        } else {
-            self.flush_held_back(robot, branch, input.now_ns);
-            let r = self.advance(robot, grid, &tuning, input.now_ns, hold.is_ok(), branch);
-            self.q_want = self.q_path;
-            r
-        };
-        let state = match (hold, moved) {
-            (Err(r), _) | (Ok(()), Err(r)) => ControlState::Holding(r),
-            (Ok(()), Ok(())) => ControlState::Tracking,
-        };
+    /// Holds at rest at the last command for `reason`. No alloc.
+    fn hold_at_command(
+        &mut self,
+        robot: &RobotModel,
+        branch: Branch,
+        reason: HoldReason,
+        now_ns: i64,
+        out: &mut CycleOutput,
+    ) {
+        self.halt();
+        self.q_want = self.q_cmd;
         self.safety_net();
-        self.fill(robot, branch, state, input.now_ns, out);
+        self.fill(robot, branch, ControlState::Holding(reason), now_ns, out);
     }
 
     /// Stops every motion at once, keeping the command (the arm is at rest
