@@ -13,6 +13,11 @@ use rand_chacha::ChaCha8Rng;
 /// Most cycles of command latency the delay line holds.
 pub const MAX_LATENCY_CYCLES: usize = 64;
 
+/// Ticks without a new command over which the sender's last velocity is
+/// still fed forward (commands that arrive two or three in one tick leave
+/// the ticks between them empty).
+pub const REFERENCE_HOLD_TICKS: u32 = 4;
+
 /// Tolerance \[rad\] on the hard position limits: |q_i| > q_max_i + this is a
 /// violation.
 pub const POSITION_TOLERANCE_RAD: f64 = 1e-9;
@@ -93,6 +98,16 @@ pub struct SimArm {
     delay_len: usize,
     applied: Option<Joints>,
     applied_prev: Option<Joints>,
+    /// The sender's cycle count of each queued command, of the applied one
+    /// and of the one applied before it.
+    delay_cycles: [u64; MAX_LATENCY_CYCLES + 1],
+    sent_cycles: u64,
+    applied_cycle: u64,
+    applied_prev_cycle: u64,
+    /// The sender's velocity between its two newest applied commands
+    /// \[rad/s\], and the ticks it is still fed forward.
+    reference_v: Joints,
+    reference_hold: u32,
     rng: ChaCha8Rng,
     violations: Violations,
     commands: u64,
@@ -118,6 +133,12 @@ impl SimArm {
             delay_len: 0,
             applied: None,
             applied_prev: None,
+            delay_cycles: [0; MAX_LATENCY_CYCLES + 1],
+            sent_cycles: 0,
+            applied_cycle: 0,
+            applied_prev_cycle: 0,
+            reference_v: Joints::zeros(),
+            reference_hold: 0,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             violations: Violations::default(),
             commands: 0,
@@ -154,7 +175,8 @@ impl SimArm {
     /// periods after the previous one received (the sender's cycle count:
     /// commands lost in between do not make the next one look too fast).
     pub fn command_after(&mut self, q_cmd_rad: &Joints, periods: u64) {
-        let periods = periods.max(1) as f64;
+        let periods_u = periods.max(1);
+        let periods = periods_u as f64;
         self.commands += 1;
         if !q_cmd_rad.iter().all(|v| v.is_finite()) {
             self.violations.non_finite += 1;
@@ -184,12 +206,17 @@ impl SimArm {
         // delay line: push, and pop once more than `latency_cycles` are queued
         let cap = MAX_LATENCY_CYCLES + 1;
         let tail = (self.delay_head + self.delay_len) % cap;
+        self.sent_cycles = self.sent_cycles.saturating_add(periods_u);
         if let Some(slot) = self.delay.get_mut(tail) {
             *slot = *q_cmd_rad;
+        }
+        if let Some(slot) = self.delay_cycles.get_mut(tail) {
+            *slot = self.sent_cycles;
         }
         self.delay_len += 1;
         if self.delay_len > self.cfg.latency_cycles {
             self.applied = self.delay.get(self.delay_head).copied();
+            self.applied_cycle = self.delay_cycles.get(self.delay_head).copied().unwrap_or(0);
             self.delay_head = (self.delay_head + 1) % cap;
             self.delay_len -= 1;
         }
@@ -197,9 +224,11 @@ impl SimArm {
 
     /// Advances the arm by `dt_s` \[s\]. A command reachable within the
     /// velocity and acceleration limits is reached exactly (an ideal position
-    /// controller); otherwise each joint follows the command's own velocity
-    /// plus a correction that could still stop within the remaining error,
-    /// limited in velocity and acceleration. No alloc.
+    /// controller); otherwise each joint follows the sender's velocity (over
+    /// the commands' cycle counts, and for [`REFERENCE_HOLD_TICKS`] ticks
+    /// without a new command) plus a correction that could still stop
+    /// within the remaining error, limited in velocity and acceleration.
+    /// No alloc.
     pub fn step(&mut self, dt_s: f64) {
         let Some(target) = self.applied else { return };
         if !(dt_s.is_finite() && dt_s > 0.0) {
@@ -208,12 +237,30 @@ impl SimArm {
         if self.frozen {
             // released, it starts from rest toward the newest command
             self.applied_prev = Some(target);
+            self.applied_prev_cycle = self.applied_cycle;
+            self.reference_hold = 0;
             return;
         }
-        let reference_v = self
-            .applied_prev
-            .map(|p| (target - p) / dt_s)
-            .unwrap_or_else(Joints::zeros);
+        // The sender's own velocity: over the cycles between its commands
+        // (several may arrive in one tick), and held for a few ticks
+        // without a new one.
+        let reference_v = match self.applied_prev {
+            Some(p) if self.applied_cycle != self.applied_prev_cycle => {
+                let cycles = self
+                    .applied_cycle
+                    .saturating_sub(self.applied_prev_cycle)
+                    .max(1);
+                self.reference_v = (target - p) / (dt_s * cycles as f64);
+                self.reference_hold = REFERENCE_HOLD_TICKS;
+                self.reference_v
+            }
+            Some(_) if self.reference_hold > 0 => {
+                self.reference_hold -= 1;
+                self.reference_v
+            }
+            _ => Joints::zeros(),
+        };
+        self.applied_prev_cycle = self.applied_cycle;
         for i in 0..7 {
             let (q, v) = (self.q_rad[i], self.v_rad_s[i]);
             let (vm, am) = (self.v_max_rad_s[i], self.a_max_rad_s2[i]);
@@ -459,6 +506,39 @@ mod tests {
         away[0] -= held[0] - q[0];
         s.command(&away);
         assert_eq!(s.violations().velocity, 1);
+    }
+
+    #[test]
+    fn commands_three_to_a_tick_are_followed_along_their_line() {
+        // Commands on a straight joint line at up to 0.8 of the slowest
+        // joint's speed, arriving three in one tick every third tick: the
+        // arm follows the sender's velocity and stays near the line.
+        let robot = RobotModel::kuka_iiwa14_r820();
+        let mut s = SimArm::new(&robot, SimConfig::default());
+        let q0 = s.position();
+        let dir = Joints::from_column_slice(&[1.0, -0.6, 0.9, 0.4, -1.0, 0.7, 1.0]);
+        let v_line = (0..7)
+            .map(|i| robot.limits.velocity_rad_s[i] / dir[i].abs())
+            .fold(f64::INFINITY, f64::min);
+        let s_of = |t: f64| 0.4 * v_line * (t - (t / 0.4).sin() * 0.4).max(0.0);
+        let mut worst_off = 0.0f64;
+        for k in 0..1000u32 {
+            let t = f64::from(k) * 1e-3;
+            if k % 3 == 2 {
+                for j in (0..3).rev() {
+                    s.command(&(q0 + dir * s_of(t - f64::from(j) * 1e-3)));
+                }
+            }
+            s.step(0.001);
+            let dq = s.position() - q0;
+            let along = dq.dot(&dir) / dir.norm_squared();
+            worst_off = worst_off.max((dq - dir * along).norm());
+        }
+        assert!(
+            worst_off < 1e-4,
+            "off the commands' line by {worst_off} rad"
+        );
+        assert_eq!(s.violations().total(), 0);
     }
 
     #[test]

@@ -133,6 +133,33 @@ struct LoopStats {
     last_command: Option<Joints>,
     published: u64,
     publish_failures: u64,
+    /// How the commands arrived since the last diagnostics: the most
+    /// drained in one tick, the longest time between ticks that drained
+    /// any \[ns\], and when the last one did.
+    window: Delivery,
+    last_arrival_ns: Option<i64>,
+}
+
+/// How commands arrived over one diagnostics period (bunched or late
+/// commands move an arm that applies the newest at its tick off the path).
+#[derive(Clone, Copy, Debug, Default)]
+struct Delivery {
+    burst_max: u32,
+    gap_max_ns: i64,
+}
+
+impl LoopStats {
+    /// Records one tick that drained `n` commands at `now_ns`.
+    fn arrivals(&mut self, n: u32, now_ns: i64) {
+        if n == 0 {
+            return;
+        }
+        self.window.burst_max = self.window.burst_max.max(n);
+        if let Some(t) = self.last_arrival_ns {
+            self.window.gap_max_ns = self.window.gap_max_ns.max(now_ns - t);
+        }
+        self.last_arrival_ns = Some(now_ns);
+    }
 }
 
 /// Hands one received command (`cycle`: its sender's tag) to the arm,
@@ -219,6 +246,12 @@ fn status(
         ("publish_failures", stats.publish_failures.to_string()),
         ("rate_hz", format!("{rate_hz}")),
         ("frozen", arm.frozen().to_string()),
+        // since the previous diagnostics
+        ("command_burst_max", stats.window.burst_max.to_string()),
+        (
+            "command_gap_ms_max",
+            format!("{:.1}", stats.window.gap_max_ns as f64 * 1e-6),
+        ),
     ];
     (level, message, values)
 }
@@ -259,6 +292,7 @@ fn sim_loop(
         }
         // drain every queued command in arrival order (the velocity check
         // compares consecutive commands)
+        let before = arm.commands_received();
         while let Ok(Some((m, _))) = io.cmd_array.take() {
             feed(
                 &mut arm,
@@ -277,6 +311,8 @@ fn sim_loop(
                 &mut cmd_throttle,
             );
         }
+        let drained = arm.commands_received().saturating_sub(before);
+        stats.arrivals(u32::try_from(drained).unwrap_or(u32::MAX), now_ns());
         arm.step(dt);
         let q: [f64; 7] = arm.measured().into();
         let v: [f64; 7] = arm.velocity().into();
@@ -302,6 +338,7 @@ fn sim_loop(
         if now >= next_diag {
             next_diag = now + 1_000_000_000;
             let (level, message, values) = status(&arm, &stats, rate_hz);
+            stats.window = Delivery::default();
             let _ = io.diagnostics.publish(convert::diagnostic_array(
                 level,
                 &io.status_name,
@@ -392,6 +429,21 @@ mod tests {
     }
 
     #[test]
+    fn delivery_counts_bursts_and_gaps_between_arrivals() {
+        let mut stats = LoopStats::default();
+        stats.arrivals(1, 1_000_000);
+        stats.arrivals(0, 2_000_000);
+        stats.arrivals(0, 30_000_000);
+        // 12 commands queued over a 30 ms stall arrive in one tick
+        stats.arrivals(12, 31_000_000);
+        stats.arrivals(1, 32_000_000);
+        let a = arm();
+        let (_, _, values) = status(&a, &stats, 1000.0);
+        assert_eq!(value(&values, "command_burst_max"), "12");
+        assert_eq!(value(&values, "command_gap_ms_max"), "30.0");
+    }
+
+    #[test]
     fn status_reports_ok_frozen_and_the_counters() {
         let (mut a, mut stats) = (arm(), LoopStats::default());
         stats.published = 7;
@@ -405,7 +457,7 @@ mod tests {
         assert_eq!(level, DiagnosticStatus::WARN);
         assert_eq!(message, "frozen: the arm stands still");
         assert_eq!(value(&values, "frozen"), "true");
-        assert_eq!(values.len(), 11);
+        assert_eq!(values.len(), 13);
     }
 
     #[test]

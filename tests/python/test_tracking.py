@@ -7,7 +7,9 @@ bound (srs_sim applies the commands at its own tick and limits its own
 acceleration, so commands that arrive bunched move it off the path: a
 limitation the README states), and only where the platform ran the node
 and srs_sim in real time during the motion (the node lost at most 5 % of
-its slots to the platform and no joint-state stamp gap exceeded 20 ms);
+its slots to the platform, no joint-state stamp gap exceeded 20 ms, and
+srs_sim's diagnostics show no command gap over 20 ms nor more than 20
+commands in one tick);
 < 1 mm / 0.1° once the target stops."""
 
 import math
@@ -16,7 +18,7 @@ import time
 import numpy as np
 
 import kin
-from rosprobe import NODE_STATUS
+from rosprobe import NODE_STATUS, SIM_STATUS
 import poses
 from trajectories import PoseTrajectory, chain_fn
 
@@ -25,14 +27,18 @@ from trajectories import PoseTrajectory, chain_fn
 PATH_POS_TOL_M = 0.5e-3
 PATH_ROT_TOL_RAD = 0.005
 # ... and the simulated arm's (its joint states) this close: a gross
-# bound, see the module doc (measured 0.35-10.8 mm).
+# bound, see the module doc (measured 0.6-0.8 mm, 2-5 mm under real-time
+# hogs).
 ARM_POS_TOL_M = 30e-3
 ARM_ROT_TOL_RAD = 0.1
 # The platform ran the motion in real time: the node lost at most this
-# share of its slots to it, and srs_sim's joint-state stamps have no gap
-# longer than this.
+# share of its slots to it, srs_sim's joint-state stamps have no gap longer
+# than this, and srs_sim received the commands without a gap longer than
+# this or more than this many in one tick.
 REALTIME_SLOTS_LOST_MAX = 0.05
 REALTIME_JS_GAP_MAX_S = 0.020
+REALTIME_COMMAND_GAP_MAX_MS = 20.0
+REALTIME_COMMAND_BURST_MAX = 20
 # ... and is at most this far behind it in time (median over the motion; a
 # loose bound: the timing is the benchmarks' business).
 LAG_TOL_S = 0.40
@@ -68,8 +74,16 @@ def _realtime(probe, motion, t0, total):
     stamps = np.array([t for t, _ in motion])
     gap = float(np.diff(stamps).max()) if len(stamps) > 1 else math.inf
     share = lost / max(slots, 1.0)
-    ok = share <= REALTIME_SLOTS_LOST_MAX and gap <= REALTIME_JS_GAP_MAX_S
-    return ok, f"node slots lost to the platform {100*share:.2f} %, largest joint-state stamp gap {gap*1e3:.1f} ms"
+    # srs_sim's diagnostics each cover the second before them
+    sims = [d for _, d in probe.diags[SIM_STATUS].since(t0 + 0.2, t0 + total + 1.5)]
+    if not sims:
+        return False, "no srs_sim diagnostics after the motion"
+    cmd_gap = max(d.f("command_gap_ms_max") for d in sims)
+    burst = max(d.f("command_burst_max") for d in sims)
+    ok = (share <= REALTIME_SLOTS_LOST_MAX and gap <= REALTIME_JS_GAP_MAX_S
+          and cmd_gap <= REALTIME_COMMAND_GAP_MAX_MS and burst <= REALTIME_COMMAND_BURST_MAX)
+    return ok, (f"node slots lost to the platform {100*share:.2f} %, largest joint-state stamp gap {gap*1e3:.1f} ms, "
+                f"commands at srs_sim: largest gap {cmd_gap:.1f} ms, up to {burst:.0f} in one tick")
 
 
 def _assert_arm_on_path(probe, motion, t0, total, ep, er, lag):

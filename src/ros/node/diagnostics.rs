@@ -3,7 +3,7 @@
 
 use super::counters::{get, Counters};
 use super::planner::PlanStatus;
-use crate::control::{ControlState, HoldReason, TrackingMode};
+use crate::control::{ControlState, CycleOutput, HoldReason, TrackingMode};
 use crate::ros::convert;
 use crate::ros::messages::DiagnosticStatus;
 use crate::rt::handoff::CycleRecord;
@@ -89,14 +89,15 @@ pub fn values(
     plan: &PlanStatus,
     realtime: &str,
 ) -> Vec<(&'static str, String)> {
-    let o = &rec.output;
-    let plan_age_ms =
-        if plan.made_ns > 0 && plan.source != crate::control::receding::PlanSource::None {
-            format!("{:.1}", (rec.now_ns - plan.made_ns).max(0) as f64 * 1e-6)
-        } else {
-            "nan".into()
-        };
-    let us = |ns: i64| format!("{:.1}", ns as f64 / 1000.0);
+    let mut v = controller_values(&rec.output);
+    v.extend(plan_values(rec, timing, plan));
+    v.extend(timing_values(rec, timing, io));
+    v.extend(input_values(c, io, timing, &rec.output, realtime));
+    v
+}
+
+/// The controller's state, arm angle, μ and tracking.
+fn controller_values(o: &CycleOutput) -> Vec<(&'static str, String)> {
     vec![
         ("state", state_text(&o.state).to_string()),
         ("hold_reason", hold_reason_text(&o.state)),
@@ -120,6 +121,22 @@ pub fn values(
             format!("{:.3}", o.tracking.target_error_m * 1e3),
         ),
         ("path_lag_s", format!("{:.3}", o.tracking.lag_s)),
+    ]
+}
+
+/// The planner's status.
+fn plan_values(
+    rec: &CycleRecord,
+    timing: &TimingStats,
+    plan: &PlanStatus,
+) -> Vec<(&'static str, String)> {
+    let plan_age_ms =
+        if plan.made_ns > 0 && plan.source != crate::control::receding::PlanSource::None {
+            format!("{:.1}", (rec.now_ns - plan.made_ns).max(0) as f64 * 1e-6)
+        } else {
+            "nan".into()
+        };
+    vec![
         ("plan_source", plan.source.name().to_string()),
         ("plan_horizon_s", format!("{:.3}", plan.horizon_s)),
         ("plan_age_ms", plan_age_ms),
@@ -132,6 +149,17 @@ pub fn values(
             format!("{:.1}", plan.compute_max_ns as f64 / 1000.0),
         ),
         ("target_path_s", format!("{:.2}", plan.path_duration_s)),
+    ]
+}
+
+/// The control thread's counters and timing.
+fn timing_values(
+    rec: &CycleRecord,
+    timing: &TimingStats,
+    io: IoCounts,
+) -> Vec<(&'static str, String)> {
+    let us = |ns: i64| format!("{:.1}", ns as f64 / 1000.0);
+    vec![
         (
             "accel_relaxed_cycles",
             timing.accel_relaxed_cycles.to_string(),
@@ -159,6 +187,18 @@ pub fn values(
         ("cycle_time_s", format!("{:.6}", rec.now_ns as f64 * 1e-9)),
         ("commands_published", io.commands_published.to_string()),
         ("records_dropped", rec.dropped_records.to_string()),
+    ]
+}
+
+/// What arrived and was refused, and the real-time set-up.
+fn input_values(
+    c: &Counters,
+    io: IoCounts,
+    timing: &TimingStats,
+    o: &CycleOutput,
+    realtime: &str,
+) -> Vec<(&'static str, String)> {
+    vec![
         ("rejected_frame", get(&c.rejected_frame).to_string()),
         (
             "rejected_quaternion",
@@ -195,7 +235,6 @@ pub fn values(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::CycleOutput;
 
     fn record(output: CycleOutput) -> CycleRecord {
         CycleRecord {
