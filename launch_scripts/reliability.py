@@ -466,7 +466,8 @@ def _track_here(st, probe, settle=True, timeout=20.0):
     until the elbow has stopped moving toward the best arm angle (commands
     still over 0.5 s), so that a fault starts from rest."""
     probe.stream_q(probe.current_q())
-    probe.wait_state("tracking", timeout=5, after=time.monotonic())
+    # (after a fault in motion: a jump, braked and moved back in joint space)
+    probe.wait_state("tracking", timeout=15, after=time.monotonic())
     if not settle:
         return
     deadline = time.monotonic() + timeout

@@ -5,12 +5,12 @@
 //! armangle profile --pose 0.5,0.1,0.6,0,1,0,0 --json
 //! ```
 
-mod armangle_cli;
-
-use armangle_cli::args::{PlacementArgs, PlanArgs, PlotCmd, ProfileArgs, RtLatencyArgs, StatsArgs};
-use armangle_cli::{analysis, profile, rt_latency};
+use armangle::cli::args::{
+    PlacementArgs, PlanArgs, PlotCmd, ProfileArgs, RtLatencyArgs, StatsArgs,
+};
+use armangle::cli::{analysis, profile, rt_latency};
 #[cfg(feature = "ros")]
-use armangle_cli::{args::DemoArgs, ros_tools};
+use armangle::cli::{args::DemoArgs, ros_tools};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -86,7 +86,7 @@ enum Cmd {
     /// Example: armangle keystore create ks && armangle keystore enclave ks /armangle_node
     #[cfg(feature = "security")]
     #[command(subcommand)]
-    Keystore(armangle_cli::keystore::KeystoreCmd),
+    Keystore(armangle::cli::keystore::KeystoreCmd),
 }
 
 fn main() -> ExitCode {
@@ -131,9 +131,9 @@ fn main() -> ExitCode {
         #[cfg(feature = "ros")]
         Cmd::TfMoving(d) => ros_tools::tf_publisher(d.rest, true),
         #[cfg(feature = "ros")]
-        Cmd::Watch(d) => armangle_cli::watch::run(d.rest),
+        Cmd::Watch(d) => armangle::cli::watch::run(d.rest),
         #[cfg(feature = "security")]
-        Cmd::Keystore(k) => armangle_cli::keystore::keystore(k),
+        Cmd::Keystore(k) => armangle::cli::keystore::keystore(k),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

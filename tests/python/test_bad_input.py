@@ -97,6 +97,8 @@ def _publishing_joint_states(probe, names, positions, period=0.004):
     finally:
         stop.set()
         th.join(2)
+        # no later node may take its last sample for the arm's state
+        probe.close_joint_state_publisher()
 
 
 @contextlib.contextmanager

@@ -2,10 +2,10 @@
 //! arrived and the last joint positions, as one JSON line on stdout; a DDS
 //! peer of the node's own kind, so it also runs inside an SROS2 enclave.
 
-use armangle::config::topics::TopicsConfig;
-use armangle::ros::args::RosArgs;
-use armangle::ros::messages::{Float64MultiArray, JointState};
-use armangle::ros::RosError;
+use crate::config::topics::TopicsConfig;
+use crate::ros::args::RosArgs;
+use crate::ros::messages::{Float64MultiArray, JointState};
+use crate::ros::RosError;
 use clap::Parser;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -36,22 +36,19 @@ pub fn run(args: Vec<String>) -> Result<(), String> {
         }
         Err(e) => return Err(e.to_string()),
     };
-    armangle::ros::init_logging(ros_args.log_filter());
+    crate::ros::init_logging(ros_args.log_filter());
     watch(&ros_args, &opts).map_err(|e| e.to_string())
 }
 
 fn watch(ros_args: &RosArgs, opts: &WatchOptions) -> Result<(), RosError> {
     let topics = TopicsConfig::load_default().map_err(|e| RosError::create("topics", e))?;
     let id = ros_args.identity("armangle_watch")?;
-    let (ctx, _) = armangle::ros::context_from_env()?;
-    let mut node = armangle::ros::tool_node(&ctx, &id)?;
+    let (ctx, _) = crate::ros::context_from_env()?;
+    let mut node = crate::ros::tool_node(&ctx, &id)?;
     // the endpoints of the peers that consume these topics, so the QoS match
-    let (js, _) = armangle::ros::subscription::<JointState>(
-        &mut node,
-        &id,
-        &topics.armangle_node.joint_states,
-    )?;
-    let (cmd, _) = armangle::ros::subscription::<Float64MultiArray>(
+    let (js, _) =
+        crate::ros::subscription::<JointState>(&mut node, &id, &topics.armangle_node.joint_states)?;
+    let (cmd, _) = crate::ros::subscription::<Float64MultiArray>(
         &mut node,
         &id,
         &topics.srs_sim.commands_float64_multi_array,

@@ -1,7 +1,7 @@
 //! `armangle keystore create DIR` and `armangle keystore enclave DIR NAME`:
-//! an SROS2 keystore without the ROS 2 CLI (see `armangle::ros::keystore`).
+//! an SROS2 keystore without the ROS 2 CLI (see `crate::ros::keystore`).
 
-use armangle::ros::keystore::{create_enclave, create_keystore, EnclavePolicy};
+use crate::ros::keystore::{create_enclave, create_keystore, EnclavePolicy};
 use clap::Subcommand;
 use std::path::PathBuf;
 

@@ -2,9 +2,9 @@
 
 use super::args::ProfileArgs;
 use super::pose::{bound_text, check_margin, check_step, kind, resolve_pose};
-use armangle::kinematics::admissible::admissible_set;
-use armangle::kinematics::sweep::sweep;
-use armangle::kinematics::{
+use crate::kinematics::admissible::admissible_set;
+use crate::kinematics::sweep::sweep;
+use crate::kinematics::{
     AdmissibleSet, Branch, KinError, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
     TaskParams,
 };
@@ -45,10 +45,10 @@ struct JsonProfile {
     mu: Vec<Option<f64>>,
 }
 
-fn bound(b: Option<armangle::kinematics::JointBound>) -> Option<JsonBound> {
+fn bound(b: Option<crate::kinematics::JointBound>) -> Option<JsonBound> {
     b.map(|b| JsonBound {
         joint: b.joint,
-        side: if b.side == armangle::kinematics::LimitSide::Upper {
+        side: if b.side == crate::kinematics::LimitSide::Upper {
             "+"
         } else {
             "-"
@@ -161,7 +161,7 @@ fn print_json(pr: Profile) -> Result<(), String> {
         p.beta_ee_rad,
         p.psi_ee_rad,
     ];
-    let jpeak = |pk: &armangle::kinematics::Peak| JsonPeak {
+    let jpeak = |pk: &crate::kinematics::Peak| JsonPeak {
         lambda_deg: pk.lambda_rad.to_degrees(),
         mu: pk.mu,
         interval: pk.interval,

@@ -1,24 +1,24 @@
 //! The analysis subcommands of `armangle` (`plot profile`, `plot path`,
 //! `stats`, `placement`): argument handling and printing only; the work is in
-//! `armangle::analysis`.
+//! `crate::analysis`.
 
 use super::args::{PlacementArgs, PlanArgs, PlotPathArgs, PlotProfileArgs, StatsArgs};
 use super::pose::{
     bound_text, check_margin, check_step, kind, parse_branch, parse_list, resolve_pose,
 };
-use armangle::analysis::path::{
+use crate::analysis::path::{
     compute_map, hysteresis_path, interpolate, limit_curves, local_optimization_path, planned_path,
     LimitCurve, MapConfig, PathEnd, TrackedPath,
 };
-use armangle::analysis::placement::{
+use crate::analysis::placement::{
     best_overall, place_for_box, place_for_poses, Placement, PlacementConfig,
 };
-use armangle::analysis::plot;
-use armangle::analysis::poses::{parse_pose_list, PoseSpec};
-use armangle::analysis::stats::run_stats;
-use armangle::config::load_robot_preset;
-use armangle::control::plan::PlanParams;
-use armangle::kinematics::{RobotModel, TaskParams};
+use crate::analysis::plot;
+use crate::analysis::poses::{parse_pose_list, PoseSpec};
+use crate::analysis::stats::run_stats;
+use crate::config::load_robot_preset;
+use crate::control::plan::PlanParams;
+use crate::kinematics::{RobotModel, TaskParams};
 use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::Path;
@@ -203,7 +203,7 @@ struct JsonPath<'a> {
     waypoints: Vec<[f64; 6]>,
     map_compute: JsonTiming,
     mu_max: f64,
-    limit_curves: &'a [armangle::analysis::path::LimitCurve],
+    limit_curves: &'a [crate::analysis::path::LimitCurve],
     paths: &'a [TrackedPath],
 }
 
@@ -381,8 +381,8 @@ struct JsonPlan {
 }
 
 pub fn plan(a: PlanArgs) -> Result<(), String> {
-    use armangle::control::plan::{Planner, Start};
-    use armangle::kinematics::SweepGrid;
+    use crate::control::plan::{Planner, Start};
+    use crate::kinematics::SweepGrid;
     let robot = load_robot(&a.path.robot, false)?;
     let branch = parse_branch(&a.path.branch)?;
     let margin_rad = check_margin(a.margin_deg, &robot)?;
@@ -472,8 +472,8 @@ pub fn plan(a: PlanArgs) -> Result<(), String> {
 }
 
 /// How a plan ended, as a path end and, when a pose was unreachable, why.
-fn plan_end(e: armangle::control::plan::PlanEnd) -> (PathEnd, Option<String>) {
-    use armangle::control::plan::{BlockCause, PlanEnd};
+fn plan_end(e: crate::control::plan::PlanEnd) -> (PathEnd, Option<String>) {
+    use crate::control::plan::{BlockCause, PlanEnd};
     match e {
         PlanEnd::Completed => (PathEnd::Completed, None),
         PlanEnd::Blocked { s, cause, .. } => match cause {
@@ -481,7 +481,7 @@ fn plan_end(e: armangle::control::plan::PlanEnd) -> (PathEnd, Option<String>) {
                 PathEnd::JointLimit {
                     s,
                     joint: b.joint,
-                    upper: b.side == armangle::kinematics::LimitSide::Upper,
+                    upper: b.side == crate::kinematics::LimitSide::Upper,
                 },
                 None,
             ),
@@ -587,7 +587,7 @@ pub fn stats(a: StatsArgs) -> Result<(), String> {
 struct JsonPlacement<'a> {
     robot: String,
     out: String,
-    best_overall: &'a armangle::analysis::placement::OverallBest,
+    best_overall: &'a crate::analysis::placement::OverallBest,
     task_poses: Option<&'a Placement>,
     r#box: Option<(&'a Placement, [f64; 3])>,
 }
@@ -719,7 +719,7 @@ fn box_options(a: &PlacementArgs) -> Result<(Option<[f64; 3]>, [f64; 3]), String
 }
 
 /// The text report of the best overall configuration (eq. 64).
-fn print_overall(overall: &armangle::analysis::placement::OverallBest) {
+fn print_overall(overall: &crate::analysis::placement::OverallBest) {
     println!(
         "best overall configuration (eq. 64, joint limits ignored): μ_max = {:.5}",
         overall.mu_max

@@ -13,15 +13,15 @@
 //! admissible set and the target moves smoothly (C² in time); at each
 //! waypoint it dwells so the controller can settle on a peak.
 
-use armangle::config::load_robot_preset;
-use armangle::config::topics::TopicsConfig;
-use armangle::kinematics::admissible::admissible_set;
-use armangle::kinematics::sweep::{sweep, PeakKind};
-use armangle::kinematics::{
+use crate::config::load_robot_preset;
+use crate::config::topics::TopicsConfig;
+use crate::kinematics::admissible::admissible_set;
+use crate::kinematics::sweep::{sweep, PeakKind};
+use crate::kinematics::{
     fk, project, Branch, Joints, NullSpaceCoeffs, RobotModel, SweepGrid, SweepResult,
 };
-use armangle::ros::args::RosArgs;
-use armangle::ros::{convert, messages::PoseStamped, RosError};
+use crate::ros::args::RosArgs;
+use crate::ros::{convert, messages::PoseStamped, RosError};
 use clap::Parser;
 use nalgebra::Isometry3;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -238,7 +238,7 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
             "need 0 < --rate-hz <= 1000, --move-s >= 0, --dwell-s >= 0".into(),
         ));
     }
-    armangle::ros::init_logging(ros_args.log_filter());
+    crate::ros::init_logging(ros_args.log_filter());
     let robot = load_robot_preset(&opts.robot).map_err(|e| DemoError::Config(e.to_string()))?;
     let wps = choose_waypoints(&robot, opts.waypoints);
     print_waypoints(&wps, opts.list);
@@ -253,11 +253,11 @@ pub fn run(args: Vec<String>) -> Result<(), DemoError> {
     let id = ros_args
         .identity("armangle_demo_targets")
         .map_err(RosError::from)?;
-    let (ctx, env) = armangle::ros::context_from_env()?;
+    let (ctx, env) = crate::ros::context_from_env()?;
     log::info!("ROS_DOMAIN_ID={} discovery={:?}", env.domain_id, env.range);
-    let mut node = armangle::ros::tool_node(&ctx, &id)?;
+    let mut node = crate::ros::tool_node(&ctx, &id)?;
     let (publisher, name) =
-        armangle::ros::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
+        crate::ros::publisher::<PoseStamped>(&mut node, &id, &topics.demo_targets.target_pose)?;
     let (stop, worker) = stop_on_signal()?;
     let pass_s = (path.len() - 1) as f64 * (opts.move_s + opts.dwell_s);
     log::info!(

@@ -20,7 +20,7 @@ pub fn demo_targets(rest: Vec<String>) -> Result<(), String> {
 
 /// Runs `armangle tf-static` (or `tf-moving`) with its own arguments.
 pub fn tf_publisher(rest: Vec<String>, moving: bool) -> Result<(), String> {
-    use armangle::ros::tf_publisher::{run_moving, run_static, TfPublisherError};
+    use crate::ros::tf_publisher::{run_moving, run_static, TfPublisherError};
     let wants_help = rest
         .iter()
         .take_while(|a| *a != "--ros-args")

@@ -2,11 +2,11 @@
 //! lists, branches, margins, grid steps and the pose options.
 
 use super::args::PoseArgs;
-use armangle::analysis::poses::PoseSpec;
-use armangle::config::load_robot_preset;
-use armangle::kinematics::reference::chain;
-use armangle::kinematics::sweep::PeakKind;
-use armangle::kinematics::{Branch, Joints, RobotModel, SweepGrid, TaskParams};
+use crate::analysis::poses::PoseSpec;
+use crate::config::load_robot_preset;
+use crate::kinematics::reference::chain;
+use crate::kinematics::sweep::PeakKind;
+use crate::kinematics::{Branch, Joints, RobotModel, SweepGrid, TaskParams};
 
 /// `N` finite comma-separated numbers of option `--what`.
 pub fn parse_list<const N: usize>(what: &str, s: &str) -> Result<[f64; N], String> {
@@ -76,7 +76,7 @@ pub fn kind(k: PeakKind) -> &'static str {
 }
 
 /// `A3-`, `A5+` (as in the plots), or `-` for no bound.
-pub fn bound_text(b: Option<armangle::kinematics::JointBound>) -> String {
+pub fn bound_text(b: Option<crate::kinematics::JointBound>) -> String {
     b.map_or_else(|| "-".into(), |b| b.to_string())
 }
 
@@ -103,7 +103,7 @@ pub fn resolve_pose(
         let q = Joints::from(parse_list::<7>("joints", s)?.map(f64::to_radians));
         branch = Branch::of_joints(&q);
         let t = chain(&robot, &q).t_base_tcp;
-        armangle::kinematics::project(&robot, &t, 0.0).map_err(|e| e.to_string())?
+        crate::kinematics::project(&robot, &t, 0.0).map_err(|e| e.to_string())?
     } else {
         return Err("give a pose: --pose, --p, --p-red or --joints (see --help)".into());
     };

@@ -2,8 +2,8 @@
 //! rate and real-time set-up.
 
 use super::args::RtLatencyArgs;
-use armangle::rt::latency::measure_wake_latency;
-use armangle::rt::sched::RtOptions;
+use crate::rt::latency::measure_wake_latency;
+use crate::rt::sched::RtOptions;
 
 /// `armangle rt-latency`: the node's wake-up loop with no work
 /// ([`measure_wake_latency`]), reported as period error.
