@@ -261,17 +261,6 @@ fn iso7(t: &Isometry3<f64>) -> [f64; 7] {
     [v.x, v.y, v.z, q.i, q.j, q.k, q.w]
 }
 
-fn p6(p: &TaskParams) -> [f64; 6] {
-    [
-        p.r_ref_m,
-        p.gamma_ref_rad,
-        p.beta_ref_rad,
-        p.gamma_ee_rad,
-        p.beta_ee_rad,
-        p.psi_ee_rad,
-    ]
-}
-
 /// μ of every p at λ; None if one is unreachable or (with limits) λ is
 /// inadmissible for it.
 fn mu_all(
@@ -385,7 +374,7 @@ fn finish_placement(
     let q: Joints =
         crate::kinematics::ik(robot, &p_ref, lambda, cfg.branch).map_err(|e| e.to_string())?;
     Ok(Placement {
-        p: p6(&p_ref),
+        p: p_ref.to_array(),
         lambda_rad: wrap_angle(lambda),
         mean_mu: mu.iter().sum::<f64>() / mu.len().max(1) as f64,
         min_mu: mu.iter().copied().fold(f64::INFINITY, f64::min),

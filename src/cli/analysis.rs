@@ -55,17 +55,6 @@ fn load_robot(name: &str, no_limits: bool) -> Result<RobotModel, String> {
     })
 }
 
-fn p6(p: &TaskParams) -> [f64; 6] {
-    [
-        p.r_ref_m,
-        p.gamma_ref_rad,
-        p.beta_ref_rad,
-        p.gamma_ee_rad,
-        p.beta_ee_rad,
-        p.psi_ee_rad,
-    ]
-}
-
 fn read_poses(path: &Path, robot: &RobotModel) -> Result<Vec<TaskParams>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     parse_pose_list(&text)
@@ -138,7 +127,7 @@ pub fn plot_profile(a: PlotProfileArgs) -> Result<(), String> {
         return json_out(&JsonPlotProfile {
             robot: robot.name.clone(),
             branch: branch.label(),
-            p: p6(&p),
+            p: p.to_array(),
             out: a.out.display().to_string(),
             peaks: d
                 .peaks
@@ -287,7 +276,7 @@ pub fn plot_path(a: PlotPathArgs) -> Result<(), String> {
             branch: branch.label(),
             out: a.out.display().to_string(),
             interpolation: "linear in p (eq. 70 as p(s) = (1-s) p_start + s p_end), periodic angles along the shorter arc",
-            waypoints: waypoints.iter().map(p6).collect(),
+            waypoints: waypoints.iter().map(TaskParams::to_array).collect(),
             map_compute: timing,
             mu_max: map.mu_max(),
             limit_curves: &curves,

@@ -153,14 +153,7 @@ fn print_json(pr: Profile) -> Result<(), String> {
         ..
     } = pr;
     let n = grid.len();
-    let pv = [
-        p.r_ref_m,
-        p.gamma_ref_rad,
-        p.beta_ref_rad,
-        p.gamma_ee_rad,
-        p.beta_ee_rad,
-        p.psi_ee_rad,
-    ];
+    let pv = p.to_array();
     let jpeak = |pk: &crate::kinematics::Peak| JsonPeak {
         lambda_deg: pk.lambda_rad.to_degrees(),
         mu: pk.mu,

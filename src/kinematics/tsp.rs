@@ -30,8 +30,8 @@ pub struct TaskParams {
 }
 
 impl TaskParams {
-    /// True if every component is finite.
-    pub fn is_finite(&self) -> bool {
+    /// p as the vector of eq. 20: [r_ref, γ_ref, β_ref, γ_EE, β_EE, ψ_EE].
+    pub fn to_array(&self) -> [f64; 6] {
         [
             self.r_ref_m,
             self.gamma_ref_rad,
@@ -40,8 +40,11 @@ impl TaskParams {
             self.beta_ee_rad,
             self.psi_ee_rad,
         ]
-        .iter()
-        .all(|v| v.is_finite())
+    }
+
+    /// True if every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.to_array().iter().all(|v| v.is_finite())
     }
 
     /// The reduced vector p_red = [r_ref, β_ref, γ_EE, β_EE] (eq. 22) that μ depends on.
